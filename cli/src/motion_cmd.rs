@@ -1,0 +1,254 @@
+//! `vms motion inspect | import | list | builtin`.
+
+use std::path::PathBuf;
+
+use anyhow::{bail, Context};
+use clap::Subcommand;
+use indicatif::{ProgressBar, ProgressStyle};
+use serde_json::json;
+use vms_motion::import::import_paths;
+use vms_motion::{load_file, Dataset, LoadedMotion, QuatOrder, ReadOptions};
+use vms_robot::Robot;
+
+#[derive(Subcommand)]
+pub enum MotionCmd {
+    /// Read one motion file, resample it to 50 Hz and report it.
+    Inspect {
+        file: PathBuf,
+        /// Quaternion order of CSV files.
+        #[arg(long, default_value = "xyzw")]
+        quat_order: QuatOrder,
+        /// One JSON object with the metadata and the resampled series.
+        #[arg(long)]
+        json: bool,
+    },
+    /// Import files and directories (recursively) into a content-hashed dataset.
+    Import {
+        #[arg(required = true)]
+        paths: Vec<PathBuf>,
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long, default_value = "xyzw")]
+        quat_order: QuatOrder,
+        /// Import the valid files and report the invalid ones instead of failing.
+        #[arg(long)]
+        skip_invalid: bool,
+    },
+    /// List the clips of a dataset.
+    List {
+        dir: PathBuf,
+        #[arg(long)]
+        json: bool,
+    },
+    /// Write the built-in procedural motion set as a dataset.
+    Builtin {
+        #[arg(long)]
+        out: PathBuf,
+    },
+}
+
+pub fn run(cmd: MotionCmd) -> anyhow::Result<()> {
+    match cmd {
+        MotionCmd::Inspect {
+            file,
+            quat_order,
+            json,
+        } => inspect(file, quat_order, json),
+        MotionCmd::Import {
+            paths,
+            out,
+            quat_order,
+            skip_invalid,
+        } => import(paths, out, quat_order, skip_invalid),
+        MotionCmd::List { dir, json } => list(dir, json),
+        MotionCmd::Builtin { out } => builtin(out),
+    }
+}
+
+fn inspect(file: PathBuf, quat_order: QuatOrder, as_json: bool) -> anyhow::Result<()> {
+    let robot = Robot::g1();
+    let motions = load_file(&file, &ReadOptions { quat_order }, robot)?;
+    if motions.len() > 1 {
+        tracing::warn!(
+            "{} holds {} clips; showing the first ({})",
+            file.display(),
+            motions.len(),
+            motions[0].clip.name
+        );
+    }
+    let m = &motions[0];
+    let c = &m.clip;
+    if as_json {
+        let v = json!({
+            "name": c.name,
+            "format": m.format.as_str(),
+            "clips_in_file": motions.len(),
+            "source_fps": m.source_fps,
+            "source_frames": m.source_frames,
+            "source_dof": m.source_dof,
+            "fps": c.fps,
+            "frames": c.frames(),
+            "duration_s": c.duration(),
+            "warnings": m.warnings,
+            "root_pos": c.root_pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+            "root_quat_xyzw": c.root_rot.iter().map(|q| [q.i, q.j, q.k, q.w]).collect::<Vec<_>>(),
+            "q": c.q,
+        });
+        println!("{}", serde_json::to_string(&v)?);
+    } else {
+        println!("{}: {} ({})", file.display(), c.name, m.format.as_str());
+        println!(
+            "  source: {} frames at {} Hz, {} joints",
+            m.source_frames, m.source_fps, m.source_dof
+        );
+        println!(
+            "  resampled: {} frames at {} Hz, {:.2} s",
+            c.frames(),
+            c.fps,
+            c.duration()
+        );
+        print_warnings(&c.name, &m.warnings);
+    }
+    Ok(())
+}
+
+fn print_warnings(name: &str, warnings: &[vms_motion::Warning]) {
+    for w in warnings {
+        eprintln!("warning: {name}: {}", w.message);
+    }
+}
+
+fn import(
+    paths: Vec<PathBuf>,
+    out: PathBuf,
+    quat_order: QuatOrder,
+    skip_invalid: bool,
+) -> anyhow::Result<()> {
+    let robot = Robot::g1();
+    let files = vms_motion::import::collect_inputs(&paths)?;
+    let bar = ProgressBar::new(files.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}").expect("valid template"),
+    );
+    let report = import_paths(
+        &paths,
+        &out,
+        &ReadOptions { quat_order },
+        skip_invalid,
+        robot,
+        |f| {
+            bar.set_message(
+                f.file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+                    .unwrap_or_default(),
+            );
+            bar.inc(1);
+        },
+    );
+    bar.finish_and_clear();
+    let report = report?;
+    for e in &report.skipped {
+        eprintln!("skipped: {e}");
+    }
+    let mut n_warn = 0;
+    for (name, ws) in &report.warnings {
+        n_warn += ws.len();
+        print_warnings(name, ws);
+    }
+    for d in &report.summary.duplicates {
+        eprintln!("duplicate: {d}");
+    }
+    let ds = Dataset::open(&out)?;
+    println!(
+        "imported {} clips from {} files into {} ({} skipped as invalid, {} duplicates, {} warnings); dataset now has {} clips, {} frames, {:.1} s",
+        report.summary.added.len(),
+        report.files,
+        out.display(),
+        report.skipped.len(),
+        report.summary.duplicates.len(),
+        n_warn,
+        ds.manifest.clips.len(),
+        ds.manifest.total_frames(),
+        ds.manifest.total_duration()
+    );
+    Ok(())
+}
+
+fn list(dir: PathBuf, as_json: bool) -> anyhow::Result<()> {
+    let ds = Dataset::open(&dir)?;
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&ds.manifest.clips)?);
+        return Ok(());
+    }
+    println!(
+        "{:<16}  {:<40} {:<9} {:>6} {:>8} {:>5}",
+        "id", "name", "format", "frames", "seconds", "warn"
+    );
+    for c in &ds.manifest.clips {
+        println!(
+            "{:<16}  {:<40} {:<9} {:>6} {:>8.2} {:>5}",
+            c.id,
+            c.name,
+            c.format.as_str(),
+            c.frames,
+            c.duration_s,
+            c.warnings.len()
+        );
+    }
+    let counts = ds.warning_counts();
+    println!(
+        "{} clips, {} frames, {:.1} s at {} Hz{}",
+        ds.manifest.clips.len(),
+        ds.manifest.total_frames(),
+        ds.manifest.total_duration(),
+        ds.manifest.fps,
+        if counts.is_empty() {
+            String::new()
+        } else {
+            format!(
+                "; warnings: {}",
+                counts
+                    .iter()
+                    .map(|(k, n)| format!("{k:?} {n}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            )
+        }
+    );
+    Ok(())
+}
+
+fn builtin(out: PathBuf) -> anyhow::Result<()> {
+    let robot = Robot::g1();
+    let specs = vms_motion::builtin::catalog();
+    let bar = ProgressBar::new(specs.len() as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}").expect("valid template"),
+    );
+    let mut motions: Vec<LoadedMotion> = Vec::new();
+    for spec in specs {
+        bar.set_message(spec.name);
+        let clip = vms_motion::builtin::generate(spec, robot)
+            .with_context(|| format!("generating built-in clip {}", spec.name))?;
+        motions.push(vms_motion::builtin::to_loaded(clip, robot));
+        bar.inc(1);
+    }
+    bar.finish_and_clear();
+    if motions.iter().any(|m| !m.warnings.is_empty()) {
+        for m in &motions {
+            print_warnings(&m.clip.name, &m.warnings);
+        }
+        bail!("built-in clips raised warnings");
+    }
+    let mut ds = Dataset::open_or_new(&out, robot)?;
+    let s = ds.add(&motions)?;
+    println!(
+        "wrote {} built-in clips to {} ({} already present); dataset has {} clips, {:.1} s",
+        s.added.len(),
+        out.display(),
+        s.duplicates.len(),
+        ds.manifest.clips.len(),
+        ds.manifest.total_duration()
+    );
+    Ok(())
+}

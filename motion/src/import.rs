@@ -1,0 +1,192 @@
+//! The import pipeline of one file: read → check → resample to 50 Hz → derive tracks by FK →
+//! physical warnings.
+
+use std::path::{Path, PathBuf};
+
+use vms_robot::Robot;
+
+use crate::clip::{MotionClip, MotionFormat, SourceMotion};
+use crate::error::{MotionError, Warning};
+use crate::readers::{read_file, ReadOptions};
+use crate::resample::to_policy_rate;
+use crate::track::MotionTrack;
+use crate::validate::{check_source, physical_warnings};
+
+/// A clip ready for a dataset: the resampled clip, its derived tracks and what was found.
+#[derive(Debug, Clone)]
+pub struct LoadedMotion {
+    pub source_path: PathBuf,
+    pub format: MotionFormat,
+    pub source_fps: f64,
+    pub source_frames: usize,
+    pub source_dof: usize,
+    pub clip: MotionClip,
+    pub track: MotionTrack,
+    pub warnings: Vec<Warning>,
+}
+
+/// Imports every clip of one file.
+pub fn load_file(
+    path: &Path,
+    options: &ReadOptions,
+    robot: &Robot,
+) -> Result<Vec<LoadedMotion>, MotionError> {
+    let (sources, reader_warnings) = read_file(path, options)?;
+    sources
+        .into_iter()
+        .map(|s| from_source(path, s, reader_warnings.clone(), robot))
+        .collect()
+}
+
+/// Checks, resamples and derives one source clip.
+pub fn from_source(
+    path: &Path,
+    mut source: SourceMotion,
+    mut warnings: Vec<Warning>,
+    robot: &Robot,
+) -> Result<LoadedMotion, MotionError> {
+    warnings.extend(check_source(path, &mut source)?);
+    let clip = to_policy_rate(&source);
+    Ok(from_clip(
+        path,
+        source.format,
+        source.fps,
+        source.frames(),
+        source.dof,
+        clip,
+        warnings,
+        robot,
+    ))
+}
+
+/// Derives the tracks and physical warnings of a clip already at the policy rate.
+#[allow(clippy::too_many_arguments)]
+pub fn from_clip(
+    path: &Path,
+    format: MotionFormat,
+    source_fps: f64,
+    source_frames: usize,
+    source_dof: usize,
+    clip: MotionClip,
+    mut warnings: Vec<Warning>,
+    robot: &Robot,
+) -> LoadedMotion {
+    let track = MotionTrack::new(&clip, robot);
+    warnings.extend(physical_warnings(&clip, &track, robot));
+    LoadedMotion {
+        source_path: path.to_path_buf(),
+        format,
+        source_fps,
+        source_frames,
+        source_dof,
+        clip,
+        track,
+        warnings,
+    }
+}
+
+/// Expands files and directories (recursively, sorted) into motion files.
+pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, MotionError> {
+    let mut out = Vec::new();
+    for p in paths {
+        let meta = std::fs::metadata(p).map_err(|source| MotionError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        if meta.is_dir() {
+            walk(p, &mut out)?;
+        } else {
+            out.push(p.clone());
+        }
+    }
+    Ok(out)
+}
+
+fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), MotionError> {
+    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|source| MotionError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?
+        .filter_map(|e| e.ok().map(|e| e.path()))
+        .collect();
+    entries.sort();
+    for e in entries {
+        if e.is_dir() {
+            walk(&e, out)?;
+        } else if crate::readers::is_motion_file(&e) {
+            out.push(e);
+        }
+    }
+    Ok(())
+}
+
+/// Why an import wrote nothing.
+#[derive(Debug, thiserror::Error)]
+pub enum ImportError {
+    #[error("no motion files found in the given paths")]
+    NoInputs,
+    #[error("{} of {total} input files are invalid; nothing was written (use --skip-invalid to import the rest):\n{}", errors.len(), errors.iter().map(|e| format!("  {e}")).collect::<Vec<_>>().join("\n"))]
+    Invalid {
+        errors: Vec<MotionError>,
+        total: usize,
+    },
+    #[error(transparent)]
+    Input(#[from] MotionError),
+    #[error(transparent)]
+    Dataset(#[from] crate::dataset::DatasetError),
+}
+
+/// What an import did.
+#[derive(Debug)]
+pub struct ImportReport {
+    pub files: usize,
+    /// Files skipped as invalid (only with `skip_invalid`).
+    pub skipped: Vec<MotionError>,
+    pub summary: crate::dataset::WriteSummary,
+    /// The imported clips' names and warnings.
+    pub warnings: Vec<(String, Vec<Warning>)>,
+}
+
+/// Imports files and directories into the dataset at `out`. Every input is read and checked
+/// before anything is written; if any is invalid the import fails listing every bad file and
+/// writes nothing, unless `skip_invalid`.
+pub fn import_paths(
+    paths: &[PathBuf],
+    out: &Path,
+    options: &ReadOptions,
+    skip_invalid: bool,
+    robot: &Robot,
+    mut progress: impl FnMut(&Path),
+) -> Result<ImportReport, ImportError> {
+    let files = collect_inputs(paths)?;
+    if files.is_empty() {
+        return Err(ImportError::NoInputs);
+    }
+    let mut motions = Vec::new();
+    let mut errors = Vec::new();
+    for f in &files {
+        progress(f);
+        match load_file(f, options, robot) {
+            Ok(m) => motions.extend(m),
+            Err(e) => errors.push(e),
+        }
+    }
+    if !errors.is_empty() && !skip_invalid {
+        return Err(ImportError::Invalid {
+            errors,
+            total: files.len(),
+        });
+    }
+    let mut dataset = crate::dataset::Dataset::open_or_new(out, robot)?;
+    let summary = dataset.add(&motions)?;
+    Ok(ImportReport {
+        files: files.len(),
+        skipped: errors,
+        summary,
+        warnings: motions
+            .iter()
+            .map(|m| (m.clip.name.clone(), m.warnings.clone()))
+            .collect(),
+    })
+}

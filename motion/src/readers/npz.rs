@@ -1,0 +1,133 @@
+//! BeyondMimic-style `.npz` (from its `csv_to_npz.py`): `fps`, `joint_pos` (T, 29) in the Isaac
+//! Lab articulation order (breadth-first), `body_pos_w` (T, B, 3) and `body_quat_w` (T, B, 4,
+//! **wxyz**) whose body 0 is the pelvis. Joint velocities and the other bodies are re-derived by
+//! VMS from the resampled clip, so they are not read.
+
+use std::path::Path;
+
+use npyz::npz::NpzArchive;
+use vms_robot::g1::G1_ISAACLAB29_TO_23;
+
+use crate::clip::{Locator, MotionFormat, SourceMotion};
+use crate::error::MotionError;
+
+fn read_array(
+    path: &Path,
+    npz: &mut NpzArchive<std::io::BufReader<std::fs::File>>,
+    name: &str,
+) -> Result<(Vec<usize>, Vec<f64>), MotionError> {
+    let bad = |m: String| MotionError::invalid(path, format!("field {name}"), m);
+    let file = npz
+        .by_name(name)
+        .map_err(|e| bad(e.to_string()))?
+        .ok_or_else(|| bad("missing".into()))?;
+    let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
+    let dtype = file
+        .dtype()
+        .descr()
+        .trim_matches(|c| c == '\'' || c == '"')
+        .to_string();
+    let data: Vec<f64> = match dtype.as_str() {
+        "<f8" => file.into_vec::<f64>().map_err(|e| bad(e.to_string()))?,
+        "<f4" => file
+            .into_vec::<f32>()
+            .map_err(|e| bad(e.to_string()))?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        "<i8" => file
+            .into_vec::<i64>()
+            .map_err(|e| bad(e.to_string()))?
+            .into_iter()
+            .map(|v| v as f64)
+            .collect(),
+        "<i4" => file
+            .into_vec::<i32>()
+            .map_err(|e| bad(e.to_string()))?
+            .into_iter()
+            .map(f64::from)
+            .collect(),
+        other => return Err(bad(format!("unsupported dtype {other}"))),
+    };
+    Ok((shape, data))
+}
+
+pub fn read(path: &Path) -> Result<SourceMotion, MotionError> {
+    let mut npz = NpzArchive::open(path).map_err(|e| match e.kind() {
+        std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied => MotionError::Io {
+            path: path.to_path_buf(),
+            source: e,
+        },
+        _ => MotionError::invalid(path, "file", format!("not a readable npz archive: {e}")),
+    })?;
+    let (_, fps) = read_array(path, &mut npz, "fps")?;
+    let fps = *fps
+        .first()
+        .ok_or_else(|| MotionError::invalid(path, "field fps", "empty"))?;
+    if !(fps.is_finite() && fps > 0.0) {
+        return Err(MotionError::invalid(
+            path,
+            "field fps",
+            format!("frame rate {fps} is not a positive number"),
+        ));
+    }
+    let (js, joints) = read_array(path, &mut npz, "joint_pos")?;
+    if js.len() != 2 || js[1] != 29 {
+        return Err(MotionError::invalid(
+            path,
+            "field joint_pos",
+            format!("expected shape (frames, 29) in Isaac Lab joint order, found {js:?}"),
+        ));
+    }
+    let (ps, pos) = read_array(path, &mut npz, "body_pos_w")?;
+    let (qs, quat) = read_array(path, &mut npz, "body_quat_w")?;
+    if ps.len() != 3 || ps[2] != 3 || ps[1] == 0 {
+        return Err(MotionError::invalid(
+            path,
+            "field body_pos_w",
+            format!("expected shape (frames, bodies, 3), found {ps:?}"),
+        ));
+    }
+    if qs.len() != 3 || qs[2] != 4 || qs[1] == 0 {
+        return Err(MotionError::invalid(
+            path,
+            "field body_quat_w",
+            format!("expected shape (frames, bodies, 4), found {qs:?}"),
+        ));
+    }
+    let frames = js[0];
+    if ps[0] != frames || qs[0] != frames {
+        return Err(MotionError::invalid(path, "file", format!("arrays disagree on the frame count: joint_pos {frames}, body_pos_w {}, body_quat_w {}", ps[0], qs[0])));
+    }
+    let (bp, bq) = (ps[1] * 3, qs[1] * 4);
+    let root_pos = (0..frames)
+        .map(|t| [pos[t * bp], pos[t * bp + 1], pos[t * bp + 2]])
+        .collect();
+    // wxyz → xyzw
+    let root_quat_xyzw = (0..frames)
+        .map(|t| {
+            [
+                quat[t * bq + 1],
+                quat[t * bq + 2],
+                quat[t * bq + 3],
+                quat[t * bq],
+            ]
+        })
+        .collect();
+    Ok(SourceMotion {
+        name: super::stem(path),
+        format: MotionFormat::Npz,
+        fps,
+        root_pos,
+        root_quat_xyzw,
+        joints,
+        dof: 29,
+        joint_map: G1_ISAACLAB29_TO_23,
+        contacts: None,
+        locator: Locator::Fields {
+            root_pos: "body_pos_w[:, 0]".into(),
+            root_quat: "body_quat_w[:, 0]".into(),
+            joints: "joint_pos".into(),
+        },
+    })
+}
