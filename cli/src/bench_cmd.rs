@@ -1,9 +1,185 @@
-//! placeholder
+//! `vms bench motion`: motion import throughput (parse, check, resample, FK tracks, warnings;
+//! and a full import with dataset writes) and forward-kinematics evaluations per second.
+
+use std::path::PathBuf;
+use std::time::{Duration, Instant};
+
+use anyhow::Context;
 use clap::Subcommand;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use serde_json::json;
+use vms_motion::import::{collect_inputs, import_paths};
+use vms_motion::{builtin, load_file, QuatOrder, ReadOptions};
+use vms_robot::{forward_kinematics_into, Robot, G1_DOF};
+
 #[derive(Subcommand)]
 pub enum BenchCmd {
-    Motion,
+    /// Motion import throughput and FK evaluations per second (one thread).
+    Motion {
+        /// Motion files or directories to import (default: the built-in set written as CSV).
+        #[arg(long)]
+        path: Vec<PathBuf>,
+        /// Seconds to spend on each measurement.
+        #[arg(long, default_value_t = 3.0)]
+        seconds: f64,
+        #[arg(long)]
+        json: bool,
+    },
 }
-pub fn run(_c: BenchCmd) -> anyhow::Result<()> {
+
+pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
+    match cmd {
+        BenchCmd::Motion {
+            path,
+            seconds,
+            json,
+        } => motion(path, seconds, json),
+    }
+}
+
+/// Writes the built-in clips as 23-DoF LAFAN-style CSV files (read back as 30 Hz sources).
+fn builtin_csvs(dir: &std::path::Path, robot: &Robot) -> anyhow::Result<()> {
+    for clip in builtin::generate_all(robot)? {
+        let mut text = String::new();
+        for t in 0..clip.frames() {
+            let (p, r) = (clip.root_pos[t], clip.root_rot[t]);
+            let mut v = vec![p.x, p.y, p.z, r.i, r.j, r.k, r.w];
+            v.extend(clip.q[t]);
+            text.push_str(
+                &v.iter()
+                    .map(|x| format!("{x:.8}"))
+                    .collect::<Vec<_>>()
+                    .join(","),
+            );
+            text.push('\n');
+        }
+        std::fs::write(dir.join(format!("{}.csv", clip.name)), text)?;
+    }
+    Ok(())
+}
+
+fn motion(paths: Vec<PathBuf>, seconds: f64, as_json: bool) -> anyhow::Result<()> {
+    let robot = Robot::g1();
+    let budget = Duration::from_secs_f64(seconds);
+    let tmp = std::env::temp_dir().join(format!("vms-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&tmp)?;
+    let inputs = if paths.is_empty() {
+        let src = tmp.join("src");
+        std::fs::create_dir_all(&src)?;
+        builtin_csvs(&src, robot)?;
+        vec![src]
+    } else {
+        paths
+    };
+    let files = collect_inputs(&inputs)?;
+    let order_for = |f: &std::path::Path| {
+        if f.to_string_lossy().contains("kimodo") {
+            QuatOrder::Wxyz
+        } else {
+            QuatOrder::Xyzw
+        }
+    };
+    // In-memory import: read, check, resample, derive.
+    let (mut src_frames, mut out_frames, mut passes) = (0usize, 0usize, 0usize);
+    let start = Instant::now();
+    while start.elapsed() < budget || passes == 0 {
+        for f in &files {
+            for m in load_file(
+                f,
+                &ReadOptions {
+                    quat_order: order_for(f),
+                },
+                robot,
+            )
+            .with_context(|| f.display().to_string())?
+            {
+                src_frames += m.source_frames;
+                out_frames += m.clip.frames();
+            }
+        }
+        passes += 1;
+    }
+    let t_import = start.elapsed().as_secs_f64();
+    // Full import including the dataset writes (fresh directory each time).
+    let mut written = 0usize;
+    let mut n = 0;
+    let start = Instant::now();
+    while start.elapsed() < budget || n == 0 {
+        let out = tmp.join(format!("ds{n}"));
+        let rep = import_paths(&inputs, &out, &ReadOptions::default(), true, robot, |_| {})?;
+        written += rep.summary.added.len();
+        std::fs::remove_dir_all(&out)?;
+        n += 1;
+    }
+    let t_write = start.elapsed().as_secs_f64();
+    let frames_per_pass = src_frames / passes;
+    // FK on pseudo-random poses.
+    let model = &robot.model;
+    let (lo, hi) = robot.joint_limits();
+    let mut seed = 1u64;
+    let mut rnd = || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    };
+    let poses_in: Vec<(Isometry3<f64>, [f64; G1_DOF])> = (0..1024)
+        .map(|_| {
+            let q = std::array::from_fn(|i| lo[i] + (hi[i] - lo[i]) * rnd());
+            (
+                Isometry3::from_parts(
+                    Translation3::new(rnd(), rnd(), 0.8),
+                    UnitQuaternion::from_euler_angles(rnd(), rnd(), rnd()),
+                ),
+                q,
+            )
+        })
+        .collect();
+    let mut buf = vec![Isometry3::identity(); model.links.len()];
+    let mut evals = 0usize;
+    let mut check = 0.0;
+    let start = Instant::now();
+    while start.elapsed() < budget {
+        for (root, q) in &poses_in {
+            forward_kinematics_into(model, root, q, &mut buf)?;
+            check += buf[buf.len() - 1].translation.x;
+        }
+        evals += poses_in.len();
+    }
+    let t_fk = start.elapsed().as_secs_f64();
+    std::fs::remove_dir_all(&tmp).ok();
+    let v = json!({
+        "files": files.len(),
+        "source_frames_per_pass": frames_per_pass,
+        "import_frames_per_s": src_frames as f64 / t_import,
+        "import_output_frames_per_s": out_frames as f64 / t_import,
+        "import_with_write_frames_per_s": (frames_per_pass * n) as f64 / t_write,
+        "import_with_write_clips": written / n.max(1),
+        "fk_evals_per_s": evals as f64 / t_fk,
+        "fk_us_per_eval": t_fk * 1e6 / evals as f64,
+        "links": model.links.len(),
+        "threads": 1,
+    });
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "motion import ({} files, {} source frames per pass, 1 thread):",
+            files.len(),
+            frames_per_pass
+        );
+        println!("  read + check + resample + FK tracks: {:>12.0} source frames/s ({:.0} output 50 Hz frames/s)", v["import_frames_per_s"].as_f64().unwrap_or(0.0), v["import_output_frames_per_s"].as_f64().unwrap_or(0.0));
+        println!(
+            "  full import with dataset writes:     {:>12.0} source frames/s",
+            v["import_with_write_frames_per_s"].as_f64().unwrap_or(0.0)
+        );
+        println!(
+            "forward kinematics ({} links): {:.0} evaluations/s ({:.2} µs each)",
+            model.links.len(),
+            v["fk_evals_per_s"].as_f64().unwrap_or(0.0),
+            v["fk_us_per_eval"].as_f64().unwrap_or(0.0)
+        );
+    }
+    tracing::debug!(check, "fk checksum");
     Ok(())
 }

@@ -94,6 +94,7 @@ fn show(as_json: bool) -> anyhow::Result<()> {
         "\n{:>2}  {:<28} {:>8} {:>8} {:>6} {:>5} {:>7} {:>6} {:>5} {:>9}",
         "#", "joint", "lower", "upper", "effort", "vel", "default", "kp", "kd", "armature"
     );
+    #[allow(clippy::needless_range_loop)]
     for i in 0..G1_DOF {
         let j = m.dof_joint(i);
         let a = &robot.config.joint[i];
@@ -160,7 +161,7 @@ fn fk() -> anyhow::Result<()> {
         }
         let [x, y, z, w] = input.root_quat_xyzw;
         let quat = Quaternion::new(w, x, y, z);
-        if !(quat.norm() > 1e-6)
+        if quat.norm().partial_cmp(&1e-6) != Some(std::cmp::Ordering::Greater)
             || input
                 .root_pos
                 .iter()

@@ -80,6 +80,8 @@ pub struct ClipEntry {
     pub hash: String,
     /// Relative path of the clip file.
     pub file: String,
+    /// SHA-256 of the clip file's bytes (hex), checked on load.
+    pub file_hash: String,
     pub warnings: Vec<Warning>,
 }
 
@@ -135,6 +137,13 @@ fn v3(v: &[Vector3<f64>]) -> impl Iterator<Item = f64> + '_ {
 
 fn quats(v: &[UnitQuaternion<f64>]) -> impl Iterator<Item = f64> + '_ {
     v.iter().flat_map(|q| [q.i, q.j, q.k, q.w])
+}
+
+fn sha256_hex(bytes: &[u8]) -> String {
+    Sha256::digest(bytes)
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect()
 }
 
 /// SHA-256 over fps and the float32 root position, root quaternion and joint arrays.
@@ -338,6 +347,7 @@ impl Dataset {
                 frames: m.clip.frames(),
                 duration_s: m.clip.duration(),
                 hash,
+                file_hash: sha256_hex(&bytes),
                 file,
                 warnings: m.warnings.clone(),
             });
@@ -358,6 +368,11 @@ impl Dataset {
             path: path.clone(),
             message,
         };
+        if sha256_hex(&bytes) != entry.file_hash {
+            return Err(corrupt(
+                "file hash does not match the manifest (the file was changed or damaged)".into(),
+            ));
+        }
         let st = SafeTensors::deserialize(&bytes).map_err(|e| corrupt(e.to_string()))?;
         let read = |name: &str, width: usize| -> Result<Vec<f64>, DatasetError> {
             let t = st

@@ -26,6 +26,7 @@ fn csv_rows(path: &Path) -> Vec<Vec<f64>> {
         .collect()
 }
 
+#[allow(clippy::needless_range_loop)]
 /// A pickle and its CSV twin (`x,y,z,qx,qy,qz,qw,23 joints`, quaternion copied raw) agree.
 fn assert_pickle_matches_twin(pkl: &Path, format: MotionFormat) {
     let (m, _) = read_one(pkl, QuatOrder::Xyzw);

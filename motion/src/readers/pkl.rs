@@ -62,7 +62,7 @@ pub fn read(path: &Path) -> Result<Vec<SourceMotion>, MotionError> {
         } else {
             super::stem(path)
         };
-        out.push(pbhc(path, v, name, &format!("{key}.")).map_err(|e| e)?);
+        out.push(pbhc(path, v, name, &format!("{key}."))?);
     }
     if out.is_empty() {
         return Err(MotionError::invalid(

@@ -1,0 +1,213 @@
+//! The `vms` command-line contracts that other tools and tests rely on.
+
+use std::io::Write;
+use std::process::{Command, Output, Stdio};
+
+use serde_json::Value;
+
+fn vms(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_vms"))
+        .args(args)
+        .output()
+        .expect("run vms")
+}
+
+fn vms_stdin(args: &[&str], input: &str) -> Output {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_vms"))
+        .args(args)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    child
+        .stdin
+        .take()
+        .unwrap()
+        .write_all(input.as_bytes())
+        .unwrap();
+    child.wait_with_output().unwrap()
+}
+
+fn stdout_json(o: &Output) -> Value {
+    assert!(
+        o.status.success(),
+        "stderr: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    serde_json::from_slice(&o.stdout).expect("JSON on stdout")
+}
+
+#[test]
+fn robot_show_json() {
+    let v = stdout_json(&vms(&["robot", "show", "--json"]));
+    assert!((v["total_mass"].as_f64().unwrap() - 33.34).abs() < 0.005);
+    let joints = v["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 23);
+    assert_eq!(joints[3]["name"], "left_knee_joint");
+    assert_eq!(joints[3]["kp"], 150.0);
+    assert_eq!(v["keybodies"].as_array().unwrap().len(), 9);
+    assert!(vms(&["robot", "show"]).status.success());
+}
+
+#[test]
+fn robot_fk_json_lines() {
+    let q = vec![0.0; 23];
+    let line = serde_json::json!({"root_pos": [0.1, 0.2, 1.0], "root_quat_xyzw": [0.0, 0.0, 0.0, 1.0], "q": q}).to_string();
+    let o = vms_stdin(&["robot", "fk"], &format!("{line}\n{line}\n"));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let lines: Vec<Value> = String::from_utf8(o.stdout)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect();
+    assert_eq!(lines.len(), 2);
+    let b = &lines[0]["bodies"];
+    assert_eq!(b["pelvis"]["pos"], serde_json::json!([0.1, 0.2, 1.0]));
+    for name in [
+        "left_ankle_roll_link",
+        "torso_link",
+        "head_keybody",
+        "head",
+        "left_hand",
+        "right_ankle",
+    ] {
+        assert!(
+            b[name]["pos"].is_array() && b[name]["quat_xyzw"].as_array().unwrap().len() == 4,
+            "{name}"
+        );
+    }
+    // zero pose: the head keybody is 0.42 m above the torso frame
+    let dz = b["head"]["pos"][2].as_f64().unwrap() - b["torso_link"]["pos"][2].as_f64().unwrap();
+    assert!((dz - 0.42).abs() < 1e-9);
+    let bad = vms_stdin(
+        &["robot", "fk"],
+        "{\"root_pos\":[0,0,1],\"root_quat_xyzw\":[0,0,0,1],\"q\":[0,0]}\n",
+    );
+    assert!(!bad.status.success());
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("field q"));
+}
+
+#[test]
+fn motion_inspect_json_contract() {
+    let Some(p) =
+        vms_testutil::reference("motions/zixuan417_humanoid-general-motion-tracking/squat.pkl")
+    else {
+        return;
+    };
+    let v = stdout_json(&vms(&["motion", "inspect", p.to_str().unwrap(), "--json"]));
+    assert_eq!(v["format"], "pkl_gmt");
+    assert_eq!(v["source_frames"], 304);
+    assert_eq!(v["source_dof"], 23);
+    assert_eq!(v["fps"], 50.0);
+    assert_eq!(v["frames"], 253);
+    assert!((v["duration_s"].as_f64().unwrap() - 5.04).abs() < 1e-9);
+    assert_eq!(v["root_pos"].as_array().unwrap().len(), 253);
+    assert_eq!(v["root_quat_xyzw"][0].as_array().unwrap().len(), 4);
+    assert_eq!(v["q"][0].as_array().unwrap().len(), 23);
+    assert!(v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|w| w["kind"] == "quat_renormalized"));
+    let Some(k) =
+        vms_testutil::reference("motions/NVlabs_ProtoMotions/g1_kimodo_generated/output_high5.csv")
+    else {
+        return;
+    };
+    let v = stdout_json(&vms(&[
+        "motion",
+        "inspect",
+        k.to_str().unwrap(),
+        "--quat-order",
+        "wxyz",
+        "--json",
+    ]));
+    assert!(v["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .all(|w| w["kind"] != "quat_order"));
+}
+
+#[test]
+fn motion_inspect_bad_input_fails_with_stderr() {
+    let dir = tempfile::tempdir().unwrap();
+    let p = dir.path().join("bad.csv");
+    std::fs::write(&p, "1,2,3\n").unwrap();
+    let o = vms(&["motion", "inspect", p.to_str().unwrap(), "--json"]);
+    assert!(!o.status.success());
+    assert!(o.stdout.is_empty());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(err.contains("bad.csv") && err.contains("row 1"), "{err}");
+    assert!(!vms(&["motion", "inspect", "/nonexistent/x.pkl"])
+        .status
+        .success());
+    assert!(!vms(&[
+        "motion",
+        "inspect",
+        p.to_str().unwrap(),
+        "--quat-order",
+        "zyxw"
+    ])
+    .status
+    .success());
+}
+
+#[test]
+fn builtin_import_and_list() {
+    let dir = tempfile::tempdir().unwrap();
+    let ds = dir.path().join("builtin");
+    let o = vms(&["motion", "builtin", "--out", ds.to_str().unwrap()]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let clips = stdout_json(&vms(&["motion", "list", ds.to_str().unwrap(), "--json"]));
+    assert_eq!(clips.as_array().unwrap().len(), 10);
+    let list = vms(&["motion", "list", ds.to_str().unwrap()]);
+    assert!(String::from_utf8_lossy(&list.stdout).contains("walk_forward"));
+    // import real clips; a bad file fails the whole import
+    let Some(src) = vms_testutil::reference("motions/TeleHuman_PBHC") else {
+        return;
+    };
+    let out = dir.path().join("pbhc");
+    let o = vms(&[
+        "motion",
+        "import",
+        src.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let clips = stdout_json(&vms(&["motion", "list", out.to_str().unwrap(), "--json"]));
+    assert_eq!(clips.as_array().unwrap().len(), 8); // 4 pickles + their 4 CSV twins
+    let bad = dir.path().join("bad.csv");
+    std::fs::write(&bad, "oops\n").unwrap();
+    let out2 = dir.path().join("mixed");
+    let o = vms(&[
+        "motion",
+        "import",
+        src.to_str().unwrap(),
+        bad.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("bad.csv"));
+    assert!(!out2.exists());
+    let o = vms(&[
+        "motion",
+        "import",
+        src.to_str().unwrap(),
+        bad.to_str().unwrap(),
+        "--out",
+        out2.to_str().unwrap(),
+        "--skip-invalid",
+    ]);
+    assert!(o.status.success());
+}
+
+#[test]
+fn bench_motion_prints_figures() {
+    let v = stdout_json(&vms(&["bench", "motion", "--seconds", "0.2", "--json"]));
+    assert!(v["import_frames_per_s"].as_f64().unwrap() > 0.0);
+    assert!(v["fk_evals_per_s"].as_f64().unwrap() > 0.0);
+}
