@@ -424,29 +424,25 @@ fn plan(spec: &BuiltinSpec, robot: &Robot, st: &Stance, gait: Option<&Gait>, t: 
     let pelvis_at = |x: f64, y: f64, z: f64| {
         Isometry3::from_parts(Translation3::new(x, y, z), UnitQuaternion::identity())
     };
+    let standing = |pelvis: Isometry3<f64>, upper: [f64; 11]| FramePlan {
+        pelvis,
+        feet: planted,
+        contacts: [true; 2],
+        upper,
+    };
     let env = envelope(t, d, 1.0);
     let h = st.height;
     match spec.kind {
         Kind::Stand => {
             let b = 0.004 * (1.0 - (2.0 * PI * t / 3.0).cos()) * 0.5;
-            FramePlan {
-                pelvis: pelvis_at(0.0, 0.0, h - b),
-                feet: planted,
-                contacts: [true; 2],
-                upper: up,
-            }
+            standing(pelvis_at(0.0, 0.0, h - b), up)
         }
         Kind::Squat => {
             let s = (1.0 - (2.0 * PI * t / 4.0).cos()) * 0.5 * env;
             up[3] = 0.2 - 0.9 * s;
             up[7] = 0.2 - 0.9 * s;
             up[14 - 12] = 0.15 * s; // lean the torso forward a little
-            FramePlan {
-                pelvis: pelvis_at(-0.04 * s, 0.0, h - 0.2 * s),
-                feet: planted,
-                contacts: [true; 2],
-                upper: up,
-            }
+            standing(pelvis_at(-0.04 * s, 0.0, h - 0.2 * s), up)
         }
         Kind::ArmWave => {
             let e = env;
@@ -454,12 +450,7 @@ fn plan(spec: &BuiltinSpec, robot: &Robot, st: &Stance, gait: Option<&Gait>, t: 
             up[9] = 0.0;
             up[10] = 0.9 + 0.45 * e * (2.0 * PI * 1.25 * t).sin(); // right elbow waves
             up[7] = 0.2 - 0.6 * e;
-            FramePlan {
-                pelvis: pelvis_at(0.0, 0.0, h),
-                feet: planted,
-                contacts: [true; 2],
-                upper: up,
-            }
+            standing(pelvis_at(0.0, 0.0, h), up)
         }
         Kind::ArmSwing => {
             let s = (2.0 * PI * t / 1.6).sin() * env;
@@ -467,34 +458,19 @@ fn plan(spec: &BuiltinSpec, robot: &Robot, st: &Stance, gait: Option<&Gait>, t: 
             up[7] = 0.2 - 0.7 * s;
             up[6] = 0.9 - 0.3 * s;
             up[10] = 0.9 + 0.3 * s;
-            FramePlan {
-                pelvis: pelvis_at(0.0, 0.0, h),
-                feet: planted,
-                contacts: [true; 2],
-                upper: up,
-            }
+            standing(pelvis_at(0.0, 0.0, h), up)
         }
         Kind::TorsoTwist => {
             let s = (2.0 * PI * t / 4.0).sin() * env;
             up[0] = 0.7 * s;
             up[4] = 0.2 + 0.4 * env;
             up[8] = -0.2 - 0.4 * env;
-            FramePlan {
-                pelvis: pelvis_at(0.0, 0.0, h - 0.01 * env),
-                feet: planted,
-                contacts: [true; 2],
-                upper: up,
-            }
+            standing(pelvis_at(0.0, 0.0, h - 0.01 * env), up)
         }
         Kind::WeightShift => {
             let s = (2.0 * PI * t / 4.0).sin() * env;
             up[1] = -0.08 * s; // waist roll keeps the torso upright over the shifted pelvis
-            FramePlan {
-                pelvis: pelvis_at(0.0, 0.06 * s, h - 0.02 * env),
-                feet: planted,
-                contacts: [true; 2],
-                upper: up,
-            }
+            standing(pelvis_at(0.0, 0.06 * s, h - 0.02 * env), up)
         }
         Kind::MarchInPlace | Kind::WalkForward | Kind::TurnInPlace | Kind::Kick => {
             let g = gait.expect("stepping motions have a gait");

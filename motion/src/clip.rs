@@ -81,6 +81,15 @@ pub enum Part {
 }
 
 impl Locator {
+    fn field(root_pos: &str, root_quat: &str, joints: &str, part: Part) -> String {
+        match part {
+            Part::RootPos => root_pos,
+            Part::RootQuat => root_quat,
+            Part::Joint => joints,
+        }
+        .to_string()
+    }
+
     /// e.g. `row 5, column 9` or `field dof, frame 4, index 2` (frames 0-based, rows/columns 1-based).
     pub fn describe(&self, part: Part, frame: usize, component: usize) -> String {
         match self {
@@ -92,20 +101,12 @@ impl Locator {
                 };
                 format!("row {}, column {}", frame + 1, col + 1)
             }
-            Locator::Fields {
-                root_pos,
-                root_quat,
-                joints,
-            } => {
-                let f = match part {
-                    Part::RootPos => root_pos,
-                    Part::RootQuat => root_quat,
-                    Part::Joint => joints,
-                };
-                format!("field {f}, frame {frame}, index {component}")
+            Locator::Fields { .. } => {
+                format!("{}, index {component}", self.describe_frame(part, frame))
             }
         }
     }
+
     /// The frame as a whole, e.g. `row 5` or `field root_rot, frame 4`.
     pub fn describe_frame(&self, part: Part, frame: usize) -> String {
         match self {
@@ -115,12 +116,10 @@ impl Locator {
                 root_quat,
                 joints,
             } => {
-                let f = match part {
-                    Part::RootPos => root_pos,
-                    Part::RootQuat => root_quat,
-                    Part::Joint => joints,
-                };
-                format!("field {f}, frame {frame}")
+                format!(
+                    "field {}, frame {frame}",
+                    Self::field(root_pos, root_quat, joints, part)
+                )
             }
         }
     }

@@ -222,6 +222,17 @@ impl Robot {
         )
     }
 
+    /// Jacobian J_k (6 × (6 + 23)) of keybody `k` at FK `poses`: `[ṗ_k; ω_k] = J_k [v; ω; q̇]`
+    /// (see [`crate::point_jacobian`]).
+    pub fn keybody_jacobian(
+        &self,
+        poses: &[nalgebra::Isometry3<f64>],
+        k: usize,
+    ) -> nalgebra::DMatrix<f64> {
+        let link = self.keybodies[k].link;
+        crate::kinematics::point_jacobian(&self.model, poses, link, &poses[link].translation.vector)
+    }
+
     pub fn keybody_names(&self) -> Vec<&str> {
         self.keybodies.iter().map(|k| k.name.as_str()).collect()
     }

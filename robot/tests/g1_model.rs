@@ -236,9 +236,16 @@ fn jacobian_matches_finite_differences() {
     let mut seed = 3;
     let (root, q) = random_pose(&mut seed, robot);
     let poses = forward_kinematics(m, &root, &q).unwrap();
-    let link = m.link_index("left_hand_keybody").unwrap();
+    let k = robot
+        .keybody_names()
+        .iter()
+        .position(|n| *n == "left_hand")
+        .unwrap();
+    let link = robot.keybodies[k].link;
+    assert_eq!(link, m.link_index("left_hand_keybody").unwrap());
     let p0 = poses[link].translation.vector;
-    let jac = point_jacobian(m, &poses, link, &p0);
+    let jac = robot.keybody_jacobian(&poses, k);
+    assert_eq!(jac, point_jacobian(m, &poses, link, &p0));
     let h = 1e-6;
     for c in 0..6 + G1_DOF {
         let (mut r, mut qq) = (root, q.clone());
