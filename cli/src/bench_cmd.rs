@@ -25,6 +25,17 @@ pub enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Physics throughput of the G1 world (PD hold with contacts), N worlds over T threads.
+    Sim {
+        #[arg(long, default_value_t = 1)]
+        envs: usize,
+        #[arg(long, default_value_t = 5.0)]
+        seconds: f64,
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
@@ -34,7 +45,65 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             seconds,
             json,
         } => motion(path, seconds, json),
+        BenchCmd::Sim {
+            envs,
+            seconds,
+            threads,
+            json,
+        } => sim(envs, seconds, threads, json),
     }
+}
+
+/// Physics throughput of N robots holding their default pose (PD at every step, contacts).
+fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Result<()> {
+    use rayon::prelude::*;
+    anyhow::ensure!(
+        envs > 0 && threads > 0,
+        "--envs and --threads must be at least 1"
+    );
+    let robot = Robot::g1();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let mut sims: Vec<vms_sim::HoldSim> = (0..envs)
+        .map(|_| {
+            vms_sim::HoldSim::new(
+                robot,
+                vms_sim::stand_gains(robot),
+                &vms_sim::WorldConfig::default(),
+            )
+        })
+        .collect();
+    let budget = Duration::from_secs_f64(seconds);
+    let chunk = 20; // physics steps per parallel round
+    let mut steps = 0usize;
+    let start = Instant::now();
+    while start.elapsed() < budget {
+        pool.install(|| {
+            sims.par_iter_mut().for_each(|s| {
+                for _ in 0..chunk {
+                    s.step();
+                }
+            })
+        });
+        steps += envs * chunk;
+    }
+    let t = start.elapsed().as_secs_f64();
+    let physics = steps as f64 / t;
+    let us = 1e6 * t * threads.min(envs) as f64 / steps as f64;
+    let v = json!({
+        "envs": envs, "threads": threads, "seconds": t,
+        "physics_steps_per_s": physics,
+        "env_steps_per_s": physics / 4.0,
+        "us_per_physics_step_per_thread": us,
+        "decimation": 4,
+    });
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!("{envs} G1 worlds on {threads} thread(s): {physics:.0} physics steps/s, {:.0} env steps/s (decimation 4), {us:.0} µs per physics step per thread", physics / 4.0);
+    }
+    Ok(())
 }
 
 /// Writes the built-in clips as 23-DoF LAFAN-style CSV files (read back as 30 Hz sources).

@@ -3,6 +3,7 @@
 mod bench_cmd;
 mod motion_cmd;
 mod robot_cmd;
+mod sim_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -25,6 +26,9 @@ enum Command {
     /// Motion clips and datasets: inspect, import, list, built-in set.
     #[command(subcommand)]
     Motion(motion_cmd::MotionCmd),
+    /// The G1 in the rapier simulator.
+    #[command(subcommand)]
+    Sim(sim_cmd::SimCmd),
     /// Benchmarks that print throughput figures.
     #[command(subcommand)]
     Bench(bench_cmd::BenchCmd),
@@ -43,6 +47,7 @@ fn main() -> std::process::ExitCode {
     let result = match cli.command {
         Command::Robot(c) => robot_cmd::run(c),
         Command::Motion(c) => motion_cmd::run(c),
+        Command::Sim(c) => sim_cmd::run(c),
         Command::Bench(c) => bench_cmd::run(c),
     };
     match result {

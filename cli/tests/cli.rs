@@ -211,3 +211,54 @@ fn bench_motion_prints_figures() {
     assert!(v["import_frames_per_s"].as_f64().unwrap() > 0.0);
     assert!(v["fk_evals_per_s"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn sim_hold_json_contract() {
+    let v = stdout_json(&vms(&[
+        "sim",
+        "hold",
+        "--seconds",
+        "3",
+        "--stand-gains",
+        "--json",
+    ]));
+    for k in [
+        "min_pelvis_height",
+        "max_tilt_deg",
+        "fell",
+        "seconds_upright",
+    ] {
+        assert!(!v[k].is_null(), "{k}");
+    }
+    assert_eq!(v["fell"], false);
+    let v = stdout_json(&vms(&[
+        "sim",
+        "hold",
+        "--seconds",
+        "3",
+        "--kp-scale",
+        "0",
+        "--json",
+    ]));
+    assert_eq!(v["fell"], true);
+    assert!(v["seconds_upright"].as_f64().unwrap() < 3.0);
+    assert!(!vms(&["sim", "hold", "--seconds", "-1"]).status.success());
+}
+
+#[test]
+fn bench_sim_json_contract() {
+    let v = stdout_json(&vms(&[
+        "bench",
+        "sim",
+        "--envs",
+        "2",
+        "--threads",
+        "2",
+        "--seconds",
+        "0.3",
+        "--json",
+    ]));
+    assert!(v["physics_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!(v["env_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert_eq!(v["threads"], 2);
+}

@@ -1,0 +1,10 @@
+//! The G1 in rapier: a multibody world built from the project's robot description, stepped at
+//! 200 Hz with explicit PD joint torques clipped to the effort limits.
+
+pub mod actuation;
+pub mod hold;
+pub mod world;
+
+pub use actuation::{Gains, PdController};
+pub use hold::{hold, stand_gains, HoldReport, HoldSim};
+pub use world::{G1World, WorldConfig, PHYSICS_DT};

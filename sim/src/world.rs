@@ -1,0 +1,410 @@
+//! The physics world: the G1 as a rapier multibody (floating pelvis, 23 revolute joints with
+//! limits and armature) over a ground plane.
+//!
+//! Links joined by fixed joints in the URDF (wrists, hands, head, sensors, keybody frames) are
+//! merged into their movable parent: 24 bodies in all. Self-collision is off (robot primitives
+//! collide with the ground only), as in the public G1 trackers' defaults for contact cost.
+//! Scalar type: f32 (`rapier3d`).
+
+use ::nalgebra::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
+use rapier3d::prelude::*;
+use vms_robot::{Robot, Shape, G1_DOF};
+
+/// Physics time step [s] (200 Hz).
+pub const PHYSICS_DT: f64 = 0.005;
+
+/// World parameters that randomization may change.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WorldConfig {
+    /// Ground and foot friction coefficient μ.
+    pub friction: f64,
+    pub restitution: f64,
+    /// Solver iterations per step.
+    pub solver_iterations: usize,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            friction: 1.0,
+            restitution: 0.0,
+            solver_iterations: 4,
+        }
+    }
+}
+
+/// One simulated G1.
+pub struct G1World {
+    pub world: PhysicsWorld,
+    /// Body handle per simulated body; `bodies[0]` is the pelvis.
+    pub bodies: Vec<RigidBodyHandle>,
+    /// For each of the 23 joints: the simulated body it moves (index into `bodies`).
+    pub joint_body: [usize; G1_DOF],
+    /// Parent simulated body of each joint body.
+    pub parent_body: Vec<Option<usize>>,
+    /// For each of the 23 joints: its axis in the child body frame.
+    pub joint_axis: [Vector3<f64>; G1_DOF],
+    /// Pose of each URDF link relative to the simulated body it was merged into.
+    pub link_in_body: Vec<(usize, Isometry3<f64>)>,
+    /// Total mass [kg].
+    pub mass: f64,
+}
+
+fn v(x: &Vector3<f64>) -> Vector {
+    Vector::new(x.x as f32, x.y as f32, x.z as f32)
+}
+
+fn pose(p: &Isometry3<f64>) -> Pose {
+    let q = p.rotation;
+    Pose::from_parts(
+        v(&p.translation.vector),
+        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32),
+    )
+}
+
+/// Rotation taking the x axis to `axis`.
+fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
+    UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
+        UnitQuaternion::from_axis_angle(&Vector3::z_axis(), std::f64::consts::PI)
+    })
+}
+
+impl G1World {
+    /// Builds the world with the robot at `root` in its default pose.
+    pub fn new(robot: &Robot, config: &WorldConfig) -> G1World {
+        let model = &robot.model;
+        let mut world = PhysicsWorld::new();
+        world.gravity = Vector::new(0.0, 0.0, -9.81);
+        world.integration_parameters.dt = PHYSICS_DT as f32;
+        world.integration_parameters.num_solver_iterations = config.solver_iterations;
+        // Which simulated body each URDF link belongs to, and its pose there.
+        let mut link_in_body: Vec<(usize, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
+        let mut body_links: Vec<usize> = Vec::new(); // URDF link of each body
+        let mut parent_body: Vec<Option<usize>> = Vec::new();
+        for (li, link) in model.links.iter().enumerate() {
+            match link.parent_joint {
+                None => {
+                    link_in_body.push((0, Isometry3::identity()));
+                    body_links.push(li);
+                    parent_body.push(None);
+                }
+                Some(ji) => {
+                    let j = &model.joints[ji];
+                    let (pb, pp) = link_in_body[j.parent];
+                    if j.kind.is_movable() {
+                        link_in_body.push((body_links.len(), Isometry3::identity()));
+                        body_links.push(li);
+                        parent_body.push(Some(pb));
+                    } else {
+                        link_in_body.push((pb, pp * j.origin));
+                    }
+                }
+            }
+        }
+        // Mass properties per body: Σ over merged links (parallel-axis theorem).
+        let nb = body_links.len();
+        let mut mass = vec![0.0f64; nb];
+        let mut mc = vec![Vector3::zeros(); nb];
+        for (li, link) in model.links.iter().enumerate() {
+            let (b, p) = link_in_body[li];
+            mass[b] += link.inertial.mass;
+            mc[b] += link.inertial.mass * (p * Point3::from(link.inertial.com)).coords;
+        }
+        let com: Vec<Vector3<f64>> = (0..nb)
+            .map(|b| {
+                if mass[b] > 0.0 {
+                    mc[b] / mass[b]
+                } else {
+                    Vector3::zeros()
+                }
+            })
+            .collect();
+        let mut inertia = vec![Matrix3::zeros(); nb];
+        for (li, link) in model.links.iter().enumerate() {
+            let (b, p) = link_in_body[li];
+            let r = p.rotation.to_rotation_matrix();
+            let d = (p * Point3::from(link.inertial.com)).coords - com[b];
+            let m = link.inertial.mass;
+            inertia[b] += r.matrix() * link.inertial.inertia * r.matrix().transpose()
+                + m * (Matrix3::identity() * d.norm_squared() - d * d.transpose());
+        }
+        let groups =
+            InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
+        let mut bodies = Vec::with_capacity(nb);
+        let rest = robot.default_pose();
+        let root = Isometry3::translation(0.0, 0.0, robot.config.root_init_height);
+        let poses = vms_robot::forward_kinematics(model, &root, &rest).expect("23 joints");
+        for b in 0..nb {
+            let li = body_links[b];
+            let i = &inertia[b];
+            let mprops = MassProperties::with_inertia_matrix(
+                v(&com[b]),
+                mass[b] as f32,
+                Matrix::from_cols_array(
+                    &[
+                        i[(0, 0)],
+                        i[(1, 0)],
+                        i[(2, 0)],
+                        i[(0, 1)],
+                        i[(1, 1)],
+                        i[(2, 1)],
+                        i[(0, 2)],
+                        i[(1, 2)],
+                        i[(2, 2)],
+                    ]
+                    .map(|x| x as f32),
+                ),
+            );
+            let rb = RigidBodyBuilder::dynamic()
+                .pose(pose(&poses[li]))
+                .additional_mass_properties(mprops)
+                .can_sleep(false)
+                .build();
+            let h = world.bodies.insert(rb);
+            bodies.push(h);
+        }
+        for (li, link) in model.links.iter().enumerate() {
+            let (b, p) = link_in_body[li];
+            for c in &link.collisions {
+                let at = p * c.origin;
+                let builder = match &c.shape {
+                    Shape::Sphere { radius } => ColliderBuilder::ball(*radius as f32),
+                    Shape::Capsule { radius, length } => {
+                        ColliderBuilder::capsule_z((*length * 0.5) as f32, *radius as f32)
+                    }
+                    Shape::Cylinder { radius, length } => {
+                        ColliderBuilder::cylinder((*length * 0.5) as f32, *radius as f32)
+                            .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                    }
+                    Shape::Box { size } => ColliderBuilder::cuboid(
+                        (size.x * 0.5) as f32,
+                        (size.y * 0.5) as f32,
+                        (size.z * 0.5) as f32,
+                    ),
+                    Shape::Mesh { .. } => continue,
+                };
+                let col = builder
+                    .position(pose(&at))
+                    .density(0.0)
+                    .friction(config.friction as f32)
+                    .restitution(config.restitution as f32)
+                    .collision_groups(groups)
+                    .build();
+                world
+                    .colliders
+                    .insert_with_parent(col, bodies[b], &mut world.bodies);
+            }
+        }
+        let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
+        let gcol = ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::Z))
+            .friction(config.friction as f32)
+            .restitution(config.restitution as f32)
+            .collision_groups(InteractionGroups::new(
+                Group::GROUP_2,
+                Group::GROUP_1,
+                InteractionTestMode::And,
+            ))
+            .build();
+        world
+            .colliders
+            .insert_with_parent(gcol, ground, &mut world.bodies);
+        // Revolute multibody joints, DoF along the joint frame's x axis (aligned to the URDF axis).
+        let mut joint_body = [0usize; G1_DOF];
+        let mut joint_axis = [Vector3::x(); G1_DOF];
+        for i in 0..G1_DOF {
+            let j = model.dof_joint(i);
+            let b = link_in_body[j.child].0;
+            let pb = parent_body[b].expect("joint bodies have parents");
+            let (_, in_parent) = link_in_body[j.parent];
+            let align = Isometry3::from_parts(::nalgebra::Translation3::identity(), x_to(&j.axis));
+            let frame1 = in_parent * j.origin * align;
+            let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+                .local_frame1(pose(&frame1))
+                .local_frame2(pose(&align))
+                .limits(
+                    JointAxis::AngX,
+                    [j.limit.lower as f32, j.limit.upper as f32],
+                )
+                .contacts_enabled(false)
+                .build();
+            world
+                .multibody_joints
+                .insert(bodies[pb], bodies[b], joint, true)
+                .expect("tree joint");
+            joint_body[i] = b;
+            joint_axis[i] = j.axis;
+        }
+        let mut g = G1World {
+            world,
+            bodies,
+            joint_body,
+            parent_body,
+            joint_axis,
+            link_in_body,
+            mass: mass.iter().sum(),
+        };
+        g.set_armature(
+            &robot
+                .config
+                .joint
+                .iter()
+                .map(|j| j.armature)
+                .collect::<Vec<_>>(),
+        );
+        g
+    }
+
+    fn multibody_mut(&mut self) -> &mut Multibody {
+        let link = *self
+            .world
+            .multibody_joints
+            .rigid_body_link(self.bodies[0])
+            .expect("pelvis is in the multibody");
+        self.world
+            .multibody_joints
+            .get_multibody_mut(link.multibody)
+            .expect("multibody")
+    }
+
+    fn multibody(&self) -> &Multibody {
+        let link = *self
+            .world
+            .multibody_joints
+            .rigid_body_link(self.bodies[0])
+            .expect("pelvis is in the multibody");
+        self.world
+            .multibody_joints
+            .get_multibody(link.multibody)
+            .expect("multibody")
+    }
+
+    /// Multibody link id of each joint's body.
+    fn link_ids(&self) -> [usize; G1_DOF] {
+        std::array::from_fn(|i| {
+            self.world
+                .multibody_joints
+                .rigid_body_link(self.bodies[self.joint_body[i]])
+                .expect("link")
+                .id
+        })
+    }
+
+    /// Sets the per-joint armature (reflected rotor inertia) [kg m²].
+    pub fn set_armature(&mut self, armature: &[f64]) {
+        let ids = self.link_ids();
+        let mb = self.multibody_mut();
+        let assembly: Vec<usize> = ids
+            .iter()
+            .map(|&id| mb.link(id).expect("link").assembly_id())
+            .collect();
+        let arm = mb.armature_mut();
+        for (i, a) in assembly.iter().enumerate() {
+            arm[*a] = armature[i] as f32;
+        }
+    }
+
+    /// Joint positions q [rad] and velocities q̇ [rad/s].
+    pub fn joint_state(&self) -> ([f64; G1_DOF], [f64; G1_DOF]) {
+        let ids = self.link_ids();
+        let mb = self.multibody();
+        let mut q = [0.0; G1_DOF];
+        let mut qd = [0.0; G1_DOF];
+        for i in 0..G1_DOF {
+            let link = mb.link(ids[i]).expect("link");
+            q[i] = link.joint().coords()[3] as f64;
+            qd[i] = mb.joint_velocity(link)[0] as f64;
+        }
+        (q, qd)
+    }
+
+    /// Sets the full state: root pose, joint positions q, root twist [v; ω] (world) and q̇.
+    pub fn set_state(
+        &mut self,
+        root: &Isometry3<f64>,
+        q: &[f64; G1_DOF],
+        root_vel: &[f64; 6],
+        qd: &[f64; G1_DOF],
+    ) {
+        let ids = self.link_ids();
+        // The free root joint takes its pose from the pelvis body in `forward_kinematics(.., true)`.
+        self.world.bodies[self.bodies[0]].set_position(pose(root), true);
+        let link = *self
+            .world
+            .multibody_joints
+            .rigid_body_link(self.bodies[0])
+            .expect("pelvis is in the multibody");
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(link.multibody)
+            .expect("multibody");
+        for i in 0..G1_DOF {
+            let l = mb.link_mut(ids[i]).expect("link");
+            let dq = q[i] as f32 - l.joint.coords()[3];
+            l.joint.apply_displacement(&[dq]);
+        }
+        let assembly: Vec<usize> = ids
+            .iter()
+            .map(|&id| mb.link(id).expect("link").assembly_id())
+            .collect();
+        {
+            let mut vel = mb.generalized_velocity_mut();
+            vel.fill(0.0);
+            for k in 0..6 {
+                vel[k] = root_vel[k] as f32;
+            }
+            for i in 0..G1_DOF {
+                vel[assembly[i]] = qd[i] as f32;
+            }
+        }
+        mb.forward_kinematics(&self.world.bodies, true);
+        mb.update_rigid_bodies(&mut self.world.bodies, true);
+    }
+
+    /// Pelvis pose in the world.
+    pub fn root_pose(&self) -> Isometry3<f64> {
+        let p = self.world.bodies[self.bodies[0]].position();
+        let t = p.translation;
+        let r = p.rotation;
+        Isometry3::from_parts(
+            ::nalgebra::Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+            UnitQuaternion::new_normalize(::nalgebra::Quaternion::new(
+                r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+            )),
+        )
+    }
+
+    /// World pose of simulated body `b`.
+    pub fn body_pose(&self, b: usize) -> Isometry3<f64> {
+        let p = self.world.bodies[self.bodies[b]].position();
+        let (t, r) = (p.translation, p.rotation);
+        Isometry3::from_parts(
+            ::nalgebra::Translation3::new(t.x as f64, t.y as f64, t.z as f64),
+            UnitQuaternion::new_normalize(::nalgebra::Quaternion::new(
+                r.w as f64, r.x as f64, r.y as f64, r.z as f64,
+            )),
+        )
+    }
+
+    /// Applies joint torques τ [N m] for the next step: +τ about the joint axis on the child
+    /// body and −τ on its parent (the generalized force τ on that joint alone).
+    pub fn apply_joint_torques(&mut self, tau: &[f64; G1_DOF]) {
+        for &h in &self.bodies {
+            self.world.bodies[h].reset_torques(false);
+        }
+        for (i, &t_i) in tau.iter().enumerate() {
+            let b = self.joint_body[i];
+            let pose = self.body_pose(b);
+            let axis = pose.rotation * self.joint_axis[i] * t_i;
+            let t = v(&axis);
+            self.world.bodies[self.bodies[b]].add_torque(t, false);
+            let pb = self.parent_body[b].expect("parent");
+            self.world.bodies[self.bodies[pb]].add_torque(-t, false);
+        }
+    }
+
+    /// Advances the physics by one step (dt = 5 ms).
+    pub fn step(&mut self) {
+        self.world.step();
+    }
+}

@@ -1,0 +1,47 @@
+//! The rapier world matches the robot model: body poses equal FK, mass, joint readback.
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+use vms_robot::{forward_kinematics, Robot, G1_DOF};
+use vms_sim::{G1World, WorldConfig};
+
+#[test]
+fn world_poses_match_forward_kinematics() {
+    let robot = Robot::g1();
+    let mut w = G1World::new(robot, &WorldConfig::default());
+    assert!((w.mass - 33.34).abs() < 0.005, "{}", w.mass);
+    let (lo, hi) = robot.joint_limits();
+    let q: [f64; G1_DOF] = std::array::from_fn(|i| {
+        lo[i] + (hi[i] - lo[i]) * (0.2 + 0.6 * ((i * 7) % 11) as f64 / 10.0)
+    });
+    let root = Isometry3::from_parts(
+        Translation3::new(0.3, -0.2, 1.1),
+        UnitQuaternion::from_euler_angles(0.1, -0.2, 0.7),
+    );
+    w.set_state(&root, &q, &[0.0; 6], &[0.0; G1_DOF]);
+    let (qr, _) = w.joint_state();
+    for i in 0..G1_DOF {
+        assert!(
+            (qr[i] - q[i]).abs() < 1e-5,
+            "joint {i}: {} vs {}",
+            qr[i],
+            q[i]
+        );
+    }
+    let fk = forward_kinematics(&robot.model, &root, &q).unwrap();
+    for (li, link) in robot.model.links.iter().enumerate() {
+        let (b, in_body) = w.link_in_body[li];
+        let got = w.body_pose(b) * in_body;
+        assert!(
+            (got.translation.vector - fk[li].translation.vector).norm() < 1e-4,
+            "{}: {:?} vs {:?}",
+            link.name,
+            got.translation,
+            fk[li].translation
+        );
+        assert!(
+            got.rotation.angle_to(&fk[li].rotation) < 1e-4,
+            "{}",
+            link.name
+        );
+    }
+}
