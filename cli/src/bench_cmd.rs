@@ -25,7 +25,7 @@ pub enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
-    /// Physics throughput of the G1 world (PD hold with contacts), N worlds over T threads.
+    /// Throughput of N tracking environments over T threads (physics / reward / observation split).
     Sim {
         #[arg(long, default_value_t = 1)]
         envs: usize,
@@ -33,6 +33,9 @@ pub enum BenchCmd {
         seconds: f64,
         #[arg(long, default_value_t = 1)]
         threads: usize,
+        /// Measure robots standing still under PD (no episodes, resets or falls) instead.
+        #[arg(long)]
+        standing: bool,
         #[arg(long)]
         json: bool,
     },
@@ -49,13 +52,105 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             envs,
             seconds,
             threads,
+            standing: true,
+            json,
+        } => standing(envs, seconds, threads, json),
+        BenchCmd::Sim {
+            envs,
+            seconds,
+            threads,
+            standing: false,
             json,
         } => sim(envs, seconds, threads, json),
     }
 }
 
-/// Physics throughput of N robots holding their default pose (PD at every step, contacts).
+/// Throughput of N tracking environments on the built-in motions with small random actions:
+/// physics (4 substeps per env step), reward/state (FK, Jacobians, terms) and observations.
 fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Result<()> {
+    use std::sync::Arc;
+    use vms_sim::env::{EnvConfig, Reference};
+    use vms_sim::vec_env::VecEnv;
+    anyhow::ensure!(
+        envs > 0 && threads > 0,
+        "--envs and --threads must be at least 1"
+    );
+    anyhow::ensure!(
+        seconds.is_finite() && seconds > 0.0,
+        "--seconds must be positive"
+    );
+    let robot = Robot::g1();
+    let refs: Vec<Reference> = builtin::generate_all(robot)?
+        .into_iter()
+        .map(|c| Reference::new(c, robot))
+        .collect();
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()?;
+    let (steps, wall, obs_time, physics, reward, physics_steps) =
+        pool.install(|| -> anyhow::Result<_> {
+            let mut v = VecEnv::new(robot, Arc::new(refs), EnvConfig::default(), envs, 1);
+            let budget = Duration::from_secs_f64(seconds);
+            let mut seed = 7u64;
+            let mut steps = 0usize;
+            let mut obs_time = Duration::ZERO;
+            let start = Instant::now();
+            while start.elapsed() < budget {
+                let actions: Vec<f32> = (0..envs * G1_DOF)
+                    .map(|_| {
+                        seed = seed
+                            .wrapping_mul(6364136223846793005)
+                            .wrapping_add(1442695040888963407);
+                        ((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.2
+                    })
+                    .collect();
+                v.step(&actions);
+                let t = Instant::now();
+                let o = v.teacher_obs();
+                let c = v.critic_obs();
+                obs_time += t.elapsed();
+                anyhow::ensure!(
+                    o.iter().chain(&c).all(|x| x.is_finite()),
+                    "non-finite observation"
+                );
+                steps += envs;
+            }
+            let wall = start.elapsed();
+            let physics: Duration = v.envs.iter().map(|e| e.timing.physics).sum();
+            let reward: Duration = v.envs.iter().map(|e| e.timing.reward).sum();
+            let physics_steps: u64 = v.envs.iter().map(|e| e.timing.physics_steps).sum();
+            Ok((steps, wall, obs_time, physics, reward, physics_steps))
+        })?;
+    let t = wall.as_secs_f64();
+    let us = |d: Duration, n: f64| d.as_secs_f64() * 1e6 / n;
+    let v = json!({
+        "envs": envs, "threads": threads, "seconds": t,
+        "physics_steps_per_s": physics_steps as f64 / t,
+        "env_steps_per_s": steps as f64 / t,
+        "us_per_physics_step": us(physics, physics_steps as f64),
+        "us_per_env_step_physics": us(physics, steps as f64),
+        "us_per_env_step_reward": us(reward, steps as f64),
+        "us_per_env_step_observation_wall": us(obs_time, steps as f64),
+        "decimation": 4,
+    });
+    if as_json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+    } else {
+        println!(
+            "{envs} envs on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs (wall)",
+            steps as f64 / t,
+            physics_steps as f64 / t,
+            us(physics, steps as f64),
+            us(physics, physics_steps as f64),
+            us(reward, steps as f64),
+            us(obs_time, steps as f64),
+        );
+    }
+    Ok(())
+}
+
+/// Physics throughput of N robots standing under PD (stiff gains, both feet in contact).
+fn standing(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Result<()> {
     use rayon::prelude::*;
     anyhow::ensure!(
         envs > 0 && threads > 0,
@@ -75,33 +170,27 @@ fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Resu
         })
         .collect();
     let budget = Duration::from_secs_f64(seconds);
-    let chunk = 20; // physics steps per parallel round
+    let chunk = 20;
     let mut steps = 0usize;
     let start = Instant::now();
     while start.elapsed() < budget {
         pool.install(|| {
-            sims.par_iter_mut().for_each(|s| {
-                for _ in 0..chunk {
-                    s.step();
-                }
-            })
+            sims.par_iter_mut()
+                .for_each(|s| (0..chunk).for_each(|_| s.step()))
         });
         steps += envs * chunk;
     }
     let t = start.elapsed().as_secs_f64();
     let physics = steps as f64 / t;
-    let us = 1e6 * t * threads.min(envs) as f64 / steps as f64;
     let v = json!({
-        "envs": envs, "threads": threads, "seconds": t,
-        "physics_steps_per_s": physics,
-        "env_steps_per_s": physics / 4.0,
-        "us_per_physics_step_per_thread": us,
-        "decimation": 4,
+        "envs": envs, "threads": threads, "seconds": t, "standing": true,
+        "physics_steps_per_s": physics, "env_steps_per_s": physics / 4.0,
+        "us_per_physics_step": 1e6 * t * threads.min(envs) as f64 / steps as f64,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("{envs} G1 worlds on {threads} thread(s): {physics:.0} physics steps/s, {:.0} env steps/s (decimation 4), {us:.0} µs per physics step per thread", physics / 4.0);
+        println!("{envs} standing G1 worlds on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {:.0} µs per physics step", physics / 4.0, 1e6 * t * threads.min(envs) as f64 / steps as f64);
     }
     Ok(())
 }

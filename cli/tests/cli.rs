@@ -262,3 +262,33 @@ fn bench_sim_json_contract() {
     assert!(v["env_steps_per_s"].as_f64().unwrap() > 0.0);
     assert_eq!(v["threads"], 2);
 }
+
+#[test]
+fn sim_replay_scores_a_kinematic_playback() {
+    let v = stdout_json(&vms(&["sim", "replay", "builtin:turn_in_place", "--json"]));
+    assert_eq!(v["frames"], 521);
+    for k in [
+        "root_pos",
+        "root_vel",
+        "root_rot",
+        "keybody_pos",
+        "keybody_vel",
+        "keybody_rot",
+    ] {
+        assert!(v["mean_terms"][k].as_f64().unwrap() > 0.99, "{k}");
+    }
+    assert!(v["max_errors"]["mpkpe_mm"].as_f64().unwrap() < 1.0);
+    assert!(!vms(&["sim", "replay", "builtin:nope"]).status.success());
+    let Some(p) = vms_testutil::reference("motions/TeleHuman_PBHC/Side_kick.pkl") else {
+        return;
+    };
+    let v = stdout_json(&vms(&[
+        "sim",
+        "replay",
+        p.to_str().unwrap(),
+        "--mode",
+        "stepwise",
+        "--json",
+    ]));
+    assert!(v["max_errors"]["vel"].as_f64().unwrap() < 1e-3);
+}

@@ -2,7 +2,13 @@
 //! 200 Hz with explicit PD joint torques clipped to the effort limits.
 
 pub mod actuation;
+pub mod env;
 pub mod hold;
+pub mod obs;
+pub mod replay;
+pub mod reward;
+pub mod state;
+pub mod vec_env;
 pub mod world;
 
 pub use actuation::{Gains, PdController};

@@ -48,6 +48,10 @@ pub struct G1World {
     pub link_in_body: Vec<(usize, Isometry3<f64>)>,
     /// Total mass [kg].
     pub mass: f64,
+    /// Mass m, centre of mass c and inertia I of the pelvis body (for base-mass randomization).
+    pelvis_mass: (f64, Vector3<f64>, Matrix3<f64>),
+    /// Centre of mass of the pelvis body in its frame.
+    pub pelvis_com: Vector3<f64>,
 }
 
 fn v(x: &Vector3<f64>) -> Vector {
@@ -242,6 +246,8 @@ impl G1World {
             joint_axis,
             link_in_body,
             mass: mass.iter().sum(),
+            pelvis_mass: (mass[0], com[0], inertia[0]),
+            pelvis_com: com[0],
         };
         g.set_armature(
             &robot
@@ -317,6 +323,75 @@ impl G1World {
         (q, qd)
     }
 
+    /// Sets the friction coefficient μ of every collider (robot and ground).
+    pub fn set_friction(&mut self, mu: f64) {
+        for (_, c) in self.world.colliders.iter_mut() {
+            c.set_friction(mu as f32);
+        }
+    }
+
+    /// Adds `delta` [kg] to the pelvis (base) mass, scaling its inertia with it.
+    pub fn set_base_mass_offset(&mut self, delta: f64) {
+        let (m, c, i) = self.pelvis_mass;
+        let m2 = (m + delta).max(0.1 * m);
+        let i2 = i * (m2 / m);
+        let mprops = MassProperties::with_inertia_matrix(
+            v(&c),
+            m2 as f32,
+            Matrix::from_cols_array(
+                &[
+                    i2[(0, 0)],
+                    i2[(1, 0)],
+                    i2[(2, 0)],
+                    i2[(0, 1)],
+                    i2[(1, 1)],
+                    i2[(2, 1)],
+                    i2[(0, 2)],
+                    i2[(1, 2)],
+                    i2[(2, 2)],
+                ]
+                .map(|x| x as f32),
+            ),
+        );
+        self.world.bodies[self.bodies[0]].set_additional_mass_properties(mprops, true);
+    }
+
+    /// Raw root generalized velocity (debugging aid).
+    pub fn root_generalized_velocity(&self) -> [f64; 6] {
+        let g = self.multibody().generalized_velocity();
+        std::array::from_fn(|i| g[i] as f64)
+    }
+
+    /// Root (pelvis-origin) linear velocity and angular velocity in the world, from the
+    /// multibody's generalized velocity (its root part is the pelvis centre-of-mass twist).
+    pub fn root_twist(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let g = self.multibody().generalized_velocity();
+        let lin = Vector3::new(g[0] as f64, g[1] as f64, g[2] as f64);
+        let ang = Vector3::new(g[3] as f64, g[4] as f64, g[5] as f64);
+        let pose = self.root_pose();
+        // v_origin = v_com + ω × (origin − com)
+        (lin - ang.cross(&(pose.rotation * self.pelvis_com)), ang)
+    }
+
+    /// Adds Δv to the root linear velocity (a push).
+    pub fn push_root(&mut self, dv: Vector3<f64>) {
+        let link = *self
+            .world
+            .multibody_joints
+            .rigid_body_link(self.bodies[0])
+            .expect("pelvis is in the multibody");
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(link.multibody)
+            .expect("multibody");
+        let mut vel = mb.generalized_velocity_mut();
+        for k in 0..3 {
+            vel[k] += dv[k] as f32;
+        }
+        mb.update_rigid_bodies(&mut self.world.bodies, false);
+    }
+
     /// Sets the full state: root pose, joint positions q, root twist [v; ω] (world) and q̇.
     pub fn set_state(
         &mut self,
@@ -325,6 +400,12 @@ impl G1World {
         root_vel: &[f64; 6],
         qd: &[f64; G1_DOF],
     ) {
+        // The root's generalized velocity is the pelvis body's centre-of-mass twist:
+        // v_com = v_origin + ω × (com − origin).
+        let w = Vector3::new(root_vel[3], root_vel[4], root_vel[5]);
+        let v_com = Vector3::new(root_vel[0], root_vel[1], root_vel[2])
+            + w.cross(&(root.rotation * self.pelvis_com));
+        let root_vel = &[v_com.x, v_com.y, v_com.z, w.x, w.y, w.z];
         let ids = self.link_ids();
         // The free root joint takes its pose from the pelvis body in `forward_kinematics(.., true)`.
         self.world.bodies[self.bodies[0]].set_position(pose(root), true);

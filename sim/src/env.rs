@@ -1,0 +1,693 @@
+//! The motion-tracking environment: one G1 following one reference clip per episode.
+//!
+//! Episode: reset at a sampled (motion, frame) with noised reference state initialization
+//! (Table III), per-episode domain randomization (base mass, friction, motor strength, default
+//! joint positions) and random pushes; the policy acts at 50 Hz (decimation 4 over 200 Hz physics)
+//! with targets q* = q_default + δ + scale · a; termination on falls (root height or keybody
+//! deviation from the reference, tilt) and truncation at the motion's end. Every random choice
+//! comes from one per-episode seed and is recorded in [`EpisodeInfo`], so an episode replays
+//! exactly. Frame alignment: after policy step k the robot is compared with reference frame
+//! start + k (the reset state is frame start).
+
+use std::collections::VecDeque;
+use std::sync::Arc;
+
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
+use serde::{Deserialize, Serialize};
+use vms_motion::{MotionClip, MotionTrack};
+use vms_robot::{Robot, G1_DOF};
+
+use crate::actuation::{Gains, PdController};
+use crate::obs::{LayoutParams, ObsLayouts};
+use crate::reward::{regularizers, tracking_terms, RegInputs, RewardConfig, RewardTerms};
+use crate::state::{rot6d, KinState};
+use crate::world::{G1World, WorldConfig};
+
+/// A reference clip with its derived tracks.
+#[derive(Debug, Clone)]
+pub struct Reference {
+    pub clip: MotionClip,
+    pub track: MotionTrack,
+}
+
+impl Reference {
+    pub fn new(clip: MotionClip, robot: &Robot) -> Reference {
+        let track = MotionTrack::new(&clip, robot);
+        Reference { clip, track }
+    }
+    pub fn frame(&self, t: usize) -> KinState {
+        KinState::from_reference(&self.clip, &self.track, t)
+    }
+}
+
+/// Domain randomization ranges (paper Table III). `enabled = false` gives nominal physics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Randomization {
+    pub enabled: bool,
+    /// Added base (pelvis) mass [kg].
+    pub base_mass: [f64; 2],
+    pub friction: [f64; 2],
+    pub motor_strength: [f64; 2],
+    /// Offset of the default joint positions [rad].
+    pub default_pos: [f64; 2],
+    /// Push: root velocity kick, uniform in ±this per horizontal axis [m/s].
+    pub push_vel: f64,
+    /// Seconds between pushes, uniform in this range.
+    pub push_interval_s: [f64; 2],
+}
+
+impl Default for Randomization {
+    fn default() -> Self {
+        Randomization {
+            enabled: true,
+            base_mass: [-3.0, 3.0],
+            friction: [0.1, 1.6],
+            motor_strength: [0.9, 1.1],
+            default_pos: [-0.01, 0.01],
+            push_vel: 0.5,
+            push_interval_s: [5.0, 10.0],
+        }
+    }
+}
+
+/// Noised reference state initialization: Gaussian standard deviations (Table III).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RsiNoise {
+    pub joint_pos: f64,
+    pub root_pos: f64,
+    pub root_vel: f64,
+    pub root_rot: f64,
+    pub root_ang_vel: f64,
+}
+
+impl Default for RsiNoise {
+    fn default() -> Self {
+        RsiNoise {
+            joint_pos: 0.1,
+            root_pos: 0.05,
+            root_vel: 0.2,
+            root_rot: 0.1,
+            root_ang_vel: 0.5,
+        }
+    }
+}
+
+/// When an episode ends early.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Termination {
+    /// |z − z_ref| of the root beyond this [m].
+    pub root_height_dev: f64,
+    /// Any keybody farther than this from its world reference [m].
+    pub keybody_dev: f64,
+    /// Difference of the projected gravity's z between robot and reference beyond this.
+    pub tilt_dev: f64,
+}
+
+impl Default for Termination {
+    fn default() -> Self {
+        Termination {
+            root_height_dev: 0.25,
+            keybody_dev: 1.0,
+            tilt_dev: 0.8,
+        }
+    }
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EnvConfig {
+    /// Future reference frames H (goal window and segment-reward window).
+    pub horizon: usize,
+    /// Past steps K in the student state.
+    pub history: usize,
+    /// Physics steps per policy step.
+    pub decimation: usize,
+    pub reward: RewardConfig,
+    pub randomization: Randomization,
+    pub rsi: RsiNoise,
+    pub termination: Termination,
+    pub solver_iterations: usize,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            horizon: 5,
+            history: 10,
+            decimation: 4,
+            reward: RewardConfig::default(),
+            randomization: Randomization::default(),
+            rsi: RsiNoise::default(),
+            termination: Termination::default(),
+            solver_iterations: 4,
+        }
+    }
+}
+
+impl EnvConfig {
+    pub fn layouts(&self, robot: &Robot) -> ObsLayouts {
+        ObsLayouts::new(LayoutParams {
+            horizon: self.horizon,
+            history: self.history,
+            keybodies: robot.keybodies.len(),
+        })
+    }
+}
+
+/// Everything random about one episode (for exact replay).
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct EpisodeInfo {
+    pub seed: u64,
+    pub motion: usize,
+    pub start_frame: usize,
+    pub friction: f64,
+    pub base_mass_offset: f64,
+    pub motor_strength: [f64; G1_DOF],
+    pub default_pos_offset: [f64; G1_DOF],
+    /// (policy step, Δv) of every push so far.
+    pub pushes: Vec<(usize, [f64; 3])>,
+}
+
+/// Per-step tracking errors for evaluation (paper §IV metrics).
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct TrackingErrors {
+    /// Mean keybody position error relative to the root [mm].
+    pub mpkpe_mm: f64,
+    /// Mean joint position error [rad].
+    pub mpjpe_rad: f64,
+    /// Global root position error [mm].
+    pub pos_mm: f64,
+    /// Root linear velocity error [m/s].
+    pub vel: f64,
+}
+
+impl TrackingErrors {
+    pub fn between(robot: &KinState, reference: &KinState) -> TrackingErrors {
+        let k = robot.keybody_pos_local.len().max(1) as f64;
+        TrackingErrors {
+            mpkpe_mm: 1000.0
+                * robot
+                    .keybody_pos_local
+                    .iter()
+                    .zip(&reference.keybody_pos_local)
+                    .map(|(a, b)| (a - b).norm())
+                    .sum::<f64>()
+                / k,
+            mpjpe_rad: robot
+                .q
+                .iter()
+                .zip(&reference.q)
+                .map(|(a, b)| (a - b).abs())
+                .sum::<f64>()
+                / G1_DOF as f64,
+            pos_mm: 1000.0 * (robot.root_pos - reference.root_pos).norm(),
+            vel: (robot.root_lin_vel - reference.root_lin_vel).norm(),
+        }
+    }
+}
+
+/// What one policy step returns.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepResult {
+    pub reward: f64,
+    pub terms: RewardTerms,
+    pub errors: TrackingErrors,
+    /// Ended by a fall (no bootstrapping).
+    pub terminated: bool,
+    /// Ended by the motion's end (bootstrap from the value).
+    pub truncated: bool,
+}
+
+/// Time spent in this env since it was made.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct EnvTiming {
+    pub physics: std::time::Duration,
+    pub reward: std::time::Duration,
+    pub physics_steps: u64,
+}
+
+/// One environment.
+pub struct TrackingEnv {
+    pub timing: EnvTiming,
+    robot: &'static Robot,
+    refs: Arc<Vec<Reference>>,
+    pub config: EnvConfig,
+    pub layouts: ObsLayouts,
+    world: G1World,
+    pd: PdController,
+    rng: ChaCha8Rng,
+    pub episode: EpisodeInfo,
+    /// Policy steps taken in this episode.
+    pub step_count: usize,
+    next_push: usize,
+    default_pos: [f64; G1_DOF],
+    last_action: [f64; G1_DOF],
+    last_q_vel: [f64; G1_DOF],
+    last_torques: [f64; G1_DOF],
+    state: KinState,
+    history: VecDeque<Vec<f32>>,
+    fk_buf: Vec<Isometry3<f64>>,
+}
+
+fn uniform(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
+    if r[1] > r[0] {
+        rng.random_range(r[0]..r[1])
+    } else {
+        r[0]
+    }
+}
+
+impl TrackingEnv {
+    pub fn new(
+        robot: &'static Robot,
+        refs: Arc<Vec<Reference>>,
+        config: EnvConfig,
+        seed: u64,
+    ) -> TrackingEnv {
+        assert!(!refs.is_empty(), "at least one reference motion");
+        let layouts = config.layouts(robot);
+        let world = G1World::new(
+            robot,
+            &WorldConfig {
+                solver_iterations: config.solver_iterations,
+                ..Default::default()
+            },
+        );
+        let pd = PdController::new(robot, Gains::from_robot(robot));
+        let state = refs[0].frame(0);
+        let mut env = TrackingEnv {
+            timing: EnvTiming::default(),
+            robot,
+            refs,
+            config,
+            layouts,
+            world,
+            pd,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            episode: EpisodeInfo {
+                seed,
+                motion: 0,
+                start_frame: 0,
+                friction: 1.0,
+                base_mass_offset: 0.0,
+                motor_strength: [1.0; G1_DOF],
+                default_pos_offset: [0.0; G1_DOF],
+                pushes: Vec::new(),
+            },
+            step_count: 0,
+            next_push: usize::MAX,
+            default_pos: robot.default_pose(),
+            last_action: [0.0; G1_DOF],
+            last_q_vel: [0.0; G1_DOF],
+            last_torques: [0.0; G1_DOF],
+            state,
+            history: VecDeque::new(),
+            fk_buf: vec![Isometry3::identity(); robot.model.links.len()],
+        };
+        env.reset(seed);
+        env
+    }
+
+    pub fn reference(&self) -> &Reference {
+        &self.refs[self.episode.motion]
+    }
+
+    /// The reference frame the robot is compared with now.
+    pub fn frame(&self) -> usize {
+        self.episode.start_frame + self.step_count
+    }
+
+    /// Starts an episode from `seed`: samples the motion, start frame, randomization and RSI noise.
+    pub fn reset(&mut self, seed: u64) {
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        let motion = self.rng.random_range(0..self.refs.len());
+        let frames = self.refs[motion].clip.frames();
+        let start_frame = self.rng.random_range(0..frames.saturating_sub(2).max(1));
+        let dr = self.config.randomization.clone();
+        let (friction, base_mass_offset, motor_strength, default_pos_offset) = if dr.enabled {
+            (
+                uniform(&mut self.rng, dr.friction),
+                uniform(&mut self.rng, dr.base_mass),
+                std::array::from_fn(|_| uniform(&mut self.rng, dr.motor_strength)),
+                std::array::from_fn(|_| uniform(&mut self.rng, dr.default_pos)),
+            )
+        } else {
+            (1.0, 0.0, [1.0; G1_DOF], [0.0; G1_DOF])
+        };
+        self.episode = EpisodeInfo {
+            seed,
+            motion,
+            start_frame,
+            friction,
+            base_mass_offset,
+            motor_strength,
+            default_pos_offset,
+            pushes: Vec::new(),
+        };
+        self.world.set_friction(friction);
+        self.world.set_base_mass_offset(base_mass_offset);
+        self.pd.strength = motor_strength;
+        let nominal = self.robot.default_pose();
+        self.default_pos = std::array::from_fn(|i| nominal[i] + default_pos_offset[i]);
+        self.step_count = 0;
+        self.next_push = if dr.enabled {
+            self.push_delay()
+        } else {
+            usize::MAX
+        };
+        // Noised reference state initialization.
+        let r = self.refs[motion].frame(start_frame);
+        let n = self.config.rsi.clone();
+        let mut g = |s: f64| {
+            if s > 0.0 {
+                Normal::new(0.0, s)
+                    .expect("finite std")
+                    .sample(&mut self.rng)
+            } else {
+                0.0
+            }
+        };
+        let (lo, hi) = self.robot.joint_limits();
+        let q: [f64; G1_DOF] =
+            std::array::from_fn(|i| (r.q[i] + g(n.joint_pos)).clamp(lo[i], hi[i]));
+        let pos = r.root_pos + Vector3::new(g(n.root_pos), g(n.root_pos), g(n.root_pos));
+        let rot = UnitQuaternion::from_scaled_axis(Vector3::new(
+            g(n.root_rot),
+            g(n.root_rot),
+            g(n.root_rot),
+        )) * r.root_rot;
+        let v = r.root_lin_vel + Vector3::new(g(n.root_vel), g(n.root_vel), g(n.root_vel));
+        let w =
+            r.root_ang_vel + Vector3::new(g(n.root_ang_vel), g(n.root_ang_vel), g(n.root_ang_vel));
+        let mut root = Isometry3::from_parts(Translation3::from(pos), rot);
+        // Keep the noised body above the ground.
+        vms_robot::forward_kinematics_into(&self.robot.model, &root, &q, &mut self.fk_buf)
+            .expect("23 joints");
+        let lowest = self
+            .robot
+            .model
+            .links
+            .iter()
+            .zip(&self.fk_buf)
+            .flat_map(|(l, p)| l.collisions.iter().map(move |c| c.lowest_z(p)))
+            .fold(f64::INFINITY, f64::min);
+        if lowest < 0.0 {
+            root.translation.vector.z -= lowest;
+        }
+        self.world
+            .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &r.q_vel);
+        self.last_action = [0.0; G1_DOF];
+        self.last_torques = [0.0; G1_DOF];
+        self.state = self.read_state();
+        self.last_q_vel = self.state.q_vel;
+        self.history.clear();
+        let first = self.student_step_features();
+        for _ in 0..self.config.history {
+            self.history.push_back(first.clone());
+        }
+    }
+
+    fn push_delay(&mut self) -> usize {
+        let s = uniform(&mut self.rng, self.config.randomization.push_interval_s);
+        self.step_count + (s * 50.0).round().max(1.0) as usize
+    }
+
+    fn read_state(&mut self) -> KinState {
+        let root = self.world.root_pose();
+        let (v, w) = self.world.root_twist();
+        let (q, qd) = self.world.joint_state();
+        KinState::from_robot(self.robot, &root, v, w, q, qd, &mut self.fk_buf)
+    }
+
+    /// The robot's current kinematic state.
+    pub fn robot_state(&self) -> &KinState {
+        &self.state
+    }
+
+    /// Reference frames t … t + H (clamped at the clip's end).
+    fn window(&self) -> Vec<KinState> {
+        let r = self.reference();
+        (0..=self.config.horizon)
+            .map(|tau| r.frame(self.frame() + tau))
+            .collect()
+    }
+
+    /// One policy step with action a (23 values).
+    pub fn step(&mut self, action: &[f64; G1_DOF]) -> StepResult {
+        if self.step_count == self.next_push {
+            let pv = self.config.randomization.push_vel;
+            let dv = [
+                self.rng.random_range(-pv..=pv),
+                self.rng.random_range(-pv..=pv),
+                0.0,
+            ];
+            self.world.push_root(Vector3::from(dv));
+            self.episode.pushes.push((self.step_count, dv));
+            self.next_push = self.push_delay();
+        }
+        let scale = self.robot.config.action_scale;
+        let target: [f64; G1_DOF] =
+            std::array::from_fn(|i| self.default_pos[i] + scale * action[i]);
+        let t0 = std::time::Instant::now();
+        for _ in 0..self.config.decimation {
+            let (q, qd) = self.world.joint_state();
+            let tau = self.pd.torques(&target, &q, &qd);
+            self.world.apply_joint_torques(&tau);
+            self.world.step();
+            self.last_torques = tau;
+        }
+        self.timing.physics += t0.elapsed();
+        self.timing.physics_steps += self.config.decimation as u64;
+        let t1 = std::time::Instant::now();
+        self.step_count += 1;
+        self.state = self.read_state();
+        let refs = self.window();
+        let mut terms = tracking_terms(&self.config.reward, &self.state, &refs);
+        let dt = 1.0 / 50.0;
+        let q_acc: [f64; G1_DOF] =
+            std::array::from_fn(|i| (self.state.q_vel[i] - self.last_q_vel[i]) / dt);
+        let (lo, hi) = self.robot.joint_limits();
+        let effort = self.pd.effort;
+        let ankles = [
+            self.robot.keybodies.len() - 2,
+            self.robot.keybodies.len() - 1,
+        ];
+        let foot_vel_xy = ankles.map(|k| self.state.keybody_lin_vel[k].xy().norm());
+        let foot_contact = self.foot_contacts();
+        regularizers(
+            &self.config.reward,
+            &self.state,
+            &RegInputs {
+                action,
+                last_action: &self.last_action,
+                torques: &self.last_torques,
+                effort: &effort,
+                lower: &lo,
+                upper: &hi,
+                q_acc: &q_acc,
+                foot_vel_xy,
+                foot_contact,
+            },
+            &mut terms,
+        );
+        let reward = terms.total(&self.config.reward);
+        let errors = TrackingErrors::between(&self.state, &refs[0]);
+        self.last_action = *action;
+        self.last_q_vel = self.state.q_vel;
+        let feat = self.student_step_features();
+        self.history.pop_front();
+        self.history.push_back(feat);
+        let terminated = self.fell(&refs[0]);
+        let truncated = !terminated && self.frame() + 1 >= self.reference().clip.frames();
+        self.timing.reward += t1.elapsed();
+        StepResult {
+            reward,
+            terms,
+            errors,
+            terminated,
+            truncated,
+        }
+    }
+
+    /// Feet touching the ground: the sole's lowest point within 1 cm of it.
+    pub fn foot_contacts(&self) -> [bool; 2] {
+        self.robot.feet.map(|f| {
+            let link = &self.robot.model.links[f];
+            link.collisions
+                .iter()
+                .map(|c| c.lowest_z(&self.fk_buf[f]))
+                .fold(f64::INFINITY, f64::min)
+                < 0.01
+        })
+    }
+
+    fn fell(&self, r: &KinState) -> bool {
+        let t = &self.config.termination;
+        let s = &self.state;
+        let up = |q: &UnitQuaternion<f64>| (q.inverse() * Vector3::z()).z;
+        (s.root_pos.z - r.root_pos.z).abs() > t.root_height_dev
+            || s.keybody_pos
+                .iter()
+                .zip(&r.keybody_pos)
+                .any(|(a, b)| (a - b).norm() > t.keybody_dev)
+            || (up(&s.root_rot) - up(&r.root_rot)).abs() > t.tilt_dev
+            || !s.root_pos.iter().all(|x| x.is_finite())
+    }
+
+    fn student_step_features(&self) -> Vec<f32> {
+        let s = &self.state;
+        let r = self.reference().frame(self.frame());
+        let w_local = s.root_rot.inverse() * s.root_ang_vel;
+        let mut out = Vec::with_capacity(78);
+        out.extend(s.q.iter().map(|&x| x as f32));
+        out.extend(s.q_vel.iter().map(|&x| x as f32));
+        out.extend(w_local.iter().map(|&x| x as f32));
+        out.extend(
+            rot6d(&(s.root_rot.inverse() * r.root_rot))
+                .iter()
+                .map(|&x| x as f32),
+        );
+        out.extend(self.last_action.iter().map(|&x| x as f32));
+        out
+    }
+
+    /// Writes the teacher observation [s_tea, g_tea] into `out` (cleared first).
+    pub fn teacher_obs(&self, out: &mut Vec<f32>) {
+        out.clear();
+        let s = &self.state;
+        let r = self.reference().frame(self.frame());
+        let inv = s.root_rot.inverse();
+        let mut w = Writer {
+            out,
+            layout: &self.layouts.teacher_state,
+            i: 0,
+        };
+        w.put("q", s.q.iter().copied());
+        w.put("q_vel", s.q_vel.iter().copied());
+        w.put("root_lin_vel", (inv * s.root_lin_vel).iter().copied());
+        w.put("root_ang_vel", (inv * s.root_ang_vel).iter().copied());
+        w.put(
+            "keybody_pos",
+            s.keybody_pos_local.iter().flat_map(|p| [p.x, p.y, p.z]),
+        );
+        w.put("keybody_rot6d", s.keybody_rot_local.iter().flat_map(rot6d));
+        w.put(
+            "root_pos_error",
+            (inv * (r.root_pos - s.root_pos)).iter().copied(),
+        );
+        w.put("root_rot_error6d", rot6d(&(inv * r.root_rot)));
+        w.put("last_action", self.last_action.iter().copied());
+        w.done();
+        let mut w = Writer {
+            out,
+            layout: &self.layouts.teacher_goal,
+            i: 0,
+        };
+        let rf = self.reference();
+        for h in 1..=self.config.horizon {
+            let g = rf.frame(self.frame() + h);
+            w.put(&format!("t+{h}/q_ref"), g.q.iter().copied());
+            w.put(&format!("t+{h}/q_vel_ref"), g.q_vel.iter().copied());
+            w.put(
+                &format!("t+{h}/keybody_pos_ref"),
+                g.keybody_pos_local.iter().flat_map(|p| [p.x, p.y, p.z]),
+            );
+            w.put(
+                &format!("t+{h}/keybody_rot6d_ref"),
+                g.keybody_rot_local.iter().flat_map(rot6d),
+            );
+        }
+        w.done();
+    }
+
+    /// Writes the critic observation [s_tea, g_tea, privileged] into `out`.
+    pub fn critic_obs(&self, out: &mut Vec<f32>) {
+        self.teacher_obs(out);
+        let e = &self.episode;
+        let contacts = self.foot_contacts();
+        let mut w = Writer {
+            out,
+            layout: &self.layouts.critic_privileged,
+            i: 0,
+        };
+        w.put("friction", [e.friction]);
+        w.put("base_mass_offset", [e.base_mass_offset]);
+        w.put("motor_strength", e.motor_strength);
+        w.put("default_pos_offset", e.default_pos_offset);
+        w.put("root_height", [self.state.root_pos.z]);
+        w.put("foot_contact", contacts.map(|c| c as u8 as f64));
+        w.done();
+    }
+
+    /// Writes the student observation [s_stu (K steps, oldest first), g_stu] into `out`.
+    pub fn student_obs(&self, out: &mut Vec<f32>) {
+        out.clear();
+        for h in &self.history {
+            out.extend_from_slice(h);
+        }
+        debug_assert_eq!(out.len(), self.layouts.student_state.dim());
+        let rf = self.reference();
+        let mut w = Writer {
+            out,
+            layout: &self.layouts.student_goal,
+            i: 0,
+        };
+        for h in 1..=self.config.horizon {
+            let g = rf.frame(self.frame() + h);
+            w.put(&format!("t+{h}/q_ref"), g.q.iter().copied());
+            w.put(&format!("t+{h}/q_vel_ref"), g.q_vel.iter().copied());
+            w.put(
+                &format!("t+{h}/keybody_rot6d_ref"),
+                g.keybody_rot_local.iter().flat_map(rot6d),
+            );
+        }
+        w.done();
+    }
+
+    /// The simulated world (for tools and tests).
+    pub fn world(&self) -> &G1World {
+        &self.world
+    }
+
+    /// Applied torques of the last physics step.
+    pub fn last_torques(&self) -> &[f64; G1_DOF] {
+        &self.last_torques
+    }
+}
+
+/// Appends fields in layout order; a name or size that disagrees with the layout is a bug.
+struct Writer<'a> {
+    out: &'a mut Vec<f32>,
+    layout: &'a crate::obs::Layout,
+    i: usize,
+}
+
+impl Writer<'_> {
+    fn put(&mut self, name: &str, values: impl IntoIterator<Item = f64>) {
+        let f = &self.layout.fields[self.i];
+        assert_eq!(
+            f.name, name,
+            "observation field order disagrees with layout {}",
+            self.layout.name
+        );
+        let before = self.out.len();
+        self.out.extend(values.into_iter().map(|x| x as f32));
+        assert_eq!(
+            self.out.len() - before,
+            f.dim,
+            "field {name} of {} has the wrong size",
+            self.layout.name
+        );
+        self.i += 1;
+    }
+    fn done(self) {
+        assert_eq!(
+            self.i,
+            self.layout.fields.len(),
+            "layout {} not filled",
+            self.layout.name
+        );
+    }
+}

@@ -1,0 +1,261 @@
+//! Rewards (paper Table II). Tracking terms are exp(−err/σ); the hybrid objective tracks the
+//! global root (position, velocity, rotation) and the root-relative keybodies (position,
+//! rotation) plus keybody velocities. In `Segment` mode (the paper) the root-position and
+//! keybody-position terms take the minimum discrepancy over the reference window τ ∈ [0, H]:
+//! r = exp(−min_τ d(x_t, x^ref_{t+τ}) / σ). `Stepwise` uses τ = 0 only; `Global` aligns every
+//! keybody to its global (world-frame) target, step-wise. Regularizers are penalties with
+//! negative weights. Every term is reported, not just the sum.
+
+use serde::{Deserialize, Serialize};
+use vms_robot::G1_DOF;
+
+use crate::state::KinState;
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackingMode {
+    #[default]
+    Segment,
+    Stepwise,
+    Global,
+}
+
+impl std::str::FromStr for TrackingMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "segment" => Ok(TrackingMode::Segment),
+            "stepwise" => Ok(TrackingMode::Stepwise),
+            "global" => Ok(TrackingMode::Global),
+            o => Err(format!(
+                "unknown tracking mode `{o}` (segment, stepwise, global)"
+            )),
+        }
+    }
+}
+
+/// Weights w and scales σ of every term (Table II weights; σ as in the public G1 trackers).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RewardConfig {
+    pub mode: TrackingMode,
+    pub w_root_pos: f64,
+    pub w_root_vel: f64,
+    pub w_root_rot: f64,
+    pub w_keybody_pos: f64,
+    pub w_keybody_vel: f64,
+    pub w_keybody_rot: f64,
+    pub w_action_rate: f64,
+    pub w_feet_slip: f64,
+    pub w_torque_limits: f64,
+    pub w_joint_limits: f64,
+    pub w_joint_vel: f64,
+    pub w_joint_acc: f64,
+    /// σ of ‖p − p_ref‖² [m²].
+    pub sigma_root_pos: f64,
+    /// σ of ‖v − v_ref‖² [(m/s)²].
+    pub sigma_root_vel: f64,
+    /// σ of angle(r, r_ref)² [rad²].
+    pub sigma_root_rot: f64,
+    /// σ of mean_k ‖p^K − p^K_ref‖² [m²].
+    pub sigma_keybody_pos: f64,
+    /// σ of mean_k ‖v^K − v^K_ref‖² [(m/s)²].
+    pub sigma_keybody_vel: f64,
+    /// σ of mean_k angle(r^K, r^K_ref)² [rad²].
+    pub sigma_keybody_rot: f64,
+    /// Torques above this fraction of the effort limit are penalized.
+    pub soft_torque_limit: f64,
+    /// Joint positions outside this fraction of the range (about its middle) are penalized.
+    pub soft_joint_limit: f64,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            mode: TrackingMode::Segment,
+            w_root_pos: 1.5,
+            w_root_vel: 1.5,
+            w_root_rot: 1.5,
+            w_keybody_pos: 3.0,
+            w_keybody_vel: 2.0,
+            w_keybody_rot: 2.0,
+            w_action_rate: -0.1,
+            w_feet_slip: -0.1,
+            w_torque_limits: -5.0,
+            w_joint_limits: -10.0,
+            w_joint_vel: -1e-4,
+            w_joint_acc: -3e-7,
+            sigma_root_pos: 0.09,
+            sigma_root_vel: 1.0,
+            sigma_root_rot: 0.16,
+            sigma_keybody_pos: 0.01,
+            sigma_keybody_vel: 1.0,
+            sigma_keybody_rot: 0.16,
+            soft_torque_limit: 0.85,
+            soft_joint_limit: 0.95,
+        }
+    }
+}
+
+/// Inputs of the regularizers at one policy step.
+#[derive(Debug, Clone, PartialEq)]
+pub struct RegInputs<'a> {
+    pub action: &'a [f64; G1_DOF],
+    pub last_action: &'a [f64; G1_DOF],
+    /// Applied torques τ (last physics step) [N m].
+    pub torques: &'a [f64; G1_DOF],
+    pub effort: &'a [f64; G1_DOF],
+    pub lower: &'a [f64; G1_DOF],
+    pub upper: &'a [f64; G1_DOF],
+    /// Joint accelerations q̈ [rad/s²].
+    pub q_acc: &'a [f64; G1_DOF],
+    /// Horizontal foot velocities [m/s] and contact flags.
+    pub foot_vel_xy: [f64; 2],
+    pub foot_contact: [bool; 2],
+}
+
+/// Term values before weighting: tracking terms in (0, 1], penalties ≥ 0.
+#[derive(Debug, Clone, Copy, PartialEq, Default, Serialize)]
+pub struct RewardTerms {
+    pub root_pos: f64,
+    pub root_vel: f64,
+    pub root_rot: f64,
+    pub keybody_pos: f64,
+    pub keybody_vel: f64,
+    pub keybody_rot: f64,
+    pub action_rate: f64,
+    pub feet_slip: f64,
+    pub torque_limits: f64,
+    pub joint_limits: f64,
+    pub joint_vel: f64,
+    pub joint_acc: f64,
+}
+
+impl RewardTerms {
+    pub const NAMES: [&'static str; 12] = [
+        "root_pos",
+        "root_vel",
+        "root_rot",
+        "keybody_pos",
+        "keybody_vel",
+        "keybody_rot",
+        "action_rate",
+        "feet_slip",
+        "torque_limits",
+        "joint_limits",
+        "joint_vel",
+        "joint_acc",
+    ];
+    pub fn values(&self) -> [f64; 12] {
+        [
+            self.root_pos,
+            self.root_vel,
+            self.root_rot,
+            self.keybody_pos,
+            self.keybody_vel,
+            self.keybody_rot,
+            self.action_rate,
+            self.feet_slip,
+            self.torque_limits,
+            self.joint_limits,
+            self.joint_vel,
+            self.joint_acc,
+        ]
+    }
+    /// Σ w_i · term_i.
+    pub fn total(&self, c: &RewardConfig) -> f64 {
+        let w = [
+            c.w_root_pos,
+            c.w_root_vel,
+            c.w_root_rot,
+            c.w_keybody_pos,
+            c.w_keybody_vel,
+            c.w_keybody_rot,
+            c.w_action_rate,
+            c.w_feet_slip,
+            c.w_torque_limits,
+            c.w_joint_limits,
+            c.w_joint_vel,
+            c.w_joint_acc,
+        ];
+        w.iter().zip(self.values()).map(|(w, v)| w * v).sum()
+    }
+}
+
+fn mean_sq(a: &[nalgebra::Vector3<f64>], b: &[nalgebra::Vector3<f64>]) -> f64 {
+    a.iter()
+        .zip(b)
+        .map(|(x, y)| (x - y).norm_squared())
+        .sum::<f64>()
+        / a.len().max(1) as f64
+}
+
+/// Tracking terms of `robot` against the reference window `refs` (`refs[τ]` = frame t + τ,
+/// τ = 0 … H; only `refs[0]` is used outside `Segment` mode).
+pub fn tracking_terms(c: &RewardConfig, robot: &KinState, refs: &[KinState]) -> RewardTerms {
+    let r0 = &refs[0];
+    let window: &[KinState] = if c.mode == TrackingMode::Segment {
+        refs
+    } else {
+        &refs[..1]
+    };
+    // d_global: root position deviation, min over the window.
+    let root_pos_err = window
+        .iter()
+        .map(|r| (robot.root_pos - r.root_pos).norm_squared())
+        .fold(f64::INFINITY, f64::min);
+    // d_local: root-relative keybody positions (world positions in Global mode).
+    let kb_pos_err = match c.mode {
+        TrackingMode::Global => mean_sq(&robot.keybody_pos, &r0.keybody_pos),
+        _ => window
+            .iter()
+            .map(|r| mean_sq(&robot.keybody_pos_local, &r.keybody_pos_local))
+            .fold(f64::INFINITY, f64::min),
+    };
+    let root_rot_err = robot.root_rot.angle_to(&r0.root_rot).powi(2);
+    let kb_rot_err = robot
+        .keybody_rot_local
+        .iter()
+        .zip(&r0.keybody_rot_local)
+        .map(|(a, b)| a.angle_to(b).powi(2))
+        .sum::<f64>()
+        / robot.keybody_rot_local.len().max(1) as f64;
+    RewardTerms {
+        root_pos: (-root_pos_err / c.sigma_root_pos).exp(),
+        root_vel: (-(robot.root_lin_vel - r0.root_lin_vel).norm_squared() / c.sigma_root_vel).exp(),
+        root_rot: (-root_rot_err / c.sigma_root_rot).exp(),
+        keybody_pos: (-kb_pos_err / c.sigma_keybody_pos).exp(),
+        keybody_vel: (-mean_sq(&robot.keybody_lin_vel, &r0.keybody_lin_vel) / c.sigma_keybody_vel)
+            .exp(),
+        keybody_rot: (-kb_rot_err / c.sigma_keybody_rot).exp(),
+        ..Default::default()
+    }
+}
+
+/// Adds the regularization penalties to `terms`.
+pub fn regularizers(c: &RewardConfig, robot: &KinState, x: &RegInputs, terms: &mut RewardTerms) {
+    terms.action_rate = x
+        .action
+        .iter()
+        .zip(x.last_action)
+        .map(|(a, b)| (a - b).powi(2))
+        .sum();
+    terms.feet_slip = (0..2)
+        .filter(|&f| x.foot_contact[f])
+        .map(|f| x.foot_vel_xy[f].powi(2))
+        .sum();
+    terms.torque_limits = x
+        .torques
+        .iter()
+        .zip(x.effort)
+        .map(|(t, e)| (t.abs() - c.soft_torque_limit * e).max(0.0))
+        .sum();
+    terms.joint_limits = (0..G1_DOF)
+        .map(|j| {
+            let mid = 0.5 * (x.lower[j] + x.upper[j]);
+            let half = 0.5 * (x.upper[j] - x.lower[j]) * c.soft_joint_limit;
+            (robot.q[j] - (mid + half)).max(0.0) + ((mid - half) - robot.q[j]).max(0.0)
+        })
+        .sum();
+    terms.joint_vel = robot.q_vel.iter().map(|v| v * v).sum();
+    terms.joint_acc = x.q_acc.iter().map(|a| a * a).sum();
+}

@@ -1,0 +1,178 @@
+//! Vectorized environments: N [`TrackingEnv`]s stepped in parallel (rayon) with auto-reset.
+//! Deterministic for a seed whatever the thread count: env i's k-th episode is seeded by
+//! `episode_seed(seed, i, k)`, and each env owns its random state.
+//!
+//! Batches are row-major `f32` (env-major): teacher/critic/student observations (N × dim),
+//! rewards, terminated and truncated flags (N), the 12 reward terms (N × 12) and the tracking
+//! errors.
+
+use std::sync::Arc;
+use std::time::{Duration, Instant};
+
+use rayon::prelude::*;
+use vms_robot::{Robot, G1_DOF};
+
+use crate::env::{EnvConfig, Reference, StepResult, TrackingEnv};
+use crate::reward::RewardTerms;
+
+/// Seed of env `env`'s `episode`-th episode (SplitMix64 of the three).
+pub fn episode_seed(seed: u64, env: usize, episode: u64) -> u64 {
+    let mut z = seed
+        ^ (env as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15)
+        ^ episode.wrapping_mul(0xD1B5_4A32_D192_ED03);
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^ (z >> 31)
+}
+
+/// Time spent per phase of the last `step` [s], summed over envs.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct PhaseTimes {
+    pub physics_and_reward: Duration,
+    pub observation: Duration,
+}
+
+pub struct VecEnv {
+    pub envs: Vec<TrackingEnv>,
+    seed: u64,
+    episodes: Vec<u64>,
+    /// Per env, the result of the last step (before any auto-reset).
+    pub last: Vec<StepResult>,
+}
+
+impl VecEnv {
+    pub fn new(
+        robot: &'static Robot,
+        refs: Arc<Vec<Reference>>,
+        config: EnvConfig,
+        n: usize,
+        seed: u64,
+    ) -> VecEnv {
+        let envs: Vec<TrackingEnv> = (0..n)
+            .into_par_iter()
+            .map(|i| {
+                TrackingEnv::new(
+                    robot,
+                    refs.clone(),
+                    config.clone(),
+                    episode_seed(seed, i, 0),
+                )
+            })
+            .collect();
+        VecEnv {
+            envs,
+            seed,
+            episodes: vec![0; n],
+            last: Vec::new(),
+        }
+    }
+
+    pub fn len(&self) -> usize {
+        self.envs.len()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.envs.is_empty()
+    }
+
+    /// Steps every env with its action (N × 23, row-major) and auto-resets the finished ones.
+    /// Returns the time spent in physics + rewards and in building observations.
+    pub fn step(&mut self, actions: &[f32]) -> PhaseTimes {
+        assert_eq!(
+            actions.len(),
+            self.envs.len() * G1_DOF,
+            "actions must be N × 23"
+        );
+        let seed = self.seed;
+        let results: Vec<(StepResult, Duration)> = self
+            .envs
+            .par_iter_mut()
+            .zip(self.episodes.par_iter_mut())
+            .enumerate()
+            .map(|(i, (env, ep))| {
+                let t0 = Instant::now();
+                let a: [f64; G1_DOF] = std::array::from_fn(|j| actions[i * G1_DOF + j] as f64);
+                let r = env.step(&a);
+                if r.terminated || r.truncated {
+                    *ep += 1;
+                    env.reset(episode_seed(seed, i, *ep));
+                }
+                (r, t0.elapsed())
+            })
+            .collect();
+        let mut times = PhaseTimes::default();
+        self.last = results
+            .into_iter()
+            .map(|(r, t)| {
+                times.physics_and_reward += t;
+                r
+            })
+            .collect();
+        times
+    }
+
+    /// Teacher observations, N × teacher_dim.
+    pub fn teacher_obs(&self) -> Vec<f32> {
+        self.gather(|e, o| e.teacher_obs(o))
+    }
+    /// Critic observations, N × critic_dim.
+    pub fn critic_obs(&self) -> Vec<f32> {
+        self.gather(|e, o| e.critic_obs(o))
+    }
+    /// Student observations, N × student_dim.
+    pub fn student_obs(&self) -> Vec<f32> {
+        self.gather(|e, o| e.student_obs(o))
+    }
+
+    fn gather(&self, f: impl Fn(&TrackingEnv, &mut Vec<f32>) + Sync) -> Vec<f32> {
+        let rows: Vec<Vec<f32>> = self
+            .envs
+            .par_iter()
+            .map(|e| {
+                let mut o = Vec::new();
+                f(e, &mut o);
+                o
+            })
+            .collect();
+        rows.concat()
+    }
+
+    pub fn rewards(&self) -> Vec<f32> {
+        self.last.iter().map(|r| r.reward as f32).collect()
+    }
+    pub fn terminated(&self) -> Vec<bool> {
+        self.last.iter().map(|r| r.terminated).collect()
+    }
+    pub fn truncated(&self) -> Vec<bool> {
+        self.last.iter().map(|r| r.truncated).collect()
+    }
+    /// Reward terms, N × 12 in [`RewardTerms::NAMES`] order.
+    pub fn terms(&self) -> Vec<f32> {
+        self.last
+            .iter()
+            .flat_map(|r| r.terms.values().map(|v| v as f32))
+            .collect()
+    }
+    pub fn mean_terms(&self) -> RewardTerms {
+        let n = self.last.len().max(1) as f64;
+        let mut m = [0.0; 12];
+        for r in &self.last {
+            for (a, v) in m.iter_mut().zip(r.terms.values()) {
+                *a += v / n;
+            }
+        }
+        RewardTerms {
+            root_pos: m[0],
+            root_vel: m[1],
+            root_rot: m[2],
+            keybody_pos: m[3],
+            keybody_vel: m[4],
+            keybody_rot: m[5],
+            action_rate: m[6],
+            feet_slip: m[7],
+            torque_limits: m[8],
+            joint_limits: m[9],
+            joint_vel: m[10],
+            joint_acc: m[11],
+        }
+    }
+}

@@ -1,0 +1,233 @@
+//! The tracking environment: kinematic playback scores perfectly, segment vs step-wise rewards,
+//! the layout hash, exact replay from a seed, and randomization within its ranges.
+
+use std::sync::Arc;
+
+use vms_motion::builtin;
+use vms_robot::{Robot, G1_DOF};
+use vms_sim::env::{EnvConfig, Reference, TrackingEnv};
+use vms_sim::obs::{LayoutParams, ObsLayouts};
+use vms_sim::reward::{tracking_terms, RewardConfig, TrackingMode};
+
+fn reference(name: &str) -> Reference {
+    let robot = Robot::g1();
+    let spec = builtin::catalog().iter().find(|s| s.name == name).unwrap();
+    Reference::new(builtin::generate(spec, robot).unwrap(), robot)
+}
+
+#[test]
+fn kinematic_playback_tracks_perfectly() {
+    let robot = Robot::g1();
+    let r = reference("walk_forward");
+    let out = vms_sim::replay::replay(robot, &r, &RewardConfig::default(), 5);
+    assert_eq!(out.len(), r.clip.frames());
+    for (t, (terms, e)) in out.iter().enumerate() {
+        assert!(
+            e.mpkpe_mm < 1.0 && e.pos_mm < 1.0 && e.mpjpe_rad < 1e-4 && e.vel < 1e-3,
+            "frame {t}: {e:?}"
+        );
+        for (name, v) in [
+            "root_pos",
+            "root_vel",
+            "root_rot",
+            "keybody_pos",
+            "keybody_vel",
+            "keybody_rot",
+        ]
+        .iter()
+        .zip(terms.values())
+        {
+            assert!(v > 0.99, "frame {t}: {name} = {v}");
+        }
+    }
+}
+
+#[test]
+fn segment_reward_relaxes_stepwise_matching() {
+    let r = reference("walk_forward");
+    let seg = RewardConfig::default();
+    let step = RewardConfig {
+        mode: TrackingMode::Stepwise,
+        ..RewardConfig::default()
+    };
+    let t = 200;
+    let window: Vec<_> = (0..=5).map(|tau| r.frame(t + tau)).collect();
+    // in sync: identical
+    let robot = r.frame(t);
+    let (a, b) = (
+        tracking_terms(&seg, &robot, &window),
+        tracking_terms(&step, &robot, &window),
+    );
+    assert_eq!(a.total(&seg), b.total(&step));
+    // lagging by 3 frames: never worse
+    let lag = r.frame(t - 3);
+    let (a, b) = (
+        tracking_terms(&seg, &lag, &window),
+        tracking_terms(&step, &lag, &window),
+    );
+    assert!(a.total(&seg) >= b.total(&step));
+    assert!(a.root_pos >= b.root_pos && a.keybody_pos >= b.keybody_pos);
+    // 3 frames ahead of the reference: the window holds its state, so strictly better
+    let ahead = r.frame(t + 3);
+    let (a, b) = (
+        tracking_terms(&seg, &ahead, &window),
+        tracking_terms(&step, &ahead, &window),
+    );
+    assert!(
+        a.root_pos > b.root_pos + 1e-6 && (a.root_pos - 1.0).abs() < 1e-12,
+        "{} vs {}",
+        a.root_pos,
+        b.root_pos
+    );
+    assert!(a.keybody_pos >= b.keybody_pos);
+    // global mode scores world-frame keybodies: a root offset lowers it, not the local mode
+    let mut shifted = r.frame(t);
+    shifted.root_pos.x += 0.2;
+    for p in shifted.keybody_pos.iter_mut() {
+        p.x += 0.2;
+    }
+    let glob = RewardConfig {
+        mode: TrackingMode::Global,
+        ..RewardConfig::default()
+    };
+    let (g, s) = (
+        tracking_terms(&glob, &shifted, &window),
+        tracking_terms(&step, &shifted, &window),
+    );
+    assert!(g.keybody_pos < 0.1 && (s.keybody_pos - 1.0).abs() < 1e-12);
+}
+
+#[test]
+fn layout_hash_follows_the_dimensions() {
+    let p = LayoutParams {
+        horizon: 5,
+        history: 10,
+        keybodies: 9,
+    };
+    let a = ObsLayouts::new(p);
+    assert_eq!(a.hash(), ObsLayouts::new(p).hash());
+    assert_ne!(
+        a.hash(),
+        ObsLayouts::new(LayoutParams { horizon: 6, ..p }).hash()
+    );
+    assert_ne!(
+        a.hash(),
+        ObsLayouts::new(LayoutParams { history: 4, ..p }).hash()
+    );
+    assert_eq!(
+        a.teacher_state.dim(),
+        23 + 23 + 3 + 3 + 27 + 54 + 3 + 6 + 23
+    );
+    assert_eq!(a.teacher_goal.dim(), 5 * (23 + 23 + 27 + 54));
+    assert_eq!(a.student_state.dim(), 10 * (23 + 23 + 3 + 6 + 23));
+    assert_eq!(a.student_goal.dim(), 5 * (23 + 23 + 54));
+    assert_eq!(
+        a.teacher_state.field("last_action").unwrap().offset,
+        a.teacher_state.dim() - 23
+    );
+}
+
+fn env(seed: u64) -> TrackingEnv {
+    let robot = Robot::g1();
+    let refs = Arc::new(vec![reference("walk_forward"), reference("squat")]);
+    TrackingEnv::new(robot, refs, EnvConfig::default(), seed)
+}
+
+#[test]
+fn observations_fill_their_layouts() {
+    let e = env(1);
+    let mut o = Vec::new();
+    e.teacher_obs(&mut o);
+    assert_eq!(o.len(), e.layouts.teacher_dim());
+    e.critic_obs(&mut o);
+    assert_eq!(o.len(), e.layouts.critic_dim());
+    e.student_obs(&mut o);
+    assert_eq!(o.len(), e.layouts.student_dim());
+    assert!(o.iter().all(|x| x.is_finite()));
+}
+
+#[test]
+fn a_seed_reproduces_an_episode_exactly() {
+    let run = |seed| {
+        let mut e = env(seed);
+        let mut log = Vec::new();
+        for k in 0..40 {
+            let a: [f64; G1_DOF] = std::array::from_fn(|i| 0.1 * ((k * 7 + i) as f64).sin());
+            let s = e.step(&a);
+            log.push((s.reward, e.robot_state().root_pos, s.terminated));
+            if s.terminated || s.truncated {
+                break;
+            }
+        }
+        (e.episode.clone(), log)
+    };
+    let (ia, la) = run(42);
+    let (ib, lb) = run(42);
+    assert_eq!(ia, ib);
+    assert_eq!(la, lb);
+    let (ic, _) = run(43);
+    assert_ne!(ia, ic);
+}
+
+#[test]
+fn randomization_stays_in_its_ranges() {
+    let mut e = env(0);
+    let cfg = EnvConfig::default().randomization;
+    for seed in 0..40 {
+        e.reset(seed);
+        let ep = &e.episode;
+        assert!(ep.friction >= cfg.friction[0] && ep.friction <= cfg.friction[1]);
+        assert!(ep.base_mass_offset.abs() <= 3.0);
+        assert!(ep.motor_strength.iter().all(|s| (0.9..=1.1).contains(s)));
+        assert!(ep.default_pos_offset.iter().all(|d| d.abs() <= 0.01));
+        assert!(ep.start_frame + 1 < e.reference().clip.frames());
+    }
+    // pushes happen at the configured interval with bounded kicks
+    let mut cfg = EnvConfig::default();
+    cfg.randomization.push_interval_s = [0.2, 0.4];
+    cfg.termination.root_height_dev = 10.0;
+    cfg.termination.keybody_dev = 100.0;
+    cfg.termination.tilt_dev = 10.0;
+    let robot = Robot::g1();
+    let mut e = TrackingEnv::new(robot, Arc::new(vec![reference("squat")]), cfg, 5);
+    for _ in 0..60 {
+        if e.step(&[0.0; G1_DOF]).truncated {
+            break;
+        }
+    }
+    assert!(e.episode.pushes.len() >= 3, "{:?}", e.episode.pushes);
+    for (_, dv) in &e.episode.pushes {
+        assert!(dv[0].abs() <= 0.5 && dv[1].abs() <= 0.5 && dv[2] == 0.0);
+    }
+}
+
+#[test]
+fn vec_env_is_deterministic_across_thread_counts() {
+    use vms_sim::vec_env::VecEnv;
+    let robot = Robot::g1();
+    let refs = Arc::new(vec![reference("walk_forward"), reference("kick")]);
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut v = VecEnv::new(robot, refs.clone(), EnvConfig::default(), 3, 9);
+            let mut log = Vec::new();
+            for k in 0..30 {
+                let a: Vec<f32> = (0..3 * G1_DOF)
+                    .map(|i| 0.3 * ((k * 31 + i) as f32).sin())
+                    .collect();
+                v.step(&a);
+                log.push((v.rewards(), v.terminated(), v.teacher_obs()));
+            }
+            log
+        })
+    };
+    let a = run(1);
+    let b = run(2);
+    assert_eq!(a, b);
+    let obs = &a[0].2;
+    let e = env(0);
+    assert_eq!(obs.len(), 3 * e.layouts.teacher_dim());
+}
