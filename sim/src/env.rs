@@ -141,7 +141,7 @@ impl Default for EnvConfig {
             randomization: Randomization::default(),
             rsi: RsiNoise::default(),
             termination: Termination::default(),
-            solver_iterations: 4,
+            solver_iterations: 1,
         }
     }
 }

@@ -4,10 +4,11 @@
 //! Links joined by fixed joints in the URDF (wrists, hands, head, sensors, keybody frames) are
 //! merged into their movable parent: 24 bodies in all. Self-collision is off (robot primitives
 //! collide with the ground only), as in the public G1 trackers' defaults for contact cost.
-//! Scalar type: f32 (`rapier3d`).
+//! Scalar type: f32 (`rapier3d`) by default, f64 (`rapier3d-f64`) with the `f64` feature;
+//! see ARCHITECTURE.md for the measurement behind the default.
 
+use crate::rapier::prelude::*;
 use ::nalgebra::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
-use rapier3d::prelude::*;
 use vms_robot::{Robot, Shape, G1_DOF};
 
 /// Physics time step [s] (200 Hz).
@@ -21,6 +22,8 @@ pub struct WorldConfig {
     pub restitution: f64,
     /// Solver iterations per step.
     pub solver_iterations: usize,
+    /// Joint-limit constraints (off only for measurements).
+    pub joint_limits: bool,
 }
 
 impl Default for WorldConfig {
@@ -28,7 +31,8 @@ impl Default for WorldConfig {
         Self {
             friction: 1.0,
             restitution: 0.0,
-            solver_iterations: 4,
+            solver_iterations: 1,
+            joint_limits: true,
         }
     }
 }
@@ -55,14 +59,14 @@ pub struct G1World {
 }
 
 fn v(x: &Vector3<f64>) -> Vector {
-    Vector::new(x.x as f32, x.y as f32, x.z as f32)
+    Vector::new(x.x as Real, x.y as Real, x.z as Real)
 }
 
 fn pose(p: &Isometry3<f64>) -> Pose {
     let q = p.rotation;
     Pose::from_parts(
         v(&p.translation.vector),
-        Rotation::from_xyzw(q.i as f32, q.j as f32, q.k as f32, q.w as f32),
+        Rotation::from_xyzw(q.i as Real, q.j as Real, q.k as Real, q.w as Real),
     )
 }
 
@@ -79,7 +83,7 @@ impl G1World {
         let model = &robot.model;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
-        world.integration_parameters.dt = PHYSICS_DT as f32;
+        world.integration_parameters.dt = PHYSICS_DT as Real;
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
         // Which simulated body each URDF link belongs to, and its pose there.
         let mut link_in_body: Vec<(usize, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
@@ -143,7 +147,7 @@ impl G1World {
             let i = &inertia[b];
             let mprops = MassProperties::with_inertia_matrix(
                 v(&com[b]),
-                mass[b] as f32,
+                mass[b] as Real,
                 Matrix::from_cols_array(
                     &[
                         i[(0, 0)],
@@ -156,7 +160,7 @@ impl G1World {
                         i[(1, 2)],
                         i[(2, 2)],
                     ]
-                    .map(|x| x as f32),
+                    .map(|x| x as Real),
                 ),
             );
             let rb = RigidBodyBuilder::dynamic()
@@ -172,26 +176,26 @@ impl G1World {
             for c in &link.collisions {
                 let at = p * c.origin;
                 let builder = match &c.shape {
-                    Shape::Sphere { radius } => ColliderBuilder::ball(*radius as f32),
+                    Shape::Sphere { radius } => ColliderBuilder::ball(*radius as Real),
                     Shape::Capsule { radius, length } => {
-                        ColliderBuilder::capsule_z((*length * 0.5) as f32, *radius as f32)
+                        ColliderBuilder::capsule_z((*length * 0.5) as Real, *radius as Real)
                     }
                     Shape::Cylinder { radius, length } => {
-                        ColliderBuilder::cylinder((*length * 0.5) as f32, *radius as f32)
-                            .rotation(Vector::new(std::f32::consts::FRAC_PI_2, 0.0, 0.0))
+                        ColliderBuilder::cylinder((*length * 0.5) as Real, *radius as Real)
+                            .rotation(Vector::new(std::f64::consts::FRAC_PI_2 as Real, 0.0, 0.0))
                     }
                     Shape::Box { size } => ColliderBuilder::cuboid(
-                        (size.x * 0.5) as f32,
-                        (size.y * 0.5) as f32,
-                        (size.z * 0.5) as f32,
+                        (size.x * 0.5) as Real,
+                        (size.y * 0.5) as Real,
+                        (size.z * 0.5) as Real,
                     ),
                     Shape::Mesh { .. } => continue,
                 };
                 let col = builder
                     .position(pose(&at))
                     .density(0.0)
-                    .friction(config.friction as f32)
-                    .restitution(config.restitution as f32)
+                    .friction(config.friction as Real)
+                    .restitution(config.restitution as Real)
                     .collision_groups(groups)
                     .build();
                 world
@@ -200,9 +204,9 @@ impl G1World {
             }
         }
         let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
-        let gcol = ColliderBuilder::halfspace(rapier3d::na::Unit::new_unchecked(Vector::Z))
-            .friction(config.friction as f32)
-            .restitution(config.restitution as f32)
+        let gcol = ColliderBuilder::halfspace(crate::rapier::na::Unit::new_unchecked(Vector::Z))
+            .friction(config.friction as Real)
+            .restitution(config.restitution as Real)
             .collision_groups(InteractionGroups::new(
                 Group::GROUP_2,
                 Group::GROUP_1,
@@ -227,10 +231,14 @@ impl G1World {
                 .local_frame2(pose(&align))
                 .limits(
                     JointAxis::AngX,
-                    [j.limit.lower as f32, j.limit.upper as f32],
+                    [j.limit.lower as Real, j.limit.upper as Real],
                 )
                 .contacts_enabled(false)
                 .build();
+            let mut joint = joint;
+            if !config.joint_limits {
+                joint.limit_axes = JointAxesMask::empty();
+            }
             world
                 .multibody_joints
                 .insert(bodies[pb], bodies[b], joint, true)
@@ -305,7 +313,7 @@ impl G1World {
             .collect();
         let arm = mb.armature_mut();
         for (i, a) in assembly.iter().enumerate() {
-            arm[*a] = armature[i] as f32;
+            arm[*a] = armature[i] as Real;
         }
     }
 
@@ -326,7 +334,7 @@ impl G1World {
     /// Sets the friction coefficient μ of every collider (robot and ground).
     pub fn set_friction(&mut self, mu: f64) {
         for (_, c) in self.world.colliders.iter_mut() {
-            c.set_friction(mu as f32);
+            c.set_friction(mu as Real);
         }
     }
 
@@ -337,7 +345,7 @@ impl G1World {
         let i2 = i * (m2 / m);
         let mprops = MassProperties::with_inertia_matrix(
             v(&c),
-            m2 as f32,
+            m2 as Real,
             Matrix::from_cols_array(
                 &[
                     i2[(0, 0)],
@@ -350,7 +358,7 @@ impl G1World {
                     i2[(1, 2)],
                     i2[(2, 2)],
                 ]
-                .map(|x| x as f32),
+                .map(|x| x as Real),
             ),
         );
         self.world.bodies[self.bodies[0]].set_additional_mass_properties(mprops, true);
@@ -387,7 +395,7 @@ impl G1World {
             .expect("multibody");
         let mut vel = mb.generalized_velocity_mut();
         for k in 0..3 {
-            vel[k] += dv[k] as f32;
+            vel[k] += dv[k] as Real;
         }
         mb.update_rigid_bodies(&mut self.world.bodies, false);
     }
@@ -421,7 +429,7 @@ impl G1World {
             .expect("multibody");
         for i in 0..G1_DOF {
             let l = mb.link_mut(ids[i]).expect("link");
-            let dq = q[i] as f32 - l.joint.coords()[3];
+            let dq = q[i] as Real - l.joint.coords()[3];
             l.joint.apply_displacement(&[dq]);
         }
         let assembly: Vec<usize> = ids
@@ -432,10 +440,10 @@ impl G1World {
             let mut vel = mb.generalized_velocity_mut();
             vel.fill(0.0);
             for k in 0..6 {
-                vel[k] = root_vel[k] as f32;
+                vel[k] = root_vel[k] as Real;
             }
             for i in 0..G1_DOF {
-                vel[assembly[i]] = qd[i] as f32;
+                vel[assembly[i]] = qd[i] as Real;
             }
         }
         mb.forward_kinematics(&self.world.bodies, true);
