@@ -1,0 +1,83 @@
+//! Checkpoints: `NAME.safetensors` (every parameter by its VarMap name, e.g.
+//! `actor.experts.0.0.weight`, `actor.log_std`, `critic.2.bias`) and `NAME.json` (architecture,
+//! observation-layout hash, normalizer statistics, policy version, training step, free-form
+//! config). Loading into an environment with another layout hash is an error naming both.
+
+use std::path::{Path, PathBuf};
+
+use candle_nn::VarMap;
+use serde::{Deserialize, Serialize};
+
+use crate::actor::ActorConfig;
+use crate::error::PolicyError;
+use crate::normalizer::Normalizer;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CheckpointMeta {
+    pub actor: ActorConfig,
+    pub critic_hidden: Vec<usize>,
+    pub actor_input: usize,
+    pub critic_input: usize,
+    pub action_dim: usize,
+    /// Hash of the observation layouts the networks were trained on.
+    pub layout_hash: String,
+    pub actor_normalizer: Normalizer,
+    pub critic_normalizer: Normalizer,
+    /// Monotonically increasing policy version.
+    pub policy_version: u64,
+    pub training_step: u64,
+    /// The training config, verbatim.
+    pub config: serde_json::Value,
+}
+
+fn paths(base: &Path) -> (PathBuf, PathBuf) {
+    (
+        base.with_extension("safetensors"),
+        base.with_extension("json"),
+    )
+}
+
+/// Writes `base.safetensors` and `base.json`.
+pub fn save(base: &Path, vars: &VarMap, meta: &CheckpointMeta) -> Result<(), PolicyError> {
+    let (w, j) = paths(base);
+    vars.save(&w).map_err(|e| PolicyError::Checkpoint {
+        path: w.clone(),
+        message: e.to_string(),
+    })?;
+    let text = serde_json::to_string_pretty(meta).map_err(|e| PolicyError::Checkpoint {
+        path: j.clone(),
+        message: e.to_string(),
+    })?;
+    std::fs::write(&j, text).map_err(|source| PolicyError::Io { path: j, source })
+}
+
+/// Reads the metadata of a checkpoint and checks its layout hash against the environment's.
+pub fn read_meta(base: &Path, env_layout_hash: &str) -> Result<CheckpointMeta, PolicyError> {
+    let (_, j) = paths(base);
+    let text = std::fs::read_to_string(&j).map_err(|source| PolicyError::Io {
+        path: j.clone(),
+        source,
+    })?;
+    let meta: CheckpointMeta =
+        serde_json::from_str(&text).map_err(|e| PolicyError::Checkpoint {
+            path: j.clone(),
+            message: e.to_string(),
+        })?;
+    if meta.layout_hash != env_layout_hash {
+        return Err(PolicyError::LayoutMismatch {
+            path: j,
+            checkpoint: meta.layout_hash,
+            environment: env_layout_hash.to_string(),
+        });
+    }
+    Ok(meta)
+}
+
+/// Loads the weights into `vars` (whose variables must already exist with the same shapes).
+pub fn load_weights(base: &Path, vars: &mut VarMap) -> Result<(), PolicyError> {
+    let (w, _) = paths(base);
+    vars.load(&w).map_err(|e| PolicyError::Checkpoint {
+        path: w,
+        message: e.to_string(),
+    })
+}

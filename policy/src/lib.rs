@@ -1,0 +1,16 @@
+//! Policy networks for VMS (candle, CPU): the Orthogonal Mixture-of-Experts actor of the paper
+//! (§III-C), its soft-MoE and MLP ablations at equal size, the critic, the Gaussian action head,
+//! the empirical observation normalizer and checkpoints.
+
+pub mod actor;
+pub mod checkpoint;
+pub mod error;
+pub mod gram_schmidt;
+pub mod mlp;
+pub mod normalizer;
+
+pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};
+pub use error::PolicyError;
+pub use gram_schmidt::gram_schmidt;
+pub use mlp::Mlp;
+pub use normalizer::Normalizer;
