@@ -1,0 +1,351 @@
+//! Proximal Policy Optimization (rsl_rl's algorithm, every quantity named where computed):
+//!
+//! ρ = exp(log π(a|s) − log π_old(a|s)),
+//! L_clip = −E[min(ρ Â, clip(ρ, 1 − ε, 1 + ε) Â)],
+//! L_V = E[max((V − R)², (V_old + clip(V − V_old, −ε, ε) − R)²)],
+//! L = L_clip + c_V L_V − c_H H[π],
+//! epochs × minibatches of Adam steps with global-norm gradient clipping, and the adaptive-KL
+//! learning-rate rule: lr ← lr / 1.5 if KL > 2 KL*, lr ← lr · 1.5 if KL < KL* / 2.
+
+use candle_core::{DType, Device, Module, Result, Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, StandardNormal};
+use serde::{Deserialize, Serialize};
+use vms_policy::{ActorConfig, GaussianActor, Mlp};
+
+use crate::storage::RolloutStorage;
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PpoConfig {
+    /// Discount γ.
+    pub gamma: f32,
+    /// GAE λ.
+    pub lambda: f32,
+    /// Clip range ε (surrogate and value).
+    pub clip: f64,
+    pub epochs: usize,
+    pub minibatches: usize,
+    pub learning_rate: f64,
+    /// Target KL* of the adaptive learning rate (None: fixed learning rate).
+    pub desired_kl: Option<f64>,
+    /// c_H.
+    pub entropy_coef: f64,
+    /// c_V.
+    pub value_coef: f64,
+    pub clip_value_loss: bool,
+    pub max_grad_norm: f64,
+    pub critic_hidden: Vec<usize>,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            gamma: 0.99,
+            lambda: 0.95,
+            clip: 0.2,
+            epochs: 5,
+            minibatches: 4,
+            learning_rate: 1e-3,
+            desired_kl: Some(0.01),
+            entropy_coef: 0.005,
+            value_coef: 1.0,
+            clip_value_loss: true,
+            max_grad_norm: 1.0,
+            critic_hidden: vec![512, 256, 128],
+        }
+    }
+}
+
+/// The rsl_rl adaptive learning-rate rule.
+pub fn adaptive_learning_rate(lr: f64, kl: f64, desired: f64) -> f64 {
+    if kl > 2.0 * desired {
+        (lr / 1.5).max(1e-5)
+    } else if kl < desired / 2.0 && kl > 0.0 {
+        (lr * 1.5).min(1e-2)
+    } else {
+        lr
+    }
+}
+
+/// L_clip = −mean(min(ρ Â, clip(ρ, 1 − ε, 1 + ε) Â)).
+pub fn surrogate_loss(ratio: &Tensor, advantages: &Tensor, clip: f64) -> Result<Tensor> {
+    let unclipped = (ratio * advantages)?;
+    let clipped = (ratio.clamp(1.0 - clip, 1.0 + clip)? * advantages)?;
+    unclipped.minimum(&clipped)?.mean_all()?.neg()
+}
+
+/// L_V = mean(max((V − R)², (V_old + clip(V − V_old, −ε, ε) − R)²)) (or the plain squared error).
+pub fn value_loss(
+    values: &Tensor,
+    old_values: &Tensor,
+    returns: &Tensor,
+    clip: Option<f64>,
+) -> Result<Tensor> {
+    let plain = (values - returns)?.sqr()?;
+    match clip {
+        Some(c) => {
+            let v_clipped = (old_values + (values - old_values)?.clamp(-c, c)?)?;
+            plain.maximum(&(v_clipped - returns)?.sqr()?)?.mean_all()
+        }
+        None => plain.mean_all(),
+    }
+}
+
+/// KL(N(μ_old, σ_old) ‖ N(μ, σ)) summed over action dims, averaged over the batch.
+pub fn gaussian_kl(
+    mu_old: &Tensor,
+    sigma_old: &Tensor,
+    mu: &Tensor,
+    sigma: &Tensor,
+) -> Result<Tensor> {
+    // log(σ/σ_old) + (σ_old² + (μ_old − μ)²) / (2σ²) − ½
+    let log_ratio = sigma.broadcast_div(sigma_old)?.log()?;
+    let num = (sigma_old.sqr()? + (mu_old - mu)?.sqr()?)?;
+    let den = (sigma.sqr()? * 2.0)?;
+    let term = ((log_ratio + num.broadcast_div(&den)?)? - 0.5)?;
+    term.sum(1)?.mean_all()
+}
+
+/// Statistics of one update.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Serialize)]
+pub struct UpdateStats {
+    pub surrogate_loss: f64,
+    pub value_loss: f64,
+    pub entropy: f64,
+    pub kl: f64,
+    pub learning_rate: f64,
+    pub clip_fraction: f64,
+    pub grad_norm: f64,
+}
+
+/// Actions sampled for n envs, row-major, with log π(a|s), μ and σ per row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sampled {
+    pub actions: Vec<f32>,
+    pub log_probs: Vec<f32>,
+    pub means: Vec<f32>,
+    pub stds: Vec<f32>,
+}
+
+pub struct Ppo {
+    pub actor: GaussianActor,
+    pub critic: Mlp,
+    pub vars: VarMap,
+    pub config: PpoConfig,
+    pub learning_rate: f64,
+    opt: AdamW,
+    rng: ChaCha8Rng,
+    device: Device,
+}
+
+fn tensor(data: &[f32], rows: usize, cols: usize, dev: &Device) -> Result<Tensor> {
+    Tensor::from_slice(data, (rows, cols), dev)
+}
+
+impl Ppo {
+    pub fn new(
+        actor_cfg: &ActorConfig,
+        actor_dim: usize,
+        critic_dim: usize,
+        action_dim: usize,
+        config: PpoConfig,
+        seed: u64,
+    ) -> Result<Ppo> {
+        let device = Device::Cpu;
+        let vars = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vars, DType::F32, &device);
+        let actor = GaussianActor::new(actor_cfg, actor_dim, action_dim, vb.pp("actor"))?;
+        let critic_dims = [vec![critic_dim], config.critic_hidden.clone(), vec![1]].concat();
+        let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
+        let opt = AdamW::new(
+            vars.all_vars(),
+            ParamsAdamW {
+                lr: config.learning_rate,
+                weight_decay: 0.0,
+                ..Default::default()
+            },
+        )?;
+        Ok(Ppo {
+            learning_rate: config.learning_rate,
+            actor,
+            critic,
+            vars,
+            config,
+            opt,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            device,
+        })
+    }
+
+    /// Values V(s) for a batch of critic observations (n rows).
+    pub fn values(&self, critic_obs: &[f32], n: usize) -> Result<Vec<f32>> {
+        let x = tensor(critic_obs, n, critic_obs.len() / n.max(1), &self.device)?;
+        self.critic.forward(&x)?.flatten_all()?.to_vec1()
+    }
+
+    /// Samples actions a ~ N(μ, σ) for n envs; returns (actions, log π, μ, σ per row).
+    pub fn act(&mut self, actor_obs: &[f32], n: usize) -> Result<Sampled> {
+        let x = tensor(actor_obs, n, actor_obs.len() / n.max(1), &self.device)?;
+        let mean = self.actor.mean(&x)?;
+        let std = self.actor.std()?;
+        let a_dim = std.dim(0)?;
+        let noise: Vec<f32> = (0..n * a_dim)
+            .map(|_| StandardNormal.sample(&mut self.rng))
+            .collect();
+        let actions =
+            (mean.clone() + tensor(&noise, n, a_dim, &self.device)?.broadcast_mul(&std)?)?;
+        let log_probs = self.actor.log_prob(&mean, &actions)?.to_vec1()?;
+        let stds: Vec<f32> = std.to_vec1()?;
+        Ok(Sampled {
+            actions: actions.flatten_all()?.to_vec1()?,
+            log_probs,
+            means: mean.flatten_all()?.to_vec1()?,
+            stds: (0..n).flat_map(|_| stds.iter().copied()).collect(),
+        })
+    }
+
+    /// epochs × minibatches of PPO steps over the storage (returns must be computed).
+    pub fn update(&mut self, s: &RolloutStorage) -> Result<UpdateStats> {
+        let total = s.len();
+        let mb = (total / self.config.minibatches.max(1)).max(1);
+        let mut stats = UpdateStats::default();
+        let mut count = 0.0;
+        let vars = self.vars.all_vars();
+        for _ in 0..self.config.epochs {
+            let mut idx: Vec<usize> = (0..total).collect();
+            idx.shuffle(&mut self.rng);
+            for chunk in idx.chunks(mb) {
+                let b = chunk.len();
+                let gather = |v: &[f32], w: usize| -> Vec<f32> {
+                    chunk
+                        .iter()
+                        .flat_map(|&i| v[i * w..(i + 1) * w].iter().copied())
+                        .collect()
+                };
+                let obs = tensor(
+                    &gather(&s.actor_obs, s.actor_dim),
+                    b,
+                    s.actor_dim,
+                    &self.device,
+                )?;
+                let cobs = tensor(
+                    &gather(&s.critic_obs, s.critic_dim),
+                    b,
+                    s.critic_dim,
+                    &self.device,
+                )?;
+                let actions = tensor(
+                    &gather(&s.actions, s.action_dim),
+                    b,
+                    s.action_dim,
+                    &self.device,
+                )?;
+                let mu_old = tensor(
+                    &gather(&s.means, s.action_dim),
+                    b,
+                    s.action_dim,
+                    &self.device,
+                )?;
+                let sigma_old = tensor(
+                    &gather(&s.stds, s.action_dim),
+                    b,
+                    s.action_dim,
+                    &self.device,
+                )?;
+                let old_lp = Tensor::from_vec(gather(&s.log_probs, 1), b, &self.device)?;
+                let adv = Tensor::from_vec(gather(&s.advantages, 1), b, &self.device)?;
+                let ret = Tensor::from_vec(gather(&s.returns, 1), b, &self.device)?;
+                let old_v = Tensor::from_vec(gather(&s.values, 1), b, &self.device)?;
+
+                let mean = self.actor.mean(&obs)?;
+                let sigma = self.actor.std()?;
+                // KL of the behaviour policy to the current one, before the step (rsl_rl).
+                let kl = gaussian_kl(
+                    &mu_old,
+                    &sigma_old,
+                    &mean,
+                    &sigma.unsqueeze(0)?.broadcast_as(mean.shape())?,
+                )?
+                .to_scalar::<f32>()? as f64;
+                if let Some(target) = self.config.desired_kl {
+                    self.learning_rate = adaptive_learning_rate(self.learning_rate, kl, target);
+                    self.opt.set_learning_rate(self.learning_rate);
+                }
+                let lp = self.actor.log_prob(&mean, &actions)?;
+                let ratio = (lp - old_lp)?.exp()?;
+                let l_clip = surrogate_loss(&ratio, &adv, self.config.clip)?;
+                let values = self.critic.forward(&cobs)?.flatten_all()?;
+                let l_v = value_loss(
+                    &values,
+                    &old_v,
+                    &ret,
+                    self.config.clip_value_loss.then_some(self.config.clip),
+                )?;
+                let entropy = self.actor.entropy()?;
+                let loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
+                    - (entropy.clone() * self.config.entropy_coef)?)?;
+                let mut grads = loss.backward()?;
+                let norm = clip_grad_norm(&mut grads, &vars, self.config.max_grad_norm)?;
+                self.opt.step(&grads)?;
+                let clipped = ratio
+                    .affine(1.0, -1.0)?
+                    .abs()?
+                    .gt(self.config.clip)?
+                    .to_dtype(DType::F32)?
+                    .mean_all()?
+                    .to_scalar::<f32>()? as f64;
+                stats.surrogate_loss += l_clip.to_scalar::<f32>()? as f64;
+                stats.value_loss += l_v.to_scalar::<f32>()? as f64;
+                stats.entropy += entropy.to_scalar::<f32>()? as f64;
+                stats.kl += kl;
+                stats.clip_fraction += clipped;
+                stats.grad_norm += norm;
+                count += 1.0;
+            }
+        }
+        for v in [
+            &mut stats.surrogate_loss,
+            &mut stats.value_loss,
+            &mut stats.entropy,
+            &mut stats.kl,
+            &mut stats.clip_fraction,
+            &mut stats.grad_norm,
+        ] {
+            *v /= count;
+        }
+        stats.learning_rate = self.learning_rate;
+        Ok(stats)
+    }
+}
+
+/// Scales the gradients so that their global L2 norm is at most `max_norm`; returns the norm
+/// before clipping.
+pub fn clip_grad_norm(
+    grads: &mut candle_core::backprop::GradStore,
+    vars: &[Var],
+    max_norm: f64,
+) -> Result<f64> {
+    let mut sq = 0.0f64;
+    for v in vars {
+        if let Some(g) = grads.get(v.as_tensor()) {
+            sq += g
+                .sqr()?
+                .sum_all()?
+                .to_dtype(DType::F64)?
+                .to_scalar::<f64>()?;
+        }
+    }
+    let norm = sq.sqrt();
+    if norm > max_norm {
+        let scale = max_norm / (norm + 1e-6);
+        for v in vars {
+            if let Some(g) = grads.remove(v.as_tensor()) {
+                grads.insert(v.as_tensor(), (g * scale)?);
+            }
+        }
+    }
+    Ok(norm)
+}
