@@ -88,17 +88,7 @@ impl MotionTrack {
             keybody_rot_local.push(rot.iter().map(|r| root.rotation.inverse() * r).collect());
             keybody_pos.push(pos);
             keybody_rot.push(rot);
-            let mut low = f64::INFINITY;
-            for (l, p) in model.links.iter().zip(&poses) {
-                for c in &l.collisions {
-                    low = low.min(c.lowest_z(p));
-                }
-            }
-            lowest_z.push(if low.is_finite() {
-                low
-            } else {
-                clip.root_pos[t].z
-            });
+            lowest_z.push(vms_robot::lowest_point_z(model, &poses));
         }
         let scale_v = |v: Vector3<f64>, h: f64| v / h;
         let root_lin_vel = diff(n, dt, |a, b| clip.root_pos[b] - clip.root_pos[a], scale_v);

@@ -53,6 +53,22 @@ pub fn forward_kinematics_into(
     Ok(())
 }
 
+/// Height of the lowest point of any collision primitive at FK `poses` (the root height where
+/// the robot has no collision geometry).
+pub fn lowest_point_z(model: &RobotModel, poses: &[Isometry3<f64>]) -> f64 {
+    let low = model
+        .links
+        .iter()
+        .zip(poses)
+        .flat_map(|(l, p)| l.collisions.iter().map(move |c| c.lowest_z(p)))
+        .fold(f64::INFINITY, f64::min);
+    if low.is_finite() {
+        low
+    } else {
+        poses[0].translation.vector.z
+    }
+}
+
 /// Whole-body centre of mass c = Σ mᵢ cᵢ / Σ mᵢ in the world, from FK poses.
 pub fn center_of_mass(model: &RobotModel, poses: &[Isometry3<f64>]) -> Vector3<f64> {
     let mut sum = Vector3::zeros();

@@ -20,5 +20,7 @@ pub use g1::{
     G1Config, JointActuation, Keybody, Robot, G1_DOF, G1_JOINT_NAMES, G1_WRIST_JOINT_NAMES,
 };
 pub use ik::{IkOptions, IkReport, IkTarget};
-pub use kinematics::{center_of_mass, forward_kinematics, forward_kinematics_into, point_jacobian};
+pub use kinematics::{
+    center_of_mass, forward_kinematics, forward_kinematics_into, lowest_point_z, point_jacobian,
+};
 pub use model::{Collision, Inertial, Joint, JointKind, JointLimit, Link, RobotModel, Shape};

@@ -385,14 +385,7 @@ impl TrackingEnv {
         // Keep the noised body above the ground.
         vms_robot::forward_kinematics_into(&self.robot.model, &root, &q, &mut self.fk_buf)
             .expect("23 joints");
-        let lowest = self
-            .robot
-            .model
-            .links
-            .iter()
-            .zip(&self.fk_buf)
-            .flat_map(|(l, p)| l.collisions.iter().map(move |c| c.lowest_z(p)))
-            .fold(f64::INFINITY, f64::min);
+        let lowest = vms_robot::lowest_point_z(&self.robot.model, &self.fk_buf);
         if lowest < 0.0 {
             root.translation.vector.z -= lowest;
         }

@@ -55,13 +55,7 @@ impl HoldSim {
         let q0 = robot.default_pose();
         let probe = nalgebra::Isometry3::translation(0.0, 0.0, 1.0);
         let poses = vms_robot::forward_kinematics(&robot.model, &probe, &q0).expect("23 joints");
-        let lowest = robot
-            .model
-            .links
-            .iter()
-            .zip(&poses)
-            .flat_map(|(l, p)| l.collisions.iter().map(move |c| c.lowest_z(p)))
-            .fold(f64::INFINITY, f64::min);
+        let lowest = vms_robot::lowest_point_z(&robot.model, &poses);
         let root = nalgebra::Isometry3::translation(0.0, 0.0, 1.0 - lowest + 1e-3);
         world.set_state(&root, &q0, &[0.0; 6], &[0.0; G1_DOF]);
         HoldSim {

@@ -70,6 +70,13 @@ fn pose(p: &Isometry3<f64>) -> Pose {
     )
 }
 
+/// rapier mass properties from mass m, centre of mass c and inertia I about c (body frame).
+fn mass_props(com: &Vector3<f64>, mass: f64, i: &Matrix3<f64>) -> MassProperties {
+    // glam matrices are column-major: nalgebra's storage order.
+    let cols: Vec<Real> = i.as_slice().iter().map(|&x| x as Real).collect();
+    MassProperties::with_inertia_matrix(v(com), mass as Real, Matrix::from_cols_slice(&cols))
+}
+
 /// Rotation taking the x axis to `axis`.
 fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
     UnitQuaternion::rotation_between(&Vector3::x(), axis).unwrap_or_else(|| {
@@ -145,24 +152,7 @@ impl G1World {
         for b in 0..nb {
             let li = body_links[b];
             let i = &inertia[b];
-            let mprops = MassProperties::with_inertia_matrix(
-                v(&com[b]),
-                mass[b] as Real,
-                Matrix::from_cols_array(
-                    &[
-                        i[(0, 0)],
-                        i[(1, 0)],
-                        i[(2, 0)],
-                        i[(0, 1)],
-                        i[(1, 1)],
-                        i[(2, 1)],
-                        i[(0, 2)],
-                        i[(1, 2)],
-                        i[(2, 2)],
-                    ]
-                    .map(|x| x as Real),
-                ),
-            );
+            let mprops = mass_props(&com[b], mass[b], i);
             let rb = RigidBodyBuilder::dynamic()
                 .pose(pose(&poses[li]))
                 .additional_mass_properties(mprops)
@@ -343,24 +333,7 @@ impl G1World {
         let (m, c, i) = self.pelvis_mass;
         let m2 = (m + delta).max(0.1 * m);
         let i2 = i * (m2 / m);
-        let mprops = MassProperties::with_inertia_matrix(
-            v(&c),
-            m2 as Real,
-            Matrix::from_cols_array(
-                &[
-                    i2[(0, 0)],
-                    i2[(1, 0)],
-                    i2[(2, 0)],
-                    i2[(0, 1)],
-                    i2[(1, 1)],
-                    i2[(2, 1)],
-                    i2[(0, 2)],
-                    i2[(1, 2)],
-                    i2[(2, 2)],
-                ]
-                .map(|x| x as Real),
-            ),
-        );
+        let mprops = mass_props(&c, m2, &i2);
         self.world.bodies[self.bodies[0]].set_additional_mass_properties(mprops, true);
     }
 
