@@ -4,6 +4,7 @@ mod bench_cmd;
 mod motion_cmd;
 mod robot_cmd;
 mod sim_cmd;
+mod train_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -29,6 +30,8 @@ enum Command {
     /// The G1 in the rapier simulator.
     #[command(subcommand)]
     Sim(sim_cmd::SimCmd),
+    /// Train the PPO teacher in one process (`--preset smoke|default` or `--config FILE`).
+    Train(train_cmd::TrainArgs),
     /// Benchmarks that print throughput figures.
     #[command(subcommand)]
     Bench(bench_cmd::BenchCmd),
@@ -48,6 +51,7 @@ fn main() -> std::process::ExitCode {
         Command::Robot(c) => robot_cmd::run(c),
         Command::Motion(c) => motion_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
+        Command::Train(a) => train_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };
     match result {

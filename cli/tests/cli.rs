@@ -292,3 +292,85 @@ fn sim_replay_scores_a_kinematic_playback() {
     ]));
     assert!(v["max_errors"]["vel"].as_f64().unwrap() < 1e-3);
 }
+
+#[test]
+fn train_writes_metrics_and_checkpoints_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(
+        &cfg,
+        r#"
+num_envs = 4
+motions = ["builtin:stand"]
+[runner]
+steps_per_env = 8
+iterations = 2
+save_every = 1
+[actor]
+kind = "omoe"
+experts = 2
+expert_hidden = [16]
+feature_dim = 8
+router_hidden = [8]
+head_hidden = [8]
+[ppo]
+critic_hidden = [16]
+epochs = 2
+minibatches = 2
+"#,
+    )
+    .unwrap();
+    let out = dir.path().join("run");
+    let o = vms(&[
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    let lines: Vec<&str> = csv.lines().collect();
+    assert!(
+        lines[0].starts_with("iteration,mean_reward,mean_episode_length,samples_per_s"),
+        "{}",
+        lines[0]
+    );
+    assert_eq!(lines.len(), 3);
+    assert!(out.join("model_2.safetensors").exists() && out.join("model_2.json").exists());
+    let meta: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("model_2.json")).unwrap()).unwrap();
+    assert_eq!(meta["training_step"], 2);
+    assert_eq!(meta["policy_version"], 2);
+    // resume to iteration 3: one more row, the CSV keeps its header
+    let o = vms(&[
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--iterations",
+        "3",
+        "--out",
+        out.to_str().unwrap(),
+        "--resume",
+        out.join("model_2").to_str().unwrap(),
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 4);
+    assert!(csv.lines().last().unwrap().starts_with("3,"));
+    // a config with an unknown field is refused, naming the file
+    std::fs::write(&cfg, "num_envz = 3\n").unwrap();
+    let o = vms(&[
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("tiny.toml"));
+}

@@ -3,6 +3,7 @@
 //! environment or from remote actors: the algorithm only sees the storage.
 
 pub mod ppo;
+pub mod runner;
 pub mod storage;
 
 pub use ppo::{adaptive_learning_rate, Ppo, PpoConfig, Sampled, UpdateStats};

@@ -19,6 +19,7 @@ use vms_policy::{ActorConfig, GaussianActor, Mlp};
 use crate::storage::RolloutStorage;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct PpoConfig {
     /// Discount γ.
     pub gamma: f32,

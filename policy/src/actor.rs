@@ -32,6 +32,7 @@ impl std::str::FromStr for ActorKind {
 
 /// Sizes of the actor networks.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct ActorConfig {
     pub kind: ActorKind,
     /// Number of experts M.

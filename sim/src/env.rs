@@ -45,6 +45,7 @@ impl Reference {
 
 /// Domain randomization ranges (paper Table III). `enabled = false` gives nominal physics.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Randomization {
     pub enabled: bool,
     /// Added base (pelvis) mass [kg].
@@ -75,6 +76,7 @@ impl Default for Randomization {
 
 /// Noised reference state initialization: Gaussian standard deviations (Table III).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RsiNoise {
     pub joint_pos: f64,
     pub root_pos: f64,
@@ -97,6 +99,7 @@ impl Default for RsiNoise {
 
 /// When an episode ends early.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct Termination {
     /// |z − z_ref| of the root beyond this [m].
     pub root_height_dev: f64,
@@ -117,6 +120,7 @@ impl Default for Termination {
 }
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
     /// Future reference frames H (goal window and segment-reward window).
     pub horizon: usize,

@@ -36,6 +36,7 @@ impl std::str::FromStr for TrackingMode {
 
 /// Weights w and scales σ of every term (Table II weights; σ as in the public G1 trackers).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
     pub mode: TrackingMode,
     pub w_root_pos: f64,
