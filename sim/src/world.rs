@@ -56,6 +56,12 @@ pub struct G1World {
     pelvis_mass: (f64, Vector3<f64>, Matrix3<f64>),
     /// Centre of mass of the pelvis body in its frame.
     pub pelvis_com: Vector3<f64>,
+    /// The G1's multibody in the joint set.
+    multibody: MultibodyIndex,
+    /// Multibody link id of each joint's body.
+    link_ids: [usize; G1_DOF],
+    /// Index of each joint in the multibody's generalized coordinates.
+    dof_ids: [usize; G1_DOF],
 }
 
 fn v(x: &Vector3<f64>) -> Vector {
@@ -236,6 +242,11 @@ impl G1World {
             joint_body[i] = b;
             joint_axis[i] = j.axis;
         }
+        let multibody = world
+            .multibody_joints
+            .rigid_body_link(bodies[0])
+            .expect("pelvis is in the multibody")
+            .multibody;
         let mut g = G1World {
             world,
             bodies,
@@ -246,7 +257,18 @@ impl G1World {
             mass: mass.iter().sum(),
             pelvis_mass: (mass[0], com[0], inertia[0]),
             pelvis_com: com[0],
+            multibody,
+            link_ids: [0; G1_DOF],
+            dof_ids: [0; G1_DOF],
         };
+        let mbj = &g.world.multibody_joints;
+        g.link_ids = std::array::from_fn(|i| {
+            mbj.rigid_body_link(g.bodies[g.joint_body[i]])
+                .expect("link")
+                .id
+        });
+        let mb = mbj.get_multibody(g.multibody).expect("multibody");
+        g.dof_ids = std::array::from_fn(|i| mb.link(g.link_ids[i]).expect("link").assembly_id());
         g.set_armature(
             &robot
                 .config
@@ -258,66 +280,41 @@ impl G1World {
         g
     }
 
-    fn multibody_mut(&mut self) -> &mut Multibody {
-        let link = *self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[0])
-            .expect("pelvis is in the multibody");
-        self.world
-            .multibody_joints
-            .get_multibody_mut(link.multibody)
-            .expect("multibody")
-    }
-
     fn multibody(&self) -> &Multibody {
-        let link = *self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[0])
-            .expect("pelvis is in the multibody");
         self.world
             .multibody_joints
-            .get_multibody(link.multibody)
+            .get_multibody(self.multibody)
             .expect("multibody")
     }
 
-    /// Multibody link id of each joint's body.
-    fn link_ids(&self) -> [usize; G1_DOF] {
-        std::array::from_fn(|i| {
-            self.world
-                .multibody_joints
-                .rigid_body_link(self.bodies[self.joint_body[i]])
-                .expect("link")
-                .id
-        })
+    /// The multibody and the rigid bodies, borrowed together.
+    fn multibody_and_bodies(&mut self) -> (&mut Multibody, &mut RigidBodySet) {
+        let mb = self
+            .world
+            .multibody_joints
+            .get_multibody_mut(self.multibody)
+            .expect("multibody");
+        (mb, &mut self.world.bodies)
     }
 
     /// Sets the per-joint armature (reflected rotor inertia) [kg m²].
     pub fn set_armature(&mut self, armature: &[f64]) {
-        let ids = self.link_ids();
-        let mb = self.multibody_mut();
-        let assembly: Vec<usize> = ids
-            .iter()
-            .map(|&id| mb.link(id).expect("link").assembly_id())
-            .collect();
+        let dof_ids = self.dof_ids;
+        let (mb, _) = self.multibody_and_bodies();
         let arm = mb.armature_mut();
-        for (i, a) in assembly.iter().enumerate() {
-            arm[*a] = armature[i] as Real;
+        for (i, &d) in dof_ids.iter().enumerate() {
+            arm[d] = armature[i] as Real;
         }
     }
 
     /// Joint positions q [rad] and velocities q̇ [rad/s].
     pub fn joint_state(&self) -> ([f64; G1_DOF], [f64; G1_DOF]) {
-        let ids = self.link_ids();
         let mb = self.multibody();
-        let mut q = [0.0; G1_DOF];
-        let mut qd = [0.0; G1_DOF];
-        for i in 0..G1_DOF {
-            let link = mb.link(ids[i]).expect("link");
-            q[i] = link.joint().coords()[3] as f64;
-            qd[i] = mb.joint_velocity(link)[0] as f64;
-        }
+        let vel = mb.generalized_velocity();
+        let q = std::array::from_fn(|i| {
+            mb.link(self.link_ids[i]).expect("link").joint().coords()[3] as f64
+        });
+        let qd = std::array::from_fn(|i| vel[self.dof_ids[i]] as f64);
         (q, qd)
     }
 
@@ -356,21 +353,12 @@ impl G1World {
 
     /// Adds Δv to the root linear velocity (a push).
     pub fn push_root(&mut self, dv: Vector3<f64>) {
-        let link = *self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[0])
-            .expect("pelvis is in the multibody");
-        let mb = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(link.multibody)
-            .expect("multibody");
+        let (mb, bodies) = self.multibody_and_bodies();
         let mut vel = mb.generalized_velocity_mut();
         for k in 0..3 {
             vel[k] += dv[k] as Real;
         }
-        mb.update_rigid_bodies(&mut self.world.bodies, false);
+        mb.update_rigid_bodies(bodies, false);
     }
 
     /// Sets the full state: root pose, joint positions q, root twist [v; ω] (world) and q̇.
@@ -387,28 +375,15 @@ impl G1World {
         let v_com = Vector3::new(root_vel[0], root_vel[1], root_vel[2])
             + w.cross(&(root.rotation * self.pelvis_com));
         let root_vel = &[v_com.x, v_com.y, v_com.z, w.x, w.y, w.z];
-        let ids = self.link_ids();
         // The free root joint takes its pose from the pelvis body in `forward_kinematics(.., true)`.
         self.world.bodies[self.bodies[0]].set_position(pose(root), true);
-        let link = *self
-            .world
-            .multibody_joints
-            .rigid_body_link(self.bodies[0])
-            .expect("pelvis is in the multibody");
-        let mb = self
-            .world
-            .multibody_joints
-            .get_multibody_mut(link.multibody)
-            .expect("multibody");
+        let (link_ids, dof_ids) = (self.link_ids, self.dof_ids);
+        let (mb, bodies) = self.multibody_and_bodies();
         for i in 0..G1_DOF {
-            let l = mb.link_mut(ids[i]).expect("link");
+            let l = mb.link_mut(link_ids[i]).expect("link");
             let dq = q[i] as Real - l.joint.coords()[3];
             l.joint.apply_displacement(&[dq]);
         }
-        let assembly: Vec<usize> = ids
-            .iter()
-            .map(|&id| mb.link(id).expect("link").assembly_id())
-            .collect();
         {
             let mut vel = mb.generalized_velocity_mut();
             vel.fill(0.0);
@@ -416,11 +391,11 @@ impl G1World {
                 vel[k] = root_vel[k] as Real;
             }
             for i in 0..G1_DOF {
-                vel[assembly[i]] = qd[i] as Real;
+                vel[dof_ids[i]] = qd[i] as Real;
             }
         }
-        mb.forward_kinematics(&self.world.bodies, true);
-        mb.update_rigid_bodies(&mut self.world.bodies, true);
+        mb.forward_kinematics(bodies, true);
+        mb.update_rigid_bodies(bodies, true);
     }
 
     /// Pelvis pose in the world.
