@@ -1,5 +1,6 @@
 //! `vms bench motion`: motion import throughput (parse, check, resample, FK tracks, warnings;
 //! and a full import with dataset writes) and forward-kinematics evaluations per second.
+//! `vms bench sim`: tracking-environment throughput. `vms bench learner`: see `bench_learner`.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -39,6 +40,22 @@ pub enum BenchCmd {
         #[arg(long)]
         json: bool,
     },
+    /// PPO update throughput of the paper-sized networks (transitions per second).
+    Learner {
+        /// Actor architecture: omoe, moe or mlp.
+        #[arg(long, default_value = "omoe")]
+        arch: vms_policy::ActorKind,
+        #[arg(long, default_value_t = 4096)]
+        envs: usize,
+        #[arg(long, default_value_t = 24)]
+        steps: usize,
+        #[arg(long, default_value_t = 5)]
+        epochs: usize,
+        #[arg(long, default_value_t = 4096)]
+        minibatch: usize,
+        #[arg(long)]
+        json: bool,
+    },
 }
 
 pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
@@ -62,6 +79,21 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             standing: false,
             json,
         } => sim(envs, seconds, threads, json),
+        BenchCmd::Learner {
+            arch,
+            envs,
+            steps,
+            epochs,
+            minibatch,
+            json,
+        } => crate::bench_learner::run(crate::bench_learner::LearnerBench {
+            arch,
+            envs,
+            steps,
+            epochs,
+            minibatch,
+            json,
+        }),
     }
 }
 

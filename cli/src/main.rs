@@ -1,7 +1,9 @@
 //! `vms`: every role and every user command of VMS as subcommands.
 
 mod bench_cmd;
+mod bench_learner;
 mod motion_cmd;
+mod plot_cmd;
 mod robot_cmd;
 mod sim_cmd;
 mod train_cmd;
@@ -32,12 +34,27 @@ enum Command {
     Sim(sim_cmd::SimCmd),
     /// Train the PPO teacher in one process (`--preset smoke|default` or `--config FILE`).
     Train(train_cmd::TrainArgs),
+    /// Plot columns of a metrics CSV against the iteration (PNG).
+    Plot(plot_cmd::PlotArgs),
     /// Benchmarks that print throughput figures.
     #[command(subcommand)]
     Bench(bench_cmd::BenchCmd),
 }
 
+/// glibc serves allocations above its mmap threshold (at most 32 MiB by default) with fresh
+/// mmaps that are unmapped on free; candle allocates a new buffer per tensor op, and a PPO update
+/// on 4096-sample minibatches makes many such buffers: keep them in the heap for reuse.
+fn tune_allocator() {
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 30);
+        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
+    }
+}
+
 fn main() -> std::process::ExitCode {
+    tune_allocator();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("VMS_LOG")
@@ -52,6 +69,7 @@ fn main() -> std::process::ExitCode {
         Command::Motion(c) => motion_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
         Command::Train(a) => train_cmd::run(a),
+        Command::Plot(a) => plot_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };
     match result {

@@ -8,10 +8,11 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 use vms_learner::runner::{Environment, MetricsCsv, Runner, RunnerConfig, StepBatch};
+use vms_learner::tensorboard::SummaryWriter;
 use vms_learner::PpoConfig;
 use vms_policy::{ActorConfig, ActorKind};
 use vms_robot::{Robot, G1_DOF};
-use vms_sim::env::{EnvConfig, Reference};
+use vms_sim::env::{EnvConfig, Randomization, Reference, RsiNoise};
 use vms_sim::reward::RewardTerms;
 use vms_sim::vec_env::VecEnv;
 
@@ -30,6 +31,9 @@ pub struct TrainArgs {
     /// Resume from a checkpoint (path without extension, e.g. runs/x/model_100).
     #[arg(long)]
     resume: Option<PathBuf>,
+    /// Where the networks run: cpu, or cuda:N in a build with `--features cuda`.
+    #[arg(long)]
+    device: Option<String>,
     /// Worker threads for the environments (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
@@ -68,17 +72,22 @@ impl TrainConfig {
     pub fn preset(name: &str) -> anyhow::Result<TrainConfig> {
         match name {
             "default" => Ok(TrainConfig::default()),
+            // Minutes on 2 cores: a small OMoE teacher on three built-in motions, with the
+            // paper's gains, rewards and observations, but without RSI noise and domain
+            // randomization (the robustness machinery costs samples that a smoke run does not
+            // have) and with a policy head that starts near zero (cleanrl-style).
             "smoke" => Ok(TrainConfig {
-                num_envs: 16,
+                num_envs: 64,
                 motions: ["stand", "squat", "arm_swing"]
                     .iter()
                     .map(|n| format!("builtin:{n}"))
                     .collect(),
                 runner: RunnerConfig {
                     steps_per_env: 24,
-                    iterations: 60,
-                    save_every: 20,
+                    iterations: 600,
+                    save_every: 100,
                     seed: 1,
+                    ..RunnerConfig::default()
                 },
                 actor: ActorConfig {
                     kind: ActorKind::Omoe,
@@ -87,13 +96,22 @@ impl TrainConfig {
                     feature_dim: 64,
                     router_hidden: vec![64],
                     head_hidden: vec![64],
-                    init_std: 0.5,
+                    init_std: 0.3,
+                    output_init_scale: 0.01,
                 },
                 ppo: PpoConfig {
+                    learning_rate: 3e-4,
                     critic_hidden: vec![128, 64],
                     ..PpoConfig::default()
                 },
-                env: EnvConfig::default(),
+                env: EnvConfig {
+                    randomization: Randomization {
+                        enabled: false,
+                        ..Randomization::default()
+                    },
+                    rsi: RsiNoise::off(),
+                    ..EnvConfig::default()
+                },
             }),
             o => bail!("unknown preset `{o}` (smoke, default)"),
         }
@@ -150,18 +168,27 @@ impl Environment for SimEnv {
     fn critic_obs(&self) -> Vec<f32> {
         self.0.critic_obs()
     }
+    fn set_penalty_scale(&mut self, scale: f64) {
+        self.0.set_penalty_scale(scale);
+    }
     fn step(&mut self, actions: &[f32]) -> StepBatch {
         self.0.step(actions);
         let m = self.0.mean_terms();
+        let mut terms: Vec<(String, f64)> = RewardTerms::NAMES
+            .iter()
+            .zip(m.values())
+            .map(|(n, v)| (n.to_string(), v))
+            .collect();
+        // Σ w_i r_i over the six tracking terms (per step, before Δt scaling).
+        terms.push((
+            "tracking_reward".into(),
+            m.tracking_total(&self.0.envs[0].config.reward),
+        ));
         StepBatch {
             rewards: self.0.rewards(),
             terminated: self.0.terminated(),
             truncated: self.0.truncated(),
-            terms: RewardTerms::NAMES
-                .iter()
-                .zip(m.values())
-                .map(|(n, v)| (n.to_string(), v))
-                .collect(),
+            terms,
         }
     }
 }
@@ -179,6 +206,9 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     };
     if let Some(n) = args.iterations {
         cfg.runner.iterations = n;
+    }
+    if let Some(d) = &args.device {
+        cfg.runner.device = d.clone();
     }
     anyhow::ensure!(
         cfg.num_envs > 0 && cfg.runner.steps_per_env > 0,
@@ -200,6 +230,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             tracing::info!("resumed from {} at iteration {}", r.display(), runner.iteration);
         }
         let mut csv = MetricsCsv::create(&args.out.join("metrics.csv"), args.resume.is_some())?;
+        let mut tb = SummaryWriter::create(&args.out)?;
         let todo = cfg.runner.iterations.saturating_sub(runner.iteration);
         let bar = ProgressBar::new(todo as u64);
         bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}").expect("valid template"));
@@ -211,16 +242,20 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         while runner.iteration < cfg.runner.iterations && !stop.load(std::sync::atomic::Ordering::SeqCst) {
             let s = runner.iterate(&mut env)?;
             csv.write(&s)?;
+            tb.add_scalars(s.iteration as i64, &s.scalars())?;
             bar.suspend(|| {
                 tracing::info!(
-                    "it {:>5}  {:>7.0} samples/s  reward {:>7.4}  ep len {:>6.1}  kl {:.4}  lr {:.1e}  std {:.3}  | {}",
+                    "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}  | {}",
                     s.iteration,
                     s.samples_per_s,
+                    s.collect_s,
+                    s.learn_s,
                     s.mean_reward,
                     s.mean_episode_length,
                     s.update.kl,
                     s.update.learning_rate,
                     s.mean_std,
+                    s.penalty_scale,
                     s.terms.iter().take(6).map(|(n, v)| format!("{n} {v:.3}")).collect::<Vec<_>>().join(" ")
                 )
             });
@@ -232,6 +267,11 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         bar.finish_and_clear();
         let base = runner.save(&args.out)?;
         tracing::info!("saved {}", base.display());
+        let cols: Vec<String> = crate::plot_cmd::DEFAULT_COLUMNS.iter().map(|s| s.to_string()).collect();
+        match crate::plot_cmd::plot_csv(&args.out.join("metrics.csv"), &args.out.join("curve.png"), &cols) {
+            Ok(()) => tracing::info!("curve: {}", args.out.join("curve.png").display()),
+            Err(e) => tracing::warn!("no curve.png: {e:#}"),
+        }
         Ok(())
     })
 }

@@ -362,6 +362,34 @@ minibatches = 2
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4);
     assert!(csv.lines().last().unwrap().starts_with("3,"));
+    // TensorBoard: one event file per run, the scalars of every iteration, CRCs valid
+    let mut events: Vec<_> = std::fs::read_dir(&out)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .filter(|p| {
+            p.file_name()
+                .unwrap()
+                .to_string_lossy()
+                .starts_with("events.out.tfevents.")
+        })
+        .collect();
+    events.sort();
+    assert_eq!(events.len(), 2, "{events:?}");
+    let mut steps: Vec<i64> = events
+        .iter()
+        .flat_map(|p| vms_learner::tensorboard::read_scalars(p).unwrap())
+        .filter(|(tag, _, _)| tag == "Train/mean_reward")
+        .map(|(_, step, _)| step)
+        .collect();
+    steps.sort();
+    assert_eq!(steps, vec![1, 2, 3]);
+    // the curve, where a TrueType font exists to label it
+    if std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists() {
+        let png = std::fs::read(out.join("curve.png")).unwrap();
+        assert_eq!(&png[..4], b"\x89PNG");
+    } else {
+        eprintln!("SKIP: curve.png check, no DejaVuSans.ttf on this machine");
+    }
     // a config with an unknown field is refused, naming the file
     std::fs::write(&cfg, "num_envz = 3\n").unwrap();
     let o = vms(&[
@@ -373,4 +401,20 @@ minibatches = 2
     ]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("tiny.toml"));
+    // `vms plot` names a missing column and the columns it has
+    let o = vms(&[
+        "plot",
+        "--csv",
+        out.join("metrics.csv").to_str().unwrap(),
+        "--out",
+        dir.path().join("x.png").to_str().unwrap(),
+        "--columns",
+        "no_such_column",
+    ]);
+    assert!(!o.status.success());
+    let e = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        e.contains("no_such_column") && e.contains("mean_episode_length"),
+        "{e}"
+    );
 }

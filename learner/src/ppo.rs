@@ -29,14 +29,22 @@ pub struct PpoConfig {
     pub clip: f64,
     pub epochs: usize,
     pub minibatches: usize,
+    /// Initial learning rate of the actor's optimizer.
     pub learning_rate: f64,
-    /// Target KL* of the adaptive learning rate (None: fixed learning rate).
-    pub desired_kl: Option<f64>,
+    /// `adaptive` (rsl_rl's KL rule on the actor's learning rate) or `fixed`.
+    pub schedule: Schedule,
+    /// Target KL* of the adaptive schedule.
+    pub desired_kl: f64,
+    /// Learning rate of the critic's optimizer (fixed). The critic has its own Adam, as in
+    /// humanoidverse (PBHC, ASAP): the actor's KL-driven rate, often near its 1e-5 floor on
+    /// high-dimensional tracking observations, would otherwise freeze the value function.
+    pub critic_learning_rate: f64,
     /// c_H.
     pub entropy_coef: f64,
     /// c_V.
     pub value_coef: f64,
     pub clip_value_loss: bool,
+    /// Gradient-norm clip, applied to the actor's and the critic's gradients separately.
     pub max_grad_norm: f64,
     pub critic_hidden: Vec<usize>,
 }
@@ -50,7 +58,9 @@ impl Default for PpoConfig {
             epochs: 5,
             minibatches: 4,
             learning_rate: 1e-3,
-            desired_kl: Some(0.01),
+            schedule: Schedule::Adaptive,
+            desired_kl: 0.01,
+            critic_learning_rate: 1e-3,
             entropy_coef: 0.005,
             value_coef: 1.0,
             clip_value_loss: true,
@@ -58,6 +68,14 @@ impl Default for PpoConfig {
             critic_hidden: vec![512, 256, 128],
         }
     }
+}
+
+/// How the actor's learning rate evolves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    Adaptive,
+    Fixed,
 }
 
 /// The rsl_rl adaptive learning-rate rule.
@@ -115,10 +133,15 @@ pub fn gaussian_kl(
 pub struct UpdateStats {
     pub surrogate_loss: f64,
     pub value_loss: f64,
+    /// Mean value loss over the minibatches of the first and of the last epoch: the fit of V
+    /// improves within an update when the second is lower.
+    pub value_loss_first_epoch: f64,
+    pub value_loss_last_epoch: f64,
     pub entropy: f64,
     pub kl: f64,
     pub learning_rate: f64,
     pub clip_fraction: f64,
+    /// Norm of the actor's gradient before clipping.
     pub grad_norm: f64,
 }
 
@@ -136,8 +159,12 @@ pub struct Ppo {
     pub critic: Mlp,
     pub vars: VarMap,
     pub config: PpoConfig,
+    /// Current learning rate of the actor.
     pub learning_rate: f64,
-    opt: AdamW,
+    actor_vars: Vec<Var>,
+    critic_vars: Vec<Var>,
+    actor_opt: AdamW,
+    critic_opt: AdamW,
     rng: ChaCha8Rng,
     device: Device,
 }
@@ -155,30 +182,64 @@ impl Ppo {
         config: PpoConfig,
         seed: u64,
     ) -> Result<Ppo> {
-        let device = Device::Cpu;
+        Self::new_on(
+            actor_cfg,
+            actor_dim,
+            critic_dim,
+            action_dim,
+            config,
+            seed,
+            Device::Cpu,
+        )
+    }
+
+    /// The same on a given device (see `vms_policy::parse_device`).
+    pub fn new_on(
+        actor_cfg: &ActorConfig,
+        actor_dim: usize,
+        critic_dim: usize,
+        action_dim: usize,
+        config: PpoConfig,
+        seed: u64,
+        device: Device,
+    ) -> Result<Ppo> {
         let vars = VarMap::new();
         let vb = VarBuilder::from_varmap(&vars, DType::F32, &device);
         let actor = GaussianActor::new(actor_cfg, actor_dim, action_dim, vb.pp("actor"))?;
         let critic_dims = [vec![critic_dim], config.critic_hidden.clone(), vec![1]].concat();
         let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
-        let opt = AdamW::new(
-            vars.all_vars(),
-            ParamsAdamW {
-                lr: config.learning_rate,
-                weight_decay: 0.0,
-                ..Default::default()
-            },
-        )?;
+        let (actor_vars, critic_vars) = split_vars(&vars);
+        let adam = |vars: Vec<Var>, lr: f64| {
+            AdamW::new(
+                vars,
+                ParamsAdamW {
+                    lr,
+                    weight_decay: 0.0,
+                    ..Default::default()
+                },
+            )
+        };
+        let actor_opt = adam(actor_vars.clone(), config.learning_rate)?;
+        let critic_opt = adam(critic_vars.clone(), config.critic_learning_rate)?;
         Ok(Ppo {
             learning_rate: config.learning_rate,
             actor,
             critic,
             vars,
             config,
-            opt,
+            actor_vars,
+            critic_vars,
+            actor_opt,
+            critic_opt,
             rng: ChaCha8Rng::seed_from_u64(seed),
             device,
         })
+    }
+
+    /// Sets the (adaptive) learning rate, e.g. when resuming.
+    pub fn set_learning_rate(&mut self, lr: f64) {
+        self.learning_rate = lr;
+        self.actor_opt.set_learning_rate(lr);
     }
 
     /// Values V(s) for a batch of critic observations (n rows).
@@ -214,8 +275,9 @@ impl Ppo {
         let mb = (total / self.config.minibatches.max(1)).max(1);
         let mut stats = UpdateStats::default();
         let mut count = 0.0;
-        let vars = self.vars.all_vars();
-        for _ in 0..self.config.epochs {
+        let epochs = self.config.epochs;
+        let (mut first, mut last, mut per_epoch) = (0.0f64, 0.0f64, 0.0f64);
+        for epoch in 0..epochs {
             let mut idx: Vec<usize> = (0..total).collect();
             idx.shuffle(&mut self.rng);
             for chunk in idx.chunks(mb) {
@@ -271,9 +333,9 @@ impl Ppo {
                     &sigma.unsqueeze(0)?.broadcast_as(mean.shape())?,
                 )?
                 .to_scalar::<f32>()? as f64;
-                if let Some(target) = self.config.desired_kl {
-                    self.learning_rate = adaptive_learning_rate(self.learning_rate, kl, target);
-                    self.opt.set_learning_rate(self.learning_rate);
+                if self.config.schedule == Schedule::Adaptive {
+                    let lr = adaptive_learning_rate(self.learning_rate, kl, self.config.desired_kl);
+                    self.set_learning_rate(lr);
                 }
                 let lp = self.actor.log_prob(&mean, &actions)?;
                 let ratio = (lp - old_lp)?.exp()?;
@@ -289,8 +351,10 @@ impl Ppo {
                 let loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
                     - (entropy.clone() * self.config.entropy_coef)?)?;
                 let mut grads = loss.backward()?;
-                let norm = clip_grad_norm(&mut grads, &vars, self.config.max_grad_norm)?;
-                self.opt.step(&grads)?;
+                let norm = clip_grad_norm(&mut grads, &self.actor_vars, self.config.max_grad_norm)?;
+                clip_grad_norm(&mut grads, &self.critic_vars, self.config.max_grad_norm)?;
+                self.actor_opt.step(&grads)?;
+                self.critic_opt.step(&grads)?;
                 let clipped = ratio
                     .affine(1.0, -1.0)?
                     .abs()?
@@ -299,7 +363,15 @@ impl Ppo {
                     .mean_all()?
                     .to_scalar::<f32>()? as f64;
                 stats.surrogate_loss += l_clip.to_scalar::<f32>()? as f64;
-                stats.value_loss += l_v.to_scalar::<f32>()? as f64;
+                let lv = l_v.to_scalar::<f32>()? as f64;
+                stats.value_loss += lv;
+                if epoch == 0 {
+                    first += lv;
+                    per_epoch += 1.0;
+                }
+                if epoch + 1 == epochs {
+                    last += lv;
+                }
                 stats.entropy += entropy.to_scalar::<f32>()? as f64;
                 stats.kl += kl;
                 stats.clip_fraction += clipped;
@@ -317,9 +389,27 @@ impl Ppo {
         ] {
             *v /= count;
         }
+        stats.value_loss_first_epoch = first / per_epoch.max(1.0);
+        stats.value_loss_last_epoch = last / per_epoch.max(1.0);
         stats.learning_rate = self.learning_rate;
         Ok(stats)
     }
+}
+
+/// The actor's (`actor.*`) and the critic's (`critic.*`) variables, each sorted by name so that
+/// optimizer order is deterministic.
+fn split_vars(vars: &VarMap) -> (Vec<Var>, Vec<Var>) {
+    let data = vars.data().lock().expect("var map lock");
+    let mut named: Vec<(&String, &Var)> = data.iter().collect();
+    named.sort_by(|a, b| a.0.cmp(b.0));
+    let pick = |p: &str| {
+        named
+            .iter()
+            .filter(|(n, _)| n.starts_with(p))
+            .map(|(_, v)| (*v).clone())
+            .collect()
+    };
+    (pick("actor."), pick("critic."))
 }
 
 /// Scales the gradients so that their global L2 norm is at most `max_norm`; returns the norm

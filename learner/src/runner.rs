@@ -9,6 +9,7 @@ use serde::{Deserialize, Serialize};
 use vms_policy::checkpoint::{self, CheckpointMeta};
 use vms_policy::{ActorConfig, Normalizer, PolicyError};
 
+use crate::curriculum::PenaltyCurriculum;
 use crate::ppo::{Ppo, PpoConfig, UpdateStats};
 use crate::storage::RolloutStorage;
 
@@ -25,6 +26,8 @@ pub trait Environment {
     /// Steps every env (auto-resetting finished ones); returns per-env rewards, terminated and
     /// truncated flags, and the mean of each named reward term.
     fn step(&mut self, actions: &[f32]) -> StepBatch;
+    /// Sets the factor s on the regularization penalties (see [`PenaltyCurriculum`]).
+    fn set_penalty_scale(&mut self, scale: f64);
 }
 
 #[derive(Debug, Clone, Default)]
@@ -44,6 +47,9 @@ pub struct RunnerConfig {
     /// Save a checkpoint every this many iterations (and at the end).
     pub save_every: usize,
     pub seed: u64,
+    pub penalty_curriculum: PenaltyCurriculum,
+    /// Where the networks run: `cpu`, or `cuda:N` in a build with the `cuda` feature.
+    pub device: String,
 }
 
 impl Default for RunnerConfig {
@@ -53,6 +59,8 @@ impl Default for RunnerConfig {
             iterations: 1000,
             save_every: 100,
             seed: 1,
+            penalty_curriculum: PenaltyCurriculum::default(),
+            device: "cpu".into(),
         }
     }
 }
@@ -69,7 +77,45 @@ pub struct IterationStats {
     pub mean_episode_length: f64,
     pub update: UpdateStats,
     pub mean_std: f64,
+    /// Penalty scale s used during this iteration's rollout.
+    pub penalty_scale: f64,
+    /// Wall time of the rollout (acting + stepping) and of the PPO update [s].
+    pub collect_s: f64,
+    pub learn_s: f64,
     pub terms: Vec<(String, f64)>,
+}
+
+impl IterationStats {
+    /// The figures as TensorBoard scalars, tagged as rsl_rl tags them.
+    pub fn scalars(&self) -> Vec<(String, f64)> {
+        let u = &self.update;
+        let mut v: Vec<(String, f64)> = [
+            ("Train/mean_reward", self.mean_reward),
+            ("Train/mean_episode_return", self.mean_episode_return),
+            ("Train/mean_episode_length", self.mean_episode_length),
+            ("Loss/surrogate", u.surrogate_loss),
+            ("Loss/value_function", u.value_loss),
+            ("Loss/entropy", u.entropy),
+            ("Loss/kl", u.kl),
+            ("Loss/clip_fraction", u.clip_fraction),
+            ("Loss/grad_norm", u.grad_norm),
+            ("Loss/learning_rate", u.learning_rate),
+            ("Policy/mean_noise_std", self.mean_std),
+            ("Train/penalty_scale", self.penalty_scale),
+            ("Perf/samples_per_s", self.samples_per_s),
+            ("Perf/collection_time", self.collect_s),
+            ("Perf/learning_time", self.learn_s),
+        ]
+        .into_iter()
+        .map(|(k, x)| (k.to_string(), x))
+        .collect();
+        v.extend(
+            self.terms
+                .iter()
+                .map(|(n, x)| (format!("Episode/rew_{n}"), *x)),
+        );
+        v
+    }
 }
 
 pub struct Runner {
@@ -80,6 +126,8 @@ pub struct Runner {
     pub actor_cfg: ActorConfig,
     pub iteration: usize,
     pub policy_version: u64,
+    /// Current penalty scale s.
+    pub penalty_scale: f64,
     episode_returns: Vec<f64>,
     episode_lengths: Vec<usize>,
     recent: std::collections::VecDeque<(f64, usize)>,
@@ -96,18 +144,20 @@ impl Runner {
         config: RunnerConfig,
         full_config: serde_json::Value,
     ) -> Result<Runner, PolicyError> {
-        let ppo = Ppo::new(
+        let ppo = Ppo::new_on(
             &actor_cfg,
             env.actor_dim(),
             env.critic_dim(),
             env.action_dim(),
             ppo_cfg,
             config.seed,
+            vms_policy::parse_device(&config.device)?,
         )?;
         Ok(Runner {
             ppo,
             actor_norm: Normalizer::new(env.actor_dim()),
             critic_norm: Normalizer::new(env.critic_dim()),
+            penalty_scale: config.penalty_curriculum.initial,
             config,
             actor_cfg,
             iteration: 0,
@@ -128,6 +178,12 @@ impl Runner {
         self.critic_norm = meta.critic_normalizer;
         self.iteration = meta.training_step as usize;
         self.policy_version = meta.policy_version;
+        if let Some(lr) = meta.learning_rate {
+            self.ppo.set_learning_rate(lr);
+        }
+        if let Some(s) = meta.penalty_scale {
+            self.penalty_scale = s;
+        }
         Ok(())
     }
 
@@ -150,6 +206,8 @@ impl Runner {
             critic_normalizer: self.critic_norm.clone(),
             policy_version: self.policy_version,
             training_step: self.iteration as u64,
+            learning_rate: Some(self.ppo.learning_rate),
+            penalty_scale: Some(self.penalty_scale),
             config: self.full_config.clone(),
         };
         checkpoint::save(&base, &self.ppo.vars, &meta)?;
@@ -169,7 +227,11 @@ impl Runner {
             env.action_dim(),
         );
         let start = Instant::now();
+        let penalty_scale = self.penalty_scale;
+        env.set_penalty_scale(penalty_scale);
         let mut term_sums: Vec<(String, f64)> = Vec::new();
+        // Σ r over the batch as the environment gave it (before time-out bootstrapping).
+        let mut reward_sum = 0.0f64;
         for _ in 0..t_len {
             let mut a_obs = env.actor_obs();
             let mut c_obs = env.critic_obs();
@@ -188,6 +250,7 @@ impl Runner {
             }
             for e in 0..n {
                 let mut r = batch.rewards[e];
+                reward_sum += r as f64;
                 // Time-outs bootstrap from the value (rsl_rl): r += γ V(s).
                 if batch.truncated[e] {
                     r += gamma * values[e];
@@ -218,7 +281,8 @@ impl Runner {
         self.critic_norm.normalize(&mut c_obs);
         let last = self.ppo.values(&c_obs, n)?;
         s.compute_returns(&last, gamma, self.ppo.config.lambda);
-        let mean_reward = s.rewards.iter().map(|&r| r as f64).sum::<f64>() / s.len() as f64;
+        let mean_reward = reward_sum / s.len().max(1) as f64;
+        let collect_s = start.elapsed().as_secs_f64();
         let update = self.ppo.update(&s)?;
         self.iteration += 1;
         self.policy_version += 1;
@@ -233,6 +297,7 @@ impl Runner {
             )
         };
         let std: Vec<f32> = self.ppo.actor.std()?.to_vec1()?;
+        self.penalty_scale = self.config.penalty_curriculum.next(self.penalty_scale, el);
         Ok(IterationStats {
             iteration: self.iteration,
             samples_per_s: (n * t_len) as f64 / elapsed,
@@ -241,6 +306,9 @@ impl Runner {
             mean_episode_length: el,
             update,
             mean_std: std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+            penalty_scale,
+            collect_s,
+            learn_s: elapsed - collect_s,
             terms: term_sums,
         })
     }
@@ -292,6 +360,9 @@ impl MetricsCsv {
                 "kl",
                 "learning_rate",
                 "mean_std",
+                "penalty_scale",
+                "collect_s",
+                "learn_s",
             ]
             .into_iter()
             .map(String::from)
@@ -312,6 +383,9 @@ impl MetricsCsv {
             format!("{:.6}", s.update.kl),
             format!("{:.3e}", s.update.learning_rate),
             format!("{:.6}", s.mean_std),
+            format!("{:.5}", s.penalty_scale),
+            format!("{:.3}", s.collect_s),
+            format!("{:.3}", s.learn_s),
         ];
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
         writeln!(self.file, "{}", row.join(",")).map_err(io)

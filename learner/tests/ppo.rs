@@ -2,7 +2,7 @@
 
 use candle_core::{Device, Tensor};
 use vms_learner::ppo::{adaptive_learning_rate, gaussian_kl, surrogate_loss, value_loss};
-use vms_learner::{gae, Ppo, PpoConfig, RolloutStorage};
+use vms_learner::{gae, Ppo, PpoConfig, RolloutStorage, Schedule};
 use vms_policy::{ActorConfig, ActorKind};
 
 #[test]
@@ -104,11 +104,12 @@ fn ppo_solves_a_bandit() {
         head_hidden: vec![8],
         experts: 2,
         init_std: 0.5,
+        output_init_scale: 1.0,
     };
     let pcfg = PpoConfig {
         critic_hidden: vec![16],
         learning_rate: 3e-3,
-        desired_kl: None,
+        schedule: Schedule::Fixed,
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(&cfg, 3, 3, 2, pcfg, 0).unwrap();

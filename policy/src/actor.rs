@@ -7,7 +7,7 @@ use candle_core::{Module, Result, Tensor, D};
 use candle_nn::VarBuilder;
 use serde::{Deserialize, Serialize};
 
-use crate::gram_schmidt::gram_schmidt;
+use crate::gram_schmidt::gram_schmidt_list;
 use crate::mlp::Mlp;
 
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
@@ -47,6 +47,9 @@ pub struct ActorConfig {
     pub head_hidden: Vec<usize>,
     /// Initial σ of the Gaussian.
     pub init_std: f64,
+    /// Factor on the initial weights of the layer that outputs the action mean (1: PyTorch's
+    /// default, as rsl_rl; 0.01: a policy that starts near the default pose, as cleanrl/SB3).
+    pub output_init_scale: f64,
 }
 
 impl Default for ActorConfig {
@@ -59,6 +62,7 @@ impl Default for ActorConfig {
             router_hidden: vec![128],
             head_hidden: vec![128],
             init_std: 1.0,
+            output_init_scale: 1.0,
         }
     }
 }
@@ -135,15 +139,23 @@ impl Actor {
     /// Builds the actor; parameters under `vb` (`experts.{i}.*`, `router.*`, `head.*` or `mlp.*`).
     pub fn new(cfg: &ActorConfig, input: usize, output: usize, vb: VarBuilder) -> Result<Actor> {
         Ok(match cfg.kind {
-            ActorKind::Mlp => {
-                Actor::Mlp(Mlp::new(&cfg.mlp_dims(input, output), false, vb.pp("mlp"))?)
-            }
+            ActorKind::Mlp => Actor::Mlp(Mlp::with_output_scale(
+                &cfg.mlp_dims(input, output),
+                false,
+                cfg.output_init_scale,
+                vb.pp("mlp"),
+            )?),
             kind => Actor::Mixture {
                 experts: (0..cfg.experts)
                     .map(|i| Mlp::new(&cfg.expert_dims(input), true, vb.pp("experts").pp(i)))
                     .collect::<Result<_>>()?,
                 router: Mlp::new(&cfg.router_dims(input), false, vb.pp("router"))?,
-                head: Mlp::new(&cfg.head_dims(output), false, vb.pp("head"))?,
+                head: Mlp::with_output_scale(
+                    &cfg.head_dims(output),
+                    false,
+                    cfg.output_init_scale,
+                    vb.pp("head"),
+                )?,
                 orthogonal: kind == ActorKind::Omoe,
             },
         })
@@ -162,6 +174,14 @@ impl Actor {
 
     /// Expert features after (O) or without (soft MoE) Gram–Schmidt: (B, M, d).
     pub fn expert_features(&self, x: &Tensor) -> Result<Option<Tensor>> {
+        match self.feature_list(x)? {
+            None => Ok(None),
+            Some(v) => Ok(Some(Tensor::stack(&v, 1)?)),
+        }
+    }
+
+    /// The M features v_i, each (B, d).
+    fn feature_list(&self, x: &Tensor) -> Result<Option<Vec<Tensor>>> {
         match self {
             Actor::Mlp(_) => Ok(None),
             Actor::Mixture {
@@ -169,17 +189,71 @@ impl Actor {
                 orthogonal,
                 ..
             } => {
-                let u = Tensor::stack(
-                    &experts
-                        .iter()
-                        .map(|e| e.forward(x))
-                        .collect::<Result<Vec<_>>>()?,
-                    1,
-                )?;
-                Ok(Some(if *orthogonal { gram_schmidt(&u)? } else { u }))
+                let u = fused_experts(experts, x)?;
+                Ok(Some(if *orthogonal {
+                    gram_schmidt_list(&u)?
+                } else {
+                    u
+                }))
             }
         }
     }
+}
+
+/// All M experts at once, equal to stacking `experts[i].forward(x)` along dim 1: the first
+/// layers as one matmul against their concatenated weights (B × in · in × M·h), the later ones as
+/// one batched matmul over the experts (M × B × h · M × h × d). Same parameters, same result, a
+/// few large matmuls instead of 2M small ones. Returns the M features u_i, each (B, d).
+fn fused_experts(experts: &[Mlp], x: &Tensor) -> Result<Vec<Tensor>> {
+    let m = experts.len();
+    let depth = experts[0].layers().len();
+    let b = x.dim(0)?;
+    let act = |h: Tensor, layer: usize| {
+        if layer + 1 < depth || experts[0].activates_last() {
+            h.elu(1.0)
+        } else {
+            Ok(h)
+        }
+    };
+    // Layer 0: (B, in) × (in, M·h0) → (B, M, h0) → (M, B, h0).
+    let w0 = Tensor::cat(
+        &experts
+            .iter()
+            .map(|e| e.layers()[0].weight().clone())
+            .collect::<Vec<_>>(),
+        0,
+    )?;
+    let b0 = Tensor::cat(
+        &experts
+            .iter()
+            .map(|e| e.layers()[0].bias().expect("bias").clone())
+            .collect::<Vec<_>>(),
+        0,
+    )?;
+    let h0 = w0.dim(0)? / m;
+    let mut h = act(x.matmul(&w0.t()?)?.broadcast_add(&b0)?, 0)?
+        .reshape((b, m, h0))?
+        .transpose(0, 1)?
+        .contiguous()?;
+    for layer in 1..depth {
+        // (M, B, h) × (M, h, h') + (M, 1, h').
+        let w = Tensor::stack(
+            &experts
+                .iter()
+                .map(|e| e.layers()[layer].weight().t())
+                .collect::<Result<Vec<_>>>()?,
+            0,
+        )?;
+        let bias = Tensor::stack(
+            &experts
+                .iter()
+                .map(|e| e.layers()[layer].bias().expect("bias").unsqueeze(0))
+                .collect::<Result<Vec<_>>>()?,
+            0,
+        )?;
+        h = act(h.matmul(&w)?.broadcast_add(&bias)?, layer)?;
+    }
+    (0..m).map(|i| h.get(i)).collect()
 }
 
 impl Module for Actor {
@@ -187,9 +261,13 @@ impl Module for Actor {
         match self {
             Actor::Mlp(m) => m.forward(x),
             Actor::Mixture { head, .. } => {
-                let v = self.expert_features(x)?.expect("mixture");
-                let alpha = self.expert_weights(x)?.expect("mixture").unsqueeze(2)?; // (B, M, 1)
-                let z = v.broadcast_mul(&alpha)?.sum(1)?; // Σ α_i v_i: (B, d)
+                let v = self.feature_list(x)?.expect("mixture");
+                let alpha = self.expert_weights(x)?.expect("mixture"); // (B, M)
+                                                                       // Σ α_i v_i: (B, d)
+                let mut z = v[0].broadcast_mul(&alpha.narrow(1, 0, 1)?)?;
+                for (i, vi) in v.iter().enumerate().skip(1) {
+                    z = (z + vi.broadcast_mul(&alpha.narrow(1, i, 1)?)?)?;
+                }
                 head.forward(&z)
             }
         }

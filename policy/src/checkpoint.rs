@@ -26,6 +26,11 @@ pub struct CheckpointMeta {
     /// Monotonically increasing policy version.
     pub policy_version: u64,
     pub training_step: u64,
+    /// Trainer state for `--resume`: the adaptive learning rate and the penalty scale s.
+    #[serde(default)]
+    pub learning_rate: Option<f64>,
+    #[serde(default)]
+    pub penalty_scale: Option<f64>,
     /// The training config, verbatim.
     pub config: serde_json::Value,
 }

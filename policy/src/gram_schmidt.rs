@@ -10,16 +10,24 @@ pub const GS_EPS: f64 = 1e-8;
 /// `u`: (B, M, d) expert features → (B, M, d) orthonormalized features V.
 pub fn gram_schmidt(u: &Tensor) -> Result<Tensor> {
     let m = u.dim(1)?;
-    let mut basis: Vec<Tensor> = Vec::with_capacity(m);
-    for i in 0..m {
-        let ui = u.narrow(1, i, 1)?; // (B, 1, d)
+    let features = (0..m)
+        .map(|i| u.narrow(1, i, 1)?.squeeze(1)?.contiguous())
+        .collect::<Result<Vec<_>>>()?;
+    Tensor::stack(&gram_schmidt_list(&features)?, 1)
+}
+
+/// The same on M separate (B, d) features u_i (contiguous tensors keep every op on candle's
+/// fast paths; the actor calls this form).
+pub fn gram_schmidt_list(u: &[Tensor]) -> Result<Vec<Tensor>> {
+    let mut basis: Vec<Tensor> = Vec::with_capacity(u.len());
+    for ui in u {
         let mut vi = ui.clone();
         for vj in &basis {
-            let proj = (vj * &ui)?.sum_keepdim(2)?; // ⟨v̂_j, u_i⟩: (B, 1, 1)
+            let proj = (vj * ui)?.sum_keepdim(1)?; // ⟨v̂_j, u_i⟩: (B, 1)
             vi = (vi - vj.broadcast_mul(&proj)?)?;
         }
-        let norm = (vi.sqr()?.sum_keepdim(2)? + GS_EPS)?.sqrt()?;
+        let norm = (vi.sqr()?.sum_keepdim(1)? + GS_EPS)?.sqrt()?;
         basis.push(vi.broadcast_div(&norm)?);
     }
-    Tensor::cat(&basis, 1)
+    Ok(basis)
 }

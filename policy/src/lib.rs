@@ -4,13 +4,15 @@
 
 pub mod actor;
 pub mod checkpoint;
+pub mod device;
 pub mod error;
 pub mod gram_schmidt;
 pub mod mlp;
 pub mod normalizer;
 
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};
+pub use device::parse_device;
 pub use error::PolicyError;
-pub use gram_schmidt::gram_schmidt;
+pub use gram_schmidt::{gram_schmidt, gram_schmidt_list};
 pub use mlp::Mlp;
 pub use normalizer::Normalizer;

@@ -1,5 +1,7 @@
 //! Empirical observation normalization: running mean and variance (Chan et al. parallel update),
-//! x̂ = (x − μ) / √(σ² + ε), clipped; frozen at evaluation; saved with the weights.
+//! x̂ = (x − μ) / (σ + ε) with rsl_rl's ε = 0.01 (so a nearly constant input, such as the
+//! reference window of a static clip, is not blown up to unit variance), clipped; frozen at
+//! evaluation; saved with the weights.
 
 use serde::{Deserialize, Serialize};
 
@@ -15,7 +17,8 @@ pub struct Normalizer {
 }
 
 impl Normalizer {
-    pub const EPS: f64 = 1e-8;
+    /// ε added to σ.
+    pub const EPS: f64 = 1e-2;
 
     pub fn new(dim: usize) -> Normalizer {
         Normalizer {
@@ -69,7 +72,7 @@ impl Normalizer {
         }
         for row in batch.chunks_exact_mut(d) {
             for ((x, m), v) in row.iter_mut().zip(&self.mean).zip(&self.var) {
-                *x = (((*x as f64) - m) / (v + Self::EPS).sqrt()).clamp(-self.clip, self.clip)
+                *x = (((*x as f64) - m) / (v.sqrt() + Self::EPS)).clamp(-self.clip, self.clip)
                     as f32;
             }
         }

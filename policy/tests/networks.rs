@@ -162,10 +162,26 @@ fn normalizer_matches_batch_statistics_and_freezes() {
     let mut x = vec![5.0f32, 30.0];
     n.normalize(&mut x);
     assert!(x.iter().all(|v| v.abs() < 1e-6));
+    // x̂ = (x − μ)/(σ + 0.01): one σ above the mean is just under 1.
+    let mut x = vec![5.0 + 8f32.sqrt(), 30.0];
+    n.normalize(&mut x);
+    assert!((x[0] as f64 - 8f64.sqrt() / (8f64.sqrt() + 0.01)).abs() < 1e-5);
+}
+
+#[test]
+fn normalizer_does_not_amplify_a_nearly_constant_input() {
+    let mut n = Normalizer::new(1);
+    let batch: Vec<f32> = (0..100).map(|i| 1.0 + 1e-6 * (i % 2) as f32).collect();
+    n.update(&batch);
+    let mut x = vec![1.000001f32];
+    n.normalize(&mut x);
+    assert!(x[0].abs() < 1e-3, "jitter of 1e-6 became {}", x[0]);
 }
 
 fn meta(hash: &str, cfg: &ActorConfig) -> CheckpointMeta {
     CheckpointMeta {
+        learning_rate: Some(3e-4),
+        penalty_scale: Some(0.5),
         actor: cfg.clone(),
         critic_hidden: vec![64],
         actor_input: 10,
@@ -240,4 +256,65 @@ fn checkpoint_round_trip_is_bit_exact_and_layout_checked() {
     assert!(matches!(e, PolicyError::LayoutMismatch { .. }));
     let msg = e.to_string();
     assert!(msg.contains("abc123") && msg.contains("ffff"), "{msg}");
+}
+
+#[test]
+fn fused_experts_equal_each_expert_run_alone() {
+    use vms_policy::Actor;
+    let vm = VarMap::new();
+    let vb = VarBuilder::from_varmap(&vm, DType::F64, &Device::Cpu);
+    let cfg = ActorConfig {
+        kind: ActorKind::Moe,
+        experts: 3,
+        expert_hidden: vec![7, 5],
+        feature_dim: 4,
+        ..ActorConfig::default()
+    };
+    let actor = Actor::new(&cfg, 6, 2, vb).unwrap();
+    let mut seed = 3u64;
+    let data: Vec<f64> = (0..5 * 6).map(|_| lcg(&mut seed)).collect();
+    let x = Tensor::from_vec(data, (5, 6), &Device::Cpu).unwrap();
+    let fused = actor.expert_features(&x).unwrap().unwrap();
+    let Actor::Mixture { experts, .. } = &actor else {
+        panic!("mixture")
+    };
+    let alone = Tensor::stack(
+        &experts
+            .iter()
+            .map(|e| e.forward(&x).unwrap())
+            .collect::<Vec<_>>(),
+        1,
+    )
+    .unwrap();
+    assert_eq!(fused.dims(), &[5, 3, 4]);
+    let diff = (fused - alone)
+        .unwrap()
+        .abs()
+        .unwrap()
+        .max_all()
+        .unwrap()
+        .to_scalar::<f64>()
+        .unwrap();
+    assert!(diff < 1e-12, "fused experts differ by {diff}");
+}
+
+#[test]
+fn layers_start_as_pytorch_linear() {
+    // Weights and biases uniform in ±1/√fan_in (σ = 1/√(3 fan_in)).
+    let vm = VarMap::new();
+    let vb = VarBuilder::from_varmap(&vm, DType::F64, &Device::Cpu);
+    let _ = vms_policy::Mlp::new(&[400, 300], false, vb).unwrap();
+    let data = vm.data().lock().unwrap();
+    let w = data["0.weight"]
+        .as_tensor()
+        .flatten_all()
+        .unwrap()
+        .to_vec1::<f64>()
+        .unwrap();
+    let bound = 1.0 / 400f64.sqrt();
+    assert!(w.iter().all(|x| x.abs() <= bound));
+    let sd = (w.iter().map(|x| x * x).sum::<f64>() / w.len() as f64).sqrt();
+    assert!((sd - bound / 3f64.sqrt()).abs() < 0.02 * bound, "σ {sd}");
+    let b = data["0.bias"].as_tensor().to_vec1::<f64>().unwrap();
+    assert!(b.iter().all(|x| x.abs() <= bound) && b.iter().any(|x| x.abs() > 0.5 * bound));
 }

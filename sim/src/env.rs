@@ -85,6 +85,19 @@ pub struct RsiNoise {
     pub root_ang_vel: f64,
 }
 
+impl RsiNoise {
+    /// No noise: episodes start exactly on the reference.
+    pub fn off() -> RsiNoise {
+        RsiNoise {
+            joint_pos: 0.0,
+            root_pos: 0.0,
+            root_vel: 0.0,
+            root_rot: 0.0,
+            root_ang_vel: 0.0,
+        }
+    }
+}
+
 impl Default for RsiNoise {
     fn default() -> Self {
         RsiNoise {
@@ -119,6 +132,19 @@ impl Default for Termination {
     }
 }
 
+/// Which PD gains actuate the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum GainSet {
+    /// The robot config's training gains (PBHC; the paper's setting): zero actions do not
+    /// balance the robot, the policy must.
+    #[default]
+    Robot,
+    /// [`crate::hold::stand_gains`]: legs and waist stiff enough to stand passively, for
+    /// quick learning checks.
+    Stand,
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
@@ -133,6 +159,7 @@ pub struct EnvConfig {
     pub rsi: RsiNoise,
     pub termination: Termination,
     pub solver_iterations: usize,
+    pub gains: GainSet,
 }
 
 impl Default for EnvConfig {
@@ -146,6 +173,7 @@ impl Default for EnvConfig {
             rsi: RsiNoise::default(),
             termination: Termination::default(),
             solver_iterations: 1,
+            gains: GainSet::Robot,
         }
     }
 }
@@ -279,7 +307,11 @@ impl TrackingEnv {
                 ..Default::default()
             },
         );
-        let pd = PdController::new(robot, Gains::from_robot(robot));
+        let gains = match config.gains {
+            GainSet::Robot => Gains::from_robot(robot),
+            GainSet::Stand => crate::hold::stand_gains(robot),
+        };
+        let pd = PdController::new(robot, gains);
         let state = refs[0].frame(0);
         let mut env = TrackingEnv {
             timing: EnvTiming::default(),
@@ -489,7 +521,8 @@ impl TrackingEnv {
             },
             &mut terms,
         );
-        let reward = terms.total(&self.config.reward);
+        let r = &self.config.reward;
+        let reward = terms.total(r) * if r.scale_by_dt { dt } else { 1.0 };
         let errors = TrackingErrors::between(&self.state, &refs[0]);
         self.last_action = *action;
         self.last_q_vel = self.state.q_vel;

@@ -67,6 +67,12 @@ pub struct RewardConfig {
     pub soft_torque_limit: f64,
     /// Joint positions outside this fraction of the range (about its middle) are penalized.
     pub soft_joint_limit: f64,
+    /// Factor s on every penalty (negative-weight term): r = Σ_track w_i r_i + s Σ_pen w_j r_j.
+    /// The trainer's penalty curriculum moves it (humanoidverse/PBHC style); 1 = Table II.
+    pub penalty_scale: f64,
+    /// Multiply the summed reward by the policy step Δt = 0.02 s, as legged_gym and Isaac Lab
+    /// do (the Table II weights are then per second and returns stay O(1–10)).
+    pub scale_by_dt: bool,
 }
 
 impl Default for RewardConfig {
@@ -93,6 +99,8 @@ impl Default for RewardConfig {
             sigma_keybody_rot: 0.16,
             soft_torque_limit: 0.85,
             soft_joint_limit: 0.95,
+            penalty_scale: 1.0,
+            scale_by_dt: true,
         }
     }
 }
@@ -162,7 +170,19 @@ impl RewardTerms {
             self.joint_acc,
         ]
     }
-    /// Σ w_i · term_i.
+    /// The tracking part Σ_{w_i > 0} w_i · term_i (unscaled by Δt).
+    pub fn tracking_total(&self, c: &RewardConfig) -> f64 {
+        let mut d = *self;
+        d.action_rate = 0.0;
+        d.feet_slip = 0.0;
+        d.torque_limits = 0.0;
+        d.joint_limits = 0.0;
+        d.joint_vel = 0.0;
+        d.joint_acc = 0.0;
+        d.total(c)
+    }
+    /// Σ w_i · term_i, with the penalties (w_i < 0) scaled by `c.penalty_scale` (the environment
+    /// multiplies this by Δt when `c.scale_by_dt`).
     pub fn total(&self, c: &RewardConfig) -> f64 {
         let w = [
             c.w_root_pos,
@@ -178,7 +198,16 @@ impl RewardTerms {
             c.w_joint_vel,
             c.w_joint_acc,
         ];
-        w.iter().zip(self.values()).map(|(w, v)| w * v).sum()
+        w.iter()
+            .zip(self.values())
+            .map(|(&w, v)| {
+                if w < 0.0 {
+                    c.penalty_scale * w * v
+                } else {
+                    w * v
+                }
+            })
+            .sum()
     }
 }
 

@@ -67,6 +67,13 @@ impl VecEnv {
         }
     }
 
+    /// Sets the penalty factor s of every env's reward (see `RewardConfig::penalty_scale`).
+    pub fn set_penalty_scale(&mut self, scale: f64) {
+        for e in &mut self.envs {
+            e.config.reward.penalty_scale = scale;
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.envs.len()
     }

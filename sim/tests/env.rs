@@ -231,3 +231,77 @@ fn vec_env_is_deterministic_across_thread_counts() {
     let e = env(0);
     assert_eq!(obs.len(), 3 * e.layouts.teacher_dim());
 }
+
+#[test]
+fn penalty_scale_scales_only_the_penalties_and_dt_scales_the_sum() {
+    use vms_sim::reward::RewardTerms;
+    let terms = RewardTerms {
+        root_pos: 0.5,
+        keybody_pos: 0.25,
+        action_rate: 2.0,
+        torque_limits: 1.0,
+        ..Default::default()
+    };
+    let full = RewardConfig::default();
+    let c = full.clone();
+    // 1.5·0.5 + 3·0.25 − 0.1·2 − 5·1
+    assert!((terms.total(&c) - (0.75 + 0.75 - 0.2 - 5.0)).abs() < 1e-12);
+    let half = RewardConfig {
+        penalty_scale: 0.5,
+        ..full
+    };
+    assert!((terms.total(&half) - (1.5 - 0.5 * 5.2)).abs() < 1e-12);
+    assert!((terms.tracking_total(&half) - 1.5).abs() < 1e-12);
+    // The environment multiplies the sum by Δt = 0.02 s unless told not to.
+    let robot = Robot::g1();
+    let refs = Arc::new(vec![reference("stand")]);
+    let step_reward = |scale_by_dt: bool| {
+        let mut cfg = EnvConfig::default();
+        cfg.reward.scale_by_dt = scale_by_dt;
+        let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 5);
+        e.reset(11);
+        let r = e.step(&[0.0; G1_DOF]);
+        (r.reward, r.terms.total(&e.config.reward))
+    };
+    let (scaled, total) = step_reward(true);
+    assert!((scaled - 0.02 * total).abs() < 1e-12, "{scaled} vs {total}");
+    let (plain, total) = step_reward(false);
+    assert!((plain - total).abs() < 1e-12);
+}
+
+#[test]
+fn stand_gains_keep_zero_actions_up_where_the_training_gains_fall() {
+    use vms_sim::env::{GainSet, RsiNoise};
+    let robot = Robot::g1();
+    let refs = Arc::new(vec![reference("stand")]);
+    let steps_up = |gains: GainSet| {
+        let mut cfg = EnvConfig {
+            gains,
+            rsi: RsiNoise::off(),
+            ..EnvConfig::default()
+        };
+        cfg.randomization.enabled = false;
+        let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 5);
+        e.reset(3);
+        let mut n = 0;
+        loop {
+            let r = e.step(&[0.0; G1_DOF]);
+            n += 1;
+            if r.terminated || r.truncated || n == 150 {
+                return (n, r.terminated);
+            }
+        }
+    };
+    // The training (PBHC) gains do not balance the robot: it falls within about 1.2 s; the
+    // stand gains hold it until the clip ends or for the whole 3 s.
+    let (training, fell) = steps_up(GainSet::Robot);
+    assert!(
+        fell && training < 100,
+        "training gains: {training} steps, fell {fell}"
+    );
+    let (stand, fell) = steps_up(GainSet::Stand);
+    assert!(
+        !fell && stand >= training,
+        "stand gains: {stand} steps, fell {fell}"
+    );
+}

@@ -1,0 +1,171 @@
+//! `vms plot`: draws columns of a metrics CSV (e.g. `DIR/metrics.csv` of `vms train`) against
+//! `iteration` as a PNG, one panel per column, with plotters. Text needs a TrueType font: the
+//! file named by `VMS_FONT`, else the first of the usual system fonts that exists.
+
+use std::path::{Path, PathBuf};
+
+use anyhow::{bail, Context};
+use clap::Args;
+use plotters::prelude::*;
+
+/// Columns drawn when none are named.
+pub const DEFAULT_COLUMNS: [&str; 4] = [
+    "mean_episode_length",
+    "term_tracking_reward",
+    "mean_reward",
+    "value_loss",
+];
+
+const FONTS: [&str; 5] = [
+    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/TTF/DejaVuSans.ttf",
+    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
+    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
+    "/System/Library/Fonts/Supplemental/Arial.ttf",
+];
+
+#[derive(Args)]
+pub struct PlotArgs {
+    /// The CSV (header row; an `iteration` column).
+    #[arg(long)]
+    csv: PathBuf,
+    /// The PNG to write.
+    #[arg(long)]
+    out: PathBuf,
+    /// Comma-separated columns (default: episode length, tracking reward, reward, value loss).
+    #[arg(long, value_delimiter = ',')]
+    columns: Vec<String>,
+}
+
+pub fn run(a: PlotArgs) -> anyhow::Result<()> {
+    let cols: Vec<String> = if a.columns.is_empty() {
+        DEFAULT_COLUMNS.iter().map(|s| s.to_string()).collect()
+    } else {
+        a.columns
+    };
+    plot_csv(&a.csv, &a.out, &cols)?;
+    println!("wrote {}", a.out.display());
+    Ok(())
+}
+
+/// Registers a TrueType font as plotters' "sans-serif" (once per process).
+fn register_font() -> anyhow::Result<()> {
+    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    DONE.get_or_init(|| {
+        let candidates: Vec<PathBuf> = std::env::var_os("VMS_FONT")
+            .map(PathBuf::from)
+            .into_iter()
+            .chain(FONTS.iter().map(PathBuf::from))
+            .collect();
+        let Some((path, bytes)) = candidates
+            .iter()
+            .find_map(|p| std::fs::read(p).ok().map(|b| (p, b)))
+        else {
+            return Err(format!(
+                "no TrueType font found (tried {}); set VMS_FONT to a .ttf file",
+                FONTS.join(", ")
+            ));
+        };
+        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
+        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
+            .map_err(|_| format!("{}: not a usable TrueType font", path.display()))
+    })
+    .clone()
+    .map_err(anyhow::Error::msg)
+}
+
+/// Reads `iteration` and each of `cols` from a CSV; rows with a non-numeric cell are skipped
+/// for that column.
+fn read_columns(csv: &Path, cols: &[String]) -> anyhow::Result<Vec<Vec<(f64, f64)>>> {
+    let text =
+        std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines
+        .next()
+        .with_context(|| format!("{}: empty file", csv.display()))?
+        .split(',')
+        .collect();
+    let find = |name: &str| {
+        header.iter().position(|h| *h == name).with_context(|| {
+            format!(
+                "{}: no column `{name}` (columns: {})",
+                csv.display(),
+                header.join(", ")
+            )
+        })
+    };
+    let it = find("iteration")?;
+    let idx: Vec<usize> = cols
+        .iter()
+        .map(|c| find(c))
+        .collect::<anyhow::Result<_>>()?;
+    let mut series = vec![Vec::new(); cols.len()];
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let Some(x) = cells.get(it).and_then(|c| c.parse::<f64>().ok()) else {
+            continue;
+        };
+        for (s, &i) in series.iter_mut().zip(&idx) {
+            if let Some(y) = cells.get(i).and_then(|c| c.parse::<f64>().ok()) {
+                if y.is_finite() {
+                    s.push((x, y));
+                }
+            }
+        }
+    }
+    Ok(series)
+}
+
+/// Plots `cols` of `csv` against `iteration` into `png` (one panel per column, stacked).
+pub fn plot_csv(csv: &Path, png: &Path, cols: &[String]) -> anyhow::Result<()> {
+    if cols.is_empty() {
+        bail!("no column to plot");
+    }
+    let series = read_columns(csv, cols)?;
+    register_font()?;
+    let height = 260 * cols.len() as u32;
+    let root = BitMapBackend::new(png, (900, height)).into_drawing_area();
+    let draw = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", png.display());
+    root.fill(&WHITE).map_err(|e| draw(&e))?;
+    for (panel, (name, pts)) in root
+        .split_evenly((cols.len(), 1))
+        .iter()
+        .zip(cols.iter().zip(&series))
+    {
+        let (x0, x1) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.0), b.max(p.0)));
+        let (y0, y1) = pts
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), p| (a.min(p.1), b.max(p.1)));
+        let (x0, x1) = if pts.is_empty() {
+            (0.0, 1.0)
+        } else {
+            (x0, x1.max(x0 + 1.0))
+        };
+        let pad = ((y1 - y0).abs() * 0.05).max(1e-9);
+        let (y0, y1) = if pts.is_empty() {
+            (0.0, 1.0)
+        } else {
+            (y0 - pad, y1 + pad)
+        };
+        let mut chart = ChartBuilder::on(panel)
+            .caption(name, ("sans-serif", 20))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(70)
+            .build_cartesian_2d(x0..x1, y0..y1)
+            .map_err(|e| draw(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("iteration")
+            .label_style(("sans-serif", 13))
+            .draw()
+            .map_err(|e| draw(&e))?;
+        chart
+            .draw_series(LineSeries::new(pts.iter().copied(), &BLUE))
+            .map_err(|e| draw(&e))?;
+    }
+    root.present().map_err(|e| draw(&e))?;
+    Ok(())
+}

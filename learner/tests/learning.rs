@@ -1,0 +1,144 @@
+//! The runner learns: a fixed-seed PPO run on a small reaching task (a point mass must move to
+//! a random goal; reward 0.1 exp(−‖x − g‖² / 0.1)) raises the reward, and every late update lowers the
+//! value loss from its first epoch to its last, within a few seconds of training. The G1
+//! counterpart is the documented `vms train --preset smoke` run.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use vms_learner::runner::{Environment, Runner, RunnerConfig, StepBatch};
+use vms_learner::{PenaltyCurriculum, PpoConfig};
+use vms_policy::{ActorConfig, ActorKind};
+
+const HORIZON: usize = 40;
+
+struct Reach {
+    x: Vec<[f32; 2]>,
+    goal: Vec<[f32; 2]>,
+    t: Vec<usize>,
+    rng: ChaCha8Rng,
+}
+
+impl Reach {
+    fn new(n: usize, seed: u64) -> Reach {
+        let mut r = Reach {
+            x: vec![[0.0; 2]; n],
+            goal: vec![[0.0; 2]; n],
+            t: vec![0; n],
+            rng: ChaCha8Rng::seed_from_u64(seed),
+        };
+        for e in 0..n {
+            r.reset(e);
+        }
+        r
+    }
+    fn reset(&mut self, e: usize) {
+        self.x[e] = [0.0, 0.0];
+        self.goal[e] = [
+            self.rng.random_range(-1.0..1.0),
+            self.rng.random_range(-1.0..1.0),
+        ];
+        self.t[e] = 0;
+    }
+    fn obs(&self) -> Vec<f32> {
+        self.x
+            .iter()
+            .zip(&self.goal)
+            .flat_map(|(x, g)| [x[0], x[1], g[0] - x[0], g[1] - x[1]])
+            .collect()
+    }
+}
+
+impl Environment for Reach {
+    fn num_envs(&self) -> usize {
+        self.x.len()
+    }
+    fn actor_dim(&self) -> usize {
+        4
+    }
+    fn critic_dim(&self) -> usize {
+        4
+    }
+    fn action_dim(&self) -> usize {
+        2
+    }
+    fn layout_hash(&self) -> String {
+        "reach".into()
+    }
+    fn actor_obs(&self) -> Vec<f32> {
+        self.obs()
+    }
+    fn critic_obs(&self) -> Vec<f32> {
+        self.obs()
+    }
+    fn set_penalty_scale(&mut self, _: f64) {}
+    fn step(&mut self, actions: &[f32]) -> StepBatch {
+        let n = self.num_envs();
+        let mut b = StepBatch::default();
+        for e in 0..n {
+            for k in 0..2 {
+                self.x[e][k] += 0.1 * actions[2 * e + k].clamp(-1.0, 1.0);
+            }
+            let d2 =
+                (self.x[e][0] - self.goal[e][0]).powi(2) + (self.x[e][1] - self.goal[e][1]).powi(2);
+            self.t[e] += 1;
+            let out = self.x[e][0].abs() > 3.0 || self.x[e][1].abs() > 3.0;
+            let timeout = self.t[e] >= HORIZON;
+            // Scaled like the G1 rewards (Δt-scaled, returns O(1)).
+            b.rewards.push(0.1 * (-d2 / 0.1).exp());
+            b.terminated.push(out);
+            b.truncated.push(timeout && !out);
+            if out || timeout {
+                self.reset(e);
+            }
+        }
+        b
+    }
+}
+
+#[test]
+fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
+    let mut env = Reach::new(32, 7);
+    let actor = ActorConfig {
+        kind: ActorKind::Omoe,
+        experts: 2,
+        expert_hidden: vec![32],
+        feature_dim: 16,
+        router_hidden: vec![16],
+        head_hidden: vec![16],
+        init_std: 1.0,
+        output_init_scale: 1.0,
+    };
+    let ppo = PpoConfig {
+        critic_hidden: vec![32, 32],
+        learning_rate: 3e-4,
+        ..PpoConfig::default()
+    };
+    let cfg = RunnerConfig {
+        steps_per_env: 24,
+        iterations: 40,
+        penalty_curriculum: PenaltyCurriculum {
+            enabled: false,
+            ..PenaltyCurriculum::default()
+        },
+        ..RunnerConfig::default()
+    };
+    let mut runner = Runner::new(&env, actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let stats: Vec<_> = (0..40).map(|_| runner.iterate(&mut env).unwrap()).collect();
+    let mean = |r: &[vms_learner::runner::IterationStats],
+                f: fn(&vms_learner::runner::IterationStats) -> f64| {
+        r.iter().map(f).sum::<f64>() / r.len() as f64
+    };
+    let (first, last) = (&stats[..5], &stats[35..]);
+    let r0 = mean(first, |s| s.mean_reward);
+    let r1 = mean(last, |s| s.mean_reward);
+    // Within each late update the value loss falls from the first epoch to the last.
+    let v0 = mean(last, |s| s.update.value_loss_first_epoch);
+    let v1 = mean(last, |s| s.update.value_loss_last_epoch);
+    eprintln!("reward {r0:.3} -> {r1:.3}; value loss within an update {v0:.4} -> {v1:.4}");
+    assert!(
+        r1 > 2.0 * r0 && r1 > r0 + 0.02,
+        "reward did not rise: {r0:.3} -> {r1:.3}"
+    );
+    assert!(r1 <= 0.1, "mean reward {r1} exceeds the per-step maximum");
+    assert!(v1 < 0.9 * v0, "value loss did not fall: {v0:.4} -> {v1:.4}");
+}
