@@ -344,11 +344,19 @@ minibatches = 2
         serde_json::from_str(&std::fs::read_to_string(out.join("model_2.json")).unwrap()).unwrap();
     assert_eq!(meta["training_step"], 2);
     assert_eq!(meta["policy_version"], 2);
-    // resume to iteration 3: one more row, the CSV keeps its header
+    // resume to iteration 3: one more row, the CSV keeps its header; the resumed config starts
+    // its penalty curriculum elsewhere, but the checkpoint's trainer state wins
+    let resumed_cfg = dir.path().join("tiny_resumed.toml");
+    let text = std::fs::read_to_string(&cfg).unwrap();
+    std::fs::write(
+        &resumed_cfg,
+        format!("{text}[runner.penalty_curriculum]\ninitial = 0.9\n"),
+    )
+    .unwrap();
     let o = vms(&[
         "train",
         "--config",
-        cfg.to_str().unwrap(),
+        resumed_cfg.to_str().unwrap(),
         "--iterations",
         "3",
         "--out",
@@ -362,6 +370,24 @@ minibatches = 2
     let csv = std::fs::read_to_string(out.join("metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 4);
     assert!(csv.lines().last().unwrap().starts_with("3,"));
+    // the resumed run used the penalty scale saved with model_2 (the trainer state travels)
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    let col = header.iter().position(|h| *h == "penalty_scale").unwrap();
+    let row3: f64 = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .nth(col)
+        .unwrap()
+        .parse()
+        .unwrap();
+    let saved = meta["penalty_scale"].as_f64().unwrap();
+    assert!(
+        (row3 - saved).abs() < 1e-5 && saved < 0.5,
+        "{row3} vs {saved}"
+    );
+    assert!(meta["learning_rate"].as_f64().unwrap() > 0.0);
     // TensorBoard: one event file per run, the scalars of every iteration, CRCs valid
     let mut events: Vec<_> = std::fs::read_dir(&out)
         .unwrap()
