@@ -209,6 +209,14 @@ impl Ppo {
         let critic_dims = [vec![critic_dim], config.critic_hidden.clone(), vec![1]].concat();
         let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
         let (actor_vars, critic_vars) = split_vars(&vars);
+        // Every parameter belongs to one of the two optimizers.
+        let total = vars.all_vars().len();
+        if actor_vars.len() + critic_vars.len() != total {
+            candle_core::bail!(
+                "{} of {total} parameters are neither `actor.*` nor `critic.*`",
+                total - actor_vars.len() - critic_vars.len()
+            );
+        }
         let adam = |vars: Vec<Var>, lr: f64| {
             AdamW::new(
                 vars,
