@@ -290,46 +290,23 @@ impl Ppo {
             idx.shuffle(&mut self.rng);
             for chunk in idx.chunks(mb) {
                 let b = chunk.len();
-                let gather = |v: &[f32], w: usize| -> Vec<f32> {
-                    chunk
+                // The minibatch rows of a (transitions × w) buffer, as a (b × w) tensor.
+                let rows = |v: &[f32], w: usize| -> Result<Tensor> {
+                    let data: Vec<f32> = chunk
                         .iter()
                         .flat_map(|&i| v[i * w..(i + 1) * w].iter().copied())
-                        .collect()
+                        .collect();
+                    tensor(&data, b, w, &self.device)
                 };
-                let obs = tensor(
-                    &gather(&s.actor_obs, s.actor_dim),
-                    b,
-                    s.actor_dim,
-                    &self.device,
-                )?;
-                let cobs = tensor(
-                    &gather(&s.critic_obs, s.critic_dim),
-                    b,
-                    s.critic_dim,
-                    &self.device,
-                )?;
-                let actions = tensor(
-                    &gather(&s.actions, s.action_dim),
-                    b,
-                    s.action_dim,
-                    &self.device,
-                )?;
-                let mu_old = tensor(
-                    &gather(&s.means, s.action_dim),
-                    b,
-                    s.action_dim,
-                    &self.device,
-                )?;
-                let sigma_old = tensor(
-                    &gather(&s.stds, s.action_dim),
-                    b,
-                    s.action_dim,
-                    &self.device,
-                )?;
-                let old_lp = Tensor::from_vec(gather(&s.log_probs, 1), b, &self.device)?;
-                let adv = Tensor::from_vec(gather(&s.advantages, 1), b, &self.device)?;
-                let ret = Tensor::from_vec(gather(&s.returns, 1), b, &self.device)?;
-                let old_v = Tensor::from_vec(gather(&s.values, 1), b, &self.device)?;
+                let obs = rows(&s.actor_obs, s.actor_dim)?;
+                let cobs = rows(&s.critic_obs, s.critic_dim)?;
+                let actions = rows(&s.actions, s.action_dim)?;
+                let mu_old = rows(&s.means, s.action_dim)?;
+                let sigma_old = rows(&s.stds, s.action_dim)?;
+                let old_lp = rows(&s.log_probs, 1)?.flatten_all()?;
+                let adv = rows(&s.advantages, 1)?.flatten_all()?;
+                let ret = rows(&s.returns, 1)?.flatten_all()?;
+                let old_v = rows(&s.values, 1)?.flatten_all()?;
 
                 let mean = self.actor.mean(&obs)?;
                 let sigma = self.actor.std()?;
