@@ -4,11 +4,12 @@
 //! environment or from remote actors: the algorithm only sees the storage.
 
 pub mod curriculum;
+pub mod fused;
 pub mod ppo;
 pub mod runner;
 pub mod storage;
 pub mod tensorboard;
 
 pub use curriculum::PenaltyCurriculum;
-pub use ppo::{adaptive_learning_rate, Ppo, PpoConfig, Sampled, Schedule, UpdateStats};
+pub use ppo::{adaptive_learning_rate, Backend, Ppo, PpoConfig, Sampled, Schedule, UpdateStats};
 pub use storage::{gae, RolloutStorage};

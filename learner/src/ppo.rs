@@ -16,6 +16,7 @@ use rand_distr::{Distribution, StandardNormal};
 use serde::{Deserialize, Serialize};
 use vms_policy::{ActorConfig, GaussianActor, Mlp};
 
+use crate::fused::{FusedUpdate, LossConfig};
 use crate::storage::RolloutStorage;
 
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -47,6 +48,9 @@ pub struct PpoConfig {
     /// Gradient-norm clip, applied to the actor's and the critic's gradients separately.
     pub max_grad_norm: f64,
     pub critic_hidden: Vec<usize>,
+    /// How the minibatch gradients are computed: `fused` (hand-written backward on the CPU,
+    /// `crate::fused`) or `autodiff` (candle's graph; always used on a GPU).
+    pub backend: Backend,
 }
 
 impl Default for PpoConfig {
@@ -66,6 +70,7 @@ impl Default for PpoConfig {
             clip_value_loss: true,
             max_grad_norm: 1.0,
             critic_hidden: vec![512, 256, 128],
+            backend: Backend::Fused,
         }
     }
 }
@@ -76,6 +81,16 @@ impl Default for PpoConfig {
 pub enum Schedule {
     Adaptive,
     Fixed,
+}
+
+/// How `Ppo::update` computes gradients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// `crate::fused`: the same loss and gradients without an autodiff graph (CPU only).
+    Fused,
+    /// candle's autodiff on the model's device.
+    Autodiff,
 }
 
 /// The rsl_rl adaptive learning-rate rule.
@@ -165,8 +180,32 @@ pub struct Ppo {
     critic_vars: Vec<Var>,
     actor_opt: AdamW,
     critic_opt: AdamW,
+    actor_config: ActorConfig,
+    /// The CPU path of the update (None on a GPU or with `backend = "autodiff"`).
+    fused: Option<FusedUpdate>,
     rng: ChaCha8Rng,
     device: Device,
+}
+
+/// Loss terms and gradient norm of one minibatch step.
+#[derive(Debug, Clone, Copy, Default)]
+struct StepStats {
+    surrogate: f64,
+    value: f64,
+    entropy: f64,
+    kl: f64,
+    clip_fraction: f64,
+    grad_norm: f64,
+}
+
+/// The candle graph of one minibatch's loss.
+struct AutodiffLoss {
+    loss: Tensor,
+    ratio: Tensor,
+    l_clip: Tensor,
+    l_v: Tensor,
+    entropy: Tensor,
+    kl: f64,
 }
 
 fn tensor(data: &[f32], rows: usize, cols: usize, dev: &Device) -> Result<Tensor> {
@@ -229,7 +268,27 @@ impl Ppo {
         };
         let actor_opt = adam(actor_vars.clone(), config.learning_rate)?;
         let critic_opt = adam(critic_vars.clone(), config.critic_learning_rate)?;
+        let fused = (device.is_cpu() && config.backend == Backend::Fused).then(|| {
+            FusedUpdate::new(
+                actor_cfg,
+                actor_dim,
+                critic_dim,
+                &config.critic_hidden,
+                action_dim,
+            )
+        });
+        if let Some(f) = &fused {
+            let n: usize = vars.all_vars().iter().map(|v| v.elem_count()).sum();
+            if f.n_params() != n {
+                candle_core::bail!(
+                    "the fused update lays out {} parameters, the networks have {n}",
+                    f.n_params()
+                );
+            }
+        }
         Ok(Ppo {
+            actor_config: actor_cfg.clone(),
+            fused,
             learning_rate: config.learning_rate,
             actor,
             critic,
@@ -285,85 +344,38 @@ impl Ppo {
         let mut count = 0.0;
         let epochs = self.config.epochs;
         let (mut first, mut last, mut per_epoch) = (0.0f64, 0.0f64, 0.0f64);
+        let mut fused = self.fused.take();
+        if let Some(f) = fused.as_mut() {
+            f.load(&self.vars)?;
+        }
         for epoch in 0..epochs {
             let mut idx: Vec<usize> = (0..total).collect();
             idx.shuffle(&mut self.rng);
             for chunk in idx.chunks(mb) {
-                let b = chunk.len();
-                // The minibatch rows of a (transitions × w) buffer, as a (b × w) tensor.
-                let rows = |v: &[f32], w: usize| -> Result<Tensor> {
-                    let data: Vec<f32> = chunk
-                        .iter()
-                        .flat_map(|&i| v[i * w..(i + 1) * w].iter().copied())
-                        .collect();
-                    tensor(&data, b, w, &self.device)
+                let st = match fused.as_mut() {
+                    Some(f) => self.fused_step(f, s, chunk),
+                    None => self.autodiff_step(s, chunk)?,
                 };
-                let obs = rows(&s.actor_obs, s.actor_dim)?;
-                let cobs = rows(&s.critic_obs, s.critic_dim)?;
-                let actions = rows(&s.actions, s.action_dim)?;
-                let mu_old = rows(&s.means, s.action_dim)?;
-                let sigma_old = rows(&s.stds, s.action_dim)?;
-                let old_lp = rows(&s.log_probs, 1)?.flatten_all()?;
-                let adv = rows(&s.advantages, 1)?.flatten_all()?;
-                let ret = rows(&s.returns, 1)?.flatten_all()?;
-                let old_v = rows(&s.values, 1)?.flatten_all()?;
-
-                let mean = self.actor.mean(&obs)?;
-                let sigma = self.actor.std()?;
-                // KL of the behaviour policy to the current one, before the step (rsl_rl).
-                let kl = gaussian_kl(
-                    &mu_old,
-                    &sigma_old,
-                    &mean,
-                    &sigma.unsqueeze(0)?.broadcast_as(mean.shape())?,
-                )?
-                .to_scalar::<f32>()? as f64;
-                if self.config.schedule == Schedule::Adaptive {
-                    let lr = adaptive_learning_rate(self.learning_rate, kl, self.config.desired_kl);
-                    self.set_learning_rate(lr);
-                }
-                let lp = self.actor.log_prob(&mean, &actions)?;
-                let ratio = (lp - old_lp)?.exp()?;
-                let l_clip = surrogate_loss(&ratio, &adv, self.config.clip)?;
-                let values = self.critic.forward(&cobs)?.flatten_all()?;
-                let l_v = value_loss(
-                    &values,
-                    &old_v,
-                    &ret,
-                    self.config.clip_value_loss.then_some(self.config.clip),
-                )?;
-                let entropy = self.actor.entropy()?;
-                let loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
-                    - (entropy.clone() * self.config.entropy_coef)?)?;
-                let mut grads = loss.backward()?;
-                let norm = clip_grad_norm(&mut grads, &self.actor_vars, self.config.max_grad_norm)?;
-                clip_grad_norm(&mut grads, &self.critic_vars, self.config.max_grad_norm)?;
-                self.actor_opt.step(&grads)?;
-                self.critic_opt.step(&grads)?;
-                let clipped = ratio
-                    .affine(1.0, -1.0)?
-                    .abs()?
-                    .gt(self.config.clip)?
-                    .to_dtype(DType::F32)?
-                    .mean_all()?
-                    .to_scalar::<f32>()? as f64;
-                stats.surrogate_loss += l_clip.to_scalar::<f32>()? as f64;
-                let lv = l_v.to_scalar::<f32>()? as f64;
-                stats.value_loss += lv;
+                stats.surrogate_loss += st.surrogate;
+                stats.value_loss += st.value;
                 if epoch == 0 {
-                    first += lv;
+                    first += st.value;
                     per_epoch += 1.0;
                 }
                 if epoch + 1 == epochs {
-                    last += lv;
+                    last += st.value;
                 }
-                stats.entropy += entropy.to_scalar::<f32>()? as f64;
-                stats.kl += kl;
-                stats.clip_fraction += clipped;
-                stats.grad_norm += norm;
+                stats.entropy += st.entropy;
+                stats.kl += st.kl;
+                stats.clip_fraction += st.clip_fraction;
+                stats.grad_norm += st.grad_norm;
                 count += 1.0;
             }
         }
+        if let Some(f) = fused.as_ref() {
+            f.store(&self.vars)?;
+        }
+        self.fused = fused;
         for v in [
             &mut stats.surrogate_loss,
             &mut stats.value_loss,
@@ -378,6 +390,165 @@ impl Ppo {
         stats.value_loss_last_epoch = last / per_epoch.max(1.0);
         stats.learning_rate = self.learning_rate;
         Ok(stats)
+    }
+
+    fn loss_config(&self) -> LossConfig {
+        LossConfig {
+            clip: self.config.clip as f32,
+            value_coef: self.config.value_coef as f32,
+            entropy_coef: self.config.entropy_coef as f32,
+            clip_value_loss: self.config.clip_value_loss,
+        }
+    }
+
+    /// The adaptive rule, applied with the KL of the behaviour policy to the current one before
+    /// the step (rsl_rl).
+    fn adapt_learning_rate(&mut self, kl: f64) {
+        if self.config.schedule == Schedule::Adaptive {
+            let lr = adaptive_learning_rate(self.learning_rate, kl, self.config.desired_kl);
+            self.set_learning_rate(lr);
+        }
+    }
+
+    fn fused_step(
+        &mut self,
+        f: &mut FusedUpdate,
+        s: &RolloutStorage,
+        chunk: &[usize],
+    ) -> StepStats {
+        let ls = f.gradients(s, chunk, self.loss_config());
+        self.adapt_learning_rate(ls.kl);
+        let grad_norm = f.step(
+            self.learning_rate,
+            self.config.critic_learning_rate,
+            self.config.max_grad_norm,
+        );
+        StepStats {
+            surrogate: ls.surrogate,
+            value: ls.value,
+            entropy: ls.entropy,
+            kl: ls.kl,
+            clip_fraction: ls.clip_fraction,
+            grad_norm,
+        }
+    }
+
+    /// The loss of the rollout rows `chunk` as a candle graph.
+    fn autodiff_loss(&self, s: &RolloutStorage, chunk: &[usize]) -> Result<AutodiffLoss> {
+        let b = chunk.len();
+        // The minibatch rows of a (transitions × w) buffer, as a (b × w) tensor.
+        let rows = |v: &[f32], w: usize| -> Result<Tensor> {
+            let data: Vec<f32> = chunk
+                .iter()
+                .flat_map(|&i| v[i * w..(i + 1) * w].iter().copied())
+                .collect();
+            tensor(&data, b, w, &self.device)
+        };
+        let obs = rows(&s.actor_obs, s.actor_dim)?;
+        let cobs = rows(&s.critic_obs, s.critic_dim)?;
+        let actions = rows(&s.actions, s.action_dim)?;
+        let mu_old = rows(&s.means, s.action_dim)?;
+        let sigma_old = rows(&s.stds, s.action_dim)?;
+        let old_lp = rows(&s.log_probs, 1)?.flatten_all()?;
+        let adv = rows(&s.advantages, 1)?.flatten_all()?;
+        let ret = rows(&s.returns, 1)?.flatten_all()?;
+        let old_v = rows(&s.values, 1)?.flatten_all()?;
+
+        let mean = self.actor.mean(&obs)?;
+        let sigma = self.actor.std()?;
+        let kl = gaussian_kl(
+            &mu_old,
+            &sigma_old,
+            &mean,
+            &sigma.unsqueeze(0)?.broadcast_as(mean.shape())?,
+        )?
+        .to_scalar::<f32>()? as f64;
+        let lp = self.actor.log_prob(&mean, &actions)?;
+        let ratio = (lp - old_lp)?.exp()?;
+        let l_clip = surrogate_loss(&ratio, &adv, self.config.clip)?;
+        let values = self.critic.forward(&cobs)?.flatten_all()?;
+        let l_v = value_loss(
+            &values,
+            &old_v,
+            &ret,
+            self.config.clip_value_loss.then_some(self.config.clip),
+        )?;
+        let entropy = self.actor.entropy()?;
+        let loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
+            - (entropy.clone() * self.config.entropy_coef)?)?;
+        Ok(AutodiffLoss {
+            loss,
+            ratio,
+            l_clip,
+            l_v,
+            entropy,
+            kl,
+        })
+    }
+
+    fn autodiff_step(&mut self, s: &RolloutStorage, chunk: &[usize]) -> Result<StepStats> {
+        let l = self.autodiff_loss(s, chunk)?;
+        self.adapt_learning_rate(l.kl);
+        let mut grads = l.loss.backward()?;
+        let grad_norm = clip_grad_norm(&mut grads, &self.actor_vars, self.config.max_grad_norm)?;
+        clip_grad_norm(&mut grads, &self.critic_vars, self.config.max_grad_norm)?;
+        self.actor_opt.step(&grads)?;
+        self.critic_opt.step(&grads)?;
+        let clip_fraction = l
+            .ratio
+            .affine(1.0, -1.0)?
+            .abs()?
+            .gt(self.config.clip)?
+            .to_dtype(DType::F32)?
+            .mean_all()?
+            .to_scalar::<f32>()? as f64;
+        Ok(StepStats {
+            surrogate: l.l_clip.to_scalar::<f32>()? as f64,
+            value: l.l_v.to_scalar::<f32>()? as f64,
+            entropy: l.entropy.to_scalar::<f32>()? as f64,
+            kl: l.kl,
+            clip_fraction,
+            grad_norm,
+        })
+    }
+
+    /// The loss gradient (before clipping) of the rollout rows `chunk`, by parameter name,
+    /// computed by `backend` (`Fused` needs a CPU model). Takes no step: for checking the fused
+    /// backward against candle's autodiff.
+    pub fn minibatch_gradients(
+        &mut self,
+        s: &RolloutStorage,
+        chunk: &[usize],
+        backend: Backend,
+    ) -> Result<Vec<(String, Vec<f32>)>> {
+        match backend {
+            Backend::Fused => {
+                let mut f = FusedUpdate::new(
+                    &self.actor_config,
+                    s.actor_dim,
+                    s.critic_dim,
+                    &self.config.critic_hidden,
+                    s.action_dim,
+                );
+                f.load(&self.vars)?;
+                f.gradients(s, chunk, self.loss_config());
+                Ok(f.named_gradients())
+            }
+            Backend::Autodiff => {
+                let grads = self.autodiff_loss(s, chunk)?.loss.backward()?;
+                let data = self.vars.data().lock().expect("var map lock");
+                let mut named: Vec<(String, Vec<f32>)> = Vec::new();
+                for (name, var) in data.iter() {
+                    let g = match grads.get(var.as_tensor()) {
+                        Some(g) => g.flatten_all()?.to_vec1()?,
+                        None => vec![0.0; var.elem_count()],
+                    };
+                    named.push((name.clone(), g));
+                }
+                named.sort_by(|a, b| a.0.cmp(&b.0));
+                Ok(named)
+            }
+        }
     }
 }
 

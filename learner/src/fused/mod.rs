@@ -1,0 +1,233 @@
+//! The PPO minibatch step on the CPU without an autodiff graph: forward passes that keep their
+//! activations, the loss gradient, hand-written backward passes, per-network gradient clipping
+//! and Adam, all on flat parameter vectors and reused buffers, with the matrix products on the
+//! gemm crate. It computes what `Ppo`'s candle path computes (checked against candle's autodiff
+//! in the tests) in a fraction of the time: candle's graph computes input gradients that nobody
+//! needs (2 of the 6 flops per parameter in the first layers, which hold three quarters of the
+//! parameters) and allocates a buffer for every element-wise op. The weights live in the candle
+//! `VarMap` between updates; `load` and `store` copy them in and out around an update.
+
+mod adam;
+mod dense;
+mod gemm;
+mod gram_schmidt;
+mod loss;
+mod mixture;
+mod program;
+mod vector;
+
+use candle_core::{Device, Result, Tensor};
+use candle_nn::VarMap;
+use rayon::prelude::*;
+use vms_policy::ActorConfig;
+
+pub use loss::{LossConfig, LossStats};
+use program::{Exec, Program};
+
+use crate::storage::RolloutStorage;
+
+/// One network's parameters, gradients, optimizer state and buffers.
+struct Net {
+    prog: Program,
+    theta: Vec<f32>,
+    grad: Vec<f32>,
+    adam: adam::Adam,
+    ex: Exec,
+}
+
+impl Net {
+    fn new(prog: Program) -> Net {
+        let n = prog.n_params;
+        Net {
+            prog,
+            theta: vec![0.0; n],
+            grad: vec![0.0; n],
+            adam: adam::Adam::new(n),
+            ex: Exec::default(),
+        }
+    }
+
+    fn load(&mut self, vars: &VarMap) -> Result<()> {
+        let data = vars.data().lock().expect("var map lock");
+        for p in &self.prog.params {
+            let var = data
+                .get(&p.name)
+                .ok_or_else(|| candle_core::Error::Msg(format!("no parameter `{}`", p.name)))?;
+            if var.dims() != p.shape.as_slice() {
+                candle_core::bail!(
+                    "parameter `{}` has shape {:?}, the fused update expects {:?}",
+                    p.name,
+                    var.dims(),
+                    p.shape
+                );
+            }
+            let v: Vec<f32> = var.as_tensor().flatten_all()?.to_vec1()?;
+            self.theta[p.offset..p.offset + p.len()].copy_from_slice(&v);
+        }
+        Ok(())
+    }
+
+    fn store(&self, vars: &VarMap) -> Result<()> {
+        let data = vars.data().lock().expect("var map lock");
+        for p in &self.prog.params {
+            let var = data
+                .get(&p.name)
+                .ok_or_else(|| candle_core::Error::Msg(format!("no parameter `{}`", p.name)))?;
+            let t = Tensor::from_slice(
+                &self.theta[p.offset..p.offset + p.len()],
+                p.shape.as_slice(),
+                &Device::Cpu,
+            )?;
+            var.set(&t)?;
+        }
+        Ok(())
+    }
+
+    /// Copies the rows `idx` of `src` (rows `w` wide) into the input buffer.
+    fn gather_input(&mut self, src: &[f32], w: usize, idx: &[usize]) {
+        self.prog.prepare(&mut self.ex, idx.len());
+        gather(&mut self.ex.bufs[0], src, w, idx);
+    }
+
+    fn named_gradients(&self) -> Vec<(String, Vec<f32>)> {
+        self.prog
+            .params
+            .iter()
+            .map(|p| {
+                (
+                    p.name.clone(),
+                    self.grad[p.offset..p.offset + p.len()].to_vec(),
+                )
+            })
+            .collect()
+    }
+}
+
+fn gather(dst: &mut Vec<f32>, src: &[f32], w: usize, idx: &[usize]) {
+    dst.resize(idx.len() * w, 0.0);
+    let copy = |(row, &i): (&mut [f32], &usize)| row.copy_from_slice(&src[i * w..(i + 1) * w]);
+    // Rayon's per-row overhead exceeds a narrow row's copy.
+    if w >= 64 {
+        dst.par_chunks_mut(w).zip(idx.par_iter()).for_each(copy);
+    } else {
+        dst.chunks_mut(w.max(1)).zip(idx.iter()).for_each(copy);
+    }
+}
+
+/// The fused PPO step for one actor–critic pair.
+pub struct FusedUpdate {
+    actor: Net,
+    critic: Net,
+    log_std: usize,
+    action_dim: usize,
+    targets: loss::Targets,
+}
+
+impl FusedUpdate {
+    pub fn new(
+        actor_cfg: &ActorConfig,
+        actor_dim: usize,
+        critic_dim: usize,
+        critic_hidden: &[usize],
+        action_dim: usize,
+    ) -> FusedUpdate {
+        let actor = Program::actor(actor_cfg, actor_dim, action_dim, true);
+        let log_std = actor.n_params - action_dim;
+        let critic_dims = [vec![critic_dim], critic_hidden.to_vec(), vec![1]].concat();
+        FusedUpdate {
+            actor: Net::new(actor),
+            critic: Net::new(Program::mlp("critic", &critic_dims)),
+            log_std,
+            action_dim,
+            targets: loss::Targets::default(),
+        }
+    }
+
+    /// Number of parameters (must equal the `VarMap`'s).
+    pub fn n_params(&self) -> usize {
+        self.actor.prog.n_params + self.critic.prog.n_params
+    }
+
+    /// Copies the current weights from the candle variables.
+    pub fn load(&mut self, vars: &VarMap) -> Result<()> {
+        self.actor.load(vars)?;
+        self.critic.load(vars)
+    }
+
+    /// Writes the weights back into the candle variables.
+    pub fn store(&self, vars: &VarMap) -> Result<()> {
+        self.actor.store(vars)?;
+        self.critic.store(vars)
+    }
+
+    /// Forward, loss and backward on the rollout rows `idx`: fills the gradients and returns
+    /// the loss terms (before the step).
+    pub fn gradients(&mut self, s: &RolloutStorage, idx: &[usize], cfg: LossConfig) -> LossStats {
+        let a = self.action_dim;
+        self.actor.gather_input(&s.actor_obs, s.actor_dim, idx);
+        self.critic.gather_input(&s.critic_obs, s.critic_dim, idx);
+        let t = &mut self.targets;
+        gather(&mut t.actions, &s.actions, a, idx);
+        gather(&mut t.mu_old, &s.means, a, idx);
+        gather(&mut t.sigma_old, &s.stds, a, idx);
+        gather(&mut t.log_prob_old, &s.log_probs, 1, idx);
+        gather(&mut t.advantages, &s.advantages, 1, idx);
+        gather(&mut t.returns, &s.returns, 1, idx);
+        gather(&mut t.values_old, &s.values, 1, idx);
+        self.actor
+            .prog
+            .forward(&self.actor.theta, &mut self.actor.ex);
+        self.critic
+            .prog
+            .forward(&self.critic.theta, &mut self.critic.ex);
+        let (ao, co) = (self.actor.prog.output, self.critic.prog.output);
+        let mut d_mu = std::mem::take(&mut self.actor.ex.grads[ao]);
+        let mut d_v = std::mem::take(&mut self.critic.ex.grads[co]);
+        let log_std = &self.actor.theta[self.log_std..];
+        let stats = loss::ppo_loss(
+            &self.actor.ex.bufs[ao],
+            log_std,
+            &self.critic.ex.bufs[co],
+            &self.targets,
+            cfg,
+            &mut d_mu,
+            &mut self.actor.grad[self.log_std..],
+            &mut d_v,
+        );
+        self.actor.ex.grads[ao] = d_mu;
+        self.critic.ex.grads[co] = d_v;
+        self.actor
+            .prog
+            .backward(&self.actor.theta, &mut self.actor.grad, &mut self.actor.ex);
+        self.critic.prog.backward(
+            &self.critic.theta,
+            &mut self.critic.grad,
+            &mut self.critic.ex,
+        );
+        stats
+    }
+
+    /// Clips each network's gradient to `max_norm` and takes one Adam step (actor at `lr`,
+    /// critic at `critic_lr`); returns the actor's gradient norm before clipping.
+    pub fn step(&mut self, lr: f64, critic_lr: f64, max_norm: f64) -> f64 {
+        let norm = adam::grad_norm(&self.actor.grad);
+        let critic_norm = adam::grad_norm(&self.critic.grad);
+        let (a, c) = (&mut self.actor, &mut self.critic);
+        a.adam
+            .step(&mut a.theta, &a.grad, adam::clip_scale(norm, max_norm), lr);
+        c.adam.step(
+            &mut c.theta,
+            &c.grad,
+            adam::clip_scale(critic_norm, max_norm),
+            critic_lr,
+        );
+        norm
+    }
+
+    /// The gradients of the last `gradients` call, by parameter name.
+    pub fn named_gradients(&self) -> Vec<(String, Vec<f32>)> {
+        let mut g = self.actor.named_gradients();
+        g.extend(self.critic.named_gradients());
+        g
+    }
+}

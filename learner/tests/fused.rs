@@ -1,0 +1,186 @@
+//! The fused CPU update (`vms_learner::fused`) computes the gradients candle's autodiff computes,
+//! for every actor architecture and for the layouts its strided buffers must handle.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use vms_learner::{Backend, Ppo, PpoConfig, RolloutStorage};
+use vms_policy::{ActorConfig, ActorKind};
+
+const ACTOR_IN: usize = 19;
+const CRITIC_IN: usize = 23;
+const ACTIONS: usize = 5;
+
+fn storage(rows: usize, seed: u64) -> RolloutStorage {
+    let mut rng = ChaCha8Rng::seed_from_u64(seed);
+    let mut r = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|_| rng.random_range(-1.0..1.0f32) * scale)
+            .collect()
+    };
+    let mut s = RolloutStorage::new(rows, 1, ACTOR_IN, CRITIC_IN, ACTIONS);
+    s.actor_obs = r(rows * ACTOR_IN, 2.0);
+    s.critic_obs = r(rows * CRITIC_IN, 2.0);
+    s.actions = r(rows * ACTIONS, 1.5);
+    s.means = r(rows * ACTIONS, 1.0);
+    s.stds = r(rows * ACTIONS, 0.3).iter().map(|x| 0.8 + x).collect();
+    // Old log-probabilities near the current ones, so that some ratios are clipped and some not.
+    s.log_probs = r(rows, 1.0).iter().map(|x| x - 8.0).collect();
+    s.values = r(rows, 1.0);
+    s.rewards = r(rows, 1.0);
+    s.dones = (0..rows).map(|i| i % 7 == 0).collect();
+    s.compute_returns(&[0.0], 0.9, 0.9);
+    s
+}
+
+fn norm(v: &[f32]) -> f64 {
+    v.iter().map(|&x| x as f64 * x as f64).sum::<f64>().sqrt()
+}
+
+fn check(actor: ActorConfig, clip_value_loss: bool) {
+    let config = PpoConfig {
+        critic_hidden: vec![16, 8],
+        clip_value_loss,
+        backend: Backend::Autodiff,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(&actor, ACTOR_IN, CRITIC_IN, ACTIONS, config, 3).unwrap();
+    let s = storage(64, 11);
+    let chunk: Vec<usize> = (0..64).rev().step_by(2).collect();
+    let want = ppo
+        .minibatch_gradients(&s, &chunk, Backend::Autodiff)
+        .unwrap();
+    let mut got = ppo.minibatch_gradients(&s, &chunk, Backend::Fused).unwrap();
+    got.sort_by(|a, b| a.0.cmp(&b.0));
+    let names = |v: &[(String, Vec<f32>)]| v.iter().map(|(n, _)| n.clone()).collect::<Vec<_>>();
+    assert_eq!(names(&got), names(&want), "{actor:?}");
+    for ((name, g), (_, w)) in got.iter().zip(&want) {
+        let diff: Vec<f32> = g.iter().zip(w).map(|(a, b)| a - b).collect();
+        assert!(norm(w) > 0.0, "{name}: zero reference gradient ({actor:?})");
+        assert!(
+            norm(&diff) <= 1e-4 * norm(w) + 1e-7,
+            "{name}: |fused − autodiff| = {:.3e}, |autodiff| = {:.3e} ({actor:?})",
+            norm(&diff),
+            norm(w)
+        );
+    }
+}
+
+fn small(kind: ActorKind) -> ActorConfig {
+    ActorConfig {
+        kind,
+        experts: 3,
+        expert_hidden: vec![12],
+        feature_dim: 6,
+        router_hidden: vec![7],
+        head_hidden: vec![9],
+        init_std: 0.7,
+        ..ActorConfig::default()
+    }
+}
+
+#[test]
+fn fused_gradients_equal_autodiff_for_omoe_moe_and_mlp() {
+    for kind in [ActorKind::Omoe, ActorKind::Moe, ActorKind::Mlp] {
+        check(small(kind), true);
+        check(small(kind), false);
+    }
+}
+
+#[test]
+fn fused_gradients_equal_autodiff_for_every_mixture_layout() {
+    for kind in [ActorKind::Omoe, ActorKind::Moe] {
+        // Experts and router without hidden layers: features and logits are column blocks of
+        // the first layer's buffer.
+        check(
+            ActorConfig {
+                expert_hidden: vec![],
+                router_hidden: vec![],
+                head_hidden: vec![],
+                ..small(kind)
+            },
+            true,
+        );
+        // Deeper experts, router and head.
+        check(
+            ActorConfig {
+                expert_hidden: vec![10, 8],
+                router_hidden: vec![6, 5],
+                head_hidden: vec![8, 7],
+                ..small(kind)
+            },
+            true,
+        );
+    }
+}
+
+#[test]
+fn fused_and_autodiff_updates_agree_on_the_statistics_and_move_the_same_way() {
+    let actor = small(ActorKind::Omoe);
+    let s = storage(64, 5);
+    let run = |backend| {
+        let config = PpoConfig {
+            critic_hidden: vec![16, 8],
+            epochs: 1,
+            minibatches: 1,
+            backend,
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(&actor, ACTOR_IN, CRITIC_IN, ACTIONS, config, 3).unwrap();
+        // Same weights for both runs, by name.
+        let mut named: Vec<(String, candle_core::Var)> = ppo
+            .vars
+            .data()
+            .lock()
+            .unwrap()
+            .iter()
+            .map(|(n, v)| (n.clone(), v.clone()))
+            .collect();
+        named.sort_by(|a, b| a.0.cmp(&b.0));
+        let mut before = Vec::new();
+        for (i, (name, var)) in named.iter().enumerate() {
+            let n = var.elem_count();
+            let v: Vec<f32> = (0..n)
+                .map(|k| ((i * 31 + k) as f32 * 0.7).sin() * 0.3)
+                .collect();
+            var.set(
+                &candle_core::Tensor::from_vec(v.clone(), var.shape(), &candle_core::Device::Cpu)
+                    .unwrap(),
+            )
+            .unwrap();
+            before.push((name.clone(), var.clone(), v));
+        }
+        let stats = ppo.update(&s).unwrap();
+        (before, stats)
+    };
+    let (a0, sa) = run(Backend::Autodiff);
+    let (f0, sf) = run(Backend::Fused);
+    for (x, y) in [
+        (sa.surrogate_loss, sf.surrogate_loss),
+        (sa.value_loss, sf.value_loss),
+        (sa.entropy, sf.entropy),
+        (sa.kl, sf.kl),
+        (sa.clip_fraction, sf.clip_fraction),
+        (sa.grad_norm, sf.grad_norm),
+        (sa.learning_rate, sf.learning_rate),
+    ] {
+        assert!((x - y).abs() <= 1e-4 * x.abs().max(1.0), "{sa:?} vs {sf:?}");
+    }
+    let steps = |vars: &[(String, candle_core::Var, Vec<f32>)]| -> Vec<(String, f64)> {
+        vars.iter()
+            .map(|(name, var, b)| {
+                let now: Vec<f32> = var.flatten_all().unwrap().to_vec1().unwrap();
+                let step: Vec<f32> = now.iter().zip(b).map(|(x, y)| x - y).collect();
+                (name.clone(), norm(&step))
+            })
+            .collect()
+    };
+    let (sa_steps, sf_steps) = (steps(&a0), steps(&f0));
+    for ((n, x), (_, y)) in sa_steps.iter().zip(&sf_steps) {
+        assert!(*x > 0.0, "{n} did not move");
+        // Adam's first step is ≈ lr·sign(g): equal up to the gradients' rounding.
+        assert!(
+            (x - y).abs() <= 0.02 * x,
+            "{n}: step {x:.4e} (autodiff) vs {y:.4e} (fused)"
+        );
+    }
+}
