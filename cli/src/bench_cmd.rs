@@ -53,6 +53,9 @@ pub enum BenchCmd {
         epochs: usize,
         #[arg(long, default_value_t = 4096)]
         minibatch: usize,
+        /// Gradient backend: fused (the CPU default) or autodiff (candle's graph).
+        #[arg(long, default_value = "fused")]
+        backend: vms_learner::Backend,
         #[arg(long)]
         json: bool,
     },
@@ -85,6 +88,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             steps,
             epochs,
             minibatch,
+            backend,
             json,
         } => crate::bench_learner::run(crate::bench_learner::LearnerBench {
             arch,
@@ -92,6 +96,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             steps,
             epochs,
             minibatch,
+            backend,
             json,
         }),
     }

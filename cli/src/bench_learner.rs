@@ -7,7 +7,7 @@
 use std::time::Instant;
 
 use serde_json::json;
-use vms_learner::{Ppo, PpoConfig, RolloutStorage, Schedule};
+use vms_learner::{Backend, Ppo, PpoConfig, RolloutStorage, Schedule};
 use vms_policy::{ActorConfig, ActorKind};
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::EnvConfig;
@@ -18,6 +18,7 @@ pub struct LearnerBench {
     pub steps: usize,
     pub epochs: usize,
     pub minibatch: usize,
+    pub backend: Backend,
     pub json: bool,
 }
 
@@ -48,6 +49,7 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
         epochs: b.epochs,
         minibatches: total / b.minibatch,
         schedule: Schedule::Fixed,
+        backend: b.backend,
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(&actor, a_dim, c_dim, G1_DOF, cfg, 1)?;
@@ -70,6 +72,7 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
     let steps = b.epochs * (total / b.minibatch);
     let v = json!({
         "arch": format!("{:?}", b.arch).to_lowercase(),
+        "backend": format!("{:?}", b.backend).to_lowercase(),
         "parameters": params,
         "actor_input": a_dim,
         "critic_input": c_dim,
@@ -86,8 +89,9 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{:>5}: {params} parameters, one update of {total} transitions ({} epochs × {} minibatches of {}) in {secs:.2} s on {} threads: {:.0} transitions/s, {:.2} minibatch steps/s",
+            "{:>5} ({}): {params} parameters, one update of {total} transitions ({} epochs × {} minibatches of {}) in {secs:.2} s on {} threads: {:.0} transitions/s, {:.2} minibatch steps/s",
             v["arch"].as_str().unwrap_or("?"),
+            v["backend"].as_str().unwrap_or("?"),
             b.epochs,
             total / b.minibatch,
             b.minibatch,

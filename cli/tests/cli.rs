@@ -213,6 +213,36 @@ fn bench_motion_prints_figures() {
 }
 
 #[test]
+fn bench_learner_json_contract_for_both_backends() {
+    for backend in ["fused", "autodiff"] {
+        let v = stdout_json(&vms(&[
+            "bench",
+            "learner",
+            "--arch",
+            "moe",
+            "--envs",
+            "32",
+            "--steps",
+            "4",
+            "--epochs",
+            "1",
+            "--minibatch",
+            "64",
+            "--backend",
+            backend,
+            "--json",
+        ]));
+        assert_eq!(v["backend"], backend);
+        assert_eq!(v["batch_transitions"], 128);
+        assert_eq!(v["gradient_steps"], 2);
+        assert!(v["transitions_per_s"].as_f64().unwrap() > 0.0);
+    }
+    let o = vms(&["bench", "learner", "--backend", "tape"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown PPO backend `tape`"));
+}
+
+#[test]
 fn sim_hold_json_contract() {
     let v = stdout_json(&vms(&[
         "sim",

@@ -93,6 +93,17 @@ pub enum Backend {
     Autodiff,
 }
 
+impl std::str::FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "fused" => Ok(Backend::Fused),
+            "autodiff" => Ok(Backend::Autodiff),
+            o => Err(format!("unknown PPO backend `{o}` (fused, autodiff)")),
+        }
+    }
+}
+
 /// The rsl_rl adaptive learning-rate rule.
 pub fn adaptive_learning_rate(lr: f64, kl: f64, desired: f64) -> f64 {
     if kl > 2.0 * desired {
