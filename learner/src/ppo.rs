@@ -349,13 +349,25 @@ impl Ppo {
 
     /// epochs × minibatches of PPO steps over the storage (returns must be computed).
     pub fn update(&mut self, s: &RolloutStorage) -> Result<UpdateStats> {
+        // The fused state is taken out for the update and put back whatever happens, so that
+        // an error does not silently switch later updates to the other backend.
+        let mut fused = self.fused.take();
+        let result = self.update_with(fused.as_mut(), s);
+        self.fused = fused;
+        result
+    }
+
+    fn update_with(
+        &mut self,
+        mut fused: Option<&mut FusedUpdate>,
+        s: &RolloutStorage,
+    ) -> Result<UpdateStats> {
         let total = s.len();
         let mb = (total / self.config.minibatches.max(1)).max(1);
         let mut stats = UpdateStats::default();
         let mut count = 0.0;
         let epochs = self.config.epochs;
         let (mut first, mut last, mut per_epoch) = (0.0f64, 0.0f64, 0.0f64);
-        let mut fused = self.fused.take();
         if let Some(f) = fused.as_mut() {
             f.load(&self.vars)?;
         }
@@ -386,7 +398,6 @@ impl Ppo {
         if let Some(f) = fused.as_ref() {
             f.store(&self.vars)?;
         }
-        self.fused = fused;
         for v in [
             &mut stats.surrogate_loss,
             &mut stats.value_loss,

@@ -184,3 +184,37 @@ fn fused_and_autodiff_updates_agree_on_the_statistics_and_move_the_same_way() {
         );
     }
 }
+
+#[test]
+fn a_missing_parameter_is_an_error_naming_it() {
+    let config = PpoConfig {
+        critic_hidden: vec![16, 8],
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(
+        &small(ActorKind::Omoe),
+        ACTOR_IN,
+        CRITIC_IN,
+        ACTIONS,
+        config,
+        3,
+    )
+    .unwrap();
+    let s = storage(64, 2);
+    let removed = ppo
+        .vars
+        .data()
+        .lock()
+        .unwrap()
+        .remove("critic.1.bias")
+        .unwrap();
+    let err = ppo.update(&s).unwrap_err().to_string();
+    assert!(err.contains("critic.1.bias"), "{err}");
+    // Put back, the next update runs.
+    ppo.vars
+        .data()
+        .lock()
+        .unwrap()
+        .insert("critic.1.bias".into(), removed);
+    assert!(ppo.update(&s).is_ok());
+}
