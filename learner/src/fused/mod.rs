@@ -16,7 +16,9 @@ mod mixture;
 mod program;
 mod vector;
 
-use candle_core::{Device, Result, Tensor};
+use std::collections::HashMap;
+
+use candle_core::{Device, Result, Tensor, Var};
 use candle_nn::VarMap;
 use rayon::prelude::*;
 use vms_policy::ActorConfig;
@@ -25,6 +27,12 @@ pub use loss::{LossConfig, LossStats};
 use program::{Exec, Program};
 
 use crate::storage::RolloutStorage;
+
+/// The variable `name` of a `VarMap`'s table.
+fn var<'a>(data: &'a HashMap<String, Var>, name: &str) -> Result<&'a Var> {
+    data.get(name)
+        .ok_or_else(|| candle_core::Error::Msg(format!("no parameter `{name}`")))
+}
 
 /// One network's parameters, gradients, optimizer state and buffers.
 struct Net {
@@ -50,9 +58,7 @@ impl Net {
     fn load(&mut self, vars: &VarMap) -> Result<()> {
         let data = vars.data().lock().expect("var map lock");
         for p in &self.prog.params {
-            let var = data
-                .get(&p.name)
-                .ok_or_else(|| candle_core::Error::Msg(format!("no parameter `{}`", p.name)))?;
+            let var = var(&data, &p.name)?;
             if var.dims() != p.shape.as_slice() {
                 candle_core::bail!(
                     "parameter `{}` has shape {:?}, the fused update expects {:?}",
@@ -70,9 +76,7 @@ impl Net {
     fn store(&self, vars: &VarMap) -> Result<()> {
         let data = vars.data().lock().expect("var map lock");
         for p in &self.prog.params {
-            let var = data
-                .get(&p.name)
-                .ok_or_else(|| candle_core::Error::Msg(format!("no parameter `{}`", p.name)))?;
+            let var = var(&data, &p.name)?;
             let t = Tensor::from_slice(
                 &self.theta[p.offset..p.offset + p.len()],
                 p.shape.as_slice(),
