@@ -41,24 +41,7 @@ pub enum BenchCmd {
         json: bool,
     },
     /// PPO update throughput of the paper-sized networks (transitions per second).
-    Learner {
-        /// Actor architecture: omoe, moe or mlp.
-        #[arg(long, default_value = "omoe")]
-        arch: vms_policy::ActorKind,
-        #[arg(long, default_value_t = 4096)]
-        envs: usize,
-        #[arg(long, default_value_t = 24)]
-        steps: usize,
-        #[arg(long, default_value_t = 5)]
-        epochs: usize,
-        #[arg(long, default_value_t = 4096)]
-        minibatch: usize,
-        /// Gradient backend: fused (the CPU default) or autodiff (candle's graph).
-        #[arg(long, default_value = "fused")]
-        backend: vms_learner::Backend,
-        #[arg(long)]
-        json: bool,
-    },
+    Learner(crate::bench_learner::LearnerBench),
 }
 
 pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
@@ -82,23 +65,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             standing: false,
             json,
         } => sim(envs, seconds, threads, json),
-        BenchCmd::Learner {
-            arch,
-            envs,
-            steps,
-            epochs,
-            minibatch,
-            backend,
-            json,
-        } => crate::bench_learner::run(crate::bench_learner::LearnerBench {
-            arch,
-            envs,
-            steps,
-            epochs,
-            minibatch,
-            backend,
-            json,
-        }),
+        BenchCmd::Learner(b) => crate::bench_learner::run(b),
     }
 }
 

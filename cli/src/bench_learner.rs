@@ -12,13 +12,23 @@ use vms_policy::{ActorConfig, ActorKind};
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::EnvConfig;
 
+#[derive(clap::Args)]
 pub struct LearnerBench {
+    /// Actor architecture: omoe, moe or mlp.
+    #[arg(long, default_value = "omoe")]
     pub arch: ActorKind,
+    #[arg(long, default_value_t = 4096)]
     pub envs: usize,
+    #[arg(long, default_value_t = 24)]
     pub steps: usize,
+    #[arg(long, default_value_t = 5)]
     pub epochs: usize,
+    #[arg(long, default_value_t = 4096)]
     pub minibatch: usize,
+    /// Gradient backend: fused (the CPU default) or autodiff (candle's graph).
+    #[arg(long, default_value = "fused")]
     pub backend: Backend,
+    #[arg(long)]
     pub json: bool,
 }
 

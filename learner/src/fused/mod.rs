@@ -135,7 +135,7 @@ impl FusedUpdate {
         critic_hidden: &[usize],
         action_dim: usize,
     ) -> FusedUpdate {
-        let actor = Program::actor(actor_cfg, actor_dim, action_dim, true);
+        let actor = Program::actor(actor_cfg, actor_dim, action_dim);
         let log_std = actor.n_params - action_dim;
         let critic_dims = [vec![critic_dim], critic_hidden.to_vec(), vec![1]].concat();
         FusedUpdate {

@@ -160,21 +160,19 @@ impl Program {
         b.finish(out)
     }
 
-    /// The actor of `cfg` (parameters `actor.*`, as `vms_policy::GaussianActor` names them),
-    /// without `actor.log_std`, which the caller adds.
-    pub fn actor(cfg: &ActorConfig, input: usize, output: usize, log_std: bool) -> Program {
+    /// The actor of `cfg` (parameters `actor.*`, as `vms_policy::GaussianActor` names them);
+    /// `actor.log_std` comes last in θ and is used only by the loss.
+    pub fn actor(cfg: &ActorConfig, input: usize, output: usize) -> Program {
         let mut prog = match cfg.kind {
             vms_policy::ActorKind::Mlp => Program::mlp("actor.mlp", &cfg.mlp_dims(input, output)),
             kind => Self::mixture(cfg, input, output, kind == vms_policy::ActorKind::Omoe),
         };
-        if log_std {
-            prog.params.push(Param {
-                name: "actor.log_std".into(),
-                offset: prog.n_params,
-                shape: vec![output],
-            });
-            prog.n_params += output;
-        }
+        prog.params.push(Param {
+            name: "actor.log_std".into(),
+            offset: prog.n_params,
+            shape: vec![output],
+        });
+        prog.n_params += output;
         prog
     }
 
