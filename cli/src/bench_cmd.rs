@@ -27,21 +27,28 @@ pub enum BenchCmd {
         json: bool,
     },
     /// Throughput of N tracking environments over T threads (physics / reward / observation split).
-    Sim {
-        #[arg(long, default_value_t = 1)]
-        envs: usize,
-        #[arg(long, default_value_t = 5.0)]
-        seconds: f64,
-        #[arg(long, default_value_t = 1)]
-        threads: usize,
-        /// Measure robots standing still under PD (no episodes, resets or falls) instead.
-        #[arg(long)]
-        standing: bool,
-        #[arg(long)]
-        json: bool,
-    },
+    Sim(SimBench),
     /// PPO update throughput of the paper-sized networks (transitions per second).
     Learner(crate::bench_learner::LearnerBench),
+}
+
+/// `vms bench sim` arguments.
+#[derive(clap::Args)]
+pub struct SimBench {
+    #[arg(long, default_value_t = 1)]
+    envs: usize,
+    #[arg(long, default_value_t = 5.0)]
+    seconds: f64,
+    #[arg(long, default_value_t = 1)]
+    threads: usize,
+    /// Measure robots standing still under PD (no episodes, resets or falls) instead.
+    #[arg(long)]
+    standing: bool,
+    /// Physics engine: articulated (default) or rapier.
+    #[arg(long, default_value_t = vms_sim::Engine::default())]
+    engine: vms_sim::Engine,
+    #[arg(long)]
+    json: bool,
 }
 
 pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
@@ -51,38 +58,34 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             seconds,
             json,
         } => motion(path, seconds, json),
-        BenchCmd::Sim {
-            envs,
-            seconds,
-            threads,
-            standing: true,
-            json,
-        } => standing(envs, seconds, threads, json),
-        BenchCmd::Sim {
-            envs,
-            seconds,
-            threads,
-            standing: false,
-            json,
-        } => sim(envs, seconds, threads, json),
+        BenchCmd::Sim(b) => {
+            anyhow::ensure!(
+                b.envs > 0 && b.threads > 0,
+                "--envs and --threads must be at least 1"
+            );
+            anyhow::ensure!(
+                b.seconds.is_finite() && b.seconds > 0.0,
+                "--seconds must be positive"
+            );
+            if b.standing {
+                standing(&b)
+            } else {
+                sim(&b)
+            }
+        }
         BenchCmd::Learner(b) => crate::bench_learner::run(b),
     }
 }
 
 /// Throughput of N tracking environments on the built-in motions with small random actions:
-/// physics (4 substeps per env step), reward/state (FK, Jacobians, terms) and observations.
-fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Result<()> {
+/// physics (4 substeps per env step), reward/state (FK, Jacobians, terms) and observations
+/// (building the rows, in the parallel step, plus gathering the batch).
+fn sim(b: &SimBench) -> anyhow::Result<()> {
     use std::sync::Arc;
     use vms_sim::env::{EnvConfig, Reference};
     use vms_sim::vec_env::VecEnv;
-    anyhow::ensure!(
-        envs > 0 && threads > 0,
-        "--envs and --threads must be at least 1"
-    );
-    anyhow::ensure!(
-        seconds.is_finite() && seconds > 0.0,
-        "--seconds must be positive"
-    );
+    let (envs, seconds, threads, engine, as_json) =
+        (b.envs, b.seconds, b.threads, b.engine, b.json);
     let robot = Robot::g1();
     let refs: Vec<Reference> = builtin::generate_all(robot)?
         .into_iter()
@@ -93,7 +96,11 @@ fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Resu
         .build()?;
     let (steps, wall, obs_time, physics, reward, physics_steps) =
         pool.install(|| -> anyhow::Result<_> {
-            let mut v = VecEnv::new(robot, Arc::new(refs), EnvConfig::default(), envs, 1);
+            let config = EnvConfig {
+                engine,
+                ..EnvConfig::default()
+            };
+            let mut v = VecEnv::new(robot, Arc::new(refs), config, envs, 1);
             let budget = Duration::from_secs_f64(seconds);
             let mut seed = 7u64;
             let mut steps = 0usize;
@@ -122,26 +129,34 @@ fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Resu
             let wall = start.elapsed();
             let physics: Duration = v.envs.iter().map(|e| e.timing.physics).sum();
             let reward: Duration = v.envs.iter().map(|e| e.timing.reward).sum();
+            let obs_build: Duration = v.envs.iter().map(|e| e.timing.observation).sum();
             let physics_steps: u64 = v.envs.iter().map(|e| e.timing.physics_steps).sum();
-            Ok((steps, wall, obs_time, physics, reward, physics_steps))
+            Ok((
+                steps,
+                wall,
+                obs_time + obs_build,
+                physics,
+                reward,
+                physics_steps,
+            ))
         })?;
     let t = wall.as_secs_f64();
     let us = |d: Duration, n: f64| d.as_secs_f64() * 1e6 / n;
     let v = json!({
-        "envs": envs, "threads": threads, "seconds": t,
+        "envs": envs, "threads": threads, "seconds": t, "engine": engine.to_string(),
         "physics_steps_per_s": physics_steps as f64 / t,
         "env_steps_per_s": steps as f64 / t,
         "us_per_physics_step": us(physics, physics_steps as f64),
         "us_per_env_step_physics": us(physics, steps as f64),
         "us_per_env_step_reward": us(reward, steps as f64),
-        "us_per_env_step_observation_wall": us(obs_time, steps as f64),
+        "us_per_env_step_observation": us(obs_time, steps as f64),
         "decimation": 4,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{envs} envs on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs (wall)",
+            "{envs} envs ({engine}) on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs",
             steps as f64 / t,
             physics_steps as f64 / t,
             us(physics, steps as f64),
@@ -154,12 +169,10 @@ fn sim(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Resu
 }
 
 /// Physics throughput of N robots standing under PD (stiff gains, both feet in contact).
-fn standing(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow::Result<()> {
+fn standing(b: &SimBench) -> anyhow::Result<()> {
     use rayon::prelude::*;
-    anyhow::ensure!(
-        envs > 0 && threads > 0,
-        "--envs and --threads must be at least 1"
-    );
+    let (envs, seconds, threads, engine, as_json) =
+        (b.envs, b.seconds, b.threads, b.engine, b.json);
     let robot = Robot::g1();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -169,12 +182,16 @@ fn standing(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow:
             vms_sim::HoldSim::new(
                 robot,
                 vms_sim::stand_gains(robot),
-                &vms_sim::WorldConfig::default(),
+                &vms_sim::WorldConfig {
+                    engine,
+                    ..Default::default()
+                },
             )
         })
         .collect();
     let budget = Duration::from_secs_f64(seconds);
-    let chunk = 20;
+    // Steps per parallel dispatch: 1 s of simulated time, so that waking the pool is negligible.
+    let chunk = 200;
     let mut steps = 0usize;
     let start = Instant::now();
     while start.elapsed() < budget {
@@ -187,14 +204,14 @@ fn standing(envs: usize, seconds: f64, threads: usize, as_json: bool) -> anyhow:
     let t = start.elapsed().as_secs_f64();
     let physics = steps as f64 / t;
     let v = json!({
-        "envs": envs, "threads": threads, "seconds": t, "standing": true,
+        "envs": envs, "threads": threads, "seconds": t, "standing": true, "engine": engine.to_string(),
         "physics_steps_per_s": physics, "env_steps_per_s": physics / 4.0,
         "us_per_physics_step": 1e6 * t * threads.min(envs) as f64 / steps as f64,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("{envs} standing G1 worlds on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {:.0} µs per physics step", physics / 4.0, 1e6 * t * threads.min(envs) as f64 / steps as f64);
+        println!("{envs} standing G1 worlds ({engine}) on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {:.0} µs per physics step", physics / 4.0, 1e6 * t * threads.min(envs) as f64 / steps as f64);
     }
     Ok(())
 }

@@ -3,7 +3,7 @@
 use clap::Subcommand;
 use serde_json::json;
 use vms_robot::Robot;
-use vms_sim::{hold, stand_gains, Gains, WorldConfig};
+use vms_sim::{hold, stand_gains, Engine, Gains, WorldConfig};
 
 #[derive(Subcommand)]
 pub enum SimCmd {
@@ -29,6 +29,9 @@ pub enum SimCmd {
         /// Use gains stiff enough to stand passively (legs and waist kp 300).
         #[arg(long)]
         stand_gains: bool,
+        /// Physics engine: articulated (default) or rapier.
+        #[arg(long, default_value_t = Engine::default())]
+        engine: Engine,
         #[arg(long)]
         json: bool,
     },
@@ -143,6 +146,7 @@ pub fn run(cmd: SimCmd) -> anyhow::Result<()> {
             seconds,
             kp_scale,
             stand_gains: stiff,
+            engine,
             json: as_json,
         } => {
             anyhow::ensure!(
@@ -163,12 +167,16 @@ pub fn run(cmd: SimCmd) -> anyhow::Result<()> {
                     format!("training gains x {s}"),
                 )
             };
-            let r = hold(robot, gains, seconds, &WorldConfig::default());
+            let config = WorldConfig {
+                engine,
+                ..WorldConfig::default()
+            };
+            let r = hold(robot, gains, seconds, &config);
             if as_json {
                 println!(
                     "{}",
                     json!({
-                        "gains": label, "seconds": seconds, "start_pelvis_height": r.start_pelvis_height,
+                        "gains": label, "engine": engine.to_string(), "seconds": seconds, "start_pelvis_height": r.start_pelvis_height,
                         "min_pelvis_height": r.min_pelvis_height, "max_tilt_deg": r.max_tilt_deg,
                         "fell": r.fell, "seconds_upright": r.seconds_upright, "physics_steps": r.physics_steps,
                     })

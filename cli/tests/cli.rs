@@ -272,7 +272,26 @@ fn sim_hold_json_contract() {
     ]));
     assert_eq!(v["fell"], true);
     assert!(v["seconds_upright"].as_f64().unwrap() < 3.0);
+    assert_eq!(v["engine"], "articulated");
     assert!(!vms(&["sim", "hold", "--seconds", "-1"]).status.success());
+    // The rapier engine stands too; an unknown engine is refused by name.
+    let v = stdout_json(&vms(&[
+        "sim",
+        "hold",
+        "--seconds",
+        "1",
+        "--stand-gains",
+        "--engine",
+        "rapier",
+        "--json",
+    ]));
+    assert_eq!(
+        (v["engine"].as_str(), v["fell"].as_bool()),
+        (Some("rapier"), Some(false))
+    );
+    let o = vms(&["sim", "hold", "--engine", "mujoco"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("unknown physics engine \"mujoco\""));
 }
 
 #[test]
@@ -291,6 +310,19 @@ fn bench_sim_json_contract() {
     assert!(v["physics_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(v["env_steps_per_s"].as_f64().unwrap() > 0.0);
     assert_eq!(v["threads"], 2);
+    assert_eq!(v["engine"], "articulated");
+    let v = stdout_json(&vms(&[
+        "bench",
+        "sim",
+        "--standing",
+        "--engine",
+        "rapier",
+        "--seconds",
+        "0.3",
+        "--json",
+    ]));
+    assert_eq!(v["engine"], "rapier");
+    assert!(v["us_per_physics_step"].as_f64().unwrap() > 0.0);
 }
 
 #[test]

@@ -24,7 +24,7 @@ use crate::actuation::{Gains, PdController};
 use crate::obs::{LayoutParams, ObsLayouts};
 use crate::reward::{regularizers, tracking_terms, RegInputs, RewardConfig, RewardTerms};
 use crate::state::{rot6d, KinState};
-use crate::world::{G1World, WorldConfig};
+use crate::world::{Engine, G1World, WorldConfig};
 
 /// A reference clip with its derived tracks.
 #[derive(Debug, Clone)]
@@ -158,7 +158,12 @@ pub struct EnvConfig {
     pub randomization: Randomization,
     pub rsi: RsiNoise,
     pub termination: Termination,
+    /// Physics engine (`articulated`, the default, or `rapier`).
+    pub engine: Engine,
+    /// rapier: solver iterations per physics step.
     pub solver_iterations: usize,
+    /// articulated: largest number of projected Gauss–Seidel sweeps per physics step.
+    pub pgs_sweeps: usize,
     pub gains: GainSet,
 }
 
@@ -172,7 +177,9 @@ impl Default for EnvConfig {
             randomization: Randomization::default(),
             rsi: RsiNoise::default(),
             termination: Termination::default(),
+            engine: Engine::default(),
             solver_iterations: 1,
+            pgs_sweeps: WorldConfig::default().pgs_sweeps,
             gains: GainSet::Robot,
         }
     }
@@ -257,6 +264,8 @@ pub struct StepResult {
 pub struct EnvTiming {
     pub physics: std::time::Duration,
     pub reward: std::time::Duration,
+    /// Building the observation rows (counted by `VecEnv::step`).
+    pub observation: std::time::Duration,
     pub physics_steps: u64,
 }
 
@@ -303,7 +312,9 @@ impl TrackingEnv {
         let world = G1World::new(
             robot,
             &WorldConfig {
+                engine: config.engine,
                 solver_iterations: config.solver_iterations,
+                pgs_sweeps: config.pgs_sweeps,
                 ..Default::default()
             },
         );
@@ -618,14 +629,16 @@ impl TrackingEnv {
         let rf = self.reference();
         for h in 1..=self.config.horizon {
             let g = rf.frame(self.frame() + h);
-            w.put(&format!("t+{h}/q_ref"), g.q.iter().copied());
-            w.put(&format!("t+{h}/q_vel_ref"), g.q_vel.iter().copied());
-            w.put(
-                &format!("t+{h}/keybody_pos_ref"),
+            w.put_future(h, "q_ref", g.q.iter().copied());
+            w.put_future(h, "q_vel_ref", g.q_vel.iter().copied());
+            w.put_future(
+                h,
+                "keybody_pos_ref",
                 g.keybody_pos_local.iter().flat_map(|p| [p.x, p.y, p.z]),
             );
-            w.put(
-                &format!("t+{h}/keybody_rot6d_ref"),
+            w.put_future(
+                h,
+                "keybody_rot6d_ref",
                 g.keybody_rot_local.iter().flat_map(rot6d),
             );
         }
@@ -666,10 +679,11 @@ impl TrackingEnv {
         };
         for h in 1..=self.config.horizon {
             let g = rf.frame(self.frame() + h);
-            w.put(&format!("t+{h}/q_ref"), g.q.iter().copied());
-            w.put(&format!("t+{h}/q_vel_ref"), g.q_vel.iter().copied());
-            w.put(
-                &format!("t+{h}/keybody_rot6d_ref"),
+            w.put_future(h, "q_ref", g.q.iter().copied());
+            w.put_future(h, "q_vel_ref", g.q_vel.iter().copied());
+            w.put_future(
+                h,
+                "keybody_rot6d_ref",
                 g.keybody_rot_local.iter().flat_map(rot6d),
             );
         }
@@ -702,6 +716,25 @@ impl Writer<'_> {
             "observation field order disagrees with layout {}",
             self.layout.name
         );
+        self.fill(name, values);
+    }
+    /// `put` for the field `t+{h}/{name}` of the reference window (checked without formatting).
+    fn put_future(&mut self, h: usize, name: &str, values: impl IntoIterator<Item = f64>) {
+        let f = &self.layout.fields[self.i];
+        let matches = f
+            .name
+            .strip_prefix("t+")
+            .and_then(|r| r.split_once('/'))
+            .is_some_and(|(k, n)| k.parse::<usize>() == Ok(h) && n == name);
+        assert!(
+            matches,
+            "observation field order disagrees with layout {}: t+{h}/{name} where it has {}",
+            self.layout.name, f.name
+        );
+        self.fill(name, values);
+    }
+    fn fill(&mut self, name: &str, values: impl IntoIterator<Item = f64>) {
+        let f = &self.layout.fields[self.i];
         let before = self.out.len();
         self.out.extend(values.into_iter().map(|x| x as f32));
         assert_eq!(

@@ -1,5 +1,6 @@
-//! The G1 in rapier: a multibody world built from the project's robot description, stepped at
-//! 200 Hz with explicit PD joint torques clipped to the effort limits.
+//! The G1 tracking environment: a physics world built from the project's robot description
+//! (articulated-body engine by default, rapier multibody as the reference), stepped at 200 Hz
+//! with explicit PD joint torques clipped to the effort limits.
 
 #[cfg(not(feature = "f64"))]
 pub(crate) use rapier3d as rapier;
@@ -7,6 +8,8 @@ pub(crate) use rapier3d as rapier;
 pub(crate) use rapier3d_f64 as rapier;
 
 pub mod actuation;
+pub mod articulated;
+pub mod bodies;
 pub mod env;
 pub mod hold;
 pub mod obs;
@@ -18,4 +21,4 @@ pub mod world;
 
 pub use actuation::{Gains, PdController};
 pub use hold::{hold, stand_gains, HoldReport, HoldSim};
-pub use world::{G1World, WorldConfig, PHYSICS_DT};
+pub use world::{Engine, G1World, WorldConfig, PHYSICS_DT};

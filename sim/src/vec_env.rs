@@ -38,6 +38,9 @@ pub struct VecEnv {
     episodes: Vec<u64>,
     /// Per env, the result of the last step (before any auto-reset).
     pub last: Vec<StepResult>,
+    /// Per env, the critic observation of its current state (its first `teacher_dim` values are
+    /// the teacher observation), written in the same parallel pass as the step.
+    critic_rows: Vec<Vec<f32>>,
 }
 
 impl VecEnv {
@@ -59,11 +62,20 @@ impl VecEnv {
                 )
             })
             .collect();
+        let critic_rows = envs
+            .par_iter()
+            .map(|e| {
+                let mut row = Vec::new();
+                e.critic_obs(&mut row);
+                row
+            })
+            .collect();
         VecEnv {
             envs,
             seed,
             episodes: vec![0; n],
             last: Vec::new(),
+            critic_rows,
         }
     }
 
@@ -82,7 +94,8 @@ impl VecEnv {
     }
 
     /// Steps every env with its action (N × 23, row-major) and auto-resets the finished ones.
-    /// Returns the time spent in physics + rewards and in building observations.
+    /// Returns the time spent in physics + rewards and in building observations (summed over
+    /// envs).
     pub fn step(&mut self, actions: &[f32]) -> PhaseTimes {
         assert_eq!(
             actions.len(),
@@ -90,12 +103,13 @@ impl VecEnv {
             "actions must be N × 23"
         );
         let seed = self.seed;
-        let results: Vec<(StepResult, Duration)> = self
+        let results: Vec<(StepResult, Duration, Duration)> = self
             .envs
             .par_iter_mut()
             .zip(self.episodes.par_iter_mut())
+            .zip(self.critic_rows.par_iter_mut())
             .enumerate()
-            .map(|(i, (env, ep))| {
+            .map(|(i, ((env, ep), row))| {
                 let t0 = Instant::now();
                 let a: [f64; G1_DOF] = std::array::from_fn(|j| actions[i * G1_DOF + j] as f64);
                 let r = env.step(&a);
@@ -103,44 +117,68 @@ impl VecEnv {
                     *ep += 1;
                     env.reset(episode_seed(seed, i, *ep));
                 }
-                (r, t0.elapsed())
+                let t1 = Instant::now();
+                env.critic_obs(row);
+                let obs = t1.elapsed();
+                env.timing.observation += obs;
+                (r, t1 - t0, obs)
             })
             .collect();
         let mut times = PhaseTimes::default();
         self.last = results
             .into_iter()
-            .map(|(r, t)| {
+            .map(|(r, t, obs)| {
                 times.physics_and_reward += t;
+                times.observation += obs;
                 r
             })
             .collect();
         times
     }
 
-    /// Teacher observations, N × teacher_dim.
+    /// Teacher observations, N × teacher_dim (the leading part of each critic row).
     pub fn teacher_obs(&self) -> Vec<f32> {
-        self.gather(|e, o| e.teacher_obs(o))
+        let Some(first) = self.envs.first() else {
+            return Vec::new();
+        };
+        let dim = first.layouts.teacher_dim();
+        let mut out = Vec::with_capacity(dim * self.envs.len());
+        for row in &self.critic_rows {
+            out.extend_from_slice(&row[..dim]);
+        }
+        out
     }
     /// Critic observations, N × critic_dim.
     pub fn critic_obs(&self) -> Vec<f32> {
-        self.gather(|e, o| e.critic_obs(o))
+        self.critic_rows.concat()
     }
     /// Student observations, N × student_dim.
     pub fn student_obs(&self) -> Vec<f32> {
         self.gather(|e, o| e.student_obs(o))
     }
 
+    /// Each env writes its row straight into the batch (one scratch buffer per rayon job, no
+    /// per-env allocation or concatenation).
     fn gather(&self, f: impl Fn(&TrackingEnv, &mut Vec<f32>) + Sync) -> Vec<f32> {
-        let rows: Vec<Vec<f32>> = self
-            .envs
-            .par_iter()
-            .map(|e| {
-                let mut o = Vec::new();
-                f(e, &mut o);
-                o
-            })
-            .collect();
-        rows.concat()
+        let Some(first) = self.envs.first() else {
+            return Vec::new();
+        };
+        let mut row = Vec::new();
+        f(first, &mut row);
+        let dim = row.len();
+        let mut out = vec![0.0f32; dim * self.envs.len()];
+        out[..dim].copy_from_slice(&row);
+        out[dim..]
+            .par_chunks_mut(dim.max(1))
+            .zip(self.envs[1..].par_iter())
+            .for_each_init(
+                || Vec::with_capacity(dim),
+                |buf, (chunk, e)| {
+                    f(e, buf);
+                    chunk.copy_from_slice(buf);
+                },
+            );
+        out
     }
 
     pub fn rewards(&self) -> Vec<f32> {

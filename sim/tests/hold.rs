@@ -3,30 +3,64 @@
 
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::hold::{hold, stand_gains};
-use vms_sim::{Gains, PdController, WorldConfig};
+use vms_sim::{Engine, Gains, PdController, WorldConfig};
+
+const ENGINES: [Engine; 2] = [Engine::Articulated, Engine::Rapier];
+
+fn config(engine: Engine) -> WorldConfig {
+    WorldConfig {
+        engine,
+        ..Default::default()
+    }
+}
 
 #[test]
 fn stiff_gains_stand_for_20_seconds() {
     let robot = Robot::g1();
-    let r = hold(robot, stand_gains(robot), 20.0, &WorldConfig::default());
-    assert!(!r.fell, "{r:?}");
-    assert!(r.start_pelvis_height - r.min_pelvis_height < 0.05, "{r:?}");
-    assert!(r.max_tilt_deg < 10.0, "{r:?}");
-    assert_eq!(r.physics_steps, 4000);
+    for engine in ENGINES {
+        let r = hold(robot, stand_gains(robot), 20.0, &config(engine));
+        assert!(!r.fell, "{engine}: {r:?}");
+        assert!(
+            r.start_pelvis_height - r.min_pelvis_height < 0.05,
+            "{engine}: {r:?}"
+        );
+        assert!(r.max_tilt_deg < 10.0, "{engine}: {r:?}");
+        assert_eq!(r.physics_steps, 4000);
+    }
 }
 
 #[test]
 fn zero_gains_fall() {
     let robot = Robot::g1();
-    let r = hold(
-        robot,
-        Gains::from_robot(robot).scaled(0.0),
-        5.0,
-        &WorldConfig::default(),
+    for engine in ENGINES {
+        let r = hold(
+            robot,
+            Gains::from_robot(robot).scaled(0.0),
+            5.0,
+            &config(engine),
+        );
+        assert!(r.fell, "{engine}: {r:?}");
+        assert!(r.seconds_upright < 2.0, "{engine}: {r:?}");
+        assert!(r.min_pelvis_height < 0.45);
+    }
+}
+
+/// The two engines agree on how long the training gains (which need a policy to balance) keep
+/// the robot up: ≈ 1.1 s in both.
+#[test]
+fn engines_agree_on_the_training_gains_fall() {
+    let robot = Robot::g1();
+    let t: Vec<f64> = ENGINES
+        .iter()
+        .map(|&e| hold(robot, Gains::from_robot(robot), 5.0, &config(e)).seconds_upright)
+        .collect();
+    assert!(t[0] > 0.5 && t[0] < 2.0, "{t:?}");
+    assert!(
+        (t[0] - t[1]).abs() < 0.1,
+        "articulated {} s vs rapier {} s",
+        t[0],
+        t[1]
     );
-    assert!(r.fell, "{r:?}");
-    assert!(r.seconds_upright < 2.0, "{r:?}");
-    assert!(r.min_pelvis_height < 0.45);
 }
 
 #[test]

@@ -1,14 +1,27 @@
-//! The rapier world matches the robot model: body poses equal FK, mass, joint readback.
+//! Both engines' worlds match the robot model: body poses equal FK, mass, joint readback.
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
 use vms_robot::{forward_kinematics, Robot, G1_DOF};
-use vms_sim::{G1World, WorldConfig};
+use vms_sim::{Engine, G1World, WorldConfig};
 
 #[test]
 fn world_poses_match_forward_kinematics() {
+    for engine in [Engine::Articulated, Engine::Rapier] {
+        check_poses(engine);
+    }
+}
+
+fn check_poses(engine: Engine) {
     let robot = Robot::g1();
-    let mut w = G1World::new(robot, &WorldConfig::default());
-    assert!((w.mass - 33.34).abs() < 0.005, "{}", w.mass);
+    let mut w = G1World::new(
+        robot,
+        &WorldConfig {
+            engine,
+            ..Default::default()
+        },
+    );
+    assert_eq!(w.engine(), engine);
+    assert!((w.mass() - 33.34).abs() < 0.005, "{}", w.mass());
     let (lo, hi) = robot.joint_limits();
     let q: [f64; G1_DOF] = std::array::from_fn(|i| {
         lo[i] + (hi[i] - lo[i]) * (0.2 + 0.6 * ((i * 7) % 11) as f64 / 10.0)
@@ -29,7 +42,7 @@ fn world_poses_match_forward_kinematics() {
     }
     let fk = forward_kinematics(&robot.model, &root, &q).unwrap();
     for (li, link) in robot.model.links.iter().enumerate() {
-        let (b, in_body) = w.link_in_body[li];
+        let (b, in_body) = w.link_in_body()[li];
         let got = w.body_pose(b) * in_body;
         assert!(
             (got.translation.vector - fk[li].translation.vector).norm() < 1e-4,

@@ -1,44 +1,20 @@
-//! The physics world: the G1 as a rapier multibody (floating pelvis, 23 revolute joints with
-//! limits and armature) over a ground plane.
+//! The rapier engine: the G1 as a rapier multibody (floating pelvis, 23 revolute joints with
+//! limits and armature) over a ground plane, built from the merged bodies of [`BodyTree`].
 //!
-//! Links joined by fixed joints in the URDF (wrists, hands, head, sensors, keybody frames) are
-//! merged into their movable parent: 24 bodies in all. Self-collision is off (robot primitives
-//! collide with the ground only), as in the public G1 trackers' defaults for contact cost.
-//! Scalar type: f32 (`rapier3d`) by default, f64 (`rapier3d-f64`) with the `f64` feature;
-//! see ARCHITECTURE.md for the measurement behind the default.
+//! Self-collision is off (robot primitives collide with the ground only), as in the public G1
+//! trackers' defaults for contact cost. Scalar type: f32 (`rapier3d`) by default, f64
+//! (`rapier3d-f64`) with the `f64` feature; see ARCHITECTURE.md for the measurement behind the
+//! default.
 
 use crate::rapier::prelude::*;
-use ::nalgebra::{Isometry3, Matrix3, Point3, UnitQuaternion, Vector3};
+use ::nalgebra::{Isometry3, Matrix3, UnitQuaternion, Vector3};
 use vms_robot::{Robot, Shape, G1_DOF};
 
-/// Physics time step [s] (200 Hz).
-pub const PHYSICS_DT: f64 = 0.005;
+use super::{WorldConfig, PHYSICS_DT};
+use crate::bodies::BodyTree;
 
-/// World parameters that randomization may change.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct WorldConfig {
-    /// Ground and foot friction coefficient μ.
-    pub friction: f64,
-    pub restitution: f64,
-    /// Solver iterations per step.
-    pub solver_iterations: usize,
-    /// Joint-limit constraints (off only for measurements).
-    pub joint_limits: bool,
-}
-
-impl Default for WorldConfig {
-    fn default() -> Self {
-        Self {
-            friction: 1.0,
-            restitution: 0.0,
-            solver_iterations: 1,
-            joint_limits: true,
-        }
-    }
-}
-
-/// One simulated G1.
-pub struct G1World {
+/// One simulated G1 in rapier.
+pub struct RapierWorld {
     pub world: PhysicsWorld,
     /// Body handle per simulated body; `bodies[0]` is the pelvis.
     pub bodies: Vec<RigidBodyHandle>,
@@ -90,114 +66,59 @@ fn x_to(axis: &Vector3<f64>) -> UnitQuaternion<f64> {
     })
 }
 
-impl G1World {
+impl RapierWorld {
     /// Builds the world with the robot at `root` in its default pose.
-    pub fn new(robot: &Robot, config: &WorldConfig) -> G1World {
+    pub fn new(robot: &Robot, config: &WorldConfig) -> RapierWorld {
         let model = &robot.model;
         let mut world = PhysicsWorld::new();
         world.gravity = Vector::new(0.0, 0.0, -9.81);
         world.integration_parameters.dt = PHYSICS_DT as Real;
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
-        // Which simulated body each URDF link belongs to, and its pose there.
-        let mut link_in_body: Vec<(usize, Isometry3<f64>)> = Vec::with_capacity(model.links.len());
-        let mut body_links: Vec<usize> = Vec::new(); // URDF link of each body
-        let mut parent_body: Vec<Option<usize>> = Vec::new();
-        for (li, link) in model.links.iter().enumerate() {
-            match link.parent_joint {
-                None => {
-                    link_in_body.push((0, Isometry3::identity()));
-                    body_links.push(li);
-                    parent_body.push(None);
-                }
-                Some(ji) => {
-                    let j = &model.joints[ji];
-                    let (pb, pp) = link_in_body[j.parent];
-                    if j.kind.is_movable() {
-                        link_in_body.push((body_links.len(), Isometry3::identity()));
-                        body_links.push(li);
-                        parent_body.push(Some(pb));
-                    } else {
-                        link_in_body.push((pb, pp * j.origin));
-                    }
-                }
-            }
-        }
-        // Mass properties per body: Σ over merged links (parallel-axis theorem).
-        let nb = body_links.len();
-        let mut mass = vec![0.0f64; nb];
-        let mut mc = vec![Vector3::zeros(); nb];
-        for (li, link) in model.links.iter().enumerate() {
-            let (b, p) = link_in_body[li];
-            mass[b] += link.inertial.mass;
-            mc[b] += link.inertial.mass * (p * Point3::from(link.inertial.com)).coords;
-        }
-        let com: Vec<Vector3<f64>> = (0..nb)
-            .map(|b| {
-                if mass[b] > 0.0 {
-                    mc[b] / mass[b]
-                } else {
-                    Vector3::zeros()
-                }
-            })
-            .collect();
-        let mut inertia = vec![Matrix3::zeros(); nb];
-        for (li, link) in model.links.iter().enumerate() {
-            let (b, p) = link_in_body[li];
-            let r = p.rotation.to_rotation_matrix();
-            let d = (p * Point3::from(link.inertial.com)).coords - com[b];
-            let m = link.inertial.mass;
-            inertia[b] += r.matrix() * link.inertial.inertia * r.matrix().transpose()
-                + m * (Matrix3::identity() * d.norm_squared() - d * d.transpose());
-        }
+        let tree = BodyTree::new(robot);
+        let nb = tree.bodies.len();
+        let parent_body: Vec<Option<usize>> = tree.bodies.iter().map(|b| b.parent).collect();
         let groups =
             InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
         let mut bodies = Vec::with_capacity(nb);
         let rest = robot.default_pose();
         let root = Isometry3::translation(0.0, 0.0, robot.config.root_init_height);
         let poses = vms_robot::forward_kinematics(model, &root, &rest).expect("23 joints");
-        for b in 0..nb {
-            let li = body_links[b];
-            let i = &inertia[b];
-            let mprops = mass_props(&com[b], mass[b], i);
+        for body in &tree.bodies {
+            let mprops = mass_props(&body.com, body.mass, &body.inertia);
             let rb = RigidBodyBuilder::dynamic()
-                .pose(pose(&poses[li]))
+                .pose(pose(&poses[body.link]))
                 .additional_mass_properties(mprops)
                 .can_sleep(false)
                 .build();
-            let h = world.bodies.insert(rb);
-            bodies.push(h);
+            bodies.push(world.bodies.insert(rb));
         }
-        for (li, link) in model.links.iter().enumerate() {
-            let (b, p) = link_in_body[li];
-            for c in &link.collisions {
-                let at = p * c.origin;
-                let builder = match &c.shape {
-                    Shape::Sphere { radius } => ColliderBuilder::ball(*radius as Real),
-                    Shape::Capsule { radius, length } => {
-                        ColliderBuilder::capsule_z((*length * 0.5) as Real, *radius as Real)
-                    }
-                    Shape::Cylinder { radius, length } => {
-                        ColliderBuilder::cylinder((*length * 0.5) as Real, *radius as Real)
-                            .rotation(Vector::new(std::f64::consts::FRAC_PI_2 as Real, 0.0, 0.0))
-                    }
-                    Shape::Box { size } => ColliderBuilder::cuboid(
-                        (size.x * 0.5) as Real,
-                        (size.y * 0.5) as Real,
-                        (size.z * 0.5) as Real,
-                    ),
-                    Shape::Mesh { .. } => continue,
-                };
-                let col = builder
-                    .position(pose(&at))
-                    .density(0.0)
-                    .friction(config.friction as Real)
-                    .restitution(config.restitution as Real)
-                    .collision_groups(groups)
-                    .build();
-                world
-                    .colliders
-                    .insert_with_parent(col, bodies[b], &mut world.bodies);
-            }
+        for c in &tree.colliders {
+            let builder = match &c.shape {
+                Shape::Sphere { radius } => ColliderBuilder::ball(*radius as Real),
+                Shape::Capsule { radius, length } => {
+                    ColliderBuilder::capsule_z((*length * 0.5) as Real, *radius as Real)
+                }
+                Shape::Cylinder { radius, length } => {
+                    ColliderBuilder::cylinder((*length * 0.5) as Real, *radius as Real)
+                        .rotation(Vector::new(std::f64::consts::FRAC_PI_2 as Real, 0.0, 0.0))
+                }
+                Shape::Box { size } => ColliderBuilder::cuboid(
+                    (size.x * 0.5) as Real,
+                    (size.y * 0.5) as Real,
+                    (size.z * 0.5) as Real,
+                ),
+                Shape::Mesh { .. } => continue,
+            };
+            let col = builder
+                .position(pose(&c.pose))
+                .density(0.0)
+                .friction(config.friction as Real)
+                .restitution(config.restitution as Real)
+                .collision_groups(groups)
+                .build();
+            world
+                .colliders
+                .insert_with_parent(col, bodies[c.body], &mut world.bodies);
         }
         let ground = world.bodies.insert(RigidBodyBuilder::fixed().build());
         let gcol = ColliderBuilder::halfspace(crate::rapier::na::Unit::new_unchecked(Vector::Z))
@@ -213,16 +134,14 @@ impl G1World {
             .colliders
             .insert_with_parent(gcol, ground, &mut world.bodies);
         // Revolute multibody joints, DoF along the joint frame's x axis (aligned to the URDF axis).
-        let mut joint_body = [0usize; G1_DOF];
-        let mut joint_axis = [Vector3::x(); G1_DOF];
-        for i in 0..G1_DOF {
+        let joint_axis: [Vector3<f64>; G1_DOF] = std::array::from_fn(|i| model.dof_joint(i).axis);
+        for (i, &b) in tree.joint_body.iter().enumerate() {
             let j = model.dof_joint(i);
-            let b = link_in_body[j.child].0;
-            let pb = parent_body[b].expect("joint bodies have parents");
-            let (_, in_parent) = link_in_body[j.parent];
+            let body = &tree.bodies[b];
+            let pb = body.parent.expect("joint bodies have parents");
             let align = Isometry3::from_parts(::nalgebra::Translation3::identity(), x_to(&j.axis));
-            let frame1 = in_parent * j.origin * align;
-            let joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
+            let frame1 = body.joint_origin * align;
+            let mut joint = GenericJointBuilder::new(JointAxesMask::LOCKED_REVOLUTE_AXES)
                 .local_frame1(pose(&frame1))
                 .local_frame2(pose(&align))
                 .limits(
@@ -231,7 +150,6 @@ impl G1World {
                 )
                 .contacts_enabled(false)
                 .build();
-            let mut joint = joint;
             if !config.joint_limits {
                 joint.limit_axes = JointAxesMask::empty();
             }
@@ -239,24 +157,26 @@ impl G1World {
                 .multibody_joints
                 .insert(bodies[pb], bodies[b], joint, true)
                 .expect("tree joint");
-            joint_body[i] = b;
-            joint_axis[i] = j.axis;
         }
         let multibody = world
             .multibody_joints
             .rigid_body_link(bodies[0])
             .expect("pelvis is in the multibody")
             .multibody;
-        let mut g = G1World {
+        let mut g = RapierWorld {
             world,
             bodies,
-            joint_body,
+            joint_body: tree.joint_body,
             parent_body,
             joint_axis,
-            link_in_body,
-            mass: mass.iter().sum(),
-            pelvis_mass: (mass[0], com[0], inertia[0]),
-            pelvis_com: com[0],
+            link_in_body: tree.link_in_body.clone(),
+            mass: tree.mass(),
+            pelvis_mass: (
+                tree.bodies[0].mass,
+                tree.bodies[0].com,
+                tree.bodies[0].inertia,
+            ),
+            pelvis_com: tree.bodies[0].com,
             multibody,
             link_ids: [0; G1_DOF],
             dof_ids: [0; G1_DOF],

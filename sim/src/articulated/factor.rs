@@ -1,0 +1,200 @@
+//! Tree-sparse LᵀL factorization of the joint-space inertia matrix H (Featherstone, *Rigid Body
+//! Dynamics Algorithms*, §6.5): with the DoFs numbered parents first, H_ij ≠ 0 only where j is an
+//! ancestor of i, the factor L has the same pattern (no fill-in), and H = LᵀL costs
+//! Σ depth² instead of n³/6. The solves with L and Lᵀ walk the parent array λ; a vector supported
+//! on one branch (a contact Jacobian row) stays on it under L⁻ᵀ.
+
+#![allow(clippy::needless_range_loop)]
+
+/// Generalized velocities of the G1: the floating base (ω, v_O) and the 23 joints.
+pub const NV: usize = 29;
+
+/// No parent.
+pub const ROOT: usize = usize::MAX;
+
+/// H (lower triangle) before [`TreeFactor::factor`], L after.
+#[derive(Debug, Clone)]
+pub struct TreeFactor {
+    /// λ(i): the parent DoF of DoF i (`ROOT` for DoF 0), λ(i) < i.
+    pub parent: [usize; NV],
+    /// Row-major lower triangle; only the entries (i, j), j an ancestor of i or i itself, are
+    /// read or written.
+    pub l: [[f64; NV]; NV],
+}
+
+impl TreeFactor {
+    pub fn new(parent: [usize; NV]) -> TreeFactor {
+        debug_assert!(parent.iter().enumerate().all(|(i, &p)| p == ROOT || p < i));
+        TreeFactor {
+            parent,
+            l: [[0.0; NV]; NV],
+        }
+    }
+
+    /// H = LᵀL in place. `Err(i)` where the pivot of DoF i is not positive (H not positive
+    /// definite: a body without mass).
+    pub fn factor(&mut self) -> Result<(), usize> {
+        let lam = &self.parent;
+        let l = &mut self.l;
+        for k in (0..NV).rev() {
+            let hkk = l[k][k];
+            if !(hkk > 0.0 && hkk.is_finite()) {
+                return Err(k);
+            }
+            let a = hkk.sqrt();
+            l[k][k] = a;
+            let mut i = lam[k];
+            while i != ROOT {
+                l[k][i] /= a;
+                i = lam[i];
+            }
+            let mut i = lam[k];
+            while i != ROOT {
+                let lki = l[k][i];
+                let mut j = i;
+                while j != ROOT {
+                    l[i][j] -= lki * l[k][j];
+                    j = lam[j];
+                }
+                i = lam[i];
+            }
+        }
+        Ok(())
+    }
+
+    /// x ← L⁻ᵀ x for an x that is zero outside the ancestors of DoF `from` (inclusive).
+    pub fn solve_lt_from(&self, x: &mut [f64; NV], from: usize) {
+        let mut i = from;
+        while i != ROOT {
+            self.back_substitute(x, i);
+            i = self.parent[i];
+        }
+    }
+
+    /// x ← L⁻ᵀ x.
+    pub fn solve_lt(&self, x: &mut [f64; NV]) {
+        for i in (0..NV).rev() {
+            self.back_substitute(x, i);
+        }
+    }
+
+    /// One column of Lᵀ z = x, after every descendant of i: z_i = x_i / L_ii, then x_j −= L_ij z_i
+    /// for each ancestor j.
+    fn back_substitute(&self, x: &mut [f64; NV], i: usize) {
+        x[i] /= self.l[i][i];
+        let xi = x[i];
+        let mut j = self.parent[i];
+        while j != ROOT {
+            x[j] -= self.l[i][j] * xi;
+            j = self.parent[j];
+        }
+    }
+
+    /// x ← L⁻¹ x.
+    pub fn solve_l(&self, x: &mut [f64; NV]) {
+        for i in 0..NV {
+            let mut s = x[i];
+            let mut j = self.parent[i];
+            while j != ROOT {
+                s -= self.l[i][j] * x[j];
+                j = self.parent[j];
+            }
+            x[i] = s / self.l[i][i];
+        }
+    }
+
+    /// x ← H⁻¹ x (after `factor`).
+    pub fn solve(&self, x: &mut [f64; NV]) {
+        self.solve_lt(x);
+        self.solve_l(x);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tree: a 6-chain base with three branches of different lengths.
+    fn parents() -> [usize; NV] {
+        let mut p = [ROOT; NV];
+        for (i, pi) in p.iter_mut().enumerate().skip(1) {
+            *pi = match i {
+                1..=6 => i - 1,
+                7 | 15 | 22 => 5,
+                _ => i - 1,
+            };
+        }
+        p
+    }
+
+    fn ancestors(p: &[usize; NV], i: usize) -> Vec<usize> {
+        let mut v = vec![i];
+        let mut j = p[i];
+        while j != ROOT {
+            v.push(j);
+            j = p[j];
+        }
+        v
+    }
+
+    /// H = Σ_b s_b s_bᵀ-like sum with the tree pattern: H_ij = Σ over common descendants.
+    fn tree_matrix(p: &[usize; NV]) -> [[f64; NV]; NV] {
+        let mut h = [[0.0; NV]; NV];
+        for k in 0..NV {
+            let anc = ancestors(p, k);
+            let w: Vec<f64> = anc
+                .iter()
+                .map(|&a| 1.0 + ((a * 7 + k) % 5) as f64 * 0.3)
+                .collect();
+            for (x, &i) in anc.iter().enumerate() {
+                for (y, &j) in anc.iter().enumerate() {
+                    h[i][j] += w[x] * w[y];
+                }
+            }
+            h[k][k] += 0.5;
+        }
+        h
+    }
+
+    #[test]
+    fn solve_matches_the_dense_product() {
+        let p = parents();
+        let h = tree_matrix(&p);
+        let mut f = TreeFactor::new(p);
+        for i in 0..NV {
+            for j in ancestors(&p, i) {
+                f.l[i][j] = h[i][j];
+            }
+        }
+        f.factor().expect("positive definite");
+        let b: [f64; NV] = std::array::from_fn(|i| ((i * 13) % 7) as f64 - 3.0);
+        let mut x = b;
+        f.solve(&mut x);
+        for i in 0..NV {
+            let hx: f64 = (0..NV).map(|j| h[i][j] * x[j]).sum();
+            assert!((hx - b[i]).abs() < 1e-9, "row {i}: {hx} vs {}", b[i]);
+        }
+        // A branch-supported vector: the path solve equals the full one and stays on the branch.
+        let from = 20;
+        let anc = ancestors(&p, from);
+        let mut y = [0.0; NV];
+        for &a in &anc {
+            y[a] = 1.0 + a as f64;
+        }
+        let mut full = y;
+        f.solve_lt(&mut full);
+        f.solve_lt_from(&mut y, from);
+        for i in 0..NV {
+            assert!((full[i] - y[i]).abs() < 1e-12);
+            if !anc.contains(&i) {
+                assert_eq!(y[i], 0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_massless_dof_is_refused() {
+        let mut f = TreeFactor::new(parents());
+        assert_eq!(f.factor(), Err(NV - 1));
+    }
+}
