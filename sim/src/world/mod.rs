@@ -82,9 +82,7 @@ impl Default for WorldConfig {
     }
 }
 
-/// One simulated G1.
-// The rapier world is much larger than the articulated one; worlds are built once per env.
-#[allow(clippy::large_enum_variant)]
+/// One simulated G1 (each engine's world is boxed: both are large and built once per env).
 pub enum G1World {
     Articulated(Box<ArticulatedWorld>),
     Rapier(Box<RapierWorld>),
