@@ -26,8 +26,9 @@ pub struct HoldReport {
 ///
 /// Standing passively is an inverted pendulum on compliant joints: the series stiffness of
 /// ankles, knees and hips must exceed m g l ≈ 33.34 · 9.81 · 0.65 ≈ 213 N m/rad. Measured here
-/// (20 s hold, default pose): kp 200 buckles forward after 2.8 s, kp 250 stands (tilt 5.5°),
-/// kp 300 stands with margin (tilt 3.6°).
+/// (20 s hold, default pose, articulated engine): kp 200 sags to a 10.5° tilt (the marginal case:
+/// rapier buckles after 2.8 s, MuJoCo falls), kp 250 stands (5.0°), kp 300 stands with margin
+/// (3.2°; rapier 3.5°).
 pub const STAND_KP: f64 = 300.0;
 
 /// Gains stiff enough to stand with zero actions: legs and waist kp [`STAND_KP`] (kd 5), arms as

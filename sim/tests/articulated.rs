@@ -84,6 +84,46 @@ fn free_flight_matches_mujoco() {
     assert_eq!(checked, states.len());
 }
 
+/// Independently of MuJoCo: in free flight with no torques, gravity is the only external force,
+/// so the linear momentum falls by m g t and the angular momentum about the centre of mass stays
+/// (up to the first-order integrator's drift).
+#[test]
+fn free_flight_keeps_momentum() {
+    let robot = Robot::g1();
+    let mut world = G1World::new(
+        robot,
+        &WorldConfig {
+            joint_limits: false,
+            ..articulated()
+        },
+    );
+    let (lo, hi) = robot.joint_limits();
+    let q: [f64; G1_DOF] = std::array::from_fn(|i| 0.5 * (lo[i] + hi[i]));
+    let qd: [f64; G1_DOF] = std::array::from_fn(|i| ((i * 5) % 7) as f64 * 0.3 - 0.9);
+    let root = Isometry3::from_parts(
+        Translation3::new(0.0, 0.0, 5.0),
+        UnitQuaternion::from_euler_angles(0.1, -0.2, 0.7),
+    );
+    world.set_state(&root, &q, &[0.5, -0.3, 1.0, 0.4, -0.8, 0.3], &qd);
+    let a = world.articulated().unwrap();
+    let (p0, l0, _) = a.momentum();
+    let mass = a.tree().mass();
+    for _ in 0..100 {
+        world.apply_joint_torques(&[0.0; G1_DOF]);
+        world.step();
+    }
+    let (p1, l1, _) = world.articulated().unwrap().momentum();
+    let dp = p1 - p0;
+    let want = -mass * 9.81 * 0.5;
+    assert!(
+        (dp.z - want).abs() < 0.005 * want.abs(),
+        "Δp_z {} vs {want}",
+        dp.z
+    );
+    assert!(dp.xy().norm() < 0.005 * p0.norm(), "Δp_xy {dp:?} of {p0:?}");
+    assert!((l1 - l0).norm() < 0.02 * l0.norm(), "L {l0:?} → {l1:?}");
+}
+
 #[test]
 fn the_ground_carries_the_standing_robot() {
     let robot = Robot::g1();

@@ -335,7 +335,7 @@ impl ArticulatedWorld {
     }
 
     /// ν ← ν_free + H⁻¹Jᵀλ at the current configuration (the first half of [`Self::step`]).
-    pub fn advance_velocity(&mut self) {
+    fn advance_velocity(&mut self) {
         let dt = PHYSICS_DT;
         let nb = self.poses.len();
         let p0 = self.root.translation.vector;
@@ -434,7 +434,7 @@ impl ArticulatedWorld {
     }
 
     /// q ← q + dt q̇ and the base pose from (ω, v) (the second half of [`Self::step`]).
-    pub fn advance_position(&mut self) {
+    fn advance_position(&mut self) {
         let dt = PHYSICS_DT;
         for b in 1..self.poses.len() {
             self.q[dof(b)] += dt * self.nu[dof(b)];
