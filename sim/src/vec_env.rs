@@ -33,6 +33,9 @@ pub struct PhaseTimes {
 }
 
 pub struct VecEnv {
+    /// The environments (read access for tools and timings: the teacher and critic batches are
+    /// the rows cached by `new` and `step`, so an env changed directly shows there only after
+    /// the next `step`).
     pub envs: Vec<TrackingEnv>,
     seed: u64,
     episodes: Vec<u64>,
