@@ -128,6 +128,15 @@ impl BodyTree {
     pub fn mass(&self) -> f64 {
         self.bodies.iter().map(|b| b.mass).sum()
     }
+
+    /// Mass, centre of mass and inertia of the pelvis with `delta` [kg] added (base-mass
+    /// randomization): the inertia scales with the mass, which never drops below 10 % of its
+    /// nominal value.
+    pub fn base_mass_with_offset(&self, delta: f64) -> (f64, Vector3<f64>, Matrix3<f64>) {
+        let b = &self.bodies[0];
+        let m = (b.mass + delta).max(0.1 * b.mass);
+        (m, b.com, b.inertia * (m / b.mass))
+    }
 }
 
 impl Body {

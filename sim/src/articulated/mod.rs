@@ -201,9 +201,7 @@ impl ArticulatedWorld {
 
     /// Adds `delta` [kg] to the pelvis (base) mass, scaling its inertia with it.
     pub fn set_base_mass_offset(&mut self, delta: f64) {
-        let b = &self.tree.bodies[0];
-        let m2 = (b.mass + delta).max(0.1 * b.mass);
-        self.mass[0] = (m2, b.com, b.inertia * (m2 / b.mass));
+        self.mass[0] = self.tree.base_mass_with_offset(delta);
     }
 
     /// Joint positions q [rad] and velocities q̇ [rad/s] in the 23-DoF order.

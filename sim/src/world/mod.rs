@@ -16,6 +16,7 @@ use serde::{Deserialize, Serialize};
 use vms_robot::{Robot, G1_DOF};
 
 use crate::articulated::ArticulatedWorld;
+use crate::bodies::BodyTree;
 pub use rapier::RapierWorld;
 
 /// Physics time step [s] (200 Hz).
@@ -115,20 +116,19 @@ impl G1World {
         }
     }
 
+    /// The simulated bodies the world was built from.
+    pub fn tree(&self) -> &BodyTree {
+        each!(self, w => w.tree())
+    }
+
     /// Total mass [kg] (without randomization).
     pub fn mass(&self) -> f64 {
-        match self {
-            G1World::Articulated(w) => w.tree().mass(),
-            G1World::Rapier(w) => w.mass,
-        }
+        self.tree().mass()
     }
 
     /// For each URDF link: the simulated body it was merged into and its pose there.
     pub fn link_in_body(&self) -> &[(usize, Isometry3<f64>)] {
-        match self {
-            G1World::Articulated(w) => &w.tree().link_in_body,
-            G1World::Rapier(w) => &w.link_in_body,
-        }
+        &self.tree().link_in_body
     }
 
     /// Sets the per-joint armature (reflected rotor inertia) [kg m²].

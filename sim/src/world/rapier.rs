@@ -18,20 +18,9 @@ pub struct RapierWorld {
     pub world: PhysicsWorld,
     /// Body handle per simulated body; `bodies[0]` is the pelvis.
     pub bodies: Vec<RigidBodyHandle>,
-    /// For each of the 23 joints: the simulated body it moves (index into `bodies`).
-    pub joint_body: [usize; G1_DOF],
-    /// Parent simulated body of each joint body.
-    pub parent_body: Vec<Option<usize>>,
-    /// For each of the 23 joints: its axis in the child body frame.
-    pub joint_axis: [Vector3<f64>; G1_DOF],
-    /// Pose of each URDF link relative to the simulated body it was merged into.
-    pub link_in_body: Vec<(usize, Isometry3<f64>)>,
-    /// Total mass [kg].
-    pub mass: f64,
-    /// Mass m, centre of mass c and inertia I of the pelvis body (for base-mass randomization).
-    pelvis_mass: (f64, Vector3<f64>, Matrix3<f64>),
-    /// Centre of mass of the pelvis body in its frame.
-    pub pelvis_com: Vector3<f64>,
+    /// The simulated bodies the world was built from (joint bodies and axes, parents, the
+    /// pelvis's mass properties).
+    tree: BodyTree,
     /// The G1's multibody in the joint set.
     multibody: MultibodyIndex,
     /// Multibody link id of each joint's body.
@@ -76,7 +65,6 @@ impl RapierWorld {
         world.integration_parameters.num_solver_iterations = config.solver_iterations;
         let tree = BodyTree::new(robot);
         let nb = tree.bodies.len();
-        let parent_body: Vec<Option<usize>> = tree.bodies.iter().map(|b| b.parent).collect();
         let groups =
             InteractionGroups::new(Group::GROUP_1, Group::GROUP_2, InteractionTestMode::And);
         let mut bodies = Vec::with_capacity(nb);
@@ -134,7 +122,6 @@ impl RapierWorld {
             .colliders
             .insert_with_parent(gcol, ground, &mut world.bodies);
         // Revolute multibody joints, DoF along the joint frame's x axis (aligned to the URDF axis).
-        let joint_axis: [Vector3<f64>; G1_DOF] = std::array::from_fn(|i| model.dof_joint(i).axis);
         for (i, &b) in tree.joint_body.iter().enumerate() {
             let j = model.dof_joint(i);
             let body = &tree.bodies[b];
@@ -166,24 +153,14 @@ impl RapierWorld {
         let mut g = RapierWorld {
             world,
             bodies,
-            joint_body: tree.joint_body,
-            parent_body,
-            joint_axis,
-            link_in_body: tree.link_in_body.clone(),
-            mass: tree.mass(),
-            pelvis_mass: (
-                tree.bodies[0].mass,
-                tree.bodies[0].com,
-                tree.bodies[0].inertia,
-            ),
-            pelvis_com: tree.bodies[0].com,
+            tree,
             multibody,
             link_ids: [0; G1_DOF],
             dof_ids: [0; G1_DOF],
         };
         let mbj = &g.world.multibody_joints;
         g.link_ids = std::array::from_fn(|i| {
-            mbj.rigid_body_link(g.bodies[g.joint_body[i]])
+            mbj.rigid_body_link(g.bodies[g.tree.joint_body[i]])
                 .expect("link")
                 .id
         });
@@ -247,10 +224,8 @@ impl RapierWorld {
 
     /// Adds `delta` [kg] to the pelvis (base) mass, scaling its inertia with it.
     pub fn set_base_mass_offset(&mut self, delta: f64) {
-        let (m, c, i) = self.pelvis_mass;
-        let m2 = (m + delta).max(0.1 * m);
-        let i2 = i * (m2 / m);
-        let mprops = mass_props(&c, m2, &i2);
+        let (m, c, i) = self.tree.base_mass_with_offset(delta);
+        let mprops = mass_props(&c, m, &i);
         self.world.bodies[self.bodies[0]].set_additional_mass_properties(mprops, true);
     }
 
@@ -268,7 +243,10 @@ impl RapierWorld {
         let ang = Vector3::new(g[3] as f64, g[4] as f64, g[5] as f64);
         let pose = self.root_pose();
         // v_origin = v_com + ω × (origin − com)
-        (lin - ang.cross(&(pose.rotation * self.pelvis_com)), ang)
+        (
+            lin - ang.cross(&(pose.rotation * self.tree.bodies[0].com)),
+            ang,
+        )
     }
 
     /// Adds Δv to the root linear velocity (a push).
@@ -293,7 +271,7 @@ impl RapierWorld {
         // v_com = v_origin + ω × (com − origin).
         let w = Vector3::new(root_vel[3], root_vel[4], root_vel[5]);
         let v_com = Vector3::new(root_vel[0], root_vel[1], root_vel[2])
-            + w.cross(&(root.rotation * self.pelvis_com));
+            + w.cross(&(root.rotation * self.tree.bodies[0].com));
         let root_vel = &[v_com.x, v_com.y, v_com.z, w.x, w.y, w.z];
         // The free root joint takes its pose from the pelvis body in `forward_kinematics(.., true)`.
         self.world.bodies[self.bodies[0]].set_position(pose(root), true);
@@ -343,6 +321,11 @@ impl RapierWorld {
         )
     }
 
+    /// The simulated bodies.
+    pub fn tree(&self) -> &BodyTree {
+        &self.tree
+    }
+
     /// Applies joint torques τ [N m] for the next step: +τ about the joint axis on the child
     /// body and −τ on its parent (the generalized force τ on that joint alone).
     pub fn apply_joint_torques(&mut self, tau: &[f64; G1_DOF]) {
@@ -350,12 +333,12 @@ impl RapierWorld {
             self.world.bodies[h].reset_torques(false);
         }
         for (i, &t_i) in tau.iter().enumerate() {
-            let b = self.joint_body[i];
-            let pose = self.body_pose(b);
-            let axis = pose.rotation * self.joint_axis[i] * t_i;
+            let b = self.tree.joint_body[i];
+            let body = &self.tree.bodies[b];
+            let axis = self.body_pose(b).rotation * body.axis * t_i;
             let t = v(&axis);
             self.world.bodies[self.bodies[b]].add_torque(t, false);
-            let pb = self.parent_body[b].expect("parent");
+            let pb = body.parent.expect("joint bodies have parents");
             self.world.bodies[self.bodies[pb]].add_torque(-t, false);
         }
     }
