@@ -43,7 +43,7 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
         b.envs > 0 && b.steps > 0 && b.epochs > 0 && b.minibatch > 0,
         "--envs, --steps, --epochs and --minibatch must be at least 1"
     );
-    let layouts = EnvConfig::default().layouts(Robot::g1());
+    let layouts = vms_sim::env::layouts(&EnvConfig::default(), Robot::g1());
     let (a_dim, c_dim) = (layouts.teacher_dim(), layouts.critic_dim());
     let total = b.envs * b.steps;
     anyhow::ensure!(
@@ -63,7 +63,13 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(&actor, a_dim, c_dim, G1_DOF, cfg, 1)?;
-    let params: usize = ppo.vars.all_vars().iter().map(|v| v.elem_count()).sum();
+    let params: usize = ppo
+        .policy
+        .vars
+        .all_vars()
+        .iter()
+        .map(|v| v.elem_count())
+        .sum();
     let mut rng = rand::rng();
     let mut s = RolloutStorage::new(b.steps, b.envs, a_dim, c_dim, G1_DOF);
     s.actor_obs = random(total * a_dim, &mut rng);

@@ -2,9 +2,12 @@
 
 mod bench_cmd;
 mod bench_learner;
+mod client_cmd;
+mod local_cmd;
 mod motion_cmd;
 mod plot_cmd;
 mod robot_cmd;
+mod role_cmd;
 mod sim_cmd;
 mod train_cmd;
 
@@ -34,6 +37,25 @@ enum Command {
     Sim(sim_cmd::SimCmd),
     /// Train the PPO teacher in one process (`--preset smoke|default` or `--config FILE`).
     Train(train_cmd::TrainArgs),
+    /// The whole service on this machine over loopback (coordinator, learner, N actors).
+    Local(local_cmd::LocalArgs),
+    /// Role: the gRPC coordinator (job store, leases, artifacts).
+    Coordinator(role_cmd::CoordinatorArgs),
+    /// Role: a stateless actor (simulates rollouts, streams chunks over zenoh).
+    Actor(role_cmd::ActorArgs),
+    /// Role: the learner (PPO updates from the actors' chunks, publishes weights).
+    Learner(role_cmd::LearnerArgs),
+    /// Submit a job to a coordinator.
+    #[command(subcommand)]
+    Submit(client_cmd::SubmitCmd),
+    /// List the coordinator's jobs.
+    Jobs(client_cmd::JobsArgs),
+    /// Follow a job until it ends (exit 0 when it succeeds).
+    Watch(client_cmd::JobArgs),
+    /// Cancel a job.
+    Cancel(client_cmd::JobArgs),
+    /// Download a job's artifacts (checkpoints, metrics).
+    Fetch(client_cmd::FetchArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
     Plot(plot_cmd::PlotArgs),
     /// Benchmarks that print throughput figures.
@@ -58,7 +80,7 @@ fn main() -> std::process::ExitCode {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("VMS_LOG")
-                .unwrap_or_else(|_| "info".into()),
+                .unwrap_or_else(|_| "info,zenoh=warn,zenoh_transport=warn".into()),
         )
         .with_writer(std::io::stderr)
         .with_target(false)
@@ -69,6 +91,15 @@ fn main() -> std::process::ExitCode {
         Command::Motion(c) => motion_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
         Command::Train(a) => train_cmd::run(a),
+        Command::Local(a) => local_cmd::run(a),
+        Command::Coordinator(a) => role_cmd::coordinator(a),
+        Command::Actor(a) => role_cmd::actor(a),
+        Command::Learner(a) => role_cmd::learner(a),
+        Command::Submit(c) => client_cmd::submit(c),
+        Command::Jobs(a) => client_cmd::jobs(a),
+        Command::Watch(a) => client_cmd::watch(a),
+        Command::Cancel(a) => client_cmd::cancel(a),
+        Command::Fetch(a) => client_cmd::fetch(a),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };

@@ -1,19 +1,24 @@
-//! `vms train`: trains the PPO teacher in one process from the vectorized environment.
+//! `vms train`: trains the PPO teacher in one process — the same collect → learn loop as the
+//! service (`vms_learner::train_loop`), with the collector in process instead of over zenoh.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
+use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::{Deserialize, Serialize};
-use vms_learner::runner::{Environment, MetricsCsv, Runner, RunnerConfig, StepBatch};
+use vms_actor::collect::ChunkSource;
+use vms_actor::{Collector, SimEnv};
+use vms_config::TrainConfig;
+use vms_learner::runner::{IterationStats, MetricsCsv};
 use vms_learner::tensorboard::SummaryWriter;
-use vms_learner::PpoConfig;
-use vms_policy::{ActorConfig, ActorKind};
+use vms_learner::train_loop::{self, Hooks, Incoming, Transport};
+use vms_learner::{BatchAssembler, ChunkSpec, Learn, LearnerError};
+use vms_policy::Policy;
+use vms_proto::PolicyWeights;
 use vms_robot::{Robot, G1_DOF};
-use vms_sim::env::{EnvConfig, Randomization, Reference, RsiNoise};
-use vms_sim::reward::RewardTerms;
 use vms_sim::vec_env::VecEnv;
 
 #[derive(Args)]
@@ -39,183 +44,161 @@ pub struct TrainArgs {
     threads: Option<usize>,
 }
 
-/// The whole training configuration.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct TrainConfig {
-    pub num_envs: usize,
-    /// Reference motions: `builtin:NAME` or a dataset directory.
-    pub motions: Vec<String>,
-    pub runner: RunnerConfig,
-    pub env: EnvConfig,
-    pub actor: ActorConfig,
-    pub ppo: PpoConfig,
+/// `vms train`'s transport: the collector lives in this process; asking for a chunk collects it.
+struct InProcess {
+    collector: Collector<SimEnv>,
+    steps: usize,
+    fresh: bool,
 }
 
-impl Default for TrainConfig {
-    fn default() -> Self {
-        TrainConfig {
-            num_envs: 64,
-            motions: vms_motion::builtin::catalog()
-                .iter()
-                .map(|s| format!("builtin:{}", s.name))
-                .collect(),
-            runner: RunnerConfig::default(),
-            env: EnvConfig::default(),
-            actor: ActorConfig::default(),
-            ppo: PpoConfig::default(),
-        }
+impl Transport for InProcess {
+    fn publish(&mut self, w: &PolicyWeights) -> Result<(), LearnerError> {
+        self.collector
+            .apply_weights(w)
+            .map_err(|e| LearnerError::Batch(e.to_string()))?;
+        self.fresh = true;
+        Ok(())
     }
-}
-
-impl TrainConfig {
-    pub fn preset(name: &str) -> anyhow::Result<TrainConfig> {
-        match name {
-            "default" => Ok(TrainConfig::default()),
-            // Minutes on 2 cores: a small OMoE teacher on three built-in motions, with the
-            // paper's gains, rewards and observations, but without RSI noise and domain
-            // randomization (the robustness machinery costs samples that a smoke run does not
-            // have) and with a policy head that starts near zero (cleanrl-style).
-            "smoke" => Ok(TrainConfig {
-                num_envs: 64,
-                motions: ["stand", "squat", "arm_swing"]
-                    .iter()
-                    .map(|n| format!("builtin:{n}"))
-                    .collect(),
-                runner: RunnerConfig {
-                    steps_per_env: 24,
-                    iterations: 600,
-                    save_every: 100,
-                    seed: 1,
-                    ..RunnerConfig::default()
-                },
-                actor: ActorConfig {
-                    kind: ActorKind::Omoe,
-                    experts: 4,
-                    expert_hidden: vec![128],
-                    feature_dim: 64,
-                    router_hidden: vec![64],
-                    head_hidden: vec![64],
-                    init_std: 0.3,
-                    output_init_scale: 0.01,
-                },
-                ppo: PpoConfig {
-                    learning_rate: 3e-4,
-                    critic_hidden: vec![128, 64],
-                    ..PpoConfig::default()
-                },
-                env: EnvConfig {
-                    randomization: Randomization {
-                        enabled: false,
-                        ..Randomization::default()
-                    },
-                    rsi: RsiNoise::off(),
-                    ..EnvConfig::default()
-                },
-            }),
-            o => bail!("unknown preset `{o}` (smoke, default)"),
+    fn next(&mut self, _timeout: Duration) -> Result<Option<Incoming>, LearnerError> {
+        if !std::mem::take(&mut self.fresh) {
+            return Ok(None);
         }
+        let c = self
+            .collector
+            .collect(self.steps)
+            .map_err(|e| LearnerError::Batch(e.to_string()))?;
+        Ok(Some(Incoming::Chunk(Box::new(c))))
     }
 }
 
-fn references(motions: &[String], robot: &'static Robot) -> anyhow::Result<Vec<Reference>> {
-    let mut out = Vec::new();
-    for m in motions {
-        if let Some(name) = m.strip_prefix("builtin:") {
-            let spec = vms_motion::builtin::catalog()
-                .iter()
-                .find(|s| s.name == name)
-                .with_context(|| format!("motions: unknown built-in motion `{name}`"))?;
-            out.push(Reference::new(
-                vms_motion::builtin::generate(spec, robot)?,
-                robot,
-            ));
-        } else {
-            let ds = vms_motion::Dataset::open(std::path::Path::new(m))
-                .with_context(|| format!("motions: dataset `{m}`"))?;
-            for e in &ds.manifest.clips {
-                out.push(Reference::new(ds.load_clip(e)?, robot));
-            }
-        }
-    }
-    if out.is_empty() {
-        bail!("motions: no reference motion given");
-    }
-    Ok(out)
+/// Metrics, TensorBoard, log line, progress bar and checkpoints of each iteration (shared with
+/// the learner service's local outputs).
+pub struct LocalOutputs {
+    pub csv: MetricsCsv,
+    pub tb: SummaryWriter,
+    pub bar: ProgressBar,
+    pub out: PathBuf,
+    pub save_every: usize,
 }
 
-struct SimEnv(VecEnv);
+impl LocalOutputs {
+    pub fn create(
+        out: &Path,
+        append: bool,
+        todo: usize,
+        save_every: usize,
+    ) -> anyhow::Result<LocalOutputs> {
+        let bar = ProgressBar::new(todo as u64);
+        bar.set_style(
+            ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}")
+                .expect("valid template"),
+        );
+        Ok(LocalOutputs {
+            csv: MetricsCsv::create(&out.join("metrics.csv"), append)?,
+            tb: SummaryWriter::create(out)?,
+            bar,
+            out: out.to_path_buf(),
+            save_every: save_every.max(1),
+        })
+    }
+}
 
-impl Environment for SimEnv {
-    fn num_envs(&self) -> usize {
-        self.0.len()
-    }
-    fn actor_dim(&self) -> usize {
-        self.0.envs[0].layouts.teacher_dim()
-    }
-    fn critic_dim(&self) -> usize {
-        self.0.envs[0].layouts.critic_dim()
-    }
-    fn action_dim(&self) -> usize {
-        G1_DOF
-    }
-    fn layout_hash(&self) -> String {
-        self.0.envs[0].layouts.hash()
-    }
-    fn actor_obs(&self) -> Vec<f32> {
-        self.0.teacher_obs()
-    }
-    fn critic_obs(&self) -> Vec<f32> {
-        self.0.critic_obs()
-    }
-    fn set_penalty_scale(&mut self, scale: f64) {
-        self.0.set_penalty_scale(scale);
-    }
-    fn step(&mut self, actions: &[f32]) -> StepBatch {
-        self.0.step(actions);
-        let m = self.0.mean_terms();
-        let mut terms: Vec<(String, f64)> = RewardTerms::NAMES
-            .iter()
-            .zip(m.values())
-            .map(|(n, v)| (n.to_string(), v))
-            .collect();
-        // Σ w_i r_i over the six tracking terms (per step, before Δt scaling).
-        terms.push((
-            "tracking_reward".into(),
-            m.tracking_total(&self.0.envs[0].config.reward),
-        ));
-        StepBatch {
-            rewards: self.0.rewards(),
-            terminated: self.0.terminated(),
-            truncated: self.0.truncated(),
-            terms,
+pub fn log_iteration(s: &IterationStats) {
+    tracing::info!(
+        "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}  | {}",
+        s.iteration,
+        s.samples_per_s,
+        s.collect_s,
+        s.learn_s,
+        s.mean_reward,
+        s.mean_episode_length,
+        s.update.kl,
+        s.update.learning_rate,
+        s.mean_std,
+        s.penalty_scale,
+        s.terms.iter().take(6).map(|(n, v)| format!("{n} {v:.3}")).collect::<Vec<_>>().join(" ")
+    );
+}
+
+impl Hooks for LocalOutputs {
+    fn on_iteration(
+        &mut self,
+        s: &IterationStats,
+        learn: &Learn,
+        _b: &BatchAssembler,
+    ) -> Result<(), LearnerError> {
+        self.csv.write(s)?;
+        self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
+        self.bar.suspend(|| log_iteration(s));
+        self.bar.inc(1);
+        if learn.iteration % self.save_every == 0 {
+            learn.save(&self.out)?;
         }
+        Ok(())
+    }
+}
+
+/// The training config of `--config FILE` or `--preset NAME`, with the `--iterations` override.
+pub fn load_config(
+    config: Option<&Path>,
+    preset: Option<&str>,
+    iterations: Option<usize>,
+) -> anyhow::Result<TrainConfig> {
+    let text = match config {
+        Some(path) => Some(
+            std::fs::read_to_string(path).with_context(|| format!("reading {}", path.display()))?,
+        ),
+        None => None,
+    };
+    if config.is_none() && preset.is_none() {
+        bail!("give --preset NAME or --config FILE");
+    }
+    let it = iterations.map(|n| n as i64);
+    TrainConfig::resolve(preset, text.as_deref(), it).map_err(|e| match config {
+        Some(p) => anyhow::anyhow!("{}: invalid training config: {e}", p.display()),
+        None => anyhow::anyhow!("{e}"),
+    })
+}
+
+/// The chunk spec (layout and sizes) every chunk of a run with `cfg` has.
+pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
+    let layouts = vms_sim::env::layouts(&cfg.env, Robot::g1());
+    ChunkSpec {
+        layout_hash: layouts.hash(),
+        actor_dim: layouts.teacher_dim(),
+        critic_dim: layouts.critic_dim(),
+        action_dim: G1_DOF,
+        steps: cfg.runner.steps_per_env,
+    }
+}
+
+/// Draws `DIR/curve.png` from `DIR/metrics.csv`.
+pub fn draw_curve(out: &Path) {
+    let cols: Vec<String> = crate::plot_cmd::DEFAULT_COLUMNS
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    match crate::plot_cmd::plot_csv(&out.join("metrics.csv"), &out.join("curve.png"), &cols) {
+        Ok(()) => tracing::info!("curve: {}", out.join("curve.png").display()),
+        Err(e) => tracing::warn!("no curve.png: {e:#}"),
     }
 }
 
 pub fn run(args: TrainArgs) -> anyhow::Result<()> {
-    let mut cfg = match (&args.config, &args.preset) {
-        (Some(path), _) => {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("reading {}", path.display()))?;
-            toml::from_str::<TrainConfig>(&text)
-                .with_context(|| format!("{}: invalid training config", path.display()))?
-        }
-        (None, Some(p)) => TrainConfig::preset(p)?,
-        (None, None) => bail!("give --preset NAME or --config FILE"),
-    };
-    if let Some(n) = args.iterations {
-        cfg.runner.iterations = n;
-    }
+    let mut cfg = load_config(
+        args.config.as_deref(),
+        args.preset.as_deref(),
+        args.iterations,
+    )?;
     if let Some(d) = &args.device {
         cfg.runner.device = d.clone();
     }
-    anyhow::ensure!(
-        cfg.num_envs > 0 && cfg.runner.steps_per_env > 0,
-        "num_envs and runner.steps_per_env must be positive"
-    );
     let robot = Robot::g1();
-    let refs = Arc::new(references(&cfg.motions, robot)?);
+    let refs = Arc::new(vms_actor::motions::references(
+        &cfg.motions,
+        robot,
+        &|_| None,
+    )?);
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(args.threads.unwrap_or(0))
         .build()?;
@@ -223,55 +206,73 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
     pool.install(|| -> anyhow::Result<()> {
-        let mut env = SimEnv(VecEnv::new(robot, refs, cfg.env.clone(), cfg.num_envs, cfg.runner.seed));
-        let mut runner = Runner::new(&env, cfg.actor.clone(), cfg.ppo.clone(), cfg.runner.clone(), serde_json::to_value(&cfg)?)?;
+        let spec = chunk_spec(&cfg);
+        let env = SimEnv(VecEnv::new(
+            robot,
+            refs,
+            cfg.env.clone(),
+            cfg.num_envs,
+            cfg.runner.seed,
+        ));
+        let mut learn = Learn::new(
+            spec.clone(),
+            cfg.actor.clone(),
+            cfg.ppo.clone(),
+            cfg.runner.clone(),
+            serde_json::to_value(&cfg)?,
+        )?;
         if let Some(r) = &args.resume {
-            runner.resume(r)?;
-            tracing::info!("resumed from {} at iteration {}", r.display(), runner.iteration);
+            learn.resume(r)?;
+            tracing::info!(
+                "resumed from {} at iteration {}",
+                r.display(),
+                learn.iteration
+            );
         }
-        let mut csv = MetricsCsv::create(&args.out.join("metrics.csv"), args.resume.is_some())?;
-        let mut tb = SummaryWriter::create(&args.out)?;
-        let todo = cfg.runner.iterations.saturating_sub(runner.iteration);
-        let bar = ProgressBar::new(todo as u64);
-        bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}").expect("valid template"));
-        let stop = std::sync::Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu)?;
+        let source = ChunkSource {
+            job_id: "train".into(),
+            actor_id: "in-process".into(),
+            lease_id: "in-process".into(),
+            unit: 0,
+        };
+        let collector = Collector::new(
+            env,
+            policy,
+            source,
+            vms_sim::vec_env::episode_seed(cfg.runner.seed, usize::MAX, learn.iteration as u64),
+        );
+        let mut transport = InProcess {
+            collector,
+            steps: cfg.runner.steps_per_env,
+            fresh: false,
+        };
+        let mut batches = BatchAssembler::new(spec, 1, 0);
+        let todo = cfg.runner.iterations.saturating_sub(learn.iteration);
+        let mut outputs = LocalOutputs::create(
+            &args.out,
+            args.resume.is_some(),
+            todo,
+            cfg.runner.save_every,
+        )?;
+        let stop = Arc::new(AtomicBool::new(false));
         {
             let stop = stop.clone();
-            ctrlc_handler(move || stop.store(true, std::sync::atomic::Ordering::SeqCst));
+            ctrlc_handler(move || stop.store(true, Ordering::SeqCst));
         }
-        while runner.iteration < cfg.runner.iterations && !stop.load(std::sync::atomic::Ordering::SeqCst) {
-            let s = runner.iterate(&mut env)?;
-            csv.write(&s)?;
-            tb.add_scalars(s.iteration as i64, &s.scalars())?;
-            bar.suspend(|| {
-                tracing::info!(
-                    "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}  | {}",
-                    s.iteration,
-                    s.samples_per_s,
-                    s.collect_s,
-                    s.learn_s,
-                    s.mean_reward,
-                    s.mean_episode_length,
-                    s.update.kl,
-                    s.update.learning_rate,
-                    s.mean_std,
-                    s.penalty_scale,
-                    s.terms.iter().take(6).map(|(n, v)| format!("{n} {v:.3}")).collect::<Vec<_>>().join(" ")
-                )
-            });
-            bar.inc(1);
-            if runner.iteration % cfg.runner.save_every.max(1) == 0 {
-                runner.save(&args.out)?;
-            }
-        }
-        bar.finish_and_clear();
-        let base = runner.save(&args.out)?;
+        train_loop::run(
+            &mut learn,
+            &mut batches,
+            &mut transport,
+            &mut outputs,
+            "train",
+            cfg.runner.iterations,
+            &stop,
+        )?;
+        outputs.bar.finish_and_clear();
+        let (base, _) = learn.save(&args.out)?;
         tracing::info!("saved {}", base.display());
-        let cols: Vec<String> = crate::plot_cmd::DEFAULT_COLUMNS.iter().map(|s| s.to_string()).collect();
-        match crate::plot_cmd::plot_csv(&args.out.join("metrics.csv"), &args.out.join("curve.png"), &cols) {
-            Ok(()) => tracing::info!("curve: {}", args.out.join("curve.png").display()),
-            Err(e) => tracing::warn!("no curve.png: {e:#}"),
-        }
+        draw_curve(&args.out);
         Ok(())
     })
 }

@@ -1,15 +1,25 @@
 //! The learning algorithms of VMS, split as rsl_rl splits them: the rollout storage
-//! (`storage`), the PPO algorithm (`ppo`), the penalty curriculum (`curriculum`) and the
-//! on-policy loop (`runner`). Rollouts may come from the in-process vectorized
-//! environment or from remote actors: the algorithm only sees the storage.
+//! (`storage`), the PPO algorithm (`ppo`), the penalty curriculum (`curriculum`), the learning
+//! half of an iteration (`learn`: trajectory chunks → PPO update → the next policy version),
+//! batch assembly from chunks (`batch`), the iteration figures and metrics file (`runner`), and
+//! the learner service (`service`). Chunks come from `vms_actor::collect`, in the same process
+//! (`vms train`) or over zenoh: the algorithm only sees the chunks.
 
+pub mod batch;
 pub mod curriculum;
+pub mod error;
 pub mod fused;
+pub mod learn;
 pub mod ppo;
 pub mod runner;
+pub mod service;
 pub mod storage;
 pub mod tensorboard;
+pub mod train_loop;
 
+pub use batch::{BatchAssembler, ChunkCounters, ChunkSpec, Refusal};
 pub use curriculum::PenaltyCurriculum;
+pub use error::LearnerError;
+pub use learn::Learn;
 pub use ppo::{adaptive_learning_rate, Backend, Ppo, PpoConfig, Sampled, Schedule, UpdateStats};
 pub use storage::{gae, RolloutStorage};

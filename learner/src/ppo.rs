@@ -8,101 +8,18 @@
 //! learning-rate rule: lr ← lr / 1.5 if KL > 2 KL*, lr ← lr · 1.5 if KL < KL* / 2.
 
 use candle_core::{DType, Device, Module, Result, Tensor, Var};
-use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarBuilder, VarMap};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW, VarMap};
 use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
-use rand_distr::{Distribution, StandardNormal};
-use serde::{Deserialize, Serialize};
-use vms_policy::{ActorConfig, GaussianActor, Mlp};
+use serde::Serialize;
+pub use vms_policy::Sampled;
+use vms_policy::{ActorConfig, Policy, PolicyShape};
 
-use crate::fused::{FusedUpdate, LossConfig};
+use crate::fused::{FusedUpdate, LossConfig, OptimizerState};
 use crate::storage::RolloutStorage;
 
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct PpoConfig {
-    /// Discount γ.
-    pub gamma: f32,
-    /// GAE λ.
-    pub lambda: f32,
-    /// Clip range ε (surrogate and value).
-    pub clip: f64,
-    pub epochs: usize,
-    pub minibatches: usize,
-    /// Initial learning rate of the actor's optimizer.
-    pub learning_rate: f64,
-    /// `adaptive` (rsl_rl's KL rule on the actor's learning rate) or `fixed`.
-    pub schedule: Schedule,
-    /// Target KL* of the adaptive schedule.
-    pub desired_kl: f64,
-    /// Learning rate of the critic's optimizer (fixed). The critic has its own Adam, as in
-    /// humanoidverse (PBHC, ASAP): the actor's KL-driven rate, often near its 1e-5 floor on
-    /// high-dimensional tracking observations, would otherwise freeze the value function.
-    pub critic_learning_rate: f64,
-    /// c_H.
-    pub entropy_coef: f64,
-    /// c_V.
-    pub value_coef: f64,
-    pub clip_value_loss: bool,
-    /// Gradient-norm clip, applied to the actor's and the critic's gradients separately.
-    pub max_grad_norm: f64,
-    pub critic_hidden: Vec<usize>,
-    /// How the minibatch gradients are computed: `fused` (hand-written backward on the CPU,
-    /// `crate::fused`) or `autodiff` (candle's graph; always used on a GPU).
-    pub backend: Backend,
-}
-
-impl Default for PpoConfig {
-    fn default() -> Self {
-        PpoConfig {
-            gamma: 0.99,
-            lambda: 0.95,
-            clip: 0.2,
-            epochs: 5,
-            minibatches: 4,
-            learning_rate: 1e-3,
-            schedule: Schedule::Adaptive,
-            desired_kl: 0.01,
-            critic_learning_rate: 1e-3,
-            entropy_coef: 0.005,
-            value_coef: 1.0,
-            clip_value_loss: true,
-            max_grad_norm: 1.0,
-            critic_hidden: vec![512, 256, 128],
-            backend: Backend::Fused,
-        }
-    }
-}
-
-/// How the actor's learning rate evolves.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Schedule {
-    Adaptive,
-    Fixed,
-}
-
-/// How `Ppo::update` computes gradients.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Backend {
-    /// `crate::fused`: the same loss and gradients without an autodiff graph (CPU only).
-    Fused,
-    /// candle's autodiff on the model's device.
-    Autodiff,
-}
-
-impl std::str::FromStr for Backend {
-    type Err = String;
-    fn from_str(s: &str) -> std::result::Result<Self, String> {
-        match s {
-            "fused" => Ok(Backend::Fused),
-            "autodiff" => Ok(Backend::Autodiff),
-            o => Err(format!("unknown PPO backend `{o}` (fused, autodiff)")),
-        }
-    }
-}
+pub use vms_config::{Backend, PpoConfig, Schedule};
 
 /// The rsl_rl adaptive learning-rate rule.
 pub fn adaptive_learning_rate(lr: f64, kl: f64, desired: f64) -> f64 {
@@ -171,19 +88,9 @@ pub struct UpdateStats {
     pub grad_norm: f64,
 }
 
-/// Actions sampled for n envs, row-major, with log π(a|s), μ and σ per row.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sampled {
-    pub actions: Vec<f32>,
-    pub log_probs: Vec<f32>,
-    pub means: Vec<f32>,
-    pub stds: Vec<f32>,
-}
-
 pub struct Ppo {
-    pub actor: GaussianActor,
-    pub critic: Mlp,
-    pub vars: VarMap,
+    /// The networks and normalizers being trained.
+    pub policy: Policy,
     pub config: PpoConfig,
     /// Current learning rate of the actor.
     pub learning_rate: f64,
@@ -253,12 +160,19 @@ impl Ppo {
         seed: u64,
         device: Device,
     ) -> Result<Ppo> {
-        let vars = VarMap::new();
-        let vb = VarBuilder::from_varmap(&vars, DType::F32, &device);
-        let actor = GaussianActor::new(actor_cfg, actor_dim, action_dim, vb.pp("actor"))?;
-        let critic_dims = [vec![critic_dim], config.critic_hidden.clone(), vec![1]].concat();
-        let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
-        let (actor_vars, critic_vars) = split_vars(&vars);
+        let policy = Policy::new(
+            PolicyShape {
+                actor: actor_cfg.clone(),
+                critic_hidden: config.critic_hidden.clone(),
+                actor_dim,
+                critic_dim,
+                action_dim,
+            },
+            device.clone(),
+        )
+        .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        let vars = &policy.vars;
+        let (actor_vars, critic_vars) = split_vars(vars);
         // Every parameter belongs to one of the two optimizers.
         let total = vars.all_vars().len();
         if actor_vars.len() + critic_vars.len() != total {
@@ -301,9 +215,7 @@ impl Ppo {
             actor_config: actor_cfg.clone(),
             fused,
             learning_rate: config.learning_rate,
-            actor,
-            critic,
-            vars,
+            policy,
             config,
             actor_vars,
             critic_vars,
@@ -314,37 +226,56 @@ impl Ppo {
         })
     }
 
+    /// The optimizer moments (fused backend; None with candle's AdamW, whose moments are
+    /// private) — saved in checkpoints for an exact resume.
+    pub fn optimizer_state(&self) -> Option<OptimizerState> {
+        self.fused.as_ref().map(|f| f.optimizer_state())
+    }
+
+    /// Restores saved optimizer moments (fused backend; ignored, with false, otherwise).
+    pub fn set_optimizer_state(&mut self, s: &OptimizerState) -> Result<bool> {
+        match self.fused.as_mut() {
+            Some(f) => f.set_optimizer_state(s).map(|_| true),
+            None => Ok(false),
+        }
+    }
+
+    /// The state of the minibatch-shuffling random stream: (seed, stream, word position).
+    pub fn rng_state(&self) -> ([u8; 32], u64, u128) {
+        (
+            self.rng.get_seed(),
+            self.rng.get_stream(),
+            self.rng.get_word_pos(),
+        )
+    }
+
+    /// Restores [`Ppo::rng_state`].
+    pub fn set_rng_state(&mut self, seed: [u8; 32], stream: u64, word_pos: u128) {
+        let mut r = ChaCha8Rng::from_seed(seed);
+        r.set_stream(stream);
+        r.set_word_pos(word_pos);
+        self.rng = r;
+    }
+
     /// Sets the (adaptive) learning rate, e.g. when resuming.
     pub fn set_learning_rate(&mut self, lr: f64) {
         self.learning_rate = lr;
         self.actor_opt.set_learning_rate(lr);
     }
 
-    /// Values V(s) for a batch of critic observations (n rows).
+    /// Values V(ŝ) for a batch of normalized critic observations (n rows).
     pub fn values(&self, critic_obs: &[f32], n: usize) -> Result<Vec<f32>> {
-        let x = tensor(critic_obs, n, critic_obs.len() / n.max(1), &self.device)?;
-        self.critic.forward(&x)?.flatten_all()?.to_vec1()
+        self.policy
+            .values_normalized(critic_obs, n)
+            .map_err(|e| candle_core::Error::Msg(e.to_string()))
     }
 
-    /// Samples actions a ~ N(μ, σ) for n envs; returns (actions, log π, μ, σ per row).
+    /// Samples actions a ~ N(μ, σ) for n envs from normalized observations, with the update's
+    /// random stream (tests and single-process tools; actors sample with their own).
     pub fn act(&mut self, actor_obs: &[f32], n: usize) -> Result<Sampled> {
-        let x = tensor(actor_obs, n, actor_obs.len() / n.max(1), &self.device)?;
-        let mean = self.actor.mean(&x)?;
-        let std = self.actor.std()?;
-        let a_dim = std.dim(0)?;
-        let noise: Vec<f32> = (0..n * a_dim)
-            .map(|_| StandardNormal.sample(&mut self.rng))
-            .collect();
-        let actions =
-            (mean.clone() + tensor(&noise, n, a_dim, &self.device)?.broadcast_mul(&std)?)?;
-        let log_probs = self.actor.log_prob(&mean, &actions)?.to_vec1()?;
-        let stds: Vec<f32> = std.to_vec1()?;
-        Ok(Sampled {
-            actions: actions.flatten_all()?.to_vec1()?,
-            log_probs,
-            means: mean.flatten_all()?.to_vec1()?,
-            stds: (0..n).flat_map(|_| stds.iter().copied()).collect(),
-        })
+        self.policy
+            .act_normalized(actor_obs, n, &mut self.rng)
+            .map_err(|e| candle_core::Error::Msg(e.to_string()))
     }
 
     /// epochs × minibatches of PPO steps over the storage (returns must be computed).
@@ -369,7 +300,7 @@ impl Ppo {
         let epochs = self.config.epochs;
         let (mut first, mut last, mut per_epoch) = (0.0f64, 0.0f64, 0.0f64);
         if let Some(f) = fused.as_mut() {
-            f.load(&self.vars)?;
+            f.load(&self.policy.vars)?;
         }
         for epoch in 0..epochs {
             let mut idx: Vec<usize> = (0..total).collect();
@@ -396,7 +327,7 @@ impl Ppo {
             }
         }
         if let Some(f) = fused.as_ref() {
-            f.store(&self.vars)?;
+            f.store(&self.policy.vars)?;
         }
         for v in [
             &mut stats.surrogate_loss,
@@ -476,8 +407,8 @@ impl Ppo {
         let ret = rows(&s.returns, 1)?.flatten_all()?;
         let old_v = rows(&s.values, 1)?.flatten_all()?;
 
-        let mean = self.actor.mean(&obs)?;
-        let sigma = self.actor.std()?;
+        let mean = self.policy.actor.mean(&obs)?;
+        let sigma = self.policy.actor.std()?;
         let kl = gaussian_kl(
             &mu_old,
             &sigma_old,
@@ -485,17 +416,17 @@ impl Ppo {
             &sigma.unsqueeze(0)?.broadcast_as(mean.shape())?,
         )?
         .to_scalar::<f32>()? as f64;
-        let lp = self.actor.log_prob(&mean, &actions)?;
+        let lp = self.policy.actor.log_prob(&mean, &actions)?;
         let ratio = (lp - old_lp)?.exp()?;
         let l_clip = surrogate_loss(&ratio, &adv, self.config.clip)?;
-        let values = self.critic.forward(&cobs)?.flatten_all()?;
+        let values = self.policy.critic.forward(&cobs)?.flatten_all()?;
         let l_v = value_loss(
             &values,
             &old_v,
             &ret,
             self.config.clip_value_loss.then_some(self.config.clip),
         )?;
-        let entropy = self.actor.entropy()?;
+        let entropy = self.policy.actor.entropy()?;
         let loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
             - (entropy.clone() * self.config.entropy_coef)?)?;
         Ok(AutodiffLoss {
@@ -552,13 +483,13 @@ impl Ppo {
                     &self.config.critic_hidden,
                     s.action_dim,
                 );
-                f.load(&self.vars)?;
+                f.load(&self.policy.vars)?;
                 f.gradients(s, chunk, self.loss_config());
                 Ok(f.named_gradients())
             }
             Backend::Autodiff => {
                 let grads = self.autodiff_loss(s, chunk)?.loss.backward()?;
-                let data = self.vars.data().lock().expect("var map lock");
+                let data = self.policy.vars.data().lock().expect("var map lock");
                 let mut named: Vec<(String, Vec<f32>)> = Vec::new();
                 for (name, var) in data.iter() {
                     let g = match grads.get(var.as_tensor()) {

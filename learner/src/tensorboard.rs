@@ -11,7 +11,7 @@ use std::path::{Path, PathBuf};
 
 use prost::Message;
 
-use vms_policy::PolicyError;
+use crate::error::LearnerError;
 
 /// `tensorflow.Event` (the fields used here).
 #[derive(Clone, PartialEq, prost::Message)]
@@ -62,10 +62,10 @@ fn now() -> f64 {
 
 impl SummaryWriter {
     /// Creates `dir/events.out.tfevents.{unix seconds}.{host}` and writes the version record.
-    pub fn create(dir: &Path) -> Result<SummaryWriter, PolicyError> {
+    pub fn create(dir: &Path) -> Result<SummaryWriter, LearnerError> {
         let io = |path: &Path| {
             let path = path.to_path_buf();
-            move |source| PolicyError::Io { path, source }
+            move |source| LearnerError::Io { path, source }
         };
         std::fs::create_dir_all(dir).map_err(io(dir))?;
         let host = std::env::var("HOSTNAME").unwrap_or_else(|_| "vms".into());
@@ -95,7 +95,7 @@ impl SummaryWriter {
         &self.path
     }
 
-    fn write_event(&mut self, e: &Event) -> Result<(), PolicyError> {
+    fn write_event(&mut self, e: &Event) -> Result<(), LearnerError> {
         let data = e.encode_to_vec();
         let len = (data.len() as u64).to_le_bytes();
         let mut rec = Vec::with_capacity(data.len() + 16);
@@ -107,11 +107,15 @@ impl SummaryWriter {
         self.file
             .write_all(&rec)
             .and_then(|_| self.file.flush())
-            .map_err(|source| PolicyError::Io { path, source })
+            .map_err(|source| LearnerError::Io { path, source })
     }
 
     /// Writes one event holding every `(tag, value)` at `step` (non-finite values are skipped).
-    pub fn add_scalars(&mut self, step: i64, scalars: &[(String, f64)]) -> Result<(), PolicyError> {
+    pub fn add_scalars(
+        &mut self,
+        step: i64,
+        scalars: &[(String, f64)],
+    ) -> Result<(), LearnerError> {
         let value = scalars
             .iter()
             .filter(|(_, v)| v.is_finite())
@@ -130,15 +134,15 @@ impl SummaryWriter {
 }
 
 /// Reads every scalar `(tag, step, value)` of an event file, checking both CRCs of every record.
-pub fn read_scalars(path: &Path) -> Result<Vec<(String, i64, f32)>, PolicyError> {
-    let bad = |message: String| PolicyError::EventFile {
+pub fn read_scalars(path: &Path) -> Result<Vec<(String, i64, f32)>, LearnerError> {
+    let bad = |message: String| LearnerError::EventFile {
         path: path.to_path_buf(),
         message,
     };
     let mut bytes = Vec::new();
     std::fs::File::open(path)
         .and_then(|mut f| f.read_to_end(&mut bytes))
-        .map_err(|source| PolicyError::Io {
+        .map_err(|source| LearnerError::Io {
             path: path.to_path_buf(),
             source,
         })?;

@@ -31,6 +31,10 @@ pub struct CheckpointMeta {
     pub learning_rate: Option<f64>,
     #[serde(default)]
     pub penalty_scale: Option<f64>,
+    /// The rest of the trainer's state for an exact resume (the learner's random stream, the
+    /// optimizer-state file), as the learner writes it.
+    #[serde(default)]
+    pub trainer: Option<serde_json::Value>,
     /// The training config, verbatim.
     pub config: serde_json::Value,
 }

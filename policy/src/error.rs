@@ -20,8 +20,6 @@ pub enum PolicyError {
         checkpoint: String,
         environment: String,
     },
-    #[error("{}: invalid event file: {message}", path.display())]
-    EventFile { path: PathBuf, message: String },
     #[error("invalid network config: {0}")]
     Config(String),
 }

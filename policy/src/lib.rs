@@ -9,6 +9,7 @@ pub mod error;
 pub mod gram_schmidt;
 pub mod mlp;
 pub mod normalizer;
+pub mod policy;
 
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};
 pub use device::parse_device;
@@ -16,3 +17,4 @@ pub use error::PolicyError;
 pub use gram_schmidt::{gram_schmidt, gram_schmidt_list};
 pub use mlp::Mlp;
 pub use normalizer::Normalizer;
+pub use policy::{NamedParam, Policy, PolicyShape, Sampled};

@@ -192,6 +192,7 @@ fn meta(hash: &str, cfg: &ActorConfig) -> CheckpointMeta {
         critic_normalizer: Normalizer::new(12),
         policy_version: 7,
         training_step: 1234,
+        trainer: None,
         config: serde_json::json!({"lr": 1e-3}),
     }
 }

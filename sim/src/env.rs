@@ -16,15 +16,15 @@ use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use vms_motion::{MotionClip, MotionTrack};
 use vms_robot::{Robot, G1_DOF};
 
 use crate::actuation::{Gains, PdController};
 use crate::obs::{LayoutParams, ObsLayouts};
-use crate::reward::{regularizers, tracking_terms, RegInputs, RewardConfig, RewardTerms};
+use crate::reward::{regularizers, tracking_terms, RegInputs, RewardTerms};
 use crate::state::{rot6d, KinState};
-use crate::world::{Engine, G1World, WorldConfig};
+use crate::world::{G1World, WorldConfig};
 
 /// A reference clip with its derived tracks.
 #[derive(Debug, Clone)]
@@ -43,156 +43,15 @@ impl Reference {
     }
 }
 
-/// Domain randomization ranges (paper Table III). `enabled = false` gives nominal physics.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Randomization {
-    pub enabled: bool,
-    /// Added base (pelvis) mass [kg].
-    pub base_mass: [f64; 2],
-    pub friction: [f64; 2],
-    pub motor_strength: [f64; 2],
-    /// Offset of the default joint positions [rad].
-    pub default_pos: [f64; 2],
-    /// Push: root velocity kick, uniform in ±this per horizontal axis [m/s].
-    pub push_vel: f64,
-    /// Seconds between pushes, uniform in this range.
-    pub push_interval_s: [f64; 2],
-}
+pub use vms_config::{EnvConfig, GainSet, Randomization, RsiNoise, Termination};
 
-impl Default for Randomization {
-    fn default() -> Self {
-        Randomization {
-            enabled: true,
-            base_mass: [-3.0, 3.0],
-            friction: [0.1, 1.6],
-            motor_strength: [0.9, 1.1],
-            default_pos: [-0.01, 0.01],
-            push_vel: 0.5,
-            push_interval_s: [5.0, 10.0],
-        }
-    }
-}
-
-/// Noised reference state initialization: Gaussian standard deviations (Table III).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RsiNoise {
-    pub joint_pos: f64,
-    pub root_pos: f64,
-    pub root_vel: f64,
-    pub root_rot: f64,
-    pub root_ang_vel: f64,
-}
-
-impl RsiNoise {
-    /// No noise: episodes start exactly on the reference.
-    pub fn off() -> RsiNoise {
-        RsiNoise {
-            joint_pos: 0.0,
-            root_pos: 0.0,
-            root_vel: 0.0,
-            root_rot: 0.0,
-            root_ang_vel: 0.0,
-        }
-    }
-}
-
-impl Default for RsiNoise {
-    fn default() -> Self {
-        RsiNoise {
-            joint_pos: 0.1,
-            root_pos: 0.05,
-            root_vel: 0.2,
-            root_rot: 0.1,
-            root_ang_vel: 0.5,
-        }
-    }
-}
-
-/// When an episode ends early.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct Termination {
-    /// |z − z_ref| of the root beyond this [m].
-    pub root_height_dev: f64,
-    /// Any keybody farther than this from its world reference [m].
-    pub keybody_dev: f64,
-    /// Difference of the projected gravity's z between robot and reference beyond this.
-    pub tilt_dev: f64,
-}
-
-impl Default for Termination {
-    fn default() -> Self {
-        Termination {
-            root_height_dev: 0.25,
-            keybody_dev: 1.0,
-            tilt_dev: 0.8,
-        }
-    }
-}
-
-/// Which PD gains actuate the robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum GainSet {
-    /// The robot config's training gains (PBHC; the paper's setting): zero actions do not
-    /// balance the robot, the policy must.
-    #[default]
-    Robot,
-    /// [`crate::hold::stand_gains`]: legs and waist stiff enough to stand passively, for
-    /// quick learning checks.
-    Stand,
-}
-
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct EnvConfig {
-    /// Future reference frames H (goal window and segment-reward window).
-    pub horizon: usize,
-    /// Past steps K in the student state.
-    pub history: usize,
-    /// Physics steps per policy step.
-    pub decimation: usize,
-    pub reward: RewardConfig,
-    pub randomization: Randomization,
-    pub rsi: RsiNoise,
-    pub termination: Termination,
-    /// Physics engine (`articulated`, the default, or `rapier`).
-    pub engine: Engine,
-    /// rapier: solver iterations per physics step.
-    pub solver_iterations: usize,
-    /// articulated: largest number of projected Gauss–Seidel sweeps per physics step.
-    pub pgs_sweeps: usize,
-    pub gains: GainSet,
-}
-
-impl Default for EnvConfig {
-    fn default() -> Self {
-        EnvConfig {
-            horizon: 5,
-            history: 10,
-            decimation: 4,
-            reward: RewardConfig::default(),
-            randomization: Randomization::default(),
-            rsi: RsiNoise::default(),
-            termination: Termination::default(),
-            engine: Engine::default(),
-            solver_iterations: 1,
-            pgs_sweeps: WorldConfig::default().pgs_sweeps,
-            gains: GainSet::Robot,
-        }
-    }
-}
-
-impl EnvConfig {
-    pub fn layouts(&self, robot: &Robot) -> ObsLayouts {
-        ObsLayouts::new(LayoutParams {
-            horizon: self.horizon,
-            history: self.history,
-            keybodies: robot.keybodies.len(),
-        })
-    }
+/// The observation layouts of an env config for a robot.
+pub fn layouts(config: &EnvConfig, robot: &Robot) -> ObsLayouts {
+    ObsLayouts::new(LayoutParams {
+        horizon: config.horizon,
+        history: config.history,
+        keybodies: robot.keybodies.len(),
+    })
 }
 
 /// Everything random about one episode (for exact replay).
@@ -308,7 +167,7 @@ impl TrackingEnv {
         seed: u64,
     ) -> TrackingEnv {
         assert!(!refs.is_empty(), "at least one reference motion");
-        let layouts = config.layouts(robot);
+        let layouts = layouts(&config, robot);
         let world = G1World::new(
             robot,
             &WorldConfig {

@@ -6,104 +6,12 @@
 //! keybody to its global (world-frame) target, step-wise. Regularizers are penalties with
 //! negative weights. Every term is reported, not just the sum.
 
-use serde::{Deserialize, Serialize};
+use serde::Serialize;
 use vms_robot::G1_DOF;
 
 use crate::state::KinState;
 
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
-#[serde(rename_all = "lowercase")]
-pub enum TrackingMode {
-    #[default]
-    Segment,
-    Stepwise,
-    Global,
-}
-
-impl std::str::FromStr for TrackingMode {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Self, String> {
-        match s {
-            "segment" => Ok(TrackingMode::Segment),
-            "stepwise" => Ok(TrackingMode::Stepwise),
-            "global" => Ok(TrackingMode::Global),
-            o => Err(format!(
-                "unknown tracking mode `{o}` (segment, stepwise, global)"
-            )),
-        }
-    }
-}
-
-/// Weights w and scales σ of every term (Table II weights; σ as in the public G1 trackers).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct RewardConfig {
-    pub mode: TrackingMode,
-    pub w_root_pos: f64,
-    pub w_root_vel: f64,
-    pub w_root_rot: f64,
-    pub w_keybody_pos: f64,
-    pub w_keybody_vel: f64,
-    pub w_keybody_rot: f64,
-    pub w_action_rate: f64,
-    pub w_feet_slip: f64,
-    pub w_torque_limits: f64,
-    pub w_joint_limits: f64,
-    pub w_joint_vel: f64,
-    pub w_joint_acc: f64,
-    /// σ of ‖p − p_ref‖² [m²].
-    pub sigma_root_pos: f64,
-    /// σ of ‖v − v_ref‖² [(m/s)²].
-    pub sigma_root_vel: f64,
-    /// σ of angle(r, r_ref)² [rad²].
-    pub sigma_root_rot: f64,
-    /// σ of mean_k ‖p^K − p^K_ref‖² [m²].
-    pub sigma_keybody_pos: f64,
-    /// σ of mean_k ‖v^K − v^K_ref‖² [(m/s)²].
-    pub sigma_keybody_vel: f64,
-    /// σ of mean_k angle(r^K, r^K_ref)² [rad²].
-    pub sigma_keybody_rot: f64,
-    /// Torques above this fraction of the effort limit are penalized.
-    pub soft_torque_limit: f64,
-    /// Joint positions outside this fraction of the range (about its middle) are penalized.
-    pub soft_joint_limit: f64,
-    /// Factor s on every penalty (negative-weight term): r = Σ_track w_i r_i + s Σ_pen w_j r_j.
-    /// The trainer's penalty curriculum moves it (humanoidverse/PBHC style); 1 = Table II.
-    pub penalty_scale: f64,
-    /// Multiply the summed reward by the policy step Δt = 0.02 s, as legged_gym and Isaac Lab
-    /// do (the Table II weights are then per second and returns stay O(1–10)).
-    pub scale_by_dt: bool,
-}
-
-impl Default for RewardConfig {
-    fn default() -> Self {
-        RewardConfig {
-            mode: TrackingMode::Segment,
-            w_root_pos: 1.5,
-            w_root_vel: 1.5,
-            w_root_rot: 1.5,
-            w_keybody_pos: 3.0,
-            w_keybody_vel: 2.0,
-            w_keybody_rot: 2.0,
-            w_action_rate: -0.1,
-            w_feet_slip: -0.1,
-            w_torque_limits: -5.0,
-            w_joint_limits: -10.0,
-            w_joint_vel: -1e-4,
-            w_joint_acc: -3e-7,
-            sigma_root_pos: 0.09,
-            sigma_root_vel: 1.0,
-            sigma_root_rot: 0.16,
-            sigma_keybody_pos: 0.01,
-            sigma_keybody_vel: 1.0,
-            sigma_keybody_rot: 0.16,
-            soft_torque_limit: 0.85,
-            soft_joint_limit: 0.95,
-            penalty_scale: 1.0,
-            scale_by_dt: true,
-        }
-    }
-}
+pub use vms_config::{RewardConfig, TrackingMode};
 
 /// Inputs of the regularizers at one policy step.
 #[derive(Debug, Clone, PartialEq)]

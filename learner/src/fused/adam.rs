@@ -27,6 +27,23 @@ impl Adam {
         }
     }
 
+    /// The moments m, v and the step count t (for exact resume).
+    pub fn state(&self) -> (&[f32], &[f32], i32) {
+        (&self.m, &self.v, self.t)
+    }
+
+    /// Restores moments saved by [`Adam::state`]; false (and nothing changed) when the sizes
+    /// differ from this network's.
+    pub fn set_state(&mut self, m: &[f32], v: &[f32], t: i32) -> bool {
+        if m.len() != self.m.len() || v.len() != self.v.len() {
+            return false;
+        }
+        self.m.copy_from_slice(m);
+        self.v.copy_from_slice(v);
+        self.t = t;
+        true
+    }
+
     /// One step with the gradient `scale · grad` (the clipping factor, applied on the fly).
     pub fn step(&mut self, theta: &mut [f32], grad: &[f32], scale: f32, lr: f64) {
         self.t += 1;

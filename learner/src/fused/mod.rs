@@ -119,6 +119,17 @@ fn gather(dst: &mut Vec<f32>, src: &[f32], w: usize, idx: &[usize]) {
 }
 
 /// The fused PPO step for one actor–critic pair.
+/// Adam's moments (m, v) and step count t of both networks, for an exact resume.
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct OptimizerState {
+    pub actor_m: Vec<f32>,
+    pub actor_v: Vec<f32>,
+    pub actor_t: i32,
+    pub critic_m: Vec<f32>,
+    pub critic_v: Vec<f32>,
+    pub critic_t: i32,
+}
+
 pub struct FusedUpdate {
     actor: Net,
     critic: Net,
@@ -145,6 +156,39 @@ impl FusedUpdate {
             action_dim,
             targets: loss::Targets::default(),
         }
+    }
+
+    /// The Adam moments of the actor and the critic, in the flat parameter layout.
+    pub fn optimizer_state(&self) -> OptimizerState {
+        let (am, av, at) = self.actor.adam.state();
+        let (cm, cv, ct) = self.critic.adam.state();
+        OptimizerState {
+            actor_m: am.to_vec(),
+            actor_v: av.to_vec(),
+            actor_t: at,
+            critic_m: cm.to_vec(),
+            critic_v: cv.to_vec(),
+            critic_t: ct,
+        }
+    }
+
+    /// Restores [`FusedUpdate::optimizer_state`]; an error when the sizes do not fit.
+    pub fn set_optimizer_state(&mut self, s: &OptimizerState) -> candle_core::Result<()> {
+        if !(self.actor.adam.set_state(&s.actor_m, &s.actor_v, s.actor_t)
+            && self
+                .critic
+                .adam
+                .set_state(&s.critic_m, &s.critic_v, s.critic_t))
+        {
+            candle_core::bail!(
+                "optimizer state has {} + {} moments, the networks {} + {}",
+                s.actor_m.len(),
+                s.critic_m.len(),
+                self.actor.prog.n_params,
+                self.critic.prog.n_params
+            );
+        }
+        Ok(())
     }
 
     /// Number of parameters (must equal the `VarMap`'s).

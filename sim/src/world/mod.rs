@@ -12,7 +12,7 @@
 pub mod rapier;
 
 use nalgebra::{Isometry3, Vector3};
-use serde::{Deserialize, Serialize};
+
 use vms_robot::{Robot, G1_DOF};
 
 use crate::articulated::ArticulatedWorld;
@@ -22,38 +22,7 @@ pub use rapier::RapierWorld;
 /// Physics time step [s] (200 Hz).
 pub const PHYSICS_DT: f64 = 0.005;
 
-/// Which physics engine steps the robot.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
-#[serde(rename_all = "lowercase")]
-pub enum Engine {
-    /// Own articulated-body dynamics with impulse contacts (fast; the default).
-    #[default]
-    Articulated,
-    /// rapier3d's multibody and contact solver.
-    Rapier,
-}
-
-impl std::str::FromStr for Engine {
-    type Err = String;
-    fn from_str(s: &str) -> Result<Engine, String> {
-        match s {
-            "articulated" => Ok(Engine::Articulated),
-            "rapier" => Ok(Engine::Rapier),
-            other => Err(format!(
-                "unknown physics engine {other:?} (expected \"articulated\" or \"rapier\")"
-            )),
-        }
-    }
-}
-
-impl std::fmt::Display for Engine {
-    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.write_str(match self {
-            Engine::Articulated => "articulated",
-            Engine::Rapier => "rapier",
-        })
-    }
-}
+pub use vms_config::Engine;
 
 /// World parameters that randomization may change.
 #[derive(Debug, Clone, Copy, PartialEq)]

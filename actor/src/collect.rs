@@ -1,0 +1,163 @@
+//! `collect`: T steps of an environment batch under one policy version → one
+//! [`TrajectoryChunk`] (rsl_rl's `alg.act` + `env.step`, without the learning half). The
+//! chunk holds what PPO needs — raw critic observations (the actor observation is their
+//! prefix), actions, behaviour log-probabilities, μ and σ, rewards, terminated and truncated
+//! flags, the bootstrap observation — and what replays any episode: per env the seed, motion,
+//! start frame and randomized physics of the episode it is in.
+
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use vms_policy::Policy;
+use vms_proto::{EpisodeEnd, EpisodeStart, PolicyWeights, RewardTerm, TrajectoryChunk};
+
+use crate::environment::{Environment, EpisodeRecord};
+use crate::error::ActorError;
+
+/// Who a chunk comes from.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ChunkSource {
+    pub job_id: String,
+    pub actor_id: String,
+    pub lease_id: String,
+    pub unit: u32,
+}
+
+pub struct Collector<E: Environment> {
+    pub env: E,
+    /// The acting policy (a copy of the learner's, version `policy.version`).
+    pub policy: Policy,
+    pub source: ChunkSource,
+    /// Sequence number of the next chunk.
+    pub sequence: u64,
+    /// Penalty scale s of the current policy version.
+    pub penalty_scale: f64,
+    rng: ChaCha8Rng,
+    layout_hash: String,
+    returns: Vec<f64>,
+    lengths: Vec<u32>,
+}
+
+fn start(env: u32, step: u32, r: EpisodeRecord) -> EpisodeStart {
+    EpisodeStart {
+        env,
+        step,
+        seed: r.seed,
+        motion: r.motion as u32,
+        motion_name: r.motion_name,
+        start_frame: r.start_frame as u32,
+        friction: r.friction,
+        base_mass_offset: r.base_mass_offset,
+        motor_strength: r.motor_strength,
+        default_pos_offset: r.default_pos_offset,
+    }
+}
+
+impl<E: Environment> Collector<E> {
+    /// `seed` drives the action noise (the envs have their own seeds).
+    pub fn new(env: E, policy: Policy, source: ChunkSource, seed: u64) -> Collector<E> {
+        let n = env.num_envs();
+        Collector {
+            layout_hash: env.layout_hash(),
+            env,
+            policy,
+            source,
+            sequence: 0,
+            penalty_scale: 1.0,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            returns: vec![0.0; n],
+            lengths: vec![0; n],
+        }
+    }
+
+    pub fn layout_hash(&self) -> &str {
+        &self.layout_hash
+    }
+
+    /// Switches to the policy version `w` (between chunks).
+    pub fn apply_weights(&mut self, w: &PolicyWeights) -> Result<(), ActorError> {
+        crate::weights::apply(&mut self.policy, w, &self.layout_hash)?;
+        self.penalty_scale = w.penalty_scale;
+        Ok(())
+    }
+
+    /// Steps every env `steps` times with the current policy; returns the chunk.
+    pub fn collect(&mut self, steps: usize) -> Result<TrajectoryChunk, ActorError> {
+        let env = &mut self.env;
+        let (n, ad, cd, a) = (
+            env.num_envs(),
+            env.actor_dim(),
+            env.critic_dim(),
+            env.action_dim(),
+        );
+        env.set_penalty_scale(self.penalty_scale);
+        let mut c = TrajectoryChunk {
+            job_id: self.source.job_id.clone(),
+            actor_id: self.source.actor_id.clone(),
+            lease_id: self.source.lease_id.clone(),
+            sequence: self.sequence,
+            policy_version: self.policy.version,
+            layout_hash: self.layout_hash.clone(),
+            unit: self.source.unit,
+            num_envs: n as u32,
+            steps: steps as u32,
+            actor_dim: ad as u32,
+            critic_dim: cd as u32,
+            action_dim: a as u32,
+            penalty_scale: self.penalty_scale,
+            ..TrajectoryChunk::default()
+        };
+        c.critic_obs.reserve(steps * n * cd);
+        c.actions.reserve(steps * n * a);
+        c.means.reserve(steps * n * a);
+        c.episodes = (0..n).map(|e| start(e as u32, 0, env.episode(e))).collect();
+        let mut terms: Vec<(String, f64)> = Vec::new();
+        let mut actor_rows = vec![0.0f32; n * ad];
+        for t in 0..steps {
+            let obs = env.critic_obs();
+            for (dst, src) in actor_rows.chunks_exact_mut(ad).zip(obs.chunks_exact(cd)) {
+                dst.copy_from_slice(&src[..ad]);
+            }
+            let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
+            let b = env.step(&s.actions);
+            for (k, (name, v)) in b.terms.iter().enumerate() {
+                match terms.get_mut(k) {
+                    Some(e) => e.1 += v / steps as f64,
+                    None => terms.push((name.clone(), v / steps as f64)),
+                }
+            }
+            c.critic_obs.extend_from_slice(&obs);
+            c.actions.extend_from_slice(&s.actions);
+            c.log_probs.extend_from_slice(&s.log_probs);
+            c.means.extend_from_slice(&s.means);
+            c.rewards.extend_from_slice(&b.rewards);
+            c.terminated.extend(b.terminated.iter().map(|&x| x as u8));
+            c.truncated.extend(b.truncated.iter().map(|&x| x as u8));
+            for e in 0..n {
+                self.returns[e] += b.rewards[e] as f64;
+                self.lengths[e] += 1;
+                if b.terminated[e] || b.truncated[e] {
+                    c.finished.push(EpisodeEnd {
+                        env: e as u32,
+                        episode_return: self.returns[e],
+                        length: self.lengths[e],
+                        terminated: b.terminated[e],
+                    });
+                    self.returns[e] = 0.0;
+                    self.lengths[e] = 0;
+                    if t + 1 < steps {
+                        c.episodes
+                            .push(start(e as u32, t as u32 + 1, env.episode(e)));
+                    }
+                }
+            }
+        }
+        c.stds = self.policy.std()?;
+        c.bootstrap_obs = env.critic_obs();
+        c.terms = terms
+            .into_iter()
+            .map(|(name, mean)| RewardTerm { name, mean })
+            .collect();
+        self.sequence += 1;
+        Ok(c)
+    }
+}

@@ -1,0 +1,110 @@
+//! What `collect` needs from a batch of environments, and its implementation for the G1
+//! tracking envs ([`SimEnv`] over `vms_sim::VecEnv`). Other tasks (the learner's tests) bring
+//! their own.
+
+use vms_robot::G1_DOF;
+use vms_sim::reward::RewardTerms;
+use vms_sim::vec_env::VecEnv;
+
+/// The random choices of one env's current episode (for exact replay).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct EpisodeRecord {
+    pub seed: u64,
+    pub motion: usize,
+    pub motion_name: String,
+    pub start_frame: usize,
+    pub friction: f64,
+    pub base_mass_offset: f64,
+    pub motor_strength: Vec<f64>,
+    pub default_pos_offset: Vec<f64>,
+}
+
+#[derive(Debug, Clone, Default)]
+pub struct StepBatch {
+    pub rewards: Vec<f32>,
+    pub terminated: Vec<bool>,
+    pub truncated: Vec<bool>,
+    /// The mean of each named reward term over the envs.
+    pub terms: Vec<(String, f64)>,
+}
+
+pub trait Environment {
+    fn num_envs(&self) -> usize;
+    fn actor_dim(&self) -> usize;
+    /// The critic observation; its first `actor_dim` values are the actor observation.
+    fn critic_dim(&self) -> usize;
+    fn action_dim(&self) -> usize;
+    /// Hash of the observation layouts.
+    fn layout_hash(&self) -> String;
+    /// Raw critic observations, N × critic_dim.
+    fn critic_obs(&self) -> Vec<f32>;
+    /// Steps every env (auto-resetting finished ones).
+    fn step(&mut self, actions: &[f32]) -> StepBatch;
+    /// Sets the factor s on the regularization penalties.
+    fn set_penalty_scale(&mut self, scale: f64);
+    /// The current episode of env `env` (after any auto-reset).
+    fn episode(&self, _env: usize) -> EpisodeRecord {
+        EpisodeRecord::default()
+    }
+}
+
+/// The G1 tracking envs.
+pub struct SimEnv(pub VecEnv);
+
+impl Environment for SimEnv {
+    fn num_envs(&self) -> usize {
+        self.0.len()
+    }
+    fn actor_dim(&self) -> usize {
+        self.0.envs[0].layouts.teacher_dim()
+    }
+    fn critic_dim(&self) -> usize {
+        self.0.envs[0].layouts.critic_dim()
+    }
+    fn action_dim(&self) -> usize {
+        G1_DOF
+    }
+    fn layout_hash(&self) -> String {
+        self.0.envs[0].layouts.hash()
+    }
+    fn critic_obs(&self) -> Vec<f32> {
+        self.0.critic_obs()
+    }
+    fn set_penalty_scale(&mut self, scale: f64) {
+        self.0.set_penalty_scale(scale);
+    }
+    fn step(&mut self, actions: &[f32]) -> StepBatch {
+        self.0.step(actions);
+        let m = self.0.mean_terms();
+        let mut terms: Vec<(String, f64)> = RewardTerms::NAMES
+            .iter()
+            .zip(m.values())
+            .map(|(n, v)| (n.to_string(), v))
+            .collect();
+        // Σ w_i r_i over the six tracking terms (per step, before Δt scaling).
+        terms.push((
+            "tracking_reward".into(),
+            m.tracking_total(&self.0.envs[0].config.reward),
+        ));
+        StepBatch {
+            rewards: self.0.rewards(),
+            terminated: self.0.terminated(),
+            truncated: self.0.truncated(),
+            terms,
+        }
+    }
+    fn episode(&self, env: usize) -> EpisodeRecord {
+        let e = &self.0.envs[env];
+        let ep = &e.episode;
+        EpisodeRecord {
+            seed: ep.seed,
+            motion: ep.motion,
+            motion_name: e.reference().clip.name.clone(),
+            start_frame: ep.start_frame,
+            friction: ep.friction,
+            base_mass_offset: ep.base_mass_offset,
+            motor_strength: ep.motor_strength.to_vec(),
+            default_pos_offset: ep.default_pos_offset.to_vec(),
+        }
+    }
+}

@@ -1,0 +1,288 @@
+//! The actor process, stateless: it registers with the coordinator, leases a work unit (an
+//! actor slot of a job: env count, seed, motion shard), builds its envs, follows the job's
+//! policy weights on `vms/<job>/policy` (querying the latest on start), collects one chunk per
+//! policy version (more when the job allows lag) and publishes it on
+//! `vms/<job>/rollout/<actor>`, heartbeats its lease, and stops the unit when the lease is lost
+//! (expired, cancelled, job ended) or the learner sends its last version. It survives a
+//! coordinator restart by retrying with backoff; any number of actors may come and go.
+
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::Duration;
+
+use prost::Message;
+use vms_config::TrainConfig;
+use vms_policy::{Policy, PolicyShape};
+use vms_proto::net::Client;
+use vms_proto::{
+    LeaseWorkRequest, PolicyWeights, RegisterWorkerRequest, WorkAssignment, WorkerRole,
+};
+use vms_robot::Robot;
+use vms_sim::vec_env::VecEnv;
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+use crate::collect::{ChunkSource, Collector};
+use crate::environment::SimEnv;
+use crate::error::ActorError;
+
+#[derive(Debug, Clone)]
+pub struct ActorOptions {
+    pub coordinator: String,
+    pub token: Option<String>,
+    pub zenoh_listen: Vec<String>,
+    pub zenoh_connect: Vec<String>,
+    /// Worker threads for the envs (0 = all cores).
+    pub threads: usize,
+    /// Largest env count this actor takes (0 = any).
+    pub max_envs: usize,
+    pub host: String,
+}
+
+fn zerr(e: impl std::fmt::Display) -> ActorError {
+    ActorError::Zenoh(e.to_string())
+}
+
+/// Retries `f` with exponential backoff (100 ms → 2 s) until it succeeds or `stop` is raised.
+async fn retry<T, F, Fut>(what: &str, stop: &AtomicBool, mut f: F) -> Option<T>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Result<T, tonic::Status>>,
+{
+    let mut wait = Duration::from_millis(100);
+    loop {
+        if stop.load(Ordering::SeqCst) {
+            return None;
+        }
+        match f().await {
+            Ok(v) => return Some(v),
+            Err(e) => {
+                tracing::warn!("{what}: {} (retrying in {:?})", e.message(), wait);
+                tokio::time::sleep(wait).await;
+                wait = (wait * 2).min(Duration::from_secs(2));
+            }
+        }
+    }
+}
+
+/// Runs the actor until `stop` is raised.
+pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorError> {
+    let session = zenoh::open(
+        vms_proto::net::zenoh_config(&opts.zenoh_listen, &opts.zenoh_connect).map_err(zerr)?,
+    )
+    .await
+    .map_err(zerr)?;
+    let mut client = vms_proto::net::client(&opts.coordinator, opts.token.clone())?;
+    let pool = Arc::new(
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(opts.threads)
+            .build()
+            .map_err(|e| ActorError::Config(e.to_string()))?,
+    );
+    let register = |mut c: Client, id: String, host: String| async move {
+        c.register_worker(RegisterWorkerRequest {
+            role: WorkerRole::Actor as i32,
+            host,
+            capacity_envs: 0,
+            worker_id: id,
+        })
+        .await
+        .map(|r| r.into_inner())
+    };
+    let Some(reg) = retry("register", &stop, || {
+        register(client.clone(), String::new(), opts.host.clone())
+    })
+    .await
+    else {
+        return Ok(());
+    };
+    let worker_id = reg.worker_id.clone();
+    let heartbeat = Duration::from_millis(reg.heartbeat_ms.max(50) as u64);
+    tracing::info!(worker = %worker_id, "actor registered");
+    while !stop.load(Ordering::SeqCst) {
+        let req = LeaseWorkRequest {
+            worker_id: worker_id.clone(),
+            role: WorkerRole::Actor as i32,
+        };
+        let leased = match client.lease_work(req).await {
+            Ok(r) => r.into_inner().assignment,
+            Err(e) if e.code() == tonic::Code::NotFound => {
+                // The coordinator forgot this worker (a new database): register again.
+                retry("register", &stop, || {
+                    register(client.clone(), worker_id.clone(), opts.host.clone())
+                })
+                .await;
+                None
+            }
+            Err(e) => {
+                tracing::warn!("lease: {} (coordinator unreachable? retrying)", e.message());
+                tokio::time::sleep(Duration::from_millis(500)).await;
+                continue;
+            }
+        };
+        let Some(a) = leased else {
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            continue;
+        };
+        if opts.max_envs > 0 && a.num_envs as usize > opts.max_envs {
+            tracing::warn!(lease = %a.lease_id, "unit has {} envs, more than --envs {}; running it anyway", a.num_envs, opts.max_envs);
+        }
+        tracing::info!(job = %a.job_id, lease = %a.lease_id, unit = a.unit, envs = a.num_envs, "unit leased");
+        let lost: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
+        let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
+            client.clone(),
+            worker_id.clone(),
+            a.lease_id.clone(),
+            heartbeat,
+            lost.clone(),
+        ));
+        let (session2, pool2, stop2, lost2, worker2, a2) = (
+            session.clone(),
+            pool.clone(),
+            stop.clone(),
+            lost.clone(),
+            worker_id.clone(),
+            a.clone(),
+        );
+        let result = tokio::task::spawn_blocking(move || {
+            pool2.install(|| run_unit(&session2, &a2, &worker2, &stop2, &lost2))
+        })
+        .await
+        .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?;
+        hb.abort();
+        match result {
+            Ok(end) => tracing::info!(job = %a.job_id, lease = %a.lease_id, "unit ended: {end}"),
+            Err(e) => tracing::error!(job = %a.job_id, lease = %a.lease_id, "unit failed: {e}"),
+        }
+    }
+    session.close().await.map_err(zerr)?;
+    tracing::info!("actor stopped");
+    Ok(())
+}
+
+/// The policy shape of a job's config.
+pub fn policy_shape(cfg: &TrainConfig) -> PolicyShape {
+    let l = vms_config::g1_layouts(&cfg.env);
+    PolicyShape {
+        actor: cfg.actor.clone(),
+        critic_hidden: cfg.ppo.critic_hidden.clone(),
+        actor_dim: l.teacher_dim(),
+        critic_dim: l.critic_dim(),
+        action_dim: vms_config::G1_DOF,
+    }
+}
+
+fn decode_weights(bytes: &[u8]) -> Option<PolicyWeights> {
+    match PolicyWeights::decode(bytes) {
+        Ok(w) => Some(w),
+        Err(e) => {
+            tracing::warn!("policy weights that do not decode dropped: {e}");
+            None
+        }
+    }
+}
+
+/// One leased unit, on a blocking thread inside the env pool. Returns why it ended.
+fn run_unit(
+    session: &zenoh::Session,
+    a: &WorkAssignment,
+    worker: &str,
+    stop: &AtomicBool,
+    lost: &Mutex<Option<String>>,
+) -> Result<String, ActorError> {
+    let cfg: TrainConfig = serde_json::from_str(&a.config_json)
+        .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
+    let robot = Robot::g1();
+    let refs = Arc::new(crate::motions::references(&a.motions, robot, &|_| None)?);
+    let env = SimEnv(VecEnv::new(
+        robot,
+        refs,
+        cfg.env.clone(),
+        a.num_envs as usize,
+        a.seed,
+    ));
+    let policy = Policy::new(policy_shape(&cfg), candle_device())?;
+    let source = ChunkSource {
+        job_id: a.job_id.clone(),
+        actor_id: worker.to_string(),
+        lease_id: a.lease_id.clone(),
+        unit: a.unit,
+    };
+    let mut collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A);
+    let key = vms_proto::policy_key(&a.job_id);
+    let sub = session.declare_subscriber(&key).wait().map_err(zerr)?;
+    let publisher = session
+        .declare_publisher(vms_proto::rollout_key(&a.job_id, worker))
+        .congestion_control(CongestionControl::Block)
+        .wait()
+        .map_err(zerr)?;
+    let mut latest: Option<PolicyWeights> = None;
+    // The latest version, if the learner is up already.
+    if let Ok(replies) = session.get(&key).timeout(Duration::from_secs(2)).wait() {
+        while let Ok(r) = replies.recv_timeout(Duration::from_secs(2)) {
+            match r {
+                Some(reply) => {
+                    if let Ok(s) = reply.result() {
+                        latest = decode_weights(&s.payload().to_bytes());
+                    }
+                }
+                None => break,
+            }
+        }
+    }
+    let mut applied: Option<u64> = None;
+    let mut chunks_at_version = 0u32;
+    loop {
+        if stop.load(Ordering::SeqCst) {
+            return Ok("actor stopping".into());
+        }
+        if let Some(why) = lost.lock().expect("lease flag").clone() {
+            return Ok(format!("lease lost: {why}"));
+        }
+        while let Ok(Some(s)) = sub.try_recv() {
+            if let Some(w) = decode_weights(&s.payload().to_bytes()) {
+                if latest.as_ref().is_none_or(|l| w.version >= l.version) {
+                    latest = Some(w);
+                }
+            }
+        }
+        let Some(w) = latest.as_ref() else {
+            if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
+                latest = decode_weights(&s.payload().to_bytes());
+            }
+            continue;
+        };
+        if w.last {
+            return Ok(format!(
+                "the learner published its last version ({})",
+                w.version
+            ));
+        }
+        if applied != Some(w.version) {
+            collector.apply_weights(w)?;
+            applied = Some(w.version);
+            chunks_at_version = 0;
+        }
+        if chunks_at_version > w.max_lag {
+            // On-policy: wait for the next version.
+            if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
+                if let Some(w) = decode_weights(&s.payload().to_bytes()) {
+                    latest = Some(w);
+                }
+            }
+            continue;
+        }
+        let chunk = collector.collect(cfg.runner.steps_per_env)?;
+        chunks_at_version += 1;
+        publisher.put(chunk.encode_to_vec()).wait().map_err(zerr)?;
+        tracing::debug!(
+            version = chunk.policy_version,
+            seq = chunk.sequence,
+            "chunk published"
+        );
+    }
+}
+
+fn candle_device() -> candle_core::Device {
+    candle_core::Device::Cpu
+}

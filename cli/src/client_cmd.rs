@@ -1,0 +1,329 @@
+//! Client commands: `vms submit train-teacher`, `vms jobs`, `vms watch`, `vms cancel`,
+//! `vms fetch`. Each talks to `--coordinator URL` (with `--token-file F` when the coordinator
+//! requires a token).
+
+use std::path::{Path, PathBuf};
+
+use anyhow::Context;
+use clap::{Args, Subcommand};
+use futures::StreamExt;
+use vms_proto::net::Client;
+use vms_proto::{
+    CancelJobRequest, GetArtifactRequest, GetJobRequest, Job, JobKind, JobSpec, JobState,
+    ListJobsRequest, SubmitJobRequest, WatchJobRequest,
+};
+
+#[derive(Args, Clone)]
+pub struct Conn {
+    /// Coordinator URL, e.g. http://127.0.0.1:50051.
+    #[arg(long, default_value = "http://127.0.0.1:50051")]
+    pub coordinator: String,
+    #[arg(long)]
+    pub token_file: Option<PathBuf>,
+}
+
+impl Conn {
+    pub fn client(&self) -> anyhow::Result<Client> {
+        let token = crate::role_cmd::read_token(self.token_file.as_deref())?;
+        Ok(vms_proto::net::client(&self.coordinator, token)?)
+    }
+}
+
+#[derive(Subcommand)]
+pub enum SubmitCmd {
+    /// A TRAIN_TEACHER job.
+    TrainTeacher(SubmitArgs),
+}
+
+#[derive(Args)]
+pub struct SubmitArgs {
+    #[command(flatten)]
+    conn: Conn,
+    #[arg(long, conflicts_with = "config")]
+    preset: Option<String>,
+    /// TOML training config (sent as text; the coordinator validates it).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long, allow_negative_numbers = true)]
+    iterations: Option<i64>,
+    /// Actor slots the envs are split over (default 2).
+    #[arg(long, allow_negative_numbers = true)]
+    work_units: Option<i64>,
+    /// Largest policy lag of a chunk (0: on-policy).
+    #[arg(long, allow_negative_numbers = true)]
+    max_lag: Option<i64>,
+    #[arg(long)]
+    json: bool,
+}
+
+/// The JobSpec of `--preset`/`--config`.
+pub fn train_spec(
+    preset: Option<&str>,
+    config: Option<&Path>,
+    iterations: Option<i64>,
+    work_units: Option<i64>,
+    max_lag: Option<i64>,
+) -> anyhow::Result<JobSpec> {
+    let config_toml = match config {
+        Some(p) => {
+            std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?
+        }
+        None => String::new(),
+    };
+    Ok(JobSpec {
+        kind: JobKind::TrainTeacher as i32,
+        preset: preset.unwrap_or_default().to_string(),
+        config_toml,
+        iterations: iterations.unwrap_or(0),
+        work_units: work_units.unwrap_or(0),
+        max_lag: max_lag.unwrap_or(0),
+        name: String::new(),
+    })
+}
+
+pub fn job_json(j: &Job) -> serde_json::Value {
+    let p = j.progress.clone().unwrap_or_default();
+    serde_json::json!({
+        "id": j.id,
+        "state": JobState::try_from(j.state).map(|s| s.as_str_name()).unwrap_or("UNKNOWN"),
+        "reason": j.reason,
+        "kind": j.spec.as_ref().and_then(|s| JobKind::try_from(s.kind).ok()).map(|k| k.as_str_name()).unwrap_or("UNKNOWN"),
+        "progress": {
+            "iteration": p.iteration, "total_iterations": p.total_iterations,
+            "policy_version": p.policy_version, "samples": p.samples,
+            "mean_reward": finite(p.mean_reward), "mean_episode_length": finite(p.mean_episode_length),
+            "samples_per_s": finite(p.samples_per_s),
+            "chunks_consumed": p.chunks_consumed, "chunks_stale": p.chunks_stale,
+            "chunks_duplicate": p.chunks_duplicate, "chunks_rejected": p.chunks_rejected,
+        },
+        "artifacts": j.artifacts.iter().map(|a| serde_json::json!({"name": a.name, "size": a.size})).collect::<Vec<_>>(),
+        "created_unix_ms": j.created_unix_ms,
+        "updated_unix_ms": j.updated_unix_ms,
+    })
+}
+
+fn finite(x: f64) -> serde_json::Value {
+    if x.is_finite() {
+        serde_json::json!(x)
+    } else {
+        serde_json::Value::Null
+    }
+}
+
+pub fn state_name(s: i32) -> &'static str {
+    JobState::try_from(s)
+        .map(|s| s.as_str_name())
+        .unwrap_or("UNKNOWN")
+}
+
+fn status(e: tonic::Status) -> anyhow::Error {
+    anyhow::anyhow!("{:?}: {}", e.code(), e.message())
+}
+
+pub fn submit(c: SubmitCmd) -> anyhow::Result<()> {
+    let SubmitCmd::TrainTeacher(a) = c;
+    anyhow::ensure!(
+        a.preset.is_some() || a.config.is_some(),
+        "give --preset NAME or --config FILE"
+    );
+    let spec = train_spec(
+        a.preset.as_deref(),
+        a.config.as_deref(),
+        a.iterations,
+        a.work_units,
+        a.max_lag,
+    )?;
+    crate::role_cmd::runtime()?.block_on(async move {
+        let job = a
+            .conn
+            .client()?
+            .submit_job(SubmitJobRequest { spec: Some(spec) })
+            .await
+            .map_err(status)?
+            .into_inner();
+        if a.json {
+            println!("{}", job_json(&job));
+        } else {
+            println!("{}", job.id);
+        }
+        Ok(())
+    })
+}
+
+#[derive(Args)]
+pub struct JobsArgs {
+    #[command(flatten)]
+    conn: Conn,
+    #[arg(long)]
+    json: bool,
+}
+
+pub fn jobs(a: JobsArgs) -> anyhow::Result<()> {
+    crate::role_cmd::runtime()?.block_on(async move {
+        let jobs = a
+            .conn
+            .client()?
+            .list_jobs(ListJobsRequest {})
+            .await
+            .map_err(status)?
+            .into_inner()
+            .jobs;
+        if a.json {
+            println!(
+                "{}",
+                serde_json::Value::Array(jobs.iter().map(job_json).collect())
+            );
+        } else {
+            println!(
+                "{:<24} {:<14} {:>11} {:>8}  reason",
+                "job", "state", "iteration", "version"
+            );
+            for j in &jobs {
+                let p = j.progress.clone().unwrap_or_default();
+                println!(
+                    "{:<24} {:<14} {:>5}/{:<5} {:>8}  {}",
+                    j.id,
+                    state_name(j.state),
+                    p.iteration,
+                    p.total_iterations,
+                    p.policy_version,
+                    j.reason
+                );
+            }
+        }
+        Ok(())
+    })
+}
+
+#[derive(Args)]
+pub struct JobArgs {
+    #[command(flatten)]
+    conn: Conn,
+    job: String,
+}
+
+/// Follows a job until it ends; Ok(state).
+pub async fn follow(
+    client: &mut Client,
+    job: &str,
+    mut on_event: impl FnMut(&Job),
+) -> anyhow::Result<JobState> {
+    let mut s = client
+        .watch_job(WatchJobRequest {
+            job_id: job.to_string(),
+        })
+        .await
+        .map_err(status)?
+        .into_inner();
+    let mut last = JobState::Unspecified;
+    while let Some(ev) = s.next().await {
+        let Some(j) = ev.map_err(status)?.job else {
+            continue;
+        };
+        last = JobState::try_from(j.state).unwrap_or(JobState::Unspecified);
+        on_event(&j);
+    }
+    Ok(last)
+}
+
+pub fn watch(a: JobArgs) -> anyhow::Result<()> {
+    let state = crate::role_cmd::runtime()?.block_on(async move {
+        let mut c = a.conn.client()?;
+        follow(&mut c, &a.job, |j| {
+            let p = j.progress.clone().unwrap_or_default();
+            println!(
+                "{} {} iteration {}/{} version {} samples {} reward {:.4} episode length {:.1}{}",
+                j.id,
+                state_name(j.state),
+                p.iteration,
+                p.total_iterations,
+                p.policy_version,
+                p.samples,
+                p.mean_reward,
+                p.mean_episode_length,
+                if j.reason.is_empty() {
+                    String::new()
+                } else {
+                    format!(" ({})", j.reason)
+                }
+            );
+        })
+        .await
+    })?;
+    anyhow::ensure!(
+        state == JobState::Succeeded,
+        "job ended {}",
+        state.as_str_name()
+    );
+    Ok(())
+}
+
+pub fn cancel(a: JobArgs) -> anyhow::Result<()> {
+    crate::role_cmd::runtime()?.block_on(async move {
+        let j = a
+            .conn
+            .client()?
+            .cancel_job(CancelJobRequest {
+                job_id: a.job.clone(),
+                reason: String::new(),
+            })
+            .await
+            .map_err(status)?
+            .into_inner();
+        println!("{} {}", j.id, state_name(j.state));
+        Ok(())
+    })
+}
+
+#[derive(Args)]
+pub struct FetchArgs {
+    #[command(flatten)]
+    conn: Conn,
+    job: String,
+    #[arg(long)]
+    out: PathBuf,
+}
+
+/// Downloads every artifact of `job` into `out`; returns their names.
+pub async fn fetch_all(client: &mut Client, job: &str, out: &Path) -> anyhow::Result<Vec<String>> {
+    let j = client
+        .get_job(GetJobRequest {
+            job_id: job.to_string(),
+        })
+        .await
+        .map_err(status)?
+        .into_inner();
+    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
+    let mut names = Vec::new();
+    for a in &j.artifacts {
+        let mut s = client
+            .get_artifact(GetArtifactRequest {
+                job_id: job.to_string(),
+                name: a.name.clone(),
+            })
+            .await
+            .map_err(status)?
+            .into_inner();
+        let mut data = Vec::new();
+        while let Some(c) = s.next().await {
+            data.extend_from_slice(&c.map_err(status)?.data);
+        }
+        let path = out.join(&a.name);
+        if let Some(parent) = path.parent() {
+            std::fs::create_dir_all(parent)?;
+        }
+        std::fs::write(&path, data).with_context(|| format!("writing {}", path.display()))?;
+        names.push(a.name.clone());
+    }
+    Ok(names)
+}
+
+pub fn fetch(a: FetchArgs) -> anyhow::Result<()> {
+    crate::role_cmd::runtime()?.block_on(async move {
+        let mut c = a.conn.client()?;
+        for n in fetch_all(&mut c, &a.job, &a.out).await? {
+            println!("{}", a.out.join(n).display());
+        }
+        Ok(())
+    })
+}

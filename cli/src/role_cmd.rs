@@ -1,0 +1,264 @@
+//! The service roles: `vms coordinator`, `vms actor`, `vms learner`. Each reads an optional
+//! TOML config (`--config FILE`, the same keys as the flags, with `_` for `-`); flags override
+//! it. Every role shuts down cleanly on Ctrl-C or SIGTERM.
+
+use std::net::SocketAddr;
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
+use std::time::Duration;
+
+use anyhow::Context;
+use clap::Args;
+use serde::Deserialize;
+
+/// Reads `--token-file`: the bearer token, trimmed.
+pub fn read_token(path: Option<&Path>) -> anyhow::Result<Option<String>> {
+    match path {
+        None => Ok(None),
+        Some(p) => {
+            let t = std::fs::read_to_string(p)
+                .with_context(|| format!("reading token file {}", p.display()))?;
+            let t = t.trim().to_string();
+            anyhow::ensure!(!t.is_empty(), "token file {} is empty", p.display());
+            Ok(Some(t))
+        }
+    }
+}
+
+fn read_toml<T: for<'de> Deserialize<'de> + Default>(path: Option<&Path>) -> anyhow::Result<T> {
+    match path {
+        None => Ok(T::default()),
+        Some(p) => {
+            let text =
+                std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
+            toml::from_str(&text).with_context(|| format!("{}: invalid config", p.display()))
+        }
+    }
+}
+
+/// A stop flag raised by Ctrl-C or SIGTERM.
+pub fn stop_on_signals() -> Arc<AtomicBool> {
+    let stop = Arc::new(AtomicBool::new(false));
+    let s = stop.clone();
+    tokio::spawn(async move {
+        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
+            .expect("SIGTERM handler");
+        tokio::select! {
+            _ = tokio::signal::ctrl_c() => {}
+            _ = term.recv() => {}
+        }
+        tracing::info!("stopping (signal)");
+        s.store(true, Ordering::SeqCst);
+    });
+    stop
+}
+
+/// Resolves when `stop` is raised.
+pub async fn stopped(stop: Arc<AtomicBool>) {
+    while !stop.load(Ordering::SeqCst) {
+        tokio::time::sleep(Duration::from_millis(50)).await;
+    }
+}
+
+pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
+    Ok(tokio::runtime::Builder::new_multi_thread()
+        .worker_threads(2)
+        .enable_all()
+        .build()?)
+}
+
+#[derive(Args)]
+pub struct CoordinatorArgs {
+    /// TOML config with any of: listen, db, artifacts, token_file, lease_ttl_ms.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// gRPC address, e.g. 127.0.0.1:50051.
+    #[arg(long)]
+    listen: Option<SocketAddr>,
+    /// SQLite job store (created if missing).
+    #[arg(long)]
+    db: Option<PathBuf>,
+    /// Artifact directory (object_store local filesystem).
+    #[arg(long)]
+    artifacts: Option<PathBuf>,
+    /// Require `authorization: Bearer <token>` on every call (token read from this file).
+    #[arg(long)]
+    token_file: Option<PathBuf>,
+    /// A lease without a heartbeat for this long expires [ms].
+    #[arg(long)]
+    lease_ttl_ms: Option<u64>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct CoordinatorToml {
+    listen: Option<SocketAddr>,
+    db: Option<PathBuf>,
+    artifacts: Option<PathBuf>,
+    token_file: Option<PathBuf>,
+    lease_ttl_ms: Option<u64>,
+}
+
+pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
+    let f: CoordinatorToml = read_toml(a.config.as_deref())?;
+    let listen = a
+        .listen
+        .or(f.listen)
+        .unwrap_or_else(|| "127.0.0.1:50051".parse().expect("address"));
+    let cfg = vms_coordinator::ServerConfig {
+        db: a.db.or(f.db).unwrap_or_else(|| "vms.db".into()),
+        artifacts: a
+            .artifacts
+            .or(f.artifacts)
+            .unwrap_or_else(|| "artifacts".into()),
+        token: read_token(a.token_file.or(f.token_file).as_deref())?,
+        lease_ttl: Duration::from_millis(a.lease_ttl_ms.or(f.lease_ttl_ms).unwrap_or(10_000)),
+    };
+    runtime()?.block_on(async move {
+        let listener = tokio::net::TcpListener::bind(listen)
+            .await
+            .with_context(|| format!("binding {listen}"))?;
+        let stop = stop_on_signals();
+        vms_coordinator::serve(listener, cfg, stopped(stop)).await?;
+        Ok(())
+    })
+}
+
+/// Flags every zenoh-speaking role shares (zenohd's names).
+#[derive(Args, Clone, Default)]
+pub struct ZenohArgs {
+    /// Endpoint to listen on, e.g. tcp/127.0.0.1:7447 (repeatable).
+    #[arg(long = "zenoh-listen")]
+    pub zenoh_listen: Vec<String>,
+    /// Endpoint to connect to (a learner, a router or a peer; repeatable).
+    #[arg(long = "zenoh-connect")]
+    pub zenoh_connect: Vec<String>,
+}
+
+#[derive(Args)]
+pub struct ActorArgs {
+    /// TOML config with any of: coordinator, token_file, zenoh_listen, zenoh_connect, envs, threads.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    /// Coordinator URL, e.g. http://127.0.0.1:50051.
+    #[arg(long)]
+    coordinator: Option<String>,
+    #[arg(long)]
+    token_file: Option<PathBuf>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+    /// Largest number of envs this actor takes (0: any).
+    #[arg(long)]
+    envs: Option<usize>,
+    /// Threads for the envs (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ActorToml {
+    coordinator: Option<String>,
+    token_file: Option<PathBuf>,
+    #[serde(default)]
+    zenoh_listen: Vec<String>,
+    #[serde(default)]
+    zenoh_connect: Vec<String>,
+    envs: Option<usize>,
+    threads: Option<usize>,
+}
+
+fn pick(flags: Vec<String>, file: Vec<String>) -> Vec<String> {
+    if flags.is_empty() {
+        file
+    } else {
+        flags
+    }
+}
+
+fn host() -> String {
+    std::fs::read_to_string("/proc/sys/kernel/hostname")
+        .map(|s| s.trim().to_string())
+        .unwrap_or_else(|_| "localhost".into())
+}
+
+pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
+    let f: ActorToml = read_toml(a.config.as_deref())?;
+    let opts = vms_actor::service::ActorOptions {
+        coordinator: a
+            .coordinator
+            .or(f.coordinator)
+            .context("give --coordinator URL")?,
+        token: read_token(a.token_file.or(f.token_file).as_deref())?,
+        zenoh_listen: pick(a.zenoh.zenoh_listen, f.zenoh_listen),
+        zenoh_connect: pick(a.zenoh.zenoh_connect, f.zenoh_connect),
+        threads: a.threads.or(f.threads).unwrap_or(0),
+        max_envs: a.envs.or(f.envs).unwrap_or(0),
+        host: host(),
+    };
+    anyhow::ensure!(
+        !opts.zenoh_connect.is_empty() || !opts.zenoh_listen.is_empty(),
+        "give --zenoh-connect ENDPOINT (the learner's or a router's endpoint)"
+    );
+    runtime()?.block_on(async move {
+        let stop = stop_on_signals();
+        vms_actor::service::run(opts, stop).await?;
+        Ok(())
+    })
+}
+
+#[derive(Args)]
+pub struct LearnerArgs {
+    /// TOML config with any of: coordinator, token_file, zenoh_listen, zenoh_connect, work_dir.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long)]
+    coordinator: Option<String>,
+    #[arg(long)]
+    token_file: Option<PathBuf>,
+    #[command(flatten)]
+    zenoh: ZenohArgs,
+    /// Local directory for each job's metrics and checkpoints (DIR/<job>/).
+    #[arg(long)]
+    work_dir: Option<PathBuf>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct LearnerToml {
+    coordinator: Option<String>,
+    token_file: Option<PathBuf>,
+    #[serde(default)]
+    zenoh_listen: Vec<String>,
+    #[serde(default)]
+    zenoh_connect: Vec<String>,
+    work_dir: Option<PathBuf>,
+}
+
+pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
+    let f: LearnerToml = read_toml(a.config.as_deref())?;
+    let opts = vms_learner::service::LearnerOptions {
+        coordinator: a
+            .coordinator
+            .or(f.coordinator)
+            .context("give --coordinator URL")?,
+        token: read_token(a.token_file.or(f.token_file).as_deref())?,
+        zenoh_listen: pick(a.zenoh.zenoh_listen, f.zenoh_listen),
+        zenoh_connect: pick(a.zenoh.zenoh_connect, f.zenoh_connect),
+        work_dir: a
+            .work_dir
+            .or(f.work_dir)
+            .unwrap_or_else(|| "learner-work".into()),
+        host: host(),
+    };
+    anyhow::ensure!(
+        !opts.zenoh_listen.is_empty() || !opts.zenoh_connect.is_empty(),
+        "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)"
+    );
+    runtime()?.block_on(async move {
+        let stop = stop_on_signals();
+        vms_learner::service::run(opts, stop).await?;
+        Ok(())
+    })
+}

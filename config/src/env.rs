@@ -1,0 +1,273 @@
+//! The tracking environment's configuration (`[env]` of a training config): horizon, history,
+//! decimation, rewards (Table II), randomization (Table III), RSI noise, termination, engine.
+
+use serde::{Deserialize, Serialize};
+
+/// Which physics engine steps the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Engine {
+    /// Own articulated-body dynamics with impulse contacts (fast; the default).
+    #[default]
+    Articulated,
+    /// rapier3d's multibody and contact solver.
+    Rapier,
+}
+
+impl std::str::FromStr for Engine {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Engine, String> {
+        match s {
+            "articulated" => Ok(Engine::Articulated),
+            "rapier" => Ok(Engine::Rapier),
+            other => Err(format!(
+                "unknown physics engine {other:?} (expected \"articulated\" or \"rapier\")"
+            )),
+        }
+    }
+}
+
+impl std::fmt::Display for Engine {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Engine::Articulated => "articulated",
+            Engine::Rapier => "rapier",
+        })
+    }
+}
+
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum TrackingMode {
+    #[default]
+    Segment,
+    Stepwise,
+    Global,
+}
+
+impl std::str::FromStr for TrackingMode {
+    type Err = String;
+    fn from_str(s: &str) -> Result<Self, String> {
+        match s {
+            "segment" => Ok(TrackingMode::Segment),
+            "stepwise" => Ok(TrackingMode::Stepwise),
+            "global" => Ok(TrackingMode::Global),
+            o => Err(format!(
+                "unknown tracking mode `{o}` (segment, stepwise, global)"
+            )),
+        }
+    }
+}
+
+/// Weights w and scales σ of every term (Table II weights; σ as in the public G1 trackers).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RewardConfig {
+    pub mode: TrackingMode,
+    pub w_root_pos: f64,
+    pub w_root_vel: f64,
+    pub w_root_rot: f64,
+    pub w_keybody_pos: f64,
+    pub w_keybody_vel: f64,
+    pub w_keybody_rot: f64,
+    pub w_action_rate: f64,
+    pub w_feet_slip: f64,
+    pub w_torque_limits: f64,
+    pub w_joint_limits: f64,
+    pub w_joint_vel: f64,
+    pub w_joint_acc: f64,
+    /// σ of ‖p − p_ref‖² [m²].
+    pub sigma_root_pos: f64,
+    /// σ of ‖v − v_ref‖² [(m/s)²].
+    pub sigma_root_vel: f64,
+    /// σ of angle(r, r_ref)² [rad²].
+    pub sigma_root_rot: f64,
+    /// σ of mean_k ‖p^K − p^K_ref‖² [m²].
+    pub sigma_keybody_pos: f64,
+    /// σ of mean_k ‖v^K − v^K_ref‖² [(m/s)²].
+    pub sigma_keybody_vel: f64,
+    /// σ of mean_k angle(r^K, r^K_ref)² [rad²].
+    pub sigma_keybody_rot: f64,
+    /// Torques above this fraction of the effort limit are penalized.
+    pub soft_torque_limit: f64,
+    /// Joint positions outside this fraction of the range (about its middle) are penalized.
+    pub soft_joint_limit: f64,
+    /// Factor s on every penalty (negative-weight term): r = Σ_track w_i r_i + s Σ_pen w_j r_j.
+    /// The trainer's penalty curriculum moves it (humanoidverse/PBHC style); 1 = Table II.
+    pub penalty_scale: f64,
+    /// Multiply the summed reward by the policy step Δt = 0.02 s, as legged_gym and Isaac Lab
+    /// do (the Table II weights are then per second and returns stay O(1–10)).
+    pub scale_by_dt: bool,
+}
+
+impl Default for RewardConfig {
+    fn default() -> Self {
+        RewardConfig {
+            mode: TrackingMode::Segment,
+            w_root_pos: 1.5,
+            w_root_vel: 1.5,
+            w_root_rot: 1.5,
+            w_keybody_pos: 3.0,
+            w_keybody_vel: 2.0,
+            w_keybody_rot: 2.0,
+            w_action_rate: -0.1,
+            w_feet_slip: -0.1,
+            w_torque_limits: -5.0,
+            w_joint_limits: -10.0,
+            w_joint_vel: -1e-4,
+            w_joint_acc: -3e-7,
+            sigma_root_pos: 0.09,
+            sigma_root_vel: 1.0,
+            sigma_root_rot: 0.16,
+            sigma_keybody_pos: 0.01,
+            sigma_keybody_vel: 1.0,
+            sigma_keybody_rot: 0.16,
+            soft_torque_limit: 0.85,
+            soft_joint_limit: 0.95,
+            penalty_scale: 1.0,
+            scale_by_dt: true,
+        }
+    }
+}
+
+/// Domain randomization ranges (paper Table III). `enabled = false` gives nominal physics.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Randomization {
+    pub enabled: bool,
+    /// Added base (pelvis) mass [kg].
+    pub base_mass: [f64; 2],
+    pub friction: [f64; 2],
+    pub motor_strength: [f64; 2],
+    /// Offset of the default joint positions [rad].
+    pub default_pos: [f64; 2],
+    /// Push: root velocity kick, uniform in ±this per horizontal axis [m/s].
+    pub push_vel: f64,
+    /// Seconds between pushes, uniform in this range.
+    pub push_interval_s: [f64; 2],
+}
+
+impl Default for Randomization {
+    fn default() -> Self {
+        Randomization {
+            enabled: true,
+            base_mass: [-3.0, 3.0],
+            friction: [0.1, 1.6],
+            motor_strength: [0.9, 1.1],
+            default_pos: [-0.01, 0.01],
+            push_vel: 0.5,
+            push_interval_s: [5.0, 10.0],
+        }
+    }
+}
+
+/// Noised reference state initialization: Gaussian standard deviations (Table III).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct RsiNoise {
+    pub joint_pos: f64,
+    pub root_pos: f64,
+    pub root_vel: f64,
+    pub root_rot: f64,
+    pub root_ang_vel: f64,
+}
+
+impl RsiNoise {
+    /// No noise: episodes start exactly on the reference.
+    pub fn off() -> RsiNoise {
+        RsiNoise {
+            joint_pos: 0.0,
+            root_pos: 0.0,
+            root_vel: 0.0,
+            root_rot: 0.0,
+            root_ang_vel: 0.0,
+        }
+    }
+}
+
+impl Default for RsiNoise {
+    fn default() -> Self {
+        RsiNoise {
+            joint_pos: 0.1,
+            root_pos: 0.05,
+            root_vel: 0.2,
+            root_rot: 0.1,
+            root_ang_vel: 0.5,
+        }
+    }
+}
+
+/// When an episode ends early.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct Termination {
+    /// |z − z_ref| of the root beyond this [m].
+    pub root_height_dev: f64,
+    /// Any keybody farther than this from its world reference [m].
+    pub keybody_dev: f64,
+    /// Difference of the projected gravity's z between robot and reference beyond this.
+    pub tilt_dev: f64,
+}
+
+impl Default for Termination {
+    fn default() -> Self {
+        Termination {
+            root_height_dev: 0.25,
+            keybody_dev: 1.0,
+            tilt_dev: 0.8,
+        }
+    }
+}
+
+/// Which PD gains actuate the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum GainSet {
+    /// The robot config's training gains (PBHC; the paper's setting): zero actions do not
+    /// balance the robot, the policy must.
+    #[default]
+    Robot,
+    /// `vms_sim::hold::stand_gains`: legs and waist stiff enough to stand passively, for
+    /// quick learning checks.
+    Stand,
+}
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct EnvConfig {
+    /// Future reference frames H (goal window and segment-reward window).
+    pub horizon: usize,
+    /// Past steps K in the student state.
+    pub history: usize,
+    /// Physics steps per policy step.
+    pub decimation: usize,
+    pub reward: RewardConfig,
+    pub randomization: Randomization,
+    pub rsi: RsiNoise,
+    pub termination: Termination,
+    /// Physics engine (`articulated`, the default, or `rapier`).
+    pub engine: Engine,
+    /// rapier: solver iterations per physics step.
+    pub solver_iterations: usize,
+    /// articulated: largest number of projected Gauss–Seidel sweeps per physics step.
+    pub pgs_sweeps: usize,
+    pub gains: GainSet,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        EnvConfig {
+            horizon: 5,
+            history: 10,
+            decimation: 4,
+            reward: RewardConfig::default(),
+            randomization: Randomization::default(),
+            rsi: RsiNoise::default(),
+            termination: Termination::default(),
+            engine: Engine::default(),
+            solver_iterations: 1,
+            pgs_sweeps: 20,
+            gains: GainSet::Robot,
+        }
+    }
+}

@@ -1,0 +1,38 @@
+//! The job spec of VMS as plain serde data: every configuration struct of a training run
+//! (`[env]`, `[actor]`, `[ppo]`, `[runner]`), the presets, the built-in motion names and the
+//! validation of a spec. The simulator, the networks and the learner re-export these types; the
+//! coordinator validates a submitted job with this crate alone, without linking any of them.
+
+pub mod actor;
+pub mod env;
+pub mod error;
+pub mod obs;
+pub mod ppo;
+pub mod runner;
+pub mod train;
+
+pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
+pub use env::{
+    Engine, EnvConfig, GainSet, Randomization, RewardConfig, RsiNoise, Termination, TrackingMode,
+};
+pub use error::ConfigError;
+pub use obs::{LayoutParams, ObsLayouts};
+pub use ppo::{Backend, PpoConfig, Schedule};
+pub use runner::{PenaltyCurriculum, RunnerConfig};
+pub use train::{MotionSource, TrainConfig, BUILTIN_MOTIONS, PRESETS};
+
+/// Controlled joints of the G1 (the action dimension); equal to `vms_robot::G1_DOF` (tested in
+/// vms-sim).
+pub const G1_DOF: usize = 23;
+/// Keybodies K of the G1 (head, hands, elbows, knees, ankles); equal to the robot config's
+/// keybody count (tested in vms-sim).
+pub const G1_KEYBODIES: usize = 9;
+
+/// The observation layouts of an env config for the G1.
+pub fn g1_layouts(env: &EnvConfig) -> ObsLayouts {
+    ObsLayouts::new(LayoutParams {
+        horizon: env.horizon,
+        history: env.history,
+        keybodies: G1_KEYBODIES,
+    })
+}

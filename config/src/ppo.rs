@@ -1,0 +1,88 @@
+//! PPO hyper-parameters (`[ppo]`), rsl_rl's defaults.
+
+use serde::{Deserialize, Serialize};
+
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct PpoConfig {
+    /// Discount γ.
+    pub gamma: f32,
+    /// GAE λ.
+    pub lambda: f32,
+    /// Clip range ε (surrogate and value).
+    pub clip: f64,
+    pub epochs: usize,
+    pub minibatches: usize,
+    /// Initial learning rate of the actor's optimizer.
+    pub learning_rate: f64,
+    /// `adaptive` (rsl_rl's KL rule on the actor's learning rate) or `fixed`.
+    pub schedule: Schedule,
+    /// Target KL* of the adaptive schedule.
+    pub desired_kl: f64,
+    /// Learning rate of the critic's optimizer (fixed). The critic has its own Adam, as in
+    /// humanoidverse (PBHC, ASAP): the actor's KL-driven rate, often near its 1e-5 floor on
+    /// high-dimensional tracking observations, would otherwise freeze the value function.
+    pub critic_learning_rate: f64,
+    /// c_H.
+    pub entropy_coef: f64,
+    /// c_V.
+    pub value_coef: f64,
+    pub clip_value_loss: bool,
+    /// Gradient-norm clip, applied to the actor's and the critic's gradients separately.
+    pub max_grad_norm: f64,
+    pub critic_hidden: Vec<usize>,
+    /// How the minibatch gradients are computed: `fused` (hand-written backward on the CPU,
+    /// `crate::fused`) or `autodiff` (candle's graph; always used on a GPU).
+    pub backend: Backend,
+}
+
+impl Default for PpoConfig {
+    fn default() -> Self {
+        PpoConfig {
+            gamma: 0.99,
+            lambda: 0.95,
+            clip: 0.2,
+            epochs: 5,
+            minibatches: 4,
+            learning_rate: 1e-3,
+            schedule: Schedule::Adaptive,
+            desired_kl: 0.01,
+            critic_learning_rate: 1e-3,
+            entropy_coef: 0.005,
+            value_coef: 1.0,
+            clip_value_loss: true,
+            max_grad_norm: 1.0,
+            critic_hidden: vec![512, 256, 128],
+            backend: Backend::Fused,
+        }
+    }
+}
+
+/// How the actor's learning rate evolves.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Schedule {
+    Adaptive,
+    Fixed,
+}
+
+/// How `Ppo::update` computes gradients.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Backend {
+    /// `crate::fused`: the same loss and gradients without an autodiff graph (CPU only).
+    Fused,
+    /// candle's autodiff on the model's device.
+    Autodiff,
+}
+
+impl std::str::FromStr for Backend {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "fused" => Ok(Backend::Fused),
+            "autodiff" => Ok(Backend::Autodiff),
+            o => Err(format!("unknown PPO backend `{o}` (fused, autodiff)")),
+        }
+    }
+}

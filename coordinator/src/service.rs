@@ -1,0 +1,426 @@
+//! The `vms.v1.Coordinator` service: request validation, the job store behind a lock, lease
+//! expiry, and the broadcast of job changes that `WatchJob` streams. A bad request gets a status
+//! naming what is wrong (INVALID_ARGUMENT with the field, NOT_FOUND, FAILED_PRECONDITION,
+//! UNIMPLEMENTED for job kinds that do not exist yet); it never stops the server.
+
+use std::pin::Pin;
+use std::sync::{Arc, Mutex};
+
+use bytes::{Bytes, BytesMut};
+use futures::{Stream, StreamExt};
+use tokio::sync::broadcast;
+use tonic::{Request, Response, Status, Streaming};
+use vms_config::{MotionSource, TrainConfig};
+use vms_proto::coordinator_server::Coordinator;
+use vms_proto::*;
+
+use crate::artifacts::Artifacts;
+use crate::error::CoordinatorError;
+use crate::store::{new_id, LeaseCheck, Store, UnitSpec};
+
+/// Largest artifact accepted in one put [bytes].
+pub const MAX_ARTIFACT_BYTES: usize = 1 << 30;
+/// Size of the chunks `GetArtifact` streams.
+const GET_CHUNK: usize = 1 << 20;
+
+pub struct CoordinatorService {
+    pub store: Arc<Mutex<Store>>,
+    pub artifacts: Artifacts,
+    pub events: broadcast::Sender<Job>,
+    pub lease_ttl_ms: i64,
+    pub heartbeat_ms: i64,
+}
+
+fn terminal(state: i32) -> bool {
+    matches!(
+        JobState::try_from(state),
+        Ok(JobState::Succeeded | JobState::Failed | JobState::Cancelled)
+    )
+}
+
+impl CoordinatorService {
+    fn with_store<T>(
+        &self,
+        f: impl FnOnce(&mut Store) -> Result<T, CoordinatorError>,
+    ) -> Result<T, Status> {
+        let mut s = self
+            .store
+            .lock()
+            .map_err(|_| Status::internal("job store lock poisoned"))?;
+        f(&mut s).map_err(Status::from)
+    }
+
+    fn publish(&self, job_id: &str) {
+        if let Ok(job) = self.with_store(|s| s.job(job_id)) {
+            let _ = self.events.send(job);
+        }
+    }
+
+    /// Expires overdue leases (their units go back to the pool); returns how many.
+    pub fn expire(&self) -> usize {
+        match self.with_store(|s| s.expire_leases()) {
+            Ok(expired) => {
+                for (lease, job) in &expired {
+                    tracing::warn!(lease = %lease, job = %job, "lease expired without heartbeat; its unit is free again");
+                }
+                expired.len()
+            }
+            Err(e) => {
+                tracing::error!("expiring leases: {e}");
+                0
+            }
+        }
+    }
+
+    /// Resolves and validates a job spec into the stored config and its units.
+    fn plan(&self, spec: &JobSpec) -> Result<(TrainConfig, Vec<UnitSpec>), Status> {
+        let kind = JobKind::try_from(spec.kind).map_err(|_| {
+            Status::invalid_argument(format!("spec.kind: unknown job kind {}", spec.kind))
+        })?;
+        match kind {
+            JobKind::TrainTeacher => {}
+            JobKind::Unspecified => {
+                return Err(Status::invalid_argument(
+                    "spec.kind: give a job kind (TRAIN_TEACHER)",
+                ))
+            }
+            other => {
+                return Err(Status::unimplemented(format!(
+                    "job kind {} is not implemented yet (only TRAIN_TEACHER runs today)",
+                    other.as_str_name()
+                )))
+            }
+        }
+        let preset = (!spec.preset.is_empty()).then_some(spec.preset.as_str());
+        let toml = (!spec.config_toml.is_empty()).then_some(spec.config_toml.as_str());
+        let iterations = (spec.iterations != 0).then_some(spec.iterations);
+        let cfg = TrainConfig::resolve(preset, toml, iterations)
+            .map_err(|e| Status::invalid_argument(format!("spec.{}: {}", e.field, e.message)))?;
+        if spec.work_units < 0 {
+            return Err(Status::invalid_argument(format!(
+                "spec.work_units: must not be negative, got {}",
+                spec.work_units
+            )));
+        }
+        if spec.max_lag < 0 {
+            return Err(Status::invalid_argument(format!(
+                "spec.max_lag: must not be negative, got {}",
+                spec.max_lag
+            )));
+        }
+        let units = if spec.work_units == 0 {
+            2
+        } else {
+            spec.work_units as usize
+        };
+        if units > cfg.num_envs {
+            return Err(Status::invalid_argument(format!(
+                "spec.work_units: {units} units for {} envs (each unit needs at least one env)",
+                cfg.num_envs
+            )));
+        }
+        for (i, m) in cfg.motions.iter().enumerate() {
+            match MotionSource::parse(m) {
+                MotionSource::Dataset(dir) if !std::path::Path::new(&dir).join("manifest.json").is_file() => {
+                    return Err(Status::invalid_argument(format!(
+                        "spec.motions[{i}]: no dataset at `{dir}` (no manifest.json)"
+                    )))
+                }
+                MotionSource::Artifact(name) => {
+                    return Err(Status::invalid_argument(format!(
+                        "spec.motions[{i}]: artifact datasets (`artifact:{name}`) are not supported yet; give a dataset directory present on every actor host"
+                    )))
+                }
+                _ => {}
+            }
+        }
+        let mut out = Vec::with_capacity(units + 1);
+        let (base, extra) = (cfg.num_envs / units, cfg.num_envs % units);
+        for u in 0..units {
+            out.push(UnitSpec {
+                unit: u as u32,
+                role: WorkerRole::Actor,
+                num_envs: (base + usize::from(u < extra)) as u32,
+                seed: cfg
+                    .runner
+                    .seed
+                    .wrapping_add(1_000_003u64.wrapping_mul(u as u64 + 1)),
+                motions: cfg.motions.clone(),
+            });
+        }
+        out.push(UnitSpec {
+            unit: 0,
+            role: WorkerRole::Learner,
+            num_envs: cfg.num_envs as u32,
+            seed: cfg.runner.seed,
+            motions: cfg.motions.clone(),
+        });
+        Ok((cfg, out))
+    }
+
+    fn check_lease(&self, lease: &str, ttl: Option<i64>) -> Result<LeaseCheck, Status> {
+        self.with_store(|s| s.renew(lease, ttl))
+    }
+}
+
+type EventStream = Pin<Box<dyn Stream<Item = Result<JobEvent, Status>> + Send>>;
+type ArtifactStream = Pin<Box<dyn Stream<Item = Result<ArtifactChunk, Status>> + Send>>;
+
+#[tonic::async_trait]
+impl Coordinator for CoordinatorService {
+    async fn submit_job(&self, req: Request<SubmitJobRequest>) -> Result<Response<Job>, Status> {
+        let spec = req
+            .into_inner()
+            .spec
+            .ok_or_else(|| Status::invalid_argument("spec: missing"))?;
+        let (cfg, units) = self.plan(&spec)?;
+        let json = serde_json::to_string(&cfg).map_err(|e| Status::internal(e.to_string()))?;
+        let job =
+            self.with_store(|s| s.insert_job(&spec, &json, cfg.runner.iterations as u64, &units))?;
+        tracing::info!(job = %job.id, units = units.len() - 1, iterations = cfg.runner.iterations, "job submitted");
+        let _ = self.events.send(job.clone());
+        Ok(Response::new(job))
+    }
+
+    async fn get_job(&self, req: Request<GetJobRequest>) -> Result<Response<Job>, Status> {
+        let id = req.into_inner().job_id;
+        Ok(Response::new(self.with_store(|s| s.job(&id))?))
+    }
+
+    async fn list_jobs(
+        &self,
+        _req: Request<ListJobsRequest>,
+    ) -> Result<Response<ListJobsResponse>, Status> {
+        Ok(Response::new(ListJobsResponse {
+            jobs: self.with_store(|s| s.jobs())?,
+        }))
+    }
+
+    async fn cancel_job(&self, req: Request<CancelJobRequest>) -> Result<Response<Job>, Status> {
+        let r = req.into_inner();
+        let reason = if r.reason.is_empty() {
+            "cancelled by request".to_string()
+        } else {
+            r.reason
+        };
+        let job = self.with_store(|s| s.cancel(&r.job_id, &reason))?;
+        tracing::info!(job = %job.id, "job cancelled");
+        let _ = self.events.send(job.clone());
+        Ok(Response::new(job))
+    }
+
+    type WatchJobStream = EventStream;
+
+    async fn watch_job(
+        &self,
+        req: Request<WatchJobRequest>,
+    ) -> Result<Response<EventStream>, Status> {
+        let id = req.into_inner().job_id;
+        // Subscribe before reading the current state, so that no change falls in between.
+        let rx = self.events.subscribe();
+        let now = self.with_store(|s| s.job(&id))?;
+        let done = terminal(now.state);
+        let first = futures::stream::once(async move { Ok(JobEvent { job: Some(now) }) });
+        if done {
+            return Ok(Response::new(Box::pin(first)));
+        }
+        // Forward this job's changes up to and including its first terminal state, then end.
+        let (tx, out) = tokio::sync::mpsc::channel(64);
+        let mut rx = rx;
+        tokio::spawn(async move {
+            loop {
+                match rx.recv().await {
+                    Ok(job) if job.id == id => {
+                        let end = terminal(job.state);
+                        if tx.send(Ok(JobEvent { job: Some(job) })).await.is_err() || end {
+                            return;
+                        }
+                    }
+                    Ok(_) => {}
+                    Err(broadcast::error::RecvError::Lagged(_)) => {}
+                    Err(broadcast::error::RecvError::Closed) => return,
+                }
+            }
+        });
+        let updates = tokio_stream::wrappers::ReceiverStream::new(out);
+        Ok(Response::new(Box::pin(first.chain(updates))))
+    }
+
+    async fn register_worker(
+        &self,
+        req: Request<RegisterWorkerRequest>,
+    ) -> Result<Response<RegisterWorkerResponse>, Status> {
+        let r = req.into_inner();
+        let role = WorkerRole::try_from(r.role).unwrap_or(WorkerRole::Unspecified);
+        if role == WorkerRole::Unspecified {
+            return Err(Status::invalid_argument("role: ACTOR or LEARNER"));
+        }
+        let id = if r.worker_id.is_empty() {
+            new_id("worker")
+        } else {
+            r.worker_id
+        };
+        self.with_store(|s| s.register_worker(&id, role, &r.host, r.capacity_envs))?;
+        tracing::info!(worker = %id, role = role.as_str_name(), host = %r.host, "worker registered");
+        Ok(Response::new(RegisterWorkerResponse {
+            worker_id: id,
+            heartbeat_ms: self.heartbeat_ms,
+            lease_ttl_ms: self.lease_ttl_ms,
+        }))
+    }
+
+    async fn heartbeat(
+        &self,
+        req: Request<HeartbeatRequest>,
+    ) -> Result<Response<HeartbeatResponse>, Status> {
+        let r = req.into_inner();
+        if !self.with_store(|s| s.worker_exists(&r.worker_id))? {
+            return Err(Status::not_found(format!(
+                "no worker `{}` (register first)",
+                r.worker_id
+            )));
+        }
+        self.with_store(|s| s.touch_worker(&r.worker_id))?;
+        let mut leases = Vec::with_capacity(r.lease_ids.len());
+        for id in r.lease_ids {
+            let st = match self.check_lease(&id, Some(self.lease_ttl_ms))? {
+                LeaseCheck::Valid { .. } => LeaseStatus {
+                    lease_id: id,
+                    valid: true,
+                    reason: String::new(),
+                },
+                LeaseCheck::Invalid(reason) => LeaseStatus {
+                    lease_id: id,
+                    valid: false,
+                    reason,
+                },
+            };
+            leases.push(st);
+        }
+        Ok(Response::new(HeartbeatResponse { leases }))
+    }
+
+    async fn lease_work(
+        &self,
+        req: Request<LeaseWorkRequest>,
+    ) -> Result<Response<LeaseWorkResponse>, Status> {
+        let r = req.into_inner();
+        let role = WorkerRole::try_from(r.role).unwrap_or(WorkerRole::Unspecified);
+        if role == WorkerRole::Unspecified {
+            return Err(Status::invalid_argument("role: ACTOR or LEARNER"));
+        }
+        if !self.with_store(|s| s.worker_exists(&r.worker_id))? {
+            return Err(Status::not_found(format!(
+                "no worker `{}` (register first)",
+                r.worker_id
+            )));
+        }
+        self.expire();
+        let a = self.with_store(|s| s.lease(&r.worker_id, role, self.lease_ttl_ms))?;
+        if let Some(a) = &a {
+            tracing::info!(job = %a.job_id, lease = %a.lease_id, worker = %r.worker_id, unit = a.unit, role = role.as_str_name(), "work leased");
+            self.publish(&a.job_id);
+        }
+        Ok(Response::new(LeaseWorkResponse { assignment: a }))
+    }
+
+    async fn report_progress(
+        &self,
+        req: Request<ReportProgressRequest>,
+    ) -> Result<Response<ReportProgressResponse>, Status> {
+        let r = req.into_inner();
+        let p = r
+            .progress
+            .ok_or_else(|| Status::invalid_argument("progress: missing"))?;
+        match self.check_lease(&r.lease_id, Some(self.lease_ttl_ms))? {
+            LeaseCheck::Valid {
+                job_id,
+                role: WorkerRole::Learner,
+            } => {
+                self.with_store(|s| s.set_progress(&job_id, &p))?;
+                self.publish(&job_id);
+                Ok(Response::new(ReportProgressResponse { valid: true }))
+            }
+            LeaseCheck::Valid { .. } => Err(Status::permission_denied(
+                "only the learner's lease reports job progress",
+            )),
+            LeaseCheck::Invalid(_) => Ok(Response::new(ReportProgressResponse { valid: false })),
+        }
+    }
+
+    async fn complete_work(
+        &self,
+        req: Request<CompleteWorkRequest>,
+    ) -> Result<Response<CompleteWorkResponse>, Status> {
+        let r = req.into_inner();
+        match self.check_lease(&r.lease_id, None)? {
+            LeaseCheck::Valid {
+                job_id,
+                role: WorkerRole::Learner,
+            } => {
+                self.with_store(|s| s.complete(&job_id, r.success, &r.message))?;
+                tracing::info!(job = %job_id, success = r.success, message = %r.message, "job ended");
+                self.publish(&job_id);
+                Ok(Response::new(CompleteWorkResponse {}))
+            }
+            LeaseCheck::Valid { .. } => Ok(Response::new(CompleteWorkResponse {})),
+            LeaseCheck::Invalid(why) => Err(Status::failed_precondition(format!(
+                "lease `{}`: {why}",
+                r.lease_id
+            ))),
+        }
+    }
+
+    async fn put_artifact(
+        &self,
+        req: Request<Streaming<ArtifactChunk>>,
+    ) -> Result<Response<Artifact>, Status> {
+        let mut stream = req.into_inner();
+        let first = stream
+            .message()
+            .await?
+            .ok_or_else(|| Status::invalid_argument("empty artifact stream"))?;
+        let (job_id, name) = (first.job_id.clone(), first.name.clone());
+        self.with_store(|s| s.job(&job_id))?;
+        crate::artifacts::check_name(&name).map_err(Status::from)?;
+        let mut data = BytesMut::from(first.data.as_slice());
+        while let Some(c) = stream.message().await? {
+            if data.len() + c.data.len() > MAX_ARTIFACT_BYTES {
+                return Err(Status::resource_exhausted(format!(
+                    "artifact `{name}` exceeds {MAX_ARTIFACT_BYTES} bytes"
+                )));
+            }
+            data.extend_from_slice(&c.data);
+        }
+        let size = self.artifacts.put(&job_id, &name, data.freeze()).await?;
+        self.with_store(|s| s.put_artifact(&job_id, &name, size))?;
+        tracing::debug!(job = %job_id, name = %name, size, "artifact stored");
+        Ok(Response::new(Artifact { job_id, name, size }))
+    }
+
+    type GetArtifactStream = ArtifactStream;
+
+    async fn get_artifact(
+        &self,
+        req: Request<GetArtifactRequest>,
+    ) -> Result<Response<ArtifactStream>, Status> {
+        let r = req.into_inner();
+        self.with_store(|s| s.job(&r.job_id))?;
+        let data: Bytes = self.artifacts.get(&r.job_id, &r.name).await?;
+        let (job_id, name) = (r.job_id, r.name);
+        let n = data.len().div_ceil(GET_CHUNK).max(1);
+        let chunks = (0..n).map(move |i| {
+            let part = data.slice(i * GET_CHUNK..((i + 1) * GET_CHUNK).min(data.len()));
+            Ok(ArtifactChunk {
+                job_id: if i == 0 {
+                    job_id.clone()
+                } else {
+                    String::new()
+                },
+                name: if i == 0 { name.clone() } else { String::new() },
+                data: part.to_vec(),
+            })
+        });
+        Ok(Response::new(Box::pin(futures::stream::iter(chunks))))
+    }
+}

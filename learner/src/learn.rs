@@ -1,0 +1,419 @@
+//! `learn`: the learning half of an iteration (rsl_rl's `alg.process_env_step` + `alg.update`),
+//! independent of where the chunks come from. From one batch of trajectory chunks acted by
+//! policy version v: normalize with v's statistics, V(s) for every step, time-out bootstrap
+//! r += γ V(s), GAE, the PPO update, then the normalizer statistics from the batch's raw
+//! observations, the episode statistics and the penalty curriculum → version v + 1, published
+//! with its normalizers and penalty scale by [`Learn::weights`].
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use serde::{Deserialize, Serialize};
+use vms_config::{ActorConfig, PpoConfig, RunnerConfig};
+use vms_policy::checkpoint::{self, CheckpointMeta};
+use vms_policy::Normalizer;
+use vms_proto::{NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
+
+use crate::batch::ChunkSpec;
+use crate::error::LearnerError;
+use crate::fused::OptimizerState;
+use crate::ppo::Ppo;
+use crate::runner::IterationStats;
+use crate::storage::RolloutStorage;
+
+pub struct Learn {
+    pub ppo: Ppo,
+    pub config: RunnerConfig,
+    pub actor_cfg: ActorConfig,
+    /// Iterations done.
+    pub iteration: usize,
+    /// Current penalty scale s.
+    pub penalty_scale: f64,
+    /// Transitions learned from so far.
+    pub samples: u64,
+    /// (return, length) of the last 100 finished episodes.
+    recent: VecDeque<(f64, u32)>,
+    spec: ChunkSpec,
+    /// The whole training config, stored in checkpoints.
+    pub full_config: serde_json::Value,
+}
+
+/// What a checkpoint adds to `CheckpointMeta` for an exact resume.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct TrainerState {
+    rng_seed: [u8; 32],
+    rng_stream: u64,
+    rng_word_pos: String,
+    samples: u64,
+    recent: Vec<(f64, u32)>,
+    /// `NAME.optim.safetensors` beside the weights (fused backend).
+    optimizer: bool,
+}
+
+fn state_of(n: &Normalizer) -> NormalizerState {
+    NormalizerState {
+        mean: n.mean.clone(),
+        var: n.var.clone(),
+        count: n.count,
+        clip: n.clip,
+    }
+}
+
+fn optim_path(base: &Path) -> PathBuf {
+    base.with_extension("optim.safetensors")
+}
+
+impl Learn {
+    pub fn new(
+        spec: ChunkSpec,
+        actor_cfg: ActorConfig,
+        ppo_cfg: PpoConfig,
+        config: RunnerConfig,
+        full_config: serde_json::Value,
+    ) -> Result<Learn, LearnerError> {
+        let ppo = Ppo::new_on(
+            &actor_cfg,
+            spec.actor_dim,
+            spec.critic_dim,
+            spec.action_dim,
+            ppo_cfg,
+            config.seed,
+            vms_policy::parse_device(&config.device)?,
+        )?;
+        Ok(Learn {
+            ppo,
+            penalty_scale: config.penalty_curriculum.initial,
+            config,
+            actor_cfg,
+            iteration: 0,
+            samples: 0,
+            recent: VecDeque::new(),
+            spec,
+            full_config,
+        })
+    }
+
+    pub fn spec(&self) -> &ChunkSpec {
+        &self.spec
+    }
+
+    /// The policy version being acted (and learned from next).
+    pub fn version(&self) -> u64 {
+        self.ppo.policy.version
+    }
+
+    /// The current policy as a broadcast message.
+    pub fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError> {
+        let p = &self.ppo.policy;
+        let tensors = p
+            .named_params()?
+            .into_iter()
+            .map(|(name, shape, data)| Tensor {
+                name,
+                shape: shape.into_iter().map(|d| d as u32).collect(),
+                data,
+            })
+            .collect();
+        Ok(PolicyWeights {
+            job_id: job_id.to_string(),
+            version: p.version,
+            layout_hash: self.spec.layout_hash.clone(),
+            tensors,
+            actor_normalizer: Some(state_of(&p.actor_norm)),
+            critic_normalizer: Some(state_of(&p.critic_norm)),
+            penalty_scale: self.penalty_scale,
+            max_lag,
+            iteration: self.iteration as u64,
+            last,
+        })
+    }
+
+    /// The rollout storage of a batch (chunks of equal steps; envs side by side in chunk order),
+    /// normalized with the current statistics, with V(s), bootstrapped rewards and GAE; and the
+    /// batch's mean reward before bootstrapping.
+    pub fn storage(
+        &self,
+        chunks: &[TrajectoryChunk],
+    ) -> Result<(RolloutStorage, f64), LearnerError> {
+        let s = &self.spec;
+        let (ad, cd, a, t_len) = (s.actor_dim, s.critic_dim, s.action_dim, s.steps);
+        let n: usize = chunks.iter().map(|c| c.num_envs as usize).sum();
+        if n == 0 {
+            return Err(LearnerError::Batch("empty batch".into()));
+        }
+        let gamma = self.ppo.config.gamma;
+        let policy = &self.ppo.policy;
+        let mut st = RolloutStorage::new(t_len, n, ad, cd, a);
+        let mut reward_sum = 0.0f64;
+        let mut c_rows = Vec::with_capacity(n * cd);
+        for t in 0..t_len {
+            c_rows.clear();
+            let mut rewards = Vec::with_capacity(n);
+            let mut truncated = Vec::with_capacity(n);
+            for c in chunks {
+                let ne = c.num_envs as usize;
+                let r = t * ne..(t + 1) * ne;
+                c_rows.extend_from_slice(&c.critic_obs[r.start * cd..r.end * cd]);
+                st.actions
+                    .extend_from_slice(&c.actions[r.start * a..r.end * a]);
+                st.means.extend_from_slice(&c.means[r.start * a..r.end * a]);
+                st.log_probs.extend_from_slice(&c.log_probs[r.clone()]);
+                for _ in 0..ne {
+                    st.stds.extend_from_slice(&c.stds);
+                }
+                rewards.extend_from_slice(&c.rewards[r.clone()]);
+                truncated.extend(c.truncated[r.clone()].iter().map(|&x| x != 0));
+                st.dones.extend(
+                    c.terminated[r.clone()]
+                        .iter()
+                        .zip(&c.truncated[r])
+                        .map(|(&a, &b)| a != 0 || b != 0),
+                );
+            }
+            let mut a_rows: Vec<f32> = c_rows
+                .chunks_exact(cd)
+                .flat_map(|row| row[..ad].iter().copied())
+                .collect();
+            policy.actor_norm.normalize(&mut a_rows);
+            let mut cn = c_rows.clone();
+            policy.critic_norm.normalize(&mut cn);
+            let values = policy.values_normalized(&cn, n)?;
+            for (e, r) in rewards.iter_mut().enumerate() {
+                reward_sum += *r as f64;
+                // Time-outs bootstrap from the value (rsl_rl): r += γ V(s).
+                if truncated[e] {
+                    *r += gamma * values[e];
+                }
+            }
+            st.actor_obs.extend(a_rows);
+            st.critic_obs.extend(cn);
+            st.rewards.extend(rewards);
+            st.values.extend(values);
+        }
+        let mut last: Vec<f32> = chunks
+            .iter()
+            .flat_map(|c| c.bootstrap_obs.iter().copied())
+            .collect();
+        policy.critic_norm.normalize(&mut last);
+        let last_values = policy.values_normalized(&last, n)?;
+        st.compute_returns(&last_values, gamma, self.ppo.config.lambda);
+        Ok((st, reward_sum / (n * t_len) as f64))
+    }
+
+    /// One update from a batch acted by the current version; returns the iteration's figures
+    /// (`collect_s` and `samples_per_s` are the caller's to fill: it knows the collection time).
+    pub fn update(&mut self, chunks: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
+        let start = Instant::now();
+        let (st, mean_reward) = self.storage(chunks)?;
+        let update = self.ppo.update(&st)?;
+        // The statistics of this batch's raw observations go into the next version's normalizer.
+        let (ad, cd) = (self.spec.actor_dim, self.spec.critic_dim);
+        let policy = &mut self.ppo.policy;
+        for c in chunks {
+            let actor_rows: Vec<f32> = c
+                .critic_obs
+                .chunks_exact(cd)
+                .flat_map(|r| r[..ad].iter().copied())
+                .collect();
+            policy.actor_norm.update(&actor_rows);
+            policy.critic_norm.update(&c.critic_obs);
+        }
+        policy.version += 1;
+        self.iteration += 1;
+        let transitions: usize = chunks.iter().map(|c| (c.num_envs * c.steps) as usize).sum();
+        self.samples += transitions as u64;
+        for e in chunks.iter().flat_map(|c| &c.finished) {
+            self.recent.push_back((e.episode_return, e.length));
+            if self.recent.len() > 100 {
+                self.recent.pop_front();
+            }
+        }
+        let (er, el) = if self.recent.is_empty() {
+            (f64::NAN, f64::NAN)
+        } else {
+            let k = self.recent.len() as f64;
+            (
+                self.recent.iter().map(|x| x.0).sum::<f64>() / k,
+                self.recent.iter().map(|x| x.1 as f64).sum::<f64>() / k,
+            )
+        };
+        // Reward terms: the env-weighted mean over the chunks.
+        let mut terms: Vec<(String, f64)> = Vec::new();
+        let total_envs: f64 = chunks.iter().map(|c| c.num_envs as f64).sum();
+        for c in chunks {
+            let w = c.num_envs as f64 / total_envs;
+            for (k, term) in c.terms.iter().enumerate() {
+                match terms.get_mut(k) {
+                    Some(e) => e.1 += w * term.mean,
+                    None => terms.push((term.name.clone(), w * term.mean)),
+                }
+            }
+        }
+        let std = self.ppo.policy.std()?;
+        let penalty_scale = self.penalty_scale;
+        self.penalty_scale = self.config.penalty_curriculum.next(self.penalty_scale, el);
+        Ok(IterationStats {
+            iteration: self.iteration,
+            samples_per_s: f64::NAN,
+            mean_reward,
+            mean_episode_return: er,
+            mean_episode_length: el,
+            update,
+            mean_std: std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
+            penalty_scale,
+            collect_s: 0.0,
+            learn_s: start.elapsed().as_secs_f64(),
+            terms,
+        })
+    }
+
+    /// Writes `dir/model_{iteration}.{safetensors,json}` (and `.optim.safetensors`, the Adam
+    /// moments); returns the base path and the files written.
+    pub fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
+        std::fs::create_dir_all(dir).map_err(|source| LearnerError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let base = dir.join(format!("model_{}", self.iteration));
+        let p = &self.ppo.policy;
+        let optim = self.ppo.optimizer_state();
+        let mut files = vec![
+            base.with_extension("safetensors"),
+            base.with_extension("json"),
+        ];
+        if let Some(o) = &optim {
+            save_optimizer(&optim_path(&base), o)?;
+            files.push(optim_path(&base));
+        }
+        let (rng_seed, rng_stream, word_pos) = self.ppo.rng_state();
+        let trainer = TrainerState {
+            rng_seed,
+            rng_stream,
+            rng_word_pos: word_pos.to_string(),
+            samples: self.samples,
+            recent: self.recent.iter().copied().collect(),
+            optimizer: optim.is_some(),
+        };
+        let meta = CheckpointMeta {
+            actor: self.actor_cfg.clone(),
+            critic_hidden: self.ppo.config.critic_hidden.clone(),
+            actor_input: p.actor_norm.dim(),
+            critic_input: p.critic_norm.dim(),
+            action_dim: self.spec.action_dim,
+            layout_hash: self.spec.layout_hash.clone(),
+            actor_normalizer: p.actor_norm.clone(),
+            critic_normalizer: p.critic_norm.clone(),
+            policy_version: p.version,
+            training_step: self.iteration as u64,
+            learning_rate: Some(self.ppo.learning_rate),
+            penalty_scale: Some(self.penalty_scale),
+            trainer: Some(serde_json::to_value(&trainer).expect("plain data")),
+            config: self.full_config.clone(),
+        };
+        checkpoint::save(&base, &p.vars, &meta)?;
+        Ok((base, files))
+    }
+
+    /// Resumes from a checkpoint (`base` without extension): weights, normalizers, version,
+    /// iteration, learning rate, penalty scale, and where saved the Adam moments and the random
+    /// stream, so that the run continues as if it had not stopped.
+    pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+        let meta = checkpoint::read_meta(base, &self.spec.layout_hash)?;
+        let p = &mut self.ppo.policy;
+        checkpoint::load_weights(base, &mut p.vars)?;
+        p.actor_norm = meta.actor_normalizer;
+        p.critic_norm = meta.critic_normalizer;
+        p.version = meta.policy_version;
+        self.iteration = meta.training_step as usize;
+        if let Some(lr) = meta.learning_rate {
+            self.ppo.set_learning_rate(lr);
+        }
+        if let Some(s) = meta.penalty_scale {
+            self.penalty_scale = s;
+        }
+        if let Some(t) = meta.trainer {
+            let bad = |message: String| LearnerError::Checkpoint {
+                path: base.with_extension("json"),
+                message,
+            };
+            let t: TrainerState =
+                serde_json::from_value(t).map_err(|e| bad(format!("trainer: {e}")))?;
+            let word_pos: u128 = t
+                .rng_word_pos
+                .parse()
+                .map_err(|e| bad(format!("trainer.rng_word_pos: {e}")))?;
+            self.ppo.set_rng_state(t.rng_seed, t.rng_stream, word_pos);
+            self.samples = t.samples;
+            self.recent = t.recent.into_iter().collect();
+            if t.optimizer {
+                let o = load_optimizer(&optim_path(base))?;
+                // false: the autodiff backend keeps candle's (private) moments, so Adam restarts.
+                let _restored = self.ppo.set_optimizer_state(&o)?;
+            }
+        }
+        Ok(())
+    }
+}
+
+fn save_optimizer(path: &Path, o: &OptimizerState) -> Result<(), LearnerError> {
+    use safetensors::tensor::{Dtype, TensorView};
+    let bytes = |v: &[f32]| -> Vec<u8> { v.iter().flat_map(|x| x.to_le_bytes()).collect() };
+    let t = [o.actor_t as f32, o.critic_t as f32];
+    let data = [
+        ("actor.m", bytes(&o.actor_m)),
+        ("actor.v", bytes(&o.actor_v)),
+        ("critic.m", bytes(&o.critic_m)),
+        ("critic.v", bytes(&o.critic_v)),
+        ("t", bytes(&t)),
+    ];
+    let err = |message: String| LearnerError::Checkpoint {
+        path: path.to_path_buf(),
+        message,
+    };
+    let views: Vec<(&str, TensorView)> = data
+        .iter()
+        .map(|(n, b)| {
+            TensorView::new(Dtype::F32, vec![b.len() / 4], b)
+                .map(|v| (*n, v))
+                .map_err(|e| err(e.to_string()))
+        })
+        .collect::<Result<_, _>>()?;
+    safetensors::serialize_to_file(views, None, path).map_err(|e| err(e.to_string()))
+}
+
+fn load_optimizer(path: &Path) -> Result<OptimizerState, LearnerError> {
+    let err = |message: String| LearnerError::Checkpoint {
+        path: path.to_path_buf(),
+        message,
+    };
+    let bytes = std::fs::read(path).map_err(|source| LearnerError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let st = safetensors::SafeTensors::deserialize(&bytes).map_err(|e| err(e.to_string()))?;
+    let get = |n: &str| -> Result<Vec<f32>, LearnerError> {
+        let t = st.tensor(n).map_err(|e| err(format!("{n}: {e}")))?;
+        Ok(t.data()
+            .chunks_exact(4)
+            .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+            .collect())
+    };
+    let t = get("t")?;
+    if t.len() != 2 {
+        return Err(err("t must hold 2 values".into()));
+    }
+    Ok(OptimizerState {
+        actor_m: get("actor.m")?,
+        actor_v: get("actor.v")?,
+        actor_t: t[0] as i32,
+        critic_m: get("critic.m")?,
+        critic_v: get("critic.v")?,
+        critic_t: t[1] as i32,
+    })
+}

@@ -1,0 +1,502 @@
+//! The learner process: it registers with the coordinator, leases a `TRAIN_TEACHER` job's
+//! learner unit, resumes from the job's last checkpoint in the artifact store (with the policy
+//! version still increasing), subscribes to `vms/<job>/rollout/*`, publishes versioned weights
+//! on `vms/<job>/policy` (and answers queries for the latest), runs the same loop as
+//! `vms train` ([`crate::train_loop`]), writes metrics and checkpoints locally and to the
+//! artifact store, reports progress, and completes the job. Garbage on the rollout key, foreign
+//! layouts, stale and duplicate chunks are dropped and counted.
+
+use std::path::{Path, PathBuf};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use prost::Message;
+use tokio::runtime::Handle;
+use vms_config::TrainConfig;
+use vms_proto::net::Client;
+use vms_proto::{
+    ArtifactChunk, CompleteWorkRequest, GetArtifactRequest, GetJobRequest, LeaseWorkRequest,
+    PolicyWeights, Progress, RegisterWorkerRequest, ReportProgressRequest, TrajectoryChunk,
+    WorkAssignment, WorkerRole,
+};
+use zenoh::qos::CongestionControl;
+use zenoh::Wait;
+
+use crate::batch::{BatchAssembler, ChunkSpec};
+use crate::error::LearnerError;
+use crate::learn::Learn;
+use crate::runner::{IterationStats, MetricsCsv};
+use crate::tensorboard::SummaryWriter;
+use crate::train_loop::{self, Ended, Hooks, Incoming, Transport};
+
+#[derive(Debug, Clone)]
+pub struct LearnerOptions {
+    pub coordinator: String,
+    pub token: Option<String>,
+    pub zenoh_listen: Vec<String>,
+    pub zenoh_connect: Vec<String>,
+    /// Local directory for each job's metrics, event files and checkpoints (`DIR/<job>/`).
+    pub work_dir: PathBuf,
+    pub host: String,
+}
+
+fn zerr(e: impl std::fmt::Display) -> LearnerError {
+    LearnerError::Batch(format!("zenoh: {e}"))
+}
+fn gerr(e: tonic::Status) -> LearnerError {
+    LearnerError::Batch(format!("coordinator: {}", e.message()))
+}
+
+/// The chunk spec of a job's config.
+pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
+    let l = vms_config::g1_layouts(&cfg.env);
+    ChunkSpec {
+        layout_hash: l.hash(),
+        actor_dim: l.teacher_dim(),
+        critic_dim: l.critic_dim(),
+        action_dim: vms_config::G1_DOF,
+        steps: cfg.runner.steps_per_env,
+    }
+}
+
+/// Runs the learner until `stop` is raised.
+pub async fn run(opts: LearnerOptions, stop: Arc<AtomicBool>) -> Result<(), LearnerError> {
+    let session = zenoh::open(
+        vms_proto::net::zenoh_config(&opts.zenoh_listen, &opts.zenoh_connect).map_err(zerr)?,
+    )
+    .await
+    .map_err(zerr)?;
+    let client = vms_proto::net::client(&opts.coordinator, opts.token.clone())
+        .map_err(|e| LearnerError::Batch(format!("coordinator address: {e}")))?;
+    let mut worker = None;
+    while worker.is_none() && !stop.load(Ordering::SeqCst) {
+        let req = RegisterWorkerRequest {
+            role: WorkerRole::Learner as i32,
+            host: opts.host.clone(),
+            capacity_envs: 0,
+            worker_id: String::new(),
+        };
+        match client.clone().register_worker(req).await {
+            Ok(r) => worker = Some(r.into_inner()),
+            Err(e) => {
+                tracing::warn!("register: {} (retrying)", e.message());
+                tokio::time::sleep(Duration::from_millis(500)).await;
+            }
+        }
+    }
+    let Some(reg) = worker else { return Ok(()) };
+    tracing::info!(worker = %reg.worker_id, "learner registered");
+    let heartbeat = Duration::from_millis(reg.heartbeat_ms.max(50) as u64);
+    while !stop.load(Ordering::SeqCst) {
+        let req = LeaseWorkRequest {
+            worker_id: reg.worker_id.clone(),
+            role: WorkerRole::Learner as i32,
+        };
+        let a = match client.clone().lease_work(req).await {
+            Ok(r) => r.into_inner().assignment,
+            Err(e) => {
+                tracing::warn!("lease: {} (retrying)", e.message());
+                tokio::time::sleep(Duration::from_millis(500)).await;
+                continue;
+            }
+        };
+        let Some(a) = a else {
+            tokio::time::sleep(Duration::from_millis(300)).await;
+            continue;
+        };
+        tracing::info!(job = %a.job_id, lease = %a.lease_id, "job leased");
+        let lost = Arc::new(Mutex::new(None));
+        let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
+            client.clone(),
+            reg.worker_id.clone(),
+            a.lease_id.clone(),
+            heartbeat,
+            lost.clone(),
+        ));
+        let job = JobRun {
+            session: session.clone(),
+            client: client.clone(),
+            handle: Handle::current(),
+            a: a.clone(),
+            work_dir: opts.work_dir.join(&a.job_id),
+            stop: stop.clone(),
+            lost: lost.clone(),
+        };
+        let result = tokio::task::spawn_blocking(move || job.run())
+            .await
+            .map_err(|e| LearnerError::Batch(format!("learner thread: {e}")))?;
+        hb.abort();
+        let complete = |success: bool, message: String| CompleteWorkRequest {
+            lease_id: a.lease_id.clone(),
+            success,
+            message,
+        };
+        match result {
+            Ok(Ended::Done) => {
+                tracing::info!(job = %a.job_id, "job done");
+                if let Err(e) = client
+                    .clone()
+                    .complete_work(complete(true, "done".into()))
+                    .await
+                {
+                    tracing::error!(job = %a.job_id, "completing: {}", e.message());
+                }
+            }
+            Ok(Ended::Stopped) => {
+                let why = lost.lock().expect("lease flag").clone();
+                tracing::info!(job = %a.job_id, "job stopped ({})", why.as_deref().unwrap_or("learner stopping"));
+            }
+            Err(e) => {
+                tracing::error!(job = %a.job_id, "job failed: {e}");
+                let _ = client
+                    .clone()
+                    .complete_work(complete(false, e.to_string()))
+                    .await;
+            }
+        }
+    }
+    session.close().await.map_err(zerr)?;
+    tracing::info!("learner stopped");
+    Ok(())
+}
+
+struct JobRun {
+    session: zenoh::Session,
+    client: Client,
+    handle: Handle,
+    a: WorkAssignment,
+    work_dir: PathBuf,
+    stop: Arc<AtomicBool>,
+    lost: Arc<Mutex<Option<String>>>,
+}
+
+/// A gRPC call from the blocking thread, bounded in time.
+fn call<T>(
+    handle: &Handle,
+    f: impl std::future::Future<Output = Result<tonic::Response<T>, tonic::Status>>,
+) -> Result<T, tonic::Status> {
+    handle.block_on(async {
+        match tokio::time::timeout(Duration::from_secs(5), f).await {
+            Ok(r) => r.map(|r| r.into_inner()),
+            Err(_) => Err(tonic::Status::deadline_exceeded(
+                "coordinator did not answer in 5 s",
+            )),
+        }
+    })
+}
+
+impl JobRun {
+    fn io(&self, path: &Path) -> impl Fn(std::io::Error) -> LearnerError + '_ {
+        let path = path.to_path_buf();
+        move |source| LearnerError::Io {
+            path: path.clone(),
+            source,
+        }
+    }
+
+    /// Uploads local files as artifacts of the job (name = file name).
+    fn upload(&self, files: &[PathBuf]) -> Result<(), LearnerError> {
+        for f in files {
+            let data = std::fs::read(f).map_err(self.io(f))?;
+            let name = f
+                .file_name()
+                .map(|n| n.to_string_lossy().to_string())
+                .unwrap_or_default();
+            let job_id = self.a.job_id.clone();
+            let chunks: Vec<ArtifactChunk> = data
+                .chunks(1 << 20)
+                .enumerate()
+                .map(|(i, c)| ArtifactChunk {
+                    job_id: if i == 0 {
+                        job_id.clone()
+                    } else {
+                        String::new()
+                    },
+                    name: if i == 0 { name.clone() } else { String::new() },
+                    data: c.to_vec(),
+                })
+                .collect();
+            let chunks = if chunks.is_empty() {
+                vec![ArtifactChunk {
+                    job_id,
+                    name,
+                    data: Vec::new(),
+                }]
+            } else {
+                chunks
+            };
+            let mut c = self.client.clone();
+            call(&self.handle, c.put_artifact(futures::stream::iter(chunks))).map_err(gerr)?;
+        }
+        Ok(())
+    }
+
+    fn download(&self, name: &str, to: &Path) -> Result<(), LearnerError> {
+        let mut c = self.client.clone();
+        let req = GetArtifactRequest {
+            job_id: self.a.job_id.clone(),
+            name: name.to_string(),
+        };
+        let data = self.handle.block_on(async {
+            use futures::StreamExt;
+            let mut s = c.get_artifact(req).await?.into_inner();
+            let mut out = Vec::new();
+            while let Some(chunk) = s.next().await {
+                out.extend_from_slice(&chunk?.data);
+            }
+            Ok::<_, tonic::Status>(out)
+        });
+        let data = data.map_err(gerr)?;
+        std::fs::write(to, data).map_err(self.io(to))
+    }
+
+    /// Restores the job's newest checkpoint, if it has one; the version continues past the
+    /// last one the job reported.
+    fn resume(&self, learn: &mut Learn) -> Result<(), LearnerError> {
+        let mut c = self.client.clone();
+        let job = call(
+            &self.handle,
+            c.get_job(GetJobRequest {
+                job_id: self.a.job_id.clone(),
+            }),
+        )
+        .map_err(gerr)?;
+        let newest = job
+            .artifacts
+            .iter()
+            .filter_map(|a| {
+                a.name
+                    .strip_prefix("model_")?
+                    .strip_suffix(".json")?
+                    .parse::<u64>()
+                    .ok()
+            })
+            .max();
+        let Some(k) = newest else { return Ok(()) };
+        let dir = self.work_dir.join("resume");
+        std::fs::create_dir_all(&dir).map_err(self.io(&dir))?;
+        let names: Vec<String> = ["json", "safetensors", "optim.safetensors"]
+            .iter()
+            .map(|e| format!("model_{k}.{e}"))
+            .collect();
+        for n in &names {
+            if job.artifacts.iter().any(|a| &a.name == n) {
+                self.download(n, &dir.join(n))?;
+            }
+        }
+        learn.resume(&dir.join(format!("model_{k}")))?;
+        let reported = job.progress.map(|p| p.policy_version).unwrap_or(0);
+        if reported >= learn.version() {
+            learn.ppo.policy.version = reported + 1;
+        }
+        tracing::info!(job = %self.a.job_id, "resumed from checkpoint model_{k}: iteration {}, version {}", learn.iteration, learn.version());
+        Ok(())
+    }
+
+    fn run(self) -> Result<Ended, LearnerError> {
+        let cfg: TrainConfig = serde_json::from_str(&self.a.config_json)
+            .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
+        std::fs::create_dir_all(&self.work_dir).map_err(self.io(&self.work_dir))?;
+        let spec = chunk_spec(&cfg);
+        let mut learn = Learn::new(
+            spec.clone(),
+            cfg.actor.clone(),
+            cfg.ppo.clone(),
+            cfg.runner.clone(),
+            serde_json::to_value(&cfg).expect("plain data"),
+        )?;
+        self.resume(&mut learn)?;
+        let resumed = learn.iteration > 0;
+        let mut batches = BatchAssembler::new(spec, self.a.units as usize, self.a.max_lag as u64);
+        let job = self.a.job_id.clone();
+        let sub = self
+            .session
+            .declare_subscriber(vms_proto::rollout_key_all(&job))
+            .wait()
+            .map_err(zerr)?;
+        let publisher = self
+            .session
+            .declare_publisher(vms_proto::policy_key(&job))
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
+        let latest: Arc<Mutex<Vec<u8>>> = Arc::new(Mutex::new(Vec::new()));
+        let _queryable = {
+            let latest = latest.clone();
+            let key = vms_proto::policy_key(&job);
+            self.session
+                .declare_queryable(vms_proto::policy_key(&job))
+                .callback(move |q| {
+                    let bytes = latest.lock().map(|b| b.clone()).unwrap_or_default();
+                    if !bytes.is_empty() {
+                        if let Err(e) = q.reply(&key, bytes).wait() {
+                            tracing::warn!("policy query: {e}");
+                        }
+                    }
+                })
+                .wait()
+                .map_err(zerr)?
+        };
+        let mut transport = Zenoh {
+            sub,
+            publisher,
+            latest,
+            last_put: Instant::now(),
+        };
+        let mut hooks = ServiceHooks {
+            run: &self,
+            csv: MetricsCsv::create(&self.work_dir.join("metrics.csv"), resumed)?,
+            tb: SummaryWriter::create(&self.work_dir)?,
+            save_every: cfg.runner.save_every.max(1),
+            total: cfg.runner.iterations as u64,
+            refused_logged: 0,
+        };
+        let ended = train_loop::run(
+            &mut learn,
+            &mut batches,
+            &mut transport,
+            &mut hooks,
+            &job,
+            cfg.runner.iterations,
+            &self.stop,
+        )?;
+        if ended == Ended::Done {
+            let (_, mut files) = learn.save(&self.work_dir)?;
+            files.push(self.work_dir.join("metrics.csv"));
+            if let Ok(dir) = std::fs::read_dir(&self.work_dir) {
+                files.extend(dir.flatten().map(|e| e.path()).filter(|p| {
+                    p.file_name()
+                        .is_some_and(|n| n.to_string_lossy().starts_with("events.out.tfevents"))
+                }));
+            }
+            self.upload(&files)?;
+            hooks.report(&learn, &batches, f64::NAN, f64::NAN, f64::NAN);
+        }
+        Ok(ended)
+    }
+}
+
+/// Weights out and chunks in over zenoh.
+struct Zenoh {
+    sub: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
+    publisher: zenoh::pubsub::Publisher<'static>,
+    latest: Arc<Mutex<Vec<u8>>>,
+    last_put: Instant,
+}
+
+impl Transport for Zenoh {
+    fn publish(&mut self, w: &PolicyWeights) -> Result<(), LearnerError> {
+        let bytes = w.encode_to_vec();
+        *self.latest.lock().expect("latest weights") = bytes.clone();
+        self.publisher.put(bytes).wait().map_err(zerr)?;
+        self.last_put = Instant::now();
+        tracing::debug!(version = w.version, "weights published");
+        Ok(())
+    }
+
+    fn next(&mut self, timeout: Duration) -> Result<Option<Incoming>, LearnerError> {
+        // Actors that joined after the last put (or missed it) get the current version again.
+        if self.last_put.elapsed() > Duration::from_secs(1) {
+            let bytes = self.latest.lock().expect("latest weights").clone();
+            if !bytes.is_empty() {
+                self.publisher.put(bytes).wait().map_err(zerr)?;
+            }
+            self.last_put = Instant::now();
+        }
+        match self.sub.recv_timeout(timeout) {
+            Ok(Some(s)) => {
+                let key = s.key_expr().as_str().to_string();
+                Ok(Some(
+                    match TrajectoryChunk::decode(&*s.payload().to_bytes()) {
+                        Ok(c) => Incoming::Chunk(Box::new(c)),
+                        Err(e) => Incoming::Garbage(format!(
+                            "{key}: {} bytes that are no TrajectoryChunk: {e}",
+                            s.payload().len()
+                        )),
+                    },
+                ))
+            }
+            Ok(None) => Ok(None),
+            Err(e) => Err(zerr(e)),
+        }
+    }
+}
+
+struct ServiceHooks<'a> {
+    run: &'a JobRun,
+    csv: MetricsCsv,
+    tb: SummaryWriter,
+    save_every: usize,
+    total: u64,
+    refused_logged: u64,
+}
+
+impl ServiceHooks<'_> {
+    fn report(&self, learn: &Learn, b: &BatchAssembler, reward: f64, ep_len: f64, sps: f64) {
+        let c = b.counters;
+        let p = Progress {
+            iteration: learn.iteration as u64,
+            total_iterations: self.total,
+            policy_version: learn.version(),
+            samples: learn.samples,
+            mean_reward: reward,
+            mean_episode_length: ep_len,
+            chunks_consumed: c.consumed,
+            chunks_stale: c.stale,
+            chunks_duplicate: c.duplicate,
+            chunks_rejected: c.rejected,
+            samples_per_s: sps,
+        };
+        let mut client = self.run.client.clone();
+        let req = ReportProgressRequest {
+            lease_id: self.run.a.lease_id.clone(),
+            progress: Some(p),
+        };
+        if let Err(e) = call(&self.run.handle, client.report_progress(req)) {
+            tracing::warn!("progress: {}", e.message());
+        }
+    }
+}
+
+impl Hooks for ServiceHooks<'_> {
+    fn on_iteration(
+        &mut self,
+        s: &IterationStats,
+        learn: &Learn,
+        b: &BatchAssembler,
+    ) -> Result<(), LearnerError> {
+        self.csv.write(s)?;
+        self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
+        tracing::info!(
+            job = %self.run.a.job_id,
+            "it {:>5}  v{}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  chunks {} (stale {}, dup {}, rejected {})",
+            s.iteration, learn.version(), s.samples_per_s, s.collect_s, s.learn_s, s.mean_reward, s.mean_episode_length,
+            b.counters.consumed, b.counters.stale, b.counters.duplicate, b.counters.rejected
+        );
+        self.report(
+            learn,
+            b,
+            s.mean_reward,
+            s.mean_episode_length,
+            s.samples_per_s,
+        );
+        if learn.iteration % self.save_every == 0 && (learn.iteration as u64) < self.total {
+            let (_, files) = learn.save(&self.run.work_dir)?;
+            if let Err(e) = self.run.upload(&files) {
+                tracing::warn!("checkpoint upload: {e} (kept locally)");
+            }
+        }
+        Ok(())
+    }
+
+    fn on_refused(&mut self, why: &str) {
+        self.refused_logged += 1;
+        tracing::warn!(job = %self.run.a.job_id, "chunk dropped: {why}");
+    }
+
+    fn idle(&mut self, learn: &Learn, b: &BatchAssembler) -> bool {
+        let _ = (learn, b);
+        self.run.lost.lock().map(|l| l.is_some()).unwrap_or(true)
+    }
+}

@@ -1,0 +1,194 @@
+//! `Policy`: what acting needs, apart from any learning — the Gaussian actor, the critic and the
+//! two observation normalizers, with `act` (a ~ N(μ(ŝ), σ), ŝ the normalized observation) and
+//! `value` (V(ŝ_critic)). An actor process links this without the learner; the learner's PPO
+//! owns one and trains its parameters. Parameters travel by name (`actor.*`, `critic.*`), with
+//! the normalizer statistics, as one versioned policy.
+
+use candle_core::{DType, Device, Module, Tensor};
+use candle_nn::{VarBuilder, VarMap};
+use rand::Rng;
+use rand_distr::{Distribution, StandardNormal};
+
+use crate::actor::{ActorConfig, GaussianActor};
+use crate::error::PolicyError;
+use crate::mlp::Mlp;
+use crate::normalizer::Normalizer;
+
+/// Actions sampled for n envs, row-major, with log π(a|s), μ and σ per row.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Sampled {
+    pub actions: Vec<f32>,
+    pub log_probs: Vec<f32>,
+    pub means: Vec<f32>,
+    pub stds: Vec<f32>,
+}
+
+/// The sizes that make a policy (all a receiver needs to build one before loading weights).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PolicyShape {
+    pub actor: ActorConfig,
+    pub critic_hidden: Vec<usize>,
+    pub actor_dim: usize,
+    pub critic_dim: usize,
+    pub action_dim: usize,
+}
+
+/// One named parameter: (name, shape, row-major values).
+pub type NamedParam = (String, Vec<usize>, Vec<f32>);
+
+pub struct Policy {
+    pub shape: PolicyShape,
+    /// Every parameter, by name (`actor.*`, `critic.*`).
+    pub vars: VarMap,
+    pub actor: GaussianActor,
+    pub critic: Mlp,
+    pub actor_norm: Normalizer,
+    pub critic_norm: Normalizer,
+    /// The policy version these parameters are (0 before the first update).
+    pub version: u64,
+    device: Device,
+}
+
+fn tensor(data: &[f32], rows: usize, cols: usize, dev: &Device) -> candle_core::Result<Tensor> {
+    Tensor::from_slice(data, (rows, cols), dev)
+}
+
+impl Policy {
+    /// Fresh networks (PyTorch-style initialization, drawn by candle).
+    pub fn new(shape: PolicyShape, device: Device) -> Result<Policy, PolicyError> {
+        let vars = VarMap::new();
+        let vb = VarBuilder::from_varmap(&vars, DType::F32, &device);
+        let actor = GaussianActor::new(
+            &shape.actor,
+            shape.actor_dim,
+            shape.action_dim,
+            vb.pp("actor"),
+        )?;
+        let critic_dims = [vec![shape.critic_dim], shape.critic_hidden.clone(), vec![1]].concat();
+        let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
+        Ok(Policy {
+            actor_norm: Normalizer::new(shape.actor_dim),
+            critic_norm: Normalizer::new(shape.critic_dim),
+            shape,
+            vars,
+            actor,
+            critic,
+            version: 0,
+            device,
+        })
+    }
+
+    pub fn device(&self) -> &Device {
+        &self.device
+    }
+
+    /// Samples a ~ N(μ(ŝ), σ) for n envs from normalized observations ŝ (n × actor_dim).
+    pub fn act_normalized(
+        &self,
+        obs: &[f32],
+        n: usize,
+        rng: &mut impl Rng,
+    ) -> Result<Sampled, PolicyError> {
+        let x = tensor(obs, n, obs.len() / n.max(1), &self.device)?;
+        let mean = self.actor.mean(&x)?;
+        let std = self.actor.std()?;
+        let a_dim = std.dim(0)?;
+        let noise: Vec<f32> = (0..n * a_dim).map(|_| StandardNormal.sample(rng)).collect();
+        let actions =
+            (mean.clone() + tensor(&noise, n, a_dim, &self.device)?.broadcast_mul(&std)?)?;
+        let log_probs = self.actor.log_prob(&mean, &actions)?.to_vec1()?;
+        let stds: Vec<f32> = std.to_vec1()?;
+        Ok(Sampled {
+            actions: actions.flatten_all()?.to_vec1()?,
+            log_probs,
+            means: mean.flatten_all()?.to_vec1()?,
+            stds: (0..n).flat_map(|_| stds.iter().copied()).collect(),
+        })
+    }
+
+    /// Samples actions for n envs from raw observations (normalized with the frozen statistics
+    /// of this version; the learner alone updates them).
+    pub fn act(&self, raw: &[f32], n: usize, rng: &mut impl Rng) -> Result<Sampled, PolicyError> {
+        let mut obs = raw.to_vec();
+        self.actor_norm.normalize(&mut obs);
+        self.act_normalized(&obs, n, rng)
+    }
+
+    /// The deterministic action μ(ŝ) for raw observations (evaluation, export).
+    pub fn mean_action(&self, raw: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        let mut obs = raw.to_vec();
+        self.actor_norm.normalize(&mut obs);
+        let x = tensor(&obs, n, obs.len() / n.max(1), &self.device)?;
+        Ok(self.actor.mean(&x)?.flatten_all()?.to_vec1()?)
+    }
+
+    /// V(ŝ) for n normalized critic observations.
+    pub fn values_normalized(&self, obs: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        let x = tensor(obs, n, obs.len() / n.max(1), &self.device)?;
+        Ok(self.critic.forward(&x)?.flatten_all()?.to_vec1()?)
+    }
+
+    /// V(ŝ) for n raw critic observations.
+    pub fn value(&self, raw: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        let mut obs = raw.to_vec();
+        self.critic_norm.normalize(&mut obs);
+        self.values_normalized(&obs, n)
+    }
+
+    /// σ (action dim).
+    pub fn std(&self) -> Result<Vec<f32>, PolicyError> {
+        Ok(self.actor.std()?.to_vec1()?)
+    }
+
+    /// Every parameter by name, sorted by name.
+    pub fn named_params(&self) -> Result<Vec<NamedParam>, PolicyError> {
+        let data = self.vars.data().lock().expect("var map lock");
+        let mut out = Vec::with_capacity(data.len());
+        for (name, var) in data.iter() {
+            out.push((
+                name.clone(),
+                var.dims().to_vec(),
+                var.flatten_all()?.to_vec1::<f32>()?,
+            ));
+        }
+        out.sort_by(|a, b| a.0.cmp(&b.0));
+        Ok(out)
+    }
+
+    /// Sets every parameter from `params`: each of this policy's parameters must be present
+    /// with its shape (a missing, extra or misshapen one is an error naming it; nothing is
+    /// changed then).
+    pub fn set_params(&self, params: &[NamedParam]) -> Result<(), PolicyError> {
+        let data = self.vars.data().lock().expect("var map lock");
+        if params.len() != data.len() {
+            return Err(PolicyError::Config(format!(
+                "{} parameters received, the policy has {}",
+                params.len(),
+                data.len()
+            )));
+        }
+        let mut staged = Vec::with_capacity(params.len());
+        for (name, shape, values) in params {
+            let var = data
+                .get(name)
+                .ok_or_else(|| PolicyError::Config(format!("unknown parameter `{name}`")))?;
+            if var.dims() != shape.as_slice() || values.len() != var.elem_count() {
+                return Err(PolicyError::Config(format!(
+                    "parameter `{name}`: shape {shape:?} ({} values), expected {:?}",
+                    values.len(),
+                    var.dims()
+                )));
+            }
+            if values.iter().any(|x| !x.is_finite()) {
+                return Err(PolicyError::Config(format!(
+                    "parameter `{name}` has non-finite values"
+                )));
+            }
+            staged.push((var, Tensor::from_slice(values, var.dims(), &self.device)?));
+        }
+        for (var, t) in staged {
+            var.set(&t)?;
+        }
+        Ok(())
+    }
+}

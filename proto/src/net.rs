@@ -1,0 +1,105 @@
+//! Connections every role makes: a zenoh session with explicit endpoints and multicast
+//! scouting off (never rely on a LAN being there, never reach past it), and a coordinator
+//! client that sends the bearer token on every call.
+
+use std::time::Duration;
+
+use tonic::service::interceptor::InterceptedService;
+use tonic::transport::{Channel, Endpoint};
+use tonic::{Request, Status};
+
+use crate::coordinator_client::CoordinatorClient;
+
+/// A zenoh peer listening on `listen` and connecting to `connect` (zenohd's flag names),
+/// with multicast scouting off. Connections to peers that are not up yet are retried in the
+/// background, so roles may start in any order.
+pub fn zenoh_config(listen: &[String], connect: &[String]) -> zenoh::Result<zenoh::Config> {
+    let mut c = zenoh::Config::default();
+    c.insert_json5("mode", "\"peer\"")?;
+    c.insert_json5("scouting/multicast/enabled", "false")?;
+    c.insert_json5("scouting/gossip/enabled", "false")?;
+    let list = |v: &[String]| {
+        format!(
+            "[{}]",
+            v.iter()
+                .map(|e| format!("\"{e}\""))
+                .collect::<Vec<_>>()
+                .join(",")
+        )
+    };
+    c.insert_json5("listen/endpoints", &list(listen))?;
+    c.insert_json5("connect/endpoints", &list(connect))?;
+    // Peers keep retrying their connect endpoints (an actor may start before its learner).
+    c.insert_json5("connect/timeout_ms", "{ router: -1, peer: -1, client: 0 }")?;
+    c.insert_json5(
+        "connect/exit_on_failure",
+        "{ router: false, peer: false, client: true }",
+    )?;
+    c.insert_json5(
+        "connect/retry",
+        "{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }",
+    )?;
+    Ok(c)
+}
+
+/// Adds `authorization: Bearer <token>` to every request.
+#[derive(Clone)]
+pub struct BearerToken(pub Option<String>);
+
+impl tonic::service::Interceptor for BearerToken {
+    fn call(&mut self, mut req: Request<()>) -> Result<Request<()>, Status> {
+        if let Some(t) = &self.0 {
+            let v = format!("Bearer {t}")
+                .parse()
+                .map_err(|_| Status::invalid_argument("token is not a valid header value"))?;
+            req.metadata_mut().insert("authorization", v);
+        }
+        Ok(req)
+    }
+}
+
+pub type Client = CoordinatorClient<InterceptedService<Channel, BearerToken>>;
+
+/// A client of the coordinator at `url` (`http://127.0.0.1:50051`). The channel connects
+/// lazily and reconnects by itself after the coordinator restarts.
+pub fn client(url: &str, token: Option<String>) -> Result<Client, tonic::transport::Error> {
+    let ch = Endpoint::from_shared(url.to_string())?
+        .connect_timeout(Duration::from_secs(2))
+        .timeout(Duration::from_secs(30))
+        .connect_lazy();
+    Ok(
+        CoordinatorClient::with_interceptor(ch, BearerToken(Some(token).flatten()))
+            .max_decoding_message_size(64 << 20)
+            .max_encoding_message_size(64 << 20),
+    )
+}
+
+/// Renews `lease` every `period` until it is reported invalid; then records why in `lost` and
+/// returns. Calls that fail (a coordinator restarting) are retried at the next tick.
+pub async fn heartbeat_loop(
+    mut client: Client,
+    worker: String,
+    lease: String,
+    period: Duration,
+    lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
+) {
+    let mut tick = tokio::time::interval(period);
+    loop {
+        tick.tick().await;
+        let req = crate::HeartbeatRequest {
+            worker_id: worker.clone(),
+            lease_ids: vec![lease.clone()],
+        };
+        match client.heartbeat(req).await {
+            Ok(r) => {
+                if let Some(s) = r.into_inner().leases.into_iter().find(|s| !s.valid) {
+                    if let Ok(mut l) = lost.lock() {
+                        *l = Some(s.reason);
+                    }
+                    return;
+                }
+            }
+            Err(e) => tracing::warn!("heartbeat: {} (retrying)", e.message()),
+        }
+    }
+}
