@@ -1,0 +1,242 @@
+//! A harness for the end-to-end tests: real `vms coordinator`, `vms learner` and `vms actor`
+//! processes on 127.0.0.1 with free ports, logs in a temporary directory, every process killed
+//! and waited for when the harness is dropped (also when a test fails).
+
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Stdio};
+use std::time::{Duration, Instant};
+
+use vms_proto::net::Client;
+use vms_proto::{GetJobRequest, Job, JobState};
+
+/// The `vms` binary built beside this test (`target/<profile>/vms`).
+pub fn vms_bin() -> PathBuf {
+    let exe = std::env::current_exe().expect("test executable");
+    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
+    let bin = dir.join("vms");
+    assert!(bin.exists(), "{} not built (run `cargo test --workspace`)", bin.display());
+    bin
+}
+
+pub fn free_port() -> u16 {
+    std::net::TcpListener::bind("127.0.0.1:0")
+        .and_then(|l| l.local_addr())
+        .map(|a| a.port())
+        .expect("a free port")
+}
+
+/// A tiny TRAIN_TEACHER config: seconds per job on 2 cores.
+pub const TINY: &str = r#"
+num_envs = 8
+motions = ["builtin:stand"]
+[runner]
+steps_per_env = 8
+iterations = 6
+save_every = 2
+[actor]
+experts = 2
+expert_hidden = [32]
+feature_dim = 16
+router_hidden = [16]
+head_hidden = [16]
+init_std = 0.3
+output_init_scale = 0.01
+[ppo]
+critic_hidden = [32]
+epochs = 1
+minibatches = 2
+[env.randomization]
+enabled = false
+"#;
+
+pub struct Cluster {
+    pub dir: tempfile::TempDir,
+    pub grpc: u16,
+    pub zenoh: u16,
+    pub lease_ttl_ms: u64,
+    pub token_file: Option<PathBuf>,
+    procs: Vec<(String, Child)>,
+    spawned: usize,
+}
+
+impl Cluster {
+    pub fn new(lease_ttl_ms: u64) -> Cluster {
+        Cluster {
+            dir: tempfile::tempdir().expect("temp dir"),
+            grpc: free_port(),
+            zenoh: free_port(),
+            lease_ttl_ms,
+            token_file: None,
+            procs: Vec::new(),
+            spawned: 0,
+        }
+    }
+
+    pub fn url(&self) -> String {
+        format!("http://127.0.0.1:{}", self.grpc)
+    }
+
+    pub fn zenoh_endpoint(&self) -> String {
+        format!("tcp/127.0.0.1:{}", self.zenoh)
+    }
+
+    pub fn log(&self, name: &str) -> PathBuf {
+        self.dir.path().join(format!("{name}.log"))
+    }
+
+    /// The text of a process's log ("" when it has none yet).
+    pub fn log_text(&self, name: &str) -> String {
+        std::fs::read_to_string(self.log(name)).unwrap_or_default()
+    }
+
+    fn spawn(&mut self, name: &str, args: Vec<String>) {
+        self.spawned += 1;
+        let log = std::fs::OpenOptions::new()
+            .create(true)
+            .append(true)
+            .open(self.log(name))
+            .expect("log file");
+        let child = Command::new(vms_bin())
+            .args(&args)
+            .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn")
+            .stdin(Stdio::null())
+            .stdout(log.try_clone().expect("log"))
+            .stderr(log)
+            .spawn()
+            .expect("spawn vms");
+        self.procs.push((name.to_string(), child));
+    }
+
+    pub fn start_coordinator(&mut self) {
+        let d = self.dir.path();
+        let mut args = vec![
+            "coordinator".to_string(),
+            "--listen".into(),
+            format!("127.0.0.1:{}", self.grpc),
+            "--db".into(),
+            d.join("vms.db").to_string_lossy().into(),
+            "--artifacts".into(),
+            d.join("artifacts").to_string_lossy().into(),
+            "--lease-ttl-ms".into(),
+            self.lease_ttl_ms.to_string(),
+        ];
+        if let Some(t) = &self.token_file {
+            args.push("--token-file".into());
+            args.push(t.to_string_lossy().into());
+        }
+        self.spawn("coordinator", args);
+    }
+
+    fn token_args(&self) -> Vec<String> {
+        match &self.token_file {
+            Some(t) => vec!["--token-file".into(), t.to_string_lossy().into()],
+            None => Vec::new(),
+        }
+    }
+
+    pub fn start_learner(&mut self) {
+        let mut args = vec![
+            "learner".to_string(),
+            "--coordinator".into(),
+            self.url(),
+            "--zenoh-listen".into(),
+            self.zenoh_endpoint(),
+            "--work-dir".into(),
+            self.dir.path().join("learner").to_string_lossy().into(),
+        ];
+        args.extend(self.token_args());
+        self.spawn("learner", args);
+    }
+
+    pub fn start_actor(&mut self, name: &str) {
+        let mut args = vec![
+            "actor".to_string(),
+            "--coordinator".into(),
+            self.url(),
+            "--zenoh-connect".into(),
+            self.zenoh_endpoint(),
+            "--threads".into(),
+            "1".into(),
+        ];
+        args.extend(self.token_args());
+        self.spawn(name, args);
+    }
+
+    /// SIGKILL (or SIGTERM) the process `name` and wait for it.
+    pub fn signal(&mut self, name: &str, sig: i32) {
+        let i = self.procs.iter().position(|(n, _)| n == name).expect("process by name");
+        let (_, mut c) = self.procs.remove(i);
+        // SAFETY: kill(2) on our own child.
+        unsafe { libc::kill(c.id() as i32, sig) };
+        let _ = c.wait();
+    }
+
+    /// Whether the process `name` still runs.
+    pub fn running(&mut self, name: &str) -> bool {
+        self.procs
+            .iter_mut()
+            .find(|(n, _)| n == name)
+            .is_some_and(|(_, c)| c.try_wait().ok().flatten().is_none())
+    }
+
+    pub fn client(&self, token: Option<&str>) -> Client {
+        vms_proto::net::client(&self.url(), token.map(String::from)).expect("client")
+    }
+
+    /// Waits until `f(job)` holds (polling GetJob), or panics with the logs after `timeout`.
+    pub async fn wait_job(&self, client: &mut Client, id: &str, timeout: Duration, what: &str, f: impl Fn(&Job) -> bool) -> Job {
+        let t0 = Instant::now();
+        loop {
+            if let Ok(r) = client.get_job(GetJobRequest { job_id: id.to_string() }).await {
+                let j = r.into_inner();
+                if f(&j) {
+                    return j;
+                }
+                let terminal = matches!(JobState::try_from(j.state), Ok(JobState::Failed | JobState::Cancelled | JobState::Succeeded));
+                if terminal && !f(&j) {
+                    panic!("job ended {:?} ({}) while waiting for {what}\n{}", JobState::try_from(j.state), j.reason, self.all_logs());
+                }
+            }
+            if t0.elapsed() > timeout {
+                panic!("timed out waiting for {what}\n{}", self.all_logs());
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+    }
+
+    pub fn all_logs(&self) -> String {
+        let mut out = String::new();
+        if let Ok(rd) = std::fs::read_dir(self.dir.path()) {
+            for e in rd.flatten() {
+                let p = e.path();
+                if p.extension().is_some_and(|x| x == "log") {
+                    let t = std::fs::read_to_string(&p).unwrap_or_default();
+                    let tail: Vec<&str> = t.lines().rev().take(30).collect();
+                    out += &format!("== {}\n{}\n", p.display(), tail.into_iter().rev().collect::<Vec<_>>().join("\n"));
+                }
+            }
+        }
+        out
+    }
+
+    pub fn path(&self) -> &Path {
+        self.dir.path()
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        for (_, c) in &mut self.procs {
+            let _ = c.kill();
+            let _ = c.wait();
+        }
+    }
+}
+
+pub fn progress(j: &Job) -> vms_proto::Progress {
+    j.progress.clone().unwrap_or_default()
+}
+
+pub fn state(j: &Job) -> JobState {
+    JobState::try_from(j.state).unwrap_or(JobState::Unspecified)
+}
