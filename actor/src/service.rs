@@ -6,6 +6,7 @@
 //! (expired, cancelled, job ended) or the learner sends its last version. It survives a
 //! coordinator restart by retrying with backoff; any number of actors may come and go.
 
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::Duration;
@@ -128,6 +129,14 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
             tracing::warn!(lease = %a.lease_id, "unit has {} envs, more than --envs {}; running it anyway", a.num_envs, opts.max_envs);
         }
         tracing::info!(job = %a.job_id, lease = %a.lease_id, unit = a.unit, envs = a.num_envs, "unit leased");
+        let datasets = match fetch_datasets(&mut client, &a.motions, &worker_id).await {
+            Ok(d) => d,
+            Err(e) => {
+                tracing::error!(job = %a.job_id, "unit's datasets: {e}");
+                tokio::time::sleep(Duration::from_secs(1)).await;
+                continue;
+            }
+        };
         let lost: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
         let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
             client.clone(),
@@ -145,7 +154,7 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
             a.clone(),
         );
         let result = tokio::task::spawn_blocking(move || {
-            pool2.install(|| run_unit(&session2, &a2, &worker2, &stop2, &lost2))
+            pool2.install(|| run_unit(&session2, &a2, &datasets, &worker2, &stop2, &lost2))
         })
         .await
         .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?;
@@ -186,6 +195,7 @@ fn decode_weights(bytes: &[u8]) -> Option<PolicyWeights> {
 fn run_unit(
     session: &zenoh::Session,
     a: &WorkAssignment,
+    datasets: &[(String, PathBuf)],
     worker: &str,
     stop: &AtomicBool,
     lost: &Mutex<Option<String>>,
@@ -193,7 +203,13 @@ fn run_unit(
     let cfg: TrainConfig = serde_json::from_str(&a.config_json)
         .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
     let robot = Robot::g1();
-    let refs = Arc::new(crate::motions::references(&a.motions, robot, &|_| None)?);
+    let local = |name: &str| {
+        datasets
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, d)| d.clone())
+    };
+    let refs = Arc::new(crate::motions::references(&a.motions, robot, &local)?);
     let env = SimEnv(VecEnv::new(
         robot,
         refs,
@@ -281,6 +297,41 @@ fn run_unit(
             "chunk published"
         );
     }
+}
+
+/// Downloads every `artifact:NAME` dataset of `motions` (manifest, then its clip files) into a
+/// cache directory of this actor; returns (NAME, directory) pairs.
+async fn fetch_datasets(
+    client: &mut Client,
+    motions: &[String],
+    worker: &str,
+) -> Result<Vec<(String, PathBuf)>, ActorError> {
+    let mut out = Vec::new();
+    for m in motions {
+        let vms_config::MotionSource::Artifact(name) = vms_config::MotionSource::parse(m) else {
+            continue;
+        };
+        let dir = std::env::temp_dir()
+            .join(format!("vms-actor-{worker}"))
+            .join(&name);
+        std::fs::create_dir_all(dir.join("clips"))
+            .map_err(|e| ActorError::Motion(format!("{}: {e}", dir.display())))?;
+        let manifest =
+            vms_proto::net::get_artifact(client, "", &format!("{name}/manifest.json")).await?;
+        let parsed: vms_motion::dataset::Manifest = serde_json::from_slice(&manifest)
+            .map_err(|e| ActorError::Motion(format!("artifact:{name}: manifest.json: {e}")))?;
+        for clip in &parsed.clips {
+            let data =
+                vms_proto::net::get_artifact(client, "", &format!("{name}/{}", clip.file)).await?;
+            let path = dir.join(&clip.file);
+            std::fs::write(&path, data)
+                .map_err(|e| ActorError::Motion(format!("{}: {e}", path.display())))?;
+        }
+        std::fs::write(dir.join("manifest.json"), manifest)
+            .map_err(|e| ActorError::Motion(format!("{}: {e}", dir.display())))?;
+        out.push((name, dir));
+    }
+    Ok(out)
 }
 
 fn candle_device() -> candle_core::Device {

@@ -30,6 +30,8 @@ pub enum BenchCmd {
     Sim(SimBench),
     /// PPO update throughput of the paper-sized networks (transitions per second).
     Learner(crate::bench_learner::LearnerBench),
+    /// Training throughput through the service (`vms local`) against the in-process loop.
+    E2e(crate::bench_e2e::E2eBench),
 }
 
 /// `vms bench sim` arguments.
@@ -74,6 +76,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             }
         }
         BenchCmd::Learner(b) => crate::bench_learner::run(b),
+        BenchCmd::E2e(b) => crate::bench_e2e::run(b),
     }
 }
 

@@ -9,8 +9,8 @@ use clap::{Args, Subcommand};
 use futures::StreamExt;
 use vms_proto::net::Client;
 use vms_proto::{
-    CancelJobRequest, GetArtifactRequest, GetJobRequest, Job, JobKind, JobSpec, JobState,
-    ListJobsRequest, SubmitJobRequest, WatchJobRequest,
+    CancelJobRequest, GetJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest,
+    SubmitJobRequest, WatchJobRequest,
 };
 
 #[derive(Args, Clone)]
@@ -82,7 +82,7 @@ pub fn train_spec(
 }
 
 pub fn job_json(j: &Job) -> serde_json::Value {
-    let p = j.progress.clone().unwrap_or_default();
+    let p = j.progress.unwrap_or_default();
     serde_json::json!({
         "id": j.id,
         "state": JobState::try_from(j.state).map(|s| s.as_str_name()).unwrap_or("UNKNOWN"),
@@ -179,7 +179,7 @@ pub fn jobs(a: JobsArgs) -> anyhow::Result<()> {
                 "job", "state", "iteration", "version"
             );
             for j in &jobs {
-                let p = j.progress.clone().unwrap_or_default();
+                let p = j.progress.unwrap_or_default();
                 println!(
                     "{:<24} {:<14} {:>5}/{:<5} {:>8}  {}",
                     j.id,
@@ -230,7 +230,7 @@ pub fn watch(a: JobArgs) -> anyhow::Result<()> {
     let state = crate::role_cmd::runtime()?.block_on(async move {
         let mut c = a.conn.client()?;
         follow(&mut c, &a.job, |j| {
-            let p = j.progress.clone().unwrap_or_default();
+            let p = j.progress.unwrap_or_default();
             println!(
                 "{} {} iteration {}/{} version {} samples {} reward {:.4} episode length {:.1}{}",
                 j.id,
@@ -296,18 +296,9 @@ pub async fn fetch_all(client: &mut Client, job: &str, out: &Path) -> anyhow::Re
     std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
     let mut names = Vec::new();
     for a in &j.artifacts {
-        let mut s = client
-            .get_artifact(GetArtifactRequest {
-                job_id: job.to_string(),
-                name: a.name.clone(),
-            })
+        let data = vms_proto::net::get_artifact(client, job, &a.name)
             .await
-            .map_err(status)?
-            .into_inner();
-        let mut data = Vec::new();
-        while let Some(c) = s.next().await {
-            data.extend_from_slice(&c.map_err(status)?.data);
-        }
+            .map_err(status)?;
         let path = out.join(&a.name);
         if let Some(parent) = path.parent() {
             std::fs::create_dir_all(parent)?;
@@ -324,6 +315,38 @@ pub fn fetch(a: FetchArgs) -> anyhow::Result<()> {
         for n in fetch_all(&mut c, &a.job, &a.out).await? {
             println!("{}", a.out.join(n).display());
         }
+        Ok(())
+    })
+}
+
+#[derive(Args)]
+pub struct PushArgs {
+    #[command(flatten)]
+    conn: Conn,
+    /// A dataset directory (`vms motion import` / `vms motion builtin`).
+    dir: PathBuf,
+    /// Name under which jobs find it (`motions = ["artifact:NAME"]`).
+    #[arg(long)]
+    name: String,
+}
+
+/// Uploads a dataset (its manifest and clip files) to the coordinator's shared dataset space, so
+/// that actors on hosts without the directory can train on it.
+pub fn push_dataset(a: PushArgs) -> anyhow::Result<()> {
+    let ds = vms_motion::Dataset::open(&a.dir)
+        .with_context(|| format!("dataset {}", a.dir.display()))?;
+    let mut files = vec!["manifest.json".to_string()];
+    files.extend(ds.manifest.clips.iter().map(|c| c.file.clone()));
+    crate::role_cmd::runtime()?.block_on(async move {
+        let mut c = a.conn.client()?;
+        for f in &files {
+            let data = std::fs::read(a.dir.join(f))
+                .with_context(|| format!("reading {}", a.dir.join(f).display()))?;
+            vms_proto::net::put_artifact(&mut c, "", &format!("{}/{f}", a.name), &data)
+                .await
+                .map_err(status)?;
+        }
+        println!("artifact:{} ({} clips)", a.name, files.len() - 1);
         Ok(())
     })
 }

@@ -19,32 +19,32 @@ use vms_proto::{CancelJobRequest, JobState, ListJobsRequest, SubmitJobRequest};
 #[derive(Args)]
 pub struct LocalArgs {
     #[arg(long, conflicts_with = "config")]
-    preset: Option<String>,
+    pub preset: Option<String>,
     /// TOML training config.
     #[arg(long)]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     #[arg(long)]
-    iterations: Option<i64>,
+    pub iterations: Option<i64>,
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Actor processes (= work units).
     #[arg(long, default_value_t = 2)]
-    actors: usize,
+    pub actors: usize,
     /// Env threads per actor (default: cores / actors, at least 1).
     #[arg(long)]
-    threads: Option<usize>,
+    pub threads: Option<usize>,
     /// gRPC address of the coordinator (default: a free 127.0.0.1 port).
     #[arg(long)]
-    listen: Option<SocketAddr>,
+    pub listen: Option<SocketAddr>,
     /// zenoh endpoint of the learner (default: tcp/127.0.0.1:<free port>).
     #[arg(long)]
-    zenoh_listen: Option<String>,
+    pub zenoh_listen: Option<String>,
     /// Lease time-to-live [ms].
     #[arg(long, default_value_t = 5000)]
-    lease_ttl_ms: u64,
+    pub lease_ttl_ms: u64,
     /// Largest policy lag (0: on-policy).
     #[arg(long, default_value_t = 0)]
-    max_lag: i64,
+    pub max_lag: i64,
 }
 
 /// A free TCP port on 127.0.0.1.
@@ -213,7 +213,7 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
         let mut watch_client = client.clone();
         let job_id = job.id.clone();
         let follow = crate::client_cmd::follow(&mut watch_client, &job_id, |j| {
-            let p = j.progress.clone().unwrap_or_default();
+            let p = j.progress.unwrap_or_default();
             bar.set_position(p.iteration);
             bar.set_message(format!("v{} reward {:.4} ep len {:.1} {:.0} samples/s", p.policy_version, p.mean_reward, p.mean_episode_length, p.samples_per_s));
         });

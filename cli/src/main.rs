@@ -1,6 +1,7 @@
 //! `vms`: every role and every user command of VMS as subcommands.
 
 mod bench_cmd;
+mod bench_e2e;
 mod bench_learner;
 mod client_cmd;
 mod local_cmd;
@@ -54,6 +55,8 @@ enum Command {
     Watch(client_cmd::JobArgs),
     /// Cancel a job.
     Cancel(client_cmd::JobArgs),
+    /// Upload a dataset to the coordinator (jobs use it as `artifact:NAME`).
+    PushDataset(client_cmd::PushArgs),
     /// Download a job's artifacts (checkpoints, metrics).
     Fetch(client_cmd::FetchArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
@@ -100,6 +103,7 @@ fn main() -> std::process::ExitCode {
         Command::Watch(a) => client_cmd::watch(a),
         Command::Cancel(a) => client_cmd::cancel(a),
         Command::Fetch(a) => client_cmd::fetch(a),
+        Command::PushDataset(a) => client_cmd::push_dataset(a),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };

@@ -25,23 +25,23 @@ use vms_sim::vec_env::VecEnv;
 pub struct TrainArgs {
     /// TOML config (any subset of the fields of a preset).
     #[arg(long, conflicts_with = "preset")]
-    config: Option<PathBuf>,
+    pub config: Option<PathBuf>,
     /// Built-in config: `smoke` (minutes on 2 cores) or `default` (paper-sized networks).
     #[arg(long)]
-    preset: Option<String>,
+    pub preset: Option<String>,
     #[arg(long)]
-    iterations: Option<usize>,
+    pub iterations: Option<usize>,
     #[arg(long)]
-    out: PathBuf,
+    pub out: PathBuf,
     /// Resume from a checkpoint (path without extension, e.g. runs/x/model_100).
     #[arg(long)]
-    resume: Option<PathBuf>,
+    pub resume: Option<PathBuf>,
     /// Where the networks run: cpu, or cuda:N in a build with `--features cuda`.
     #[arg(long)]
-    device: Option<String>,
+    pub device: Option<String>,
     /// Worker threads for the environments (default: all cores).
     #[arg(long)]
-    threads: Option<usize>,
+    pub threads: Option<usize>,
 }
 
 /// `vms train`'s transport: the collector lives in this process; asking for a chunk collects it.

@@ -1,4 +1,5 @@
-//! The artifact store: checkpoints, metrics and datasets of each job, under `jobs/<job>/<name>`,
+//! The artifact store: checkpoints and metrics of each job under `jobs/<job>/<name>`, datasets
+//! shared by all jobs under `datasets/<name>/…` (an empty job id),
 //! through the `object_store` crate — a local directory by default; an S3-compatible store on a
 //! cluster is the same interface. Names are relative paths of plain characters (no `..`).
 
@@ -46,8 +47,13 @@ impl Artifacts {
         })
     }
 
+    /// `jobs/<job>/<name>`, or `datasets/<name>` for the shared dataset space (empty job id).
     fn key(job_id: &str, name: &str) -> StorePath {
-        StorePath::from(format!("jobs/{job_id}/{name}"))
+        if job_id.is_empty() {
+            StorePath::from(format!("datasets/{name}"))
+        } else {
+            StorePath::from(format!("jobs/{job_id}/{name}"))
+        }
     }
 
     pub async fn put(

@@ -121,15 +121,21 @@ impl CoordinatorService {
         }
         for (i, m) in cfg.motions.iter().enumerate() {
             match MotionSource::parse(m) {
-                MotionSource::Dataset(dir) if !std::path::Path::new(&dir).join("manifest.json").is_file() => {
+                MotionSource::Dataset(dir)
+                    if !std::path::Path::new(&dir).join("manifest.json").is_file() =>
+                {
                     return Err(Status::invalid_argument(format!(
                         "spec.motions[{i}]: no dataset at `{dir}` (no manifest.json)"
                     )))
                 }
                 MotionSource::Artifact(name) => {
-                    return Err(Status::invalid_argument(format!(
-                        "spec.motions[{i}]: artifact datasets (`artifact:{name}`) are not supported yet; give a dataset directory present on every actor host"
-                    )))
+                    let manifest = format!("{name}/manifest.json");
+                    let shared = self.with_store(|s| s.artifacts(""))?;
+                    if !shared.iter().any(|a| a.name == manifest) {
+                        return Err(Status::invalid_argument(format!(
+                            "spec.motions[{i}]: no dataset artifact `{name}` (upload it with `vms push-dataset DIR --name {name}`)"
+                        )));
+                    }
                 }
                 _ => {}
             }
@@ -381,7 +387,9 @@ impl Coordinator for CoordinatorService {
             .await?
             .ok_or_else(|| Status::invalid_argument("empty artifact stream"))?;
         let (job_id, name) = (first.job_id.clone(), first.name.clone());
-        self.with_store(|s| s.job(&job_id))?;
+        if !job_id.is_empty() {
+            self.with_store(|s| s.job(&job_id))?;
+        }
         crate::artifacts::check_name(&name).map_err(Status::from)?;
         let mut data = BytesMut::from(first.data.as_slice());
         while let Some(c) = stream.message().await? {
@@ -405,7 +413,9 @@ impl Coordinator for CoordinatorService {
         req: Request<GetArtifactRequest>,
     ) -> Result<Response<ArtifactStream>, Status> {
         let r = req.into_inner();
-        self.with_store(|s| s.job(&r.job_id))?;
+        if !r.job_id.is_empty() {
+            self.with_store(|s| s.job(&r.job_id))?;
+        }
         let data: Bytes = self.artifacts.get(&r.job_id, &r.name).await?;
         let (job_id, name) = (r.job_id, r.name);
         let n = data.len().div_ceil(GET_CHUNK).max(1);

@@ -16,9 +16,8 @@ use tokio::runtime::Handle;
 use vms_config::TrainConfig;
 use vms_proto::net::Client;
 use vms_proto::{
-    ArtifactChunk, CompleteWorkRequest, GetArtifactRequest, GetJobRequest, LeaseWorkRequest,
-    PolicyWeights, Progress, RegisterWorkerRequest, ReportProgressRequest, TrajectoryChunk,
-    WorkAssignment, WorkerRole,
+    CompleteWorkRequest, GetJobRequest, LeaseWorkRequest, PolicyWeights, Progress,
+    RegisterWorkerRequest, ReportProgressRequest, TrajectoryChunk, WorkAssignment, WorkerRole,
 };
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
@@ -203,51 +202,25 @@ impl JobRun {
                 .file_name()
                 .map(|n| n.to_string_lossy().to_string())
                 .unwrap_or_default();
-            let job_id = self.a.job_id.clone();
-            let chunks: Vec<ArtifactChunk> = data
-                .chunks(1 << 20)
-                .enumerate()
-                .map(|(i, c)| ArtifactChunk {
-                    job_id: if i == 0 {
-                        job_id.clone()
-                    } else {
-                        String::new()
-                    },
-                    name: if i == 0 { name.clone() } else { String::new() },
-                    data: c.to_vec(),
-                })
-                .collect();
-            let chunks = if chunks.is_empty() {
-                vec![ArtifactChunk {
-                    job_id,
-                    name,
-                    data: Vec::new(),
-                }]
-            } else {
-                chunks
-            };
             let mut c = self.client.clone();
-            call(&self.handle, c.put_artifact(futures::stream::iter(chunks))).map_err(gerr)?;
+            self.handle
+                .block_on(vms_proto::net::put_artifact(
+                    &mut c,
+                    &self.a.job_id,
+                    &name,
+                    &data,
+                ))
+                .map_err(gerr)?;
         }
         Ok(())
     }
 
     fn download(&self, name: &str, to: &Path) -> Result<(), LearnerError> {
         let mut c = self.client.clone();
-        let req = GetArtifactRequest {
-            job_id: self.a.job_id.clone(),
-            name: name.to_string(),
-        };
-        let data = self.handle.block_on(async {
-            use futures::StreamExt;
-            let mut s = c.get_artifact(req).await?.into_inner();
-            let mut out = Vec::new();
-            while let Some(chunk) = s.next().await {
-                out.extend_from_slice(&chunk?.data);
-            }
-            Ok::<_, tonic::Status>(out)
-        });
-        let data = data.map_err(gerr)?;
+        let data = self
+            .handle
+            .block_on(vms_proto::net::get_artifact(&mut c, &self.a.job_id, name))
+            .map_err(gerr)?;
         std::fs::write(to, data).map_err(self.io(to))
     }
 

@@ -128,6 +128,7 @@ fn fused_and_autodiff_updates_agree_on_the_statistics_and_move_the_same_way() {
         let mut ppo = Ppo::new(&actor, ACTOR_IN, CRITIC_IN, ACTIONS, config, 3).unwrap();
         // Same weights for both runs, by name.
         let mut named: Vec<(String, candle_core::Var)> = ppo
+            .policy
             .vars
             .data()
             .lock()
@@ -202,6 +203,7 @@ fn a_missing_parameter_is_an_error_naming_it() {
     .unwrap();
     let s = storage(64, 2);
     let removed = ppo
+        .policy
         .vars
         .data()
         .lock()
@@ -211,7 +213,8 @@ fn a_missing_parameter_is_an_error_naming_it() {
     let err = ppo.update(&s).unwrap_err().to_string();
     assert!(err.contains("critic.1.bias"), "{err}");
     // Put back, the next update runs.
-    ppo.vars
+    ppo.policy
+        .vars
         .data()
         .lock()
         .unwrap()

@@ -1,13 +1,15 @@
-//! The runner learns: a fixed-seed PPO run on a small reaching task (a point mass must move to
+//! collect + learn learns: a fixed-seed PPO run on a small reaching task (a point mass must move to
 //! a random goal; reward 0.1 exp(−‖x − g‖² / 0.1)) raises the reward, and every late update lowers the
 //! value loss from its first epoch to its last, within a few seconds of training. The G1
 //! counterpart is the documented `vms train --preset smoke` run.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use vms_learner::runner::{Environment, Runner, RunnerConfig, StepBatch};
-use vms_learner::{PenaltyCurriculum, PpoConfig};
-use vms_policy::{ActorConfig, ActorKind};
+use vms_actor::collect::ChunkSource;
+use vms_actor::{Collector, Environment, StepBatch};
+use vms_learner::runner::RunnerConfig;
+use vms_learner::{BatchAssembler, ChunkSpec, Learn, PenaltyCurriculum, PpoConfig};
+use vms_policy::{ActorConfig, ActorKind, Policy};
 
 const HORIZON: usize = 40;
 
@@ -64,9 +66,6 @@ impl Environment for Reach {
     fn layout_hash(&self) -> String {
         "reach".into()
     }
-    fn actor_obs(&self) -> Vec<f32> {
-        self.obs()
-    }
     fn critic_obs(&self) -> Vec<f32> {
         self.obs()
     }
@@ -97,7 +96,7 @@ impl Environment for Reach {
 
 #[test]
 fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
-    let mut env = Reach::new(32, 7);
+    let env = Reach::new(32, 7);
     let actor = ActorConfig {
         kind: ActorKind::Omoe,
         experts: 2,
@@ -122,8 +121,29 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
         },
         ..RunnerConfig::default()
     };
-    let mut runner = Runner::new(&env, actor, ppo, cfg, serde_json::Value::Null).unwrap();
-    let stats: Vec<_> = (0..40).map(|_| runner.iterate(&mut env).unwrap()).collect();
+    let spec = ChunkSpec {
+        layout_hash: env.layout_hash(),
+        actor_dim: 4,
+        critic_dim: 4,
+        action_dim: 2,
+        steps: cfg.steps_per_env,
+    };
+    let mut learn = Learn::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let mut collector = Collector::new(env, policy, ChunkSource::default(), 11);
+    let mut batches = BatchAssembler::new(spec, 1, 0);
+    let stats: Vec<_> = (0..40)
+        .map(|_| {
+            collector
+                .apply_weights(&learn.weights("reach", 0, false).unwrap())
+                .unwrap();
+            let chunk = collector.collect(24).unwrap();
+            batches.offer(chunk, learn.version()).unwrap();
+            learn.update(&batches.take().unwrap()).unwrap()
+        })
+        .collect();
+    assert_eq!(learn.version(), 40);
+    assert_eq!(batches.counters.consumed, 40);
     let mean = |r: &[vms_learner::runner::IterationStats],
                 f: fn(&vms_learner::runner::IterationStats) -> f64| {
         r.iter().map(f).sum::<f64>() / r.len() as f64

@@ -151,6 +151,7 @@ fn ppo_solves_a_bandit() {
     assert!(last > first + 0.1, "reward {first} → {last}");
     let x = Tensor::from_slice(&[1.0f32, 0.0, -1.0], (1, 3), &Device::Cpu).unwrap();
     let mu = ppo
+        .policy
         .actor
         .mean(&x)
         .unwrap()

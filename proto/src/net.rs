@@ -103,3 +103,54 @@ pub async fn heartbeat_loop(
         }
     }
 }
+
+/// Uploads `data` as artifact `name` of `job_id` (an empty job id: the shared dataset space),
+/// streamed in 1 MiB chunks.
+pub async fn put_artifact(
+    client: &mut Client,
+    job_id: &str,
+    name: &str,
+    data: &[u8],
+) -> Result<crate::Artifact, Status> {
+    let mut chunks: Vec<crate::ArtifactChunk> = data
+        .chunks(1 << 20)
+        .map(|c| crate::ArtifactChunk {
+            job_id: String::new(),
+            name: String::new(),
+            data: c.to_vec(),
+        })
+        .collect();
+    if chunks.is_empty() {
+        chunks.push(crate::ArtifactChunk::default());
+    }
+    chunks[0].job_id = job_id.to_string();
+    chunks[0].name = name.to_string();
+    Ok(client
+        .put_artifact(tokio_stream_iter(chunks))
+        .await?
+        .into_inner())
+}
+
+fn tokio_stream_iter(
+    v: Vec<crate::ArtifactChunk>,
+) -> impl tonic::codegen::tokio_stream::Stream<Item = crate::ArtifactChunk> + Send + 'static {
+    tonic::codegen::tokio_stream::iter(v)
+}
+
+/// Downloads artifact `name` of `job_id` (an empty job id: the shared dataset space).
+pub async fn get_artifact(
+    client: &mut Client,
+    job_id: &str,
+    name: &str,
+) -> Result<Vec<u8>, Status> {
+    let req = crate::GetArtifactRequest {
+        job_id: job_id.to_string(),
+        name: name.to_string(),
+    };
+    let mut s = client.get_artifact(req).await?.into_inner();
+    let mut out = Vec::new();
+    while let Some(c) = s.message().await? {
+        out.extend_from_slice(&c.data);
+    }
+    Ok(out)
+}

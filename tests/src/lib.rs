@@ -12,9 +12,16 @@ use vms_proto::{GetJobRequest, Job, JobState};
 /// The `vms` binary built beside this test (`target/<profile>/vms`).
 pub fn vms_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");
-    let dir = exe.parent().and_then(|d| d.parent()).expect("target/<profile>");
+    let dir = exe
+        .parent()
+        .and_then(|d| d.parent())
+        .expect("target/<profile>");
     let bin = dir.join("vms");
-    assert!(bin.exists(), "{} not built (run `cargo test --workspace`)", bin.display());
+    assert!(
+        bin.exists(),
+        "{} not built (run `cargo test --workspace`)",
+        bin.display()
+    );
     bin
 }
 
@@ -164,7 +171,11 @@ impl Cluster {
 
     /// SIGKILL (or SIGTERM) the process `name` and wait for it.
     pub fn signal(&mut self, name: &str, sig: i32) {
-        let i = self.procs.iter().position(|(n, _)| n == name).expect("process by name");
+        let i = self
+            .procs
+            .iter()
+            .position(|(n, _)| n == name)
+            .expect("process by name");
         let (_, mut c) = self.procs.remove(i);
         // SAFETY: kill(2) on our own child.
         unsafe { libc::kill(c.id() as i32, sig) };
@@ -184,17 +195,37 @@ impl Cluster {
     }
 
     /// Waits until `f(job)` holds (polling GetJob), or panics with the logs after `timeout`.
-    pub async fn wait_job(&self, client: &mut Client, id: &str, timeout: Duration, what: &str, f: impl Fn(&Job) -> bool) -> Job {
+    pub async fn wait_job(
+        &self,
+        client: &mut Client,
+        id: &str,
+        timeout: Duration,
+        what: &str,
+        f: impl Fn(&Job) -> bool,
+    ) -> Job {
         let t0 = Instant::now();
         loop {
-            if let Ok(r) = client.get_job(GetJobRequest { job_id: id.to_string() }).await {
+            if let Ok(r) = client
+                .get_job(GetJobRequest {
+                    job_id: id.to_string(),
+                })
+                .await
+            {
                 let j = r.into_inner();
                 if f(&j) {
                     return j;
                 }
-                let terminal = matches!(JobState::try_from(j.state), Ok(JobState::Failed | JobState::Cancelled | JobState::Succeeded));
+                let terminal = matches!(
+                    JobState::try_from(j.state),
+                    Ok(JobState::Failed | JobState::Cancelled | JobState::Succeeded)
+                );
                 if terminal && !f(&j) {
-                    panic!("job ended {:?} ({}) while waiting for {what}\n{}", JobState::try_from(j.state), j.reason, self.all_logs());
+                    panic!(
+                        "job ended {:?} ({}) while waiting for {what}\n{}",
+                        JobState::try_from(j.state),
+                        j.reason,
+                        self.all_logs()
+                    );
                 }
             }
             if t0.elapsed() > timeout {
@@ -212,7 +243,11 @@ impl Cluster {
                 if p.extension().is_some_and(|x| x == "log") {
                     let t = std::fs::read_to_string(&p).unwrap_or_default();
                     let tail: Vec<&str> = t.lines().rev().take(30).collect();
-                    out += &format!("== {}\n{}\n", p.display(), tail.into_iter().rev().collect::<Vec<_>>().join("\n"));
+                    out += &format!(
+                        "== {}\n{}\n",
+                        p.display(),
+                        tail.into_iter().rev().collect::<Vec<_>>().join("\n")
+                    );
                 }
             }
         }
@@ -234,7 +269,7 @@ impl Drop for Cluster {
 }
 
 pub fn progress(j: &Job) -> vms_proto::Progress {
-    j.progress.clone().unwrap_or_default()
+    j.progress.unwrap_or_default()
 }
 
 pub fn state(j: &Job) -> JobState {

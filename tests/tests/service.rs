@@ -13,7 +13,10 @@ use zenoh::Wait;
 static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 fn rt() -> tokio::runtime::Runtime {
-    tokio::runtime::Builder::new_multi_thread().enable_all().build().unwrap()
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap()
 }
 
 fn spec(config: &str, iterations: i64, units: i64) -> JobSpec {
@@ -27,7 +30,10 @@ fn spec(config: &str, iterations: i64, units: i64) -> JobSpec {
 }
 
 async fn submit(c: &mut vms_proto::net::Client, s: JobSpec) -> Job {
-    c.submit_job(SubmitJobRequest { spec: Some(s) }).await.expect("submit").into_inner()
+    c.submit_job(SubmitJobRequest { spec: Some(s) })
+        .await
+        .expect("submit")
+        .into_inner()
 }
 
 async fn ready(cl: &Cluster) -> vms_proto::net::Client {
@@ -56,7 +62,15 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 6, 2)).await;
-        let done = cl.wait_job(&mut c, &job.id, Duration::from_secs(120), "success", is(JobState::Succeeded)).await;
+        let done = cl
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(120),
+                "success",
+                is(JobState::Succeeded),
+            )
+            .await;
         let p = progress(&done);
         assert!(p.policy_version >= 3, "versions: {p:?}");
         assert_eq!(p.iteration, 6);
@@ -64,7 +78,13 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
         assert_eq!(p.chunks_consumed, 12, "{p:?}");
         assert_eq!(p.samples, 6 * 8 * 8);
         let names: Vec<&str> = done.artifacts.iter().map(|a| a.name.as_str()).collect();
-        for n in ["model_2.json", "model_2.safetensors", "model_6.json", "model_6.optim.safetensors", "metrics.csv"] {
+        for n in [
+            "model_2.json",
+            "model_2.safetensors",
+            "model_6.json",
+            "model_6.optim.safetensors",
+            "metrics.csv",
+        ] {
             assert!(names.contains(&n), "{n} missing from {names:?}");
         }
         // Both actors leased a unit of the job and ended it with the learner's last version.
@@ -74,12 +94,25 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
             assert!(log.contains("last version"), "{a}: {log}");
         }
         // A checkpoint comes back through GetArtifact byte for byte.
-        let mut s = c.get_artifact(GetArtifactRequest { job_id: job.id.clone(), name: "model_6.json".into() }).await.unwrap().into_inner();
+        let mut s = c
+            .get_artifact(GetArtifactRequest {
+                job_id: job.id.clone(),
+                name: "model_6.json".into(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
         let mut data = Vec::new();
         while let Some(m) = s.message().await.unwrap() {
             data.extend(m.data);
         }
-        let local = std::fs::read(cl.path().join("artifacts/jobs").join(&job.id).join("model_6.json")).unwrap();
+        let local = std::fs::read(
+            cl.path()
+                .join("artifacts/jobs")
+                .join(&job.id)
+                .join("model_6.json"),
+        )
+        .unwrap();
         assert_eq!(data, local);
     });
 }
@@ -95,16 +128,49 @@ fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
-        cl.wait_job(&mut c, &job.id, Duration::from_secs(120), "iteration 3", |j| progress(j).iteration >= 3).await;
+        cl.wait_job(
+            &mut c,
+            &job.id,
+            Duration::from_secs(120),
+            "iteration 3",
+            |j| progress(j).iteration >= 3,
+        )
+        .await;
         cl.signal("actor-a", libc::SIGKILL);
-        let before = progress(&cl.wait_job(&mut c, &job.id, Duration::from_secs(5), "job", |_| true).await).iteration;
+        let before = progress(
+            &cl.wait_job(&mut c, &job.id, Duration::from_secs(5), "job", |_| true)
+                .await,
+        )
+        .iteration;
         cl.start_actor("actor-c");
-        let done = cl.wait_job(&mut c, &job.id, Duration::from_secs(180), "success", is(JobState::Succeeded)).await;
+        let done = cl
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(180),
+                "success",
+                is(JobState::Succeeded),
+            )
+            .await;
         let p = progress(&done);
-        assert!(before < 40, "the job must still be running when the actor dies ({before})");
-        assert_eq!(p.chunks_consumed, 80, "every unit counted once per iteration: {p:?}");
-        assert!(cl.log_text("coordinator").contains("lease expired"), "{}", cl.log_text("coordinator"));
-        assert!(cl.log_text("actor-c").contains("unit leased"), "{}", cl.log_text("actor-c"));
+        assert!(
+            before < 40,
+            "the job must still be running when the actor dies ({before})"
+        );
+        assert_eq!(
+            p.chunks_consumed, 80,
+            "every unit counted once per iteration: {p:?}"
+        );
+        assert!(
+            cl.log_text("coordinator").contains("lease expired"),
+            "{}",
+            cl.log_text("coordinator")
+        );
+        assert!(
+            cl.log_text("actor-c").contains("unit leased"),
+            "{}",
+            cl.log_text("actor-c")
+        );
     });
 }
 
@@ -119,15 +185,40 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
-        let mid = cl.wait_job(&mut c, &job.id, Duration::from_secs(120), "iteration 3", |j| progress(j).iteration >= 3).await;
+        let mid = cl
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(120),
+                "iteration 3",
+                |j| progress(j).iteration >= 3,
+            )
+            .await;
         cl.signal("coordinator", libc::SIGKILL);
         tokio::time::sleep(Duration::from_millis(500)).await;
         cl.start_coordinator();
         let mut c = ready(&cl).await;
-        let after = c.get_job(GetJobRequest { job_id: job.id.clone() }).await.unwrap().into_inner();
+        let after = c
+            .get_job(GetJobRequest {
+                job_id: job.id.clone(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
         assert_eq!(state(&after), JobState::Running);
-        assert!(progress(&after).iteration >= progress(&mid).iteration, "progress survives the restart");
-        let done = cl.wait_job(&mut c, &job.id, Duration::from_secs(180), "success", is(JobState::Succeeded)).await;
+        assert!(
+            progress(&after).iteration >= progress(&mid).iteration,
+            "progress survives the restart"
+        );
+        let done = cl
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(180),
+                "success",
+                is(JobState::Succeeded),
+            )
+            .await;
         assert_eq!(progress(&done).iteration, 40);
     });
 }
@@ -144,15 +235,35 @@ fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
         let mid = cl
-            .wait_job(&mut c, &job.id, Duration::from_secs(120), "a checkpoint", |j| {
-                progress(j).iteration >= 5 && j.artifacts.iter().any(|a| a.name == "model_4.json")
-            })
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(120),
+                "a checkpoint",
+                |j| {
+                    progress(j).iteration >= 5
+                        && j.artifacts.iter().any(|a| a.name == "model_4.json")
+                },
+            )
             .await;
         cl.signal("learner", libc::SIGKILL);
         let v_before = progress(&mid).policy_version;
         cl.start_learner();
-        let done = cl.wait_job(&mut c, &job.id, Duration::from_secs(180), "success", is(JobState::Succeeded)).await;
-        assert!(progress(&done).policy_version > v_before, "{} after {}", progress(&done).policy_version, v_before);
+        let done = cl
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(180),
+                "success",
+                is(JobState::Succeeded),
+            )
+            .await;
+        assert!(
+            progress(&done).policy_version > v_before,
+            "{} after {}",
+            progress(&done).policy_version,
+            v_before
+        );
         let log = cl.log_text("learner");
         assert!(log.contains("resumed from checkpoint model_"), "{log}");
     });
@@ -169,9 +280,23 @@ fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 100_000, 2)).await;
-        cl.wait_job(&mut c, &job.id, Duration::from_secs(120), "iteration 2", |j| progress(j).iteration >= 2).await;
+        cl.wait_job(
+            &mut c,
+            &job.id,
+            Duration::from_secs(120),
+            "iteration 2",
+            |j| progress(j).iteration >= 2,
+        )
+        .await;
         let t0 = std::time::Instant::now();
-        let j = c.cancel_job(CancelJobRequest { job_id: job.id.clone(), reason: "test".into() }).await.unwrap().into_inner();
+        let j = c
+            .cancel_job(CancelJobRequest {
+                job_id: job.id.clone(),
+                reason: "test".into(),
+            })
+            .await
+            .unwrap()
+            .into_inner();
         assert_eq!(state(&j), JobState::Cancelled);
         loop {
             let stopped = cl.log_text("learner").contains("job stopped")
@@ -180,11 +305,21 @@ fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
             if stopped {
                 break;
             }
-            assert!(t0.elapsed() < Duration::from_secs(5), "not stopped in 5 s\n{}", cl.all_logs());
+            assert!(
+                t0.elapsed() < Duration::from_secs(5),
+                "not stopped in 5 s\n{}",
+                cl.all_logs()
+            );
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
         // Cancelling again is refused, and the job stays cancelled.
-        let e = c.cancel_job(CancelJobRequest { job_id: job.id.clone(), reason: String::new() }).await.unwrap_err();
+        let e = c
+            .cancel_job(CancelJobRequest {
+                job_id: job.id.clone(),
+                reason: String::new(),
+            })
+            .await
+            .unwrap_err();
         assert_eq!(e.code(), tonic::Code::FailedPrecondition);
     });
 }
@@ -210,43 +345,161 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
             }
             tokio::time::sleep(Duration::from_millis(100)).await;
         }
-        assert_eq!(none.list_jobs(ListJobsRequest {}).await.unwrap_err().code(), tonic::Code::Unauthenticated);
-        assert_eq!(wrong.list_jobs(ListJobsRequest {}).await.unwrap_err().code(), tonic::Code::Unauthenticated);
-        let e = c.get_job(GetJobRequest { job_id: "job-nope".into() }).await.unwrap_err();
+        assert_eq!(
+            none.list_jobs(ListJobsRequest {}).await.unwrap_err().code(),
+            tonic::Code::Unauthenticated
+        );
+        assert_eq!(
+            wrong
+                .list_jobs(ListJobsRequest {})
+                .await
+                .unwrap_err()
+                .code(),
+            tonic::Code::Unauthenticated
+        );
+        let e = c
+            .get_job(GetJobRequest {
+                job_id: "job-nope".into(),
+            })
+            .await
+            .unwrap_err();
         assert_eq!(e.code(), tonic::Code::NotFound);
-        let bad = |config: &str, it: i64| SubmitJobRequest { spec: Some(spec(config, it, 1)) };
+        let bad = |config: &str, it: i64| SubmitJobRequest {
+            spec: Some(spec(config, it, 1)),
+        };
         for (req, field) in [
             (bad(TINY, -3), "iterations"),
             (bad("motions = [\"/no/such/dataset\"]", 0), "motions[0]"),
             (bad("[ppo]\nlearnin_rate = 1.0", 0), "learnin_rate"),
             (bad("num_envs = 0", 0), "num_envs"),
+            (bad("motions = [\"artifact:nope\"]", 0), "motions[0]"),
         ] {
             let e = c.submit_job(req).await.unwrap_err();
             assert_eq!(e.code(), tonic::Code::InvalidArgument, "{}", e.message());
-            assert!(e.message().contains(field), "`{}` should name {field}", e.message());
+            assert!(
+                e.message().contains(field),
+                "`{}` should name {field}",
+                e.message()
+            );
         }
         let e = c
-            .submit_job(SubmitJobRequest { spec: Some(JobSpec { kind: JobKind::Evaluate as i32, preset: "smoke".into(), ..JobSpec::default() }) })
+            .submit_job(SubmitJobRequest {
+                spec: Some(JobSpec {
+                    kind: JobKind::Evaluate as i32,
+                    preset: "smoke".into(),
+                    ..JobSpec::default()
+                }),
+            })
             .await
             .unwrap_err();
         assert_eq!(e.code(), tonic::Code::Unimplemented);
         // The server still serves, and a real job runs while garbage arrives on its rollout key.
-        let job = c.submit_job(SubmitJobRequest { spec: Some(spec(TINY, 30, 1)) }).await.unwrap().into_inner();
-        cl.wait_job(&mut c, &job.id, Duration::from_secs(120), "iteration 1", |j| progress(j).iteration >= 1).await;
+        let job = c
+            .submit_job(SubmitJobRequest {
+                spec: Some(spec(TINY, 30, 1)),
+            })
+            .await
+            .unwrap()
+            .into_inner();
+        cl.wait_job(
+            &mut c,
+            &job.id,
+            Duration::from_secs(120),
+            "iteration 1",
+            |j| progress(j).iteration >= 1,
+        )
+        .await;
         let mut zc = zenoh::Config::default();
-        zc.insert_json5("scouting/multicast/enabled", "false").unwrap();
-        zc.insert_json5("connect/endpoints", &format!("[\"{}\"]", cl.zenoh_endpoint())).unwrap();
+        zc.insert_json5("scouting/multicast/enabled", "false")
+            .unwrap();
+        zc.insert_json5(
+            "connect/endpoints",
+            &format!("[\"{}\"]", cl.zenoh_endpoint()),
+        )
+        .unwrap();
         let z = zenoh::open(zc).await.unwrap();
         let key = rollout_key(&job.id, "intruder");
         let publisher = z.declare_publisher(key).wait().unwrap();
         tokio::time::sleep(Duration::from_millis(500)).await;
-        publisher.put(vec![0xffu8, 0x00, 0x13, 0x37]).wait().unwrap();
-        let foreign = TrajectoryChunk { job_id: job.id.clone(), layout_hash: "foreign".into(), lease_id: "x".into(), ..TrajectoryChunk::default() };
+        publisher
+            .put(vec![0xffu8, 0x00, 0x13, 0x37])
+            .wait()
+            .unwrap();
+        let foreign = TrajectoryChunk {
+            job_id: job.id.clone(),
+            layout_hash: "foreign".into(),
+            lease_id: "x".into(),
+            ..TrajectoryChunk::default()
+        };
         publisher.put(foreign.encode_to_vec()).wait().unwrap();
-        let done = cl.wait_job(&mut c, &job.id, Duration::from_secs(180), "success", is(JobState::Succeeded)).await;
-        assert!(progress(&done).chunks_rejected >= 2, "{:?}", progress(&done));
+        let done = cl
+            .wait_job(
+                &mut c,
+                &job.id,
+                Duration::from_secs(180),
+                "success",
+                is(JobState::Succeeded),
+            )
+            .await;
+        assert!(
+            progress(&done).chunks_rejected >= 2,
+            "{:?}",
+            progress(&done)
+        );
         let log = cl.log_text("learner");
-        assert!(log.contains("no TrajectoryChunk") && log.contains("observation layout foreign"), "{log}");
+        assert!(
+            log.contains("no TrajectoryChunk") && log.contains("observation layout foreign"),
+            "{log}"
+        );
         z.close().await.unwrap();
+    });
+}
+
+#[test]
+fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
+    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let mut cl = Cluster::new(3000);
+    cl.start_coordinator();
+    cl.start_learner();
+    cl.start_actor("actor-a");
+    let data = cl.path().join("builtin");
+    let run = |args: &[&str]| {
+        let out = std::process::Command::new(vms_e2e::vms_bin())
+            .args(args)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{args:?}: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        String::from_utf8_lossy(&out.stdout).to_string()
+    };
+    run(&["motion", "builtin", "--out", data.to_str().unwrap()]);
+    rt().block_on(async {
+        let mut c = ready(&cl).await;
+        let url = cl.url();
+        let printed = run(&[
+            "push-dataset",
+            data.to_str().unwrap(),
+            "--name",
+            "builtin",
+            "--coordinator",
+            &url,
+        ]);
+        assert!(printed.contains("artifact:builtin (10 clips)"), "{printed}");
+        let config = TINY.replace(
+            "motions = [\"builtin:stand\"]",
+            "motions = [\"artifact:builtin\"]",
+        );
+        let job = submit(&mut c, spec(&config, 3, 1)).await;
+        cl.wait_job(
+            &mut c,
+            &job.id,
+            Duration::from_secs(120),
+            "success",
+            is(JobState::Succeeded),
+        )
+        .await;
     });
 }
