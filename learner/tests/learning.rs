@@ -162,3 +162,75 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
     assert!(r1 <= 0.1, "mean reward {r1} exceeds the per-step maximum");
     assert!(v1 < 0.9 * v0, "value loss did not fall: {v0:.4} -> {v1:.4}");
 }
+
+/// A checkpoint holds what an exact resume needs: a learner resumed from iteration 2 makes the
+/// same third update, bit for bit, as the one that never stopped (the Adam moments and the
+/// minibatch-shuffling stream are restored; without either the parameters differ).
+#[test]
+fn resume_from_a_checkpoint_is_exact() {
+    let actor = ActorConfig {
+        kind: ActorKind::Omoe,
+        experts: 2,
+        expert_hidden: vec![16],
+        feature_dim: 8,
+        router_hidden: vec![8],
+        head_hidden: vec![8],
+        init_std: 1.0,
+        output_init_scale: 1.0,
+    };
+    let ppo = PpoConfig {
+        critic_hidden: vec![16],
+        ..PpoConfig::default()
+    };
+    let cfg = RunnerConfig {
+        steps_per_env: 8,
+        ..RunnerConfig::default()
+    };
+    let spec = ChunkSpec {
+        layout_hash: "reach".into(),
+        actor_dim: 4,
+        critic_dim: 4,
+        action_dim: 2,
+        steps: 8,
+    };
+    let new_learn = || {
+        Learn::new(
+            spec.clone(),
+            actor.clone(),
+            ppo.clone(),
+            cfg.clone(),
+            serde_json::Value::Null,
+        )
+        .unwrap()
+    };
+    let mut a = new_learn();
+    let policy = Policy::new(a.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let mut collector = Collector::new(Reach::new(8, 3), policy, ChunkSource::default(), 5);
+    let mut chunk = |l: &Learn| {
+        collector
+            .apply_weights(&l.weights("reach", 0, false).unwrap())
+            .unwrap();
+        collector.collect(8).unwrap()
+    };
+    for _ in 0..2 {
+        let c = chunk(&a);
+        a.update(&[c]).unwrap();
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let (base, files) = a.save(dir.path()).unwrap();
+    assert!(files
+        .iter()
+        .any(|f| f.to_string_lossy().ends_with(".optim.safetensors")));
+    let third = chunk(&a);
+    a.update(std::slice::from_ref(&third)).unwrap();
+    let mut b = new_learn();
+    b.resume(&base).unwrap();
+    assert_eq!((b.iteration, b.version()), (2, 2));
+    b.update(&[third]).unwrap();
+    let (pa, pb) = (
+        a.ppo.policy.named_params().unwrap(),
+        b.ppo.policy.named_params().unwrap(),
+    );
+    assert_eq!(pa, pb, "the resumed learner's third update differs");
+    assert_eq!(a.ppo.policy.actor_norm, b.ppo.policy.actor_norm);
+}
