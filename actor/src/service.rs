@@ -35,7 +35,7 @@ pub struct ActorOptions {
     pub zenoh_connect: Vec<String>,
     /// Worker threads for the envs (0 = all cores).
     pub threads: usize,
-    /// Largest env count this actor takes (0 = any).
+    /// Largest env count of a unit this actor leases (0 = any).
     pub max_envs: usize,
     pub host: String,
 }
@@ -80,11 +80,12 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
             .build()
             .map_err(|e| ActorError::Config(e.to_string()))?,
     );
+    let capacity = opts.max_envs as u32;
     let register = |mut c: Client, id: String, host: String| async move {
         c.register_worker(RegisterWorkerRequest {
             role: WorkerRole::Actor as i32,
             host,
-            capacity_envs: 0,
+            capacity_envs: capacity,
             worker_id: id,
         })
         .await
@@ -125,9 +126,6 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
             tokio::time::sleep(Duration::from_millis(300)).await;
             continue;
         };
-        if opts.max_envs > 0 && a.num_envs as usize > opts.max_envs {
-            tracing::warn!(lease = %a.lease_id, "unit has {} envs, more than --envs {}; running it anyway", a.num_envs, opts.max_envs);
-        }
         tracing::info!(job = %a.job_id, lease = %a.lease_id, unit = a.unit, envs = a.num_envs, "unit leased");
         let datasets = match fetch_datasets(&mut client, &a.motions, &worker_id).await {
             Ok(d) => d,

@@ -148,7 +148,7 @@ pub struct ActorArgs {
     token_file: Option<PathBuf>,
     #[command(flatten)]
     zenoh: ZenohArgs,
-    /// Largest number of envs this actor takes (0: any).
+    /// Lease only units of at most this many envs (0: any).
     #[arg(long)]
     envs: Option<usize>,
     /// Threads for the envs (default: all cores).

@@ -298,7 +298,8 @@ impl Store {
             .map_err(|e| self.err(e))
     }
 
-    /// Leases a free unit of the oldest unfinished job for this role, if any.
+    /// Leases a free unit of the oldest unfinished job for this role, if any: one that fits the
+    /// worker's env capacity (0 = any) and of a job the worker holds no other unit of.
     pub fn lease(
         &self,
         worker: &str,
@@ -313,6 +314,7 @@ impl Store {
                         (SELECT COUNT(*) FROM units v WHERE v.job_id = u.job_id AND v.role = ?5)
                  FROM units u JOIN jobs j ON j.id = u.job_id
                  WHERE u.role = ?2 AND u.lease_id IS NULL AND j.state IN (?3, ?4)
+                   AND u.num_envs <= COALESCE((SELECT NULLIF(w.capacity, 0) FROM workers w WHERE w.id = ?1), u.num_envs)
                    AND NOT EXISTS (SELECT 1 FROM leases l WHERE l.job_id = u.job_id
                                    AND l.worker_id = ?1 AND l.state = 'active')
                  ORDER BY j.seq, u.unit LIMIT 1",
@@ -513,5 +515,90 @@ impl Store {
                 |r| r.get(0),
             )
             .map_err(|e| self.err(e))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use vms_proto::JobKind;
+
+    fn units(n: u32, envs: u32) -> Vec<UnitSpec> {
+        let mut v: Vec<UnitSpec> = (0..n)
+            .map(|u| UnitSpec {
+                unit: u,
+                role: WorkerRole::Actor,
+                num_envs: envs,
+                seed: u as u64,
+                motions: vec!["builtin:stand".into()],
+            })
+            .collect();
+        v.push(UnitSpec {
+            unit: 0,
+            role: WorkerRole::Learner,
+            num_envs: n * envs,
+            seed: 0,
+            motions: vec![],
+        });
+        v
+    }
+
+    #[test]
+    fn leases_respect_capacity_and_one_unit_per_worker_expire_and_survive_a_reopen() {
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("jobs.db").to_string_lossy().to_string();
+        let mut s = Store::open(&path).unwrap();
+        let spec = JobSpec {
+            kind: JobKind::TrainTeacher as i32,
+            ..JobSpec::default()
+        };
+        let job = s.insert_job(&spec, "{}", 10, &units(2, 4)).unwrap();
+        s.register_worker("small", WorkerRole::Actor, "h", 2)
+            .unwrap();
+        s.register_worker("a", WorkerRole::Actor, "h", 0).unwrap();
+        s.register_worker("b", WorkerRole::Actor, "h", 4).unwrap();
+        assert!(
+            s.lease("small", WorkerRole::Actor, 60_000)
+                .unwrap()
+                .is_none(),
+            "4 envs exceed a capacity of 2"
+        );
+        let la = s.lease("a", WorkerRole::Actor, 60_000).unwrap().unwrap();
+        assert_eq!((la.unit, la.units, la.num_envs), (0, 2, 4));
+        assert!(
+            s.lease("a", WorkerRole::Actor, 60_000).unwrap().is_none(),
+            "one unit of a job per worker"
+        );
+        // b's lease is issued already expired: the expiry frees unit 1 again.
+        let lb = s.lease("b", WorkerRole::Actor, -1).unwrap().unwrap();
+        assert_eq!(lb.unit, 1);
+        let expired = s.expire_leases().unwrap();
+        assert_eq!(expired, vec![(lb.lease_id.clone(), job.id.clone())]);
+        assert_eq!(
+            s.renew(&lb.lease_id, Some(1000)).unwrap(),
+            LeaseCheck::Invalid("expired".into())
+        );
+        assert!(matches!(
+            s.renew(&la.lease_id, Some(1000)).unwrap(),
+            LeaseCheck::Valid { .. }
+        ));
+        drop(s);
+        let s = Store::open(&path).unwrap();
+        let j = s.job(&job.id).unwrap();
+        assert_eq!(j.state, JobState::Queued as i32);
+        let again = s.lease("b", WorkerRole::Actor, 60_000).unwrap().unwrap();
+        assert_eq!(
+            again.unit, 1,
+            "the expired unit is leased again after a reopen"
+        );
+        s.cancel(&job.id, "test").unwrap();
+        assert_eq!(
+            s.renew(&la.lease_id, None).unwrap(),
+            LeaseCheck::Invalid("cancelled".into())
+        );
+        assert!(matches!(
+            s.cancel(&job.id, "again"),
+            Err(CoordinatorError::Precondition(_))
+        ));
     }
 }
