@@ -211,7 +211,9 @@ impl Learn {
     pub fn update(&mut self, chunks: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
         let start = Instant::now();
         let (st, mean_reward) = self.storage(chunks)?;
+        let t_storage = start.elapsed();
         let update = self.ppo.update(&st)?;
+        let t_update = start.elapsed();
         // The statistics of this batch's raw observations go into the next version's normalizer.
         let (ad, cd) = (self.spec.actor_dim, self.spec.critic_dim);
         let policy = &mut self.ppo.policy;
@@ -226,6 +228,12 @@ impl Learn {
         }
         policy.version += 1;
         self.iteration += 1;
+        tracing::debug!(
+            "learn: storage {:.3} s, PPO update {:.3} s, normalizers {:.3} s",
+            t_storage.as_secs_f64(),
+            (t_update - t_storage).as_secs_f64(),
+            (start.elapsed() - t_update).as_secs_f64()
+        );
         let transitions: usize = chunks.iter().map(|c| (c.num_envs * c.steps) as usize).sum();
         self.samples += transitions as u64;
         for e in chunks.iter().flat_map(|c| &c.finished) {
