@@ -79,6 +79,17 @@ impl Cluster {
         }
     }
 
+    /// A coordinator, a learner and the named actors, started.
+    pub fn started(lease_ttl_ms: u64, actors: &[&str]) -> Cluster {
+        let mut c = Cluster::new(lease_ttl_ms);
+        c.start_coordinator();
+        c.start_learner();
+        for a in actors {
+            c.start_actor(a);
+        }
+        c
+    }
+
     pub fn url(&self) -> String {
         format!("http://127.0.0.1:{}", self.grpc)
     }

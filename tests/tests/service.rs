@@ -54,11 +54,7 @@ fn is(s: JobState) -> impl Fn(&Job) -> bool {
 #[test]
 fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chunks() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut cl = Cluster::new(3000);
-    cl.start_coordinator();
-    cl.start_learner();
-    cl.start_actor("actor-a");
-    cl.start_actor("actor-b");
+    let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 6, 2)).await;
@@ -120,11 +116,7 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
 #[test]
 fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut cl = Cluster::new(1500);
-    cl.start_coordinator();
-    cl.start_learner();
-    cl.start_actor("actor-a");
-    cl.start_actor("actor-b");
+    let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
@@ -177,11 +169,7 @@ fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
 #[test]
 fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut cl = Cluster::new(5000);
-    cl.start_coordinator();
-    cl.start_learner();
-    cl.start_actor("actor-a");
-    cl.start_actor("actor-b");
+    let mut cl = Cluster::started(5000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
@@ -226,11 +214,7 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
 #[test]
 fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut cl = Cluster::new(1500);
-    cl.start_coordinator();
-    cl.start_learner();
-    cl.start_actor("actor-a");
-    cl.start_actor("actor-b");
+    let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
@@ -272,11 +256,7 @@ fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
 #[test]
 fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut cl = Cluster::new(2000);
-    cl.start_coordinator();
-    cl.start_learner();
-    cl.start_actor("actor-a");
-    cl.start_actor("actor-b");
+    let cl = Cluster::started(2000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = ready(&cl).await;
         let job = submit(&mut c, spec(TINY, 100_000, 2)).await;
@@ -458,10 +438,7 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
 #[test]
 fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
-    let mut cl = Cluster::new(3000);
-    cl.start_coordinator();
-    cl.start_learner();
-    cl.start_actor("actor-a");
+    let cl = Cluster::started(3000, &["actor-a"]);
     let data = cl.path().join("builtin");
     let run = |args: &[&str]| {
         let out = std::process::Command::new(vms_e2e::vms_bin())
