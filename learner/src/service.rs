@@ -324,6 +324,7 @@ impl JobRun {
             save_every: cfg.runner.save_every.max(1),
             total: cfg.runner.iterations as u64,
             refused_logged: 0,
+            last: (f64::NAN, f64::NAN, f64::NAN),
         };
         let ended = train_loop::run(
             &mut learn,
@@ -344,7 +345,8 @@ impl JobRun {
                 }));
             }
             self.upload(&files)?;
-            hooks.report(&learn, &batches, f64::NAN, f64::NAN, f64::NAN);
+            let (reward, length, sps) = hooks.last;
+            hooks.report(&learn, &batches, reward, length, sps);
         }
         Ok(ended)
     }
@@ -403,6 +405,8 @@ struct ServiceHooks<'a> {
     save_every: usize,
     total: u64,
     refused_logged: u64,
+    /// The last iteration's mean reward, episode length and samples/s (for the final report).
+    last: (f64, f64, f64),
 }
 
 impl ServiceHooks<'_> {
@@ -447,6 +451,7 @@ impl Hooks for ServiceHooks<'_> {
             s.iteration, learn.version(), s.samples_per_s, s.collect_s, s.learn_s, s.mean_reward, s.mean_episode_length,
             b.counters.consumed, b.counters.stale, b.counters.duplicate, b.counters.rejected
         );
+        self.last = (s.mean_reward, s.mean_episode_length, s.samples_per_s);
         self.report(
             learn,
             b,

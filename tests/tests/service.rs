@@ -73,6 +73,10 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
         // One chunk per unit and iteration, none counted twice.
         assert_eq!(p.chunks_consumed, 12, "{p:?}");
         assert_eq!(p.samples, 6 * 8 * 8);
+        assert!(
+            p.mean_reward.is_finite(),
+            "the final report keeps the last figures: {p:?}"
+        );
         let names: Vec<&str> = done.artifacts.iter().map(|a| a.name.as_str()).collect();
         for n in [
             "model_2.json",
