@@ -44,28 +44,6 @@ fn zerr(e: impl std::fmt::Display) -> ActorError {
     ActorError::Zenoh(e.to_string())
 }
 
-/// Retries `f` with exponential backoff (100 ms → 2 s) until it succeeds or `stop` is raised.
-async fn retry<T, F, Fut>(what: &str, stop: &AtomicBool, mut f: F) -> Option<T>
-where
-    F: FnMut() -> Fut,
-    Fut: std::future::Future<Output = Result<T, tonic::Status>>,
-{
-    let mut wait = Duration::from_millis(100);
-    loop {
-        if stop.load(Ordering::SeqCst) {
-            return None;
-        }
-        match f().await {
-            Ok(v) => return Some(v),
-            Err(e) => {
-                tracing::warn!("{what}: {} (retrying in {:?})", e.message(), wait);
-                tokio::time::sleep(wait).await;
-                wait = (wait * 2).min(Duration::from_secs(2));
-            }
-        }
-    }
-}
-
 /// Runs the actor until `stop` is raised.
 pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorError> {
     let session = zenoh::open(
@@ -91,7 +69,7 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
         .await
         .map(|r| r.into_inner())
     };
-    let Some(reg) = retry("register", &stop, || {
+    let Some(reg) = vms_proto::net::retry("register", &stop, || {
         register(client.clone(), String::new(), opts.host.clone())
     })
     .await
@@ -110,7 +88,7 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
             Ok(r) => r.into_inner().assignment,
             Err(e) if e.code() == tonic::Code::NotFound => {
                 // The coordinator forgot this worker (a new database): register again.
-                retry("register", &stop, || {
+                vms_proto::net::retry("register", &stop, || {
                     register(client.clone(), worker_id.clone(), opts.host.clone())
                 })
                 .await;

@@ -68,22 +68,17 @@ pub async fn run(opts: LearnerOptions, stop: Arc<AtomicBool>) -> Result<(), Lear
     .map_err(zerr)?;
     let client = vms_proto::net::client(&opts.coordinator, opts.token.clone())
         .map_err(|e| LearnerError::Batch(format!("coordinator address: {e}")))?;
-    let mut worker = None;
-    while worker.is_none() && !stop.load(Ordering::SeqCst) {
+    let register = || {
+        let mut c = client.clone();
         let req = RegisterWorkerRequest {
             role: WorkerRole::Learner as i32,
             host: opts.host.clone(),
             capacity_envs: 0,
             worker_id: String::new(),
         };
-        match client.clone().register_worker(req).await {
-            Ok(r) => worker = Some(r.into_inner()),
-            Err(e) => {
-                tracing::warn!("register: {} (retrying)", e.message());
-                tokio::time::sleep(Duration::from_millis(500)).await;
-            }
-        }
-    }
+        async move { c.register_worker(req).await.map(|r| r.into_inner()) }
+    };
+    let worker = vms_proto::net::retry("register", &stop, register).await;
     let Some(reg) = worker else { return Ok(()) };
     tracing::info!(worker = %reg.worker_id, "learner registered");
     let heartbeat = Duration::from_millis(reg.heartbeat_ms.max(50) as u64);

@@ -154,3 +154,29 @@ pub async fn get_artifact(
     }
     Ok(out)
 }
+
+/// Retries `f` with exponential backoff (100 ms → 2 s) until it succeeds or `stop` is raised.
+pub async fn retry<T, F, Fut>(
+    what: &str,
+    stop: &std::sync::atomic::AtomicBool,
+    mut f: F,
+) -> Option<T>
+where
+    F: FnMut() -> Fut,
+    Fut: std::future::Future<Output = Result<T, tonic::Status>>,
+{
+    let mut wait = Duration::from_millis(100);
+    loop {
+        if stop.load(std::sync::atomic::Ordering::SeqCst) {
+            return None;
+        }
+        match f().await {
+            Ok(v) => return Some(v),
+            Err(e) => {
+                tracing::warn!("{what}: {} (retrying in {:?})", e.message(), wait);
+                tokio::time::sleep(wait).await;
+                wait = (wait * 2).min(Duration::from_secs(2));
+            }
+        }
+    }
+}
