@@ -318,7 +318,6 @@ impl JobRun {
             tb: SummaryWriter::create(&self.work_dir)?,
             save_every: cfg.runner.save_every.max(1),
             total: cfg.runner.iterations as u64,
-            refused_logged: 0,
             last: (f64::NAN, f64::NAN, f64::NAN),
         };
         let ended = train_loop::run(
@@ -399,7 +398,6 @@ struct ServiceHooks<'a> {
     tb: SummaryWriter,
     save_every: usize,
     total: u64,
-    refused_logged: u64,
     /// The last iteration's mean reward, episode length and samples/s (for the final report).
     last: (f64, f64, f64),
 }
@@ -464,7 +462,6 @@ impl Hooks for ServiceHooks<'_> {
     }
 
     fn on_refused(&mut self, why: &str) {
-        self.refused_logged += 1;
         tracing::warn!(job = %self.run.a.job_id, "chunk dropped: {why}");
     }
 
