@@ -7,6 +7,7 @@
 pub mod collect;
 pub mod environment;
 pub mod error;
+pub mod metrics;
 pub mod motions;
 pub mod service;
 pub mod weights;

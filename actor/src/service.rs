@@ -26,6 +26,7 @@ use zenoh::Wait;
 use crate::collect::{ChunkSource, Collector};
 use crate::environment::SimEnv;
 use crate::error::ActorError;
+use crate::metrics::ActorMetrics;
 
 #[derive(Debug, Clone)]
 pub struct ActorOptions {
@@ -38,20 +39,35 @@ pub struct ActorOptions {
     /// Largest env count of a unit this actor leases (0 = any).
     pub max_envs: usize,
     pub host: String,
+    /// TLS files for the coordinator (https) and zenoh (`tls/` endpoints).
+    pub tls: vms_proto::net::TlsFiles,
 }
 
 fn zerr(e: impl std::fmt::Display) -> ActorError {
     ActorError::Zenoh(e.to_string())
 }
 
-/// Runs the actor until `stop` is raised.
-pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorError> {
-    let session = zenoh::open(
-        vms_proto::net::zenoh_config(&opts.zenoh_listen, &opts.zenoh_connect).map_err(zerr)?,
+/// Runs the actor until `stop` is raised, keeping `metrics` current.
+pub async fn run(
+    opts: ActorOptions,
+    stop: Arc<AtomicBool>,
+    metrics: ActorMetrics,
+) -> Result<(), ActorError> {
+    let config = vms_proto::net::zenoh_config(
+        vms_proto::net::ZenohMode::Member,
+        &opts.zenoh_listen,
+        &opts.zenoh_connect,
+        &opts.tls,
     )
-    .await
     .map_err(zerr)?;
-    let mut client = vms_proto::net::client(&opts.coordinator, opts.token.clone())?;
+    let Some(session) = vms_proto::net::open_session(config, &stop)
+        .await
+        .map_err(zerr)?
+    else {
+        return Ok(());
+    };
+    let mut client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
+        .map_err(|e| ActorError::Config(e.to_string()))?;
     let pool = Arc::new(
         rayon::ThreadPoolBuilder::new()
             .num_threads(opts.threads)
@@ -121,19 +137,32 @@ pub async fn run(opts: ActorOptions, stop: Arc<AtomicBool>) -> Result<(), ActorE
             heartbeat,
             lost.clone(),
         ));
-        let (session2, pool2, stop2, lost2, worker2, a2) = (
+        let (session2, pool2, stop2, lost2, worker2, a2, m2) = (
             session.clone(),
             pool.clone(),
             stop.clone(),
             lost.clone(),
             worker_id.clone(),
             a.clone(),
+            metrics.clone(),
         );
+        metrics.leases_active.set(1);
+        metrics.leases_taken.inc();
         let result = tokio::task::spawn_blocking(move || {
-            pool2.install(|| run_unit(&session2, &a2, &datasets, &worker2, &stop2, &lost2))
+            let unit = Unit {
+                session: &session2,
+                a: &a2,
+                datasets: &datasets,
+                worker: &worker2,
+                stop: &stop2,
+                lost: &lost2,
+                metrics: &m2,
+            };
+            pool2.install(|| unit.run())
         })
         .await
         .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?;
+        metrics.leases_active.set(0);
         hb.abort();
         match result {
             Ok(end) => tracing::info!(job = %a.job_id, lease = %a.lease_id, "unit ended: {end}"),
@@ -167,111 +196,132 @@ fn decode_weights(bytes: &[u8]) -> Option<PolicyWeights> {
     }
 }
 
-/// One leased unit, on a blocking thread inside the env pool. Returns why it ended.
-fn run_unit(
-    session: &zenoh::Session,
-    a: &WorkAssignment,
-    datasets: &[(String, PathBuf)],
-    worker: &str,
-    stop: &AtomicBool,
-    lost: &Mutex<Option<String>>,
-) -> Result<String, ActorError> {
-    let cfg: TrainConfig = serde_json::from_str(&a.config_json)
-        .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
-    let robot = Robot::g1();
-    let local = |name: &str| {
-        datasets
-            .iter()
-            .find(|(n, _)| n == name)
-            .map(|(_, d)| d.clone())
-    };
-    let refs = Arc::new(crate::motions::references(&a.motions, robot, &local)?);
-    let env = SimEnv(VecEnv::new(
-        robot,
-        refs,
-        cfg.env.clone(),
-        a.num_envs as usize,
-        a.seed,
-    ));
-    let policy = Policy::new(policy_shape(&cfg), candle_device())?;
-    let source = ChunkSource {
-        job_id: a.job_id.clone(),
-        actor_id: worker.to_string(),
-        lease_id: a.lease_id.clone(),
-        unit: a.unit,
-    };
-    let mut collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A);
-    let key = vms_proto::policy_key(&a.job_id);
-    let sub = session.declare_subscriber(&key).wait().map_err(zerr)?;
-    let publisher = session
-        .declare_publisher(vms_proto::rollout_key(&a.job_id, worker))
-        .congestion_control(CongestionControl::Block)
-        .wait()
-        .map_err(zerr)?;
-    let mut latest: Option<PolicyWeights> = None;
-    // The latest version, if the learner is up already.
-    if let Ok(replies) = session.get(&key).timeout(Duration::from_secs(2)).wait() {
-        while let Ok(r) = replies.recv_timeout(Duration::from_secs(2)) {
-            match r {
-                Some(reply) => {
-                    if let Ok(s) = reply.result() {
-                        latest = decode_weights(&s.payload().to_bytes());
+/// One leased unit, run on a blocking thread inside the env pool.
+struct Unit<'a> {
+    session: &'a zenoh::Session,
+    a: &'a WorkAssignment,
+    datasets: &'a [(String, PathBuf)],
+    worker: &'a str,
+    stop: &'a AtomicBool,
+    lost: &'a Mutex<Option<String>>,
+    metrics: &'a ActorMetrics,
+}
+
+impl Unit<'_> {
+    /// Runs the unit until its lease ends; returns why it ended.
+    fn run(&self) -> Result<String, ActorError> {
+        let Unit {
+            session,
+            a,
+            datasets,
+            worker,
+            stop,
+            lost,
+            metrics,
+        } = *self;
+        let cfg: TrainConfig = serde_json::from_str(&a.config_json)
+            .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
+        let robot = Robot::g1();
+        let local = |name: &str| {
+            datasets
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, d)| d.clone())
+        };
+        let refs = Arc::new(crate::motions::references(&a.motions, robot, &local)?);
+        let env = SimEnv(VecEnv::new(
+            robot,
+            refs,
+            cfg.env.clone(),
+            a.num_envs as usize,
+            a.seed,
+        ));
+        let policy = Policy::new(policy_shape(&cfg), candle_device())?;
+        let source = ChunkSource {
+            job_id: a.job_id.clone(),
+            actor_id: worker.to_string(),
+            lease_id: a.lease_id.clone(),
+            unit: a.unit,
+        };
+        let mut collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A);
+        let key = vms_proto::policy_key(&a.job_id);
+        let sub = session.declare_subscriber(&key).wait().map_err(zerr)?;
+        let publisher = session
+            .declare_publisher(vms_proto::rollout_key(&a.job_id, worker))
+            .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
+        let mut latest: Option<PolicyWeights> = None;
+        // The latest version, if the learner is up already.
+        if let Ok(replies) = session.get(&key).timeout(Duration::from_secs(2)).wait() {
+            while let Ok(r) = replies.recv_timeout(Duration::from_secs(2)) {
+                match r {
+                    Some(reply) => {
+                        if let Ok(s) = reply.result() {
+                            latest = decode_weights(&s.payload().to_bytes());
+                        }
+                    }
+                    None => break,
+                }
+            }
+        }
+        let mut applied: Option<u64> = None;
+        let mut chunks_at_version = 0u32;
+        loop {
+            if stop.load(Ordering::SeqCst) {
+                return Ok("actor stopping".into());
+            }
+            if let Some(why) = lost.lock().expect("lease flag").clone() {
+                return Ok(format!("lease lost: {why}"));
+            }
+            while let Ok(Some(s)) = sub.try_recv() {
+                if let Some(w) = decode_weights(&s.payload().to_bytes()) {
+                    if latest.as_ref().is_none_or(|l| w.version >= l.version) {
+                        latest = Some(w);
                     }
                 }
-                None => break,
             }
-        }
-    }
-    let mut applied: Option<u64> = None;
-    let mut chunks_at_version = 0u32;
-    loop {
-        if stop.load(Ordering::SeqCst) {
-            return Ok("actor stopping".into());
-        }
-        if let Some(why) = lost.lock().expect("lease flag").clone() {
-            return Ok(format!("lease lost: {why}"));
-        }
-        while let Ok(Some(s)) = sub.try_recv() {
-            if let Some(w) = decode_weights(&s.payload().to_bytes()) {
-                if latest.as_ref().is_none_or(|l| w.version >= l.version) {
-                    latest = Some(w);
+            let Some(w) = latest.as_ref() else {
+                if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
+                    latest = decode_weights(&s.payload().to_bytes());
                 }
+                continue;
+            };
+            if w.last {
+                return Ok(format!(
+                    "the learner published its last version ({})",
+                    w.version
+                ));
             }
-        }
-        let Some(w) = latest.as_ref() else {
-            if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
-                latest = decode_weights(&s.payload().to_bytes());
+            if applied != Some(w.version) {
+                collector.apply_weights(w)?;
+                applied = Some(w.version);
+                metrics.policy_version.set(w.version as i64);
+                chunks_at_version = 0;
             }
-            continue;
-        };
-        if w.last {
-            return Ok(format!(
-                "the learner published its last version ({})",
-                w.version
-            ));
-        }
-        if applied != Some(w.version) {
-            collector.apply_weights(w)?;
-            applied = Some(w.version);
-            chunks_at_version = 0;
-        }
-        if chunks_at_version > w.max_lag {
-            // On-policy: wait for the next version.
-            if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
-                if let Some(w) = decode_weights(&s.payload().to_bytes()) {
-                    latest = Some(w);
+            if chunks_at_version > w.max_lag {
+                // On-policy: wait for the next version.
+                if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
+                    if let Some(w) = decode_weights(&s.payload().to_bytes()) {
+                        latest = Some(w);
+                    }
                 }
+                continue;
             }
-            continue;
+            let t0 = std::time::Instant::now();
+            let chunk = collector.collect(cfg.runner.steps_per_env)?;
+            let seconds = t0.elapsed().as_secs_f64();
+            chunks_at_version += 1;
+            let bytes = chunk.encode_to_vec();
+            let len = bytes.len() as u64;
+            publisher.put(bytes).wait().map_err(zerr)?;
+            metrics.chunk((chunk.num_envs * chunk.steps) as u64, len, seconds);
+            tracing::debug!(
+                version = chunk.policy_version,
+                seq = chunk.sequence,
+                "chunk published"
+            );
         }
-        let chunk = collector.collect(cfg.runner.steps_per_env)?;
-        chunks_at_version += 1;
-        publisher.put(chunk.encode_to_vec()).wait().map_err(zerr)?;
-        tracing::debug!(
-            version = chunk.policy_version,
-            seq = chunk.sequence,
-            "chunk published"
-        );
     }
 }
 

@@ -20,12 +20,26 @@ pub struct Conn {
     pub coordinator: String,
     #[arg(long)]
     pub token_file: Option<PathBuf>,
+    /// The CA of a TLS coordinator (`https://` URL).
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
+    /// Client certificate and key, for a coordinator that requires mutual TLS.
+    #[arg(long)]
+    pub tls_cert: Option<PathBuf>,
+    #[arg(long)]
+    pub tls_key: Option<PathBuf>,
 }
 
 impl Conn {
     pub fn client(&self) -> anyhow::Result<Client> {
         let token = crate::role_cmd::read_token(self.token_file.as_deref())?;
-        Ok(vms_proto::net::client(&self.coordinator, token)?)
+        let tls = vms_proto::net::TlsFiles {
+            cert: self.tls_cert.clone(),
+            key: self.tls_key.clone(),
+            ca: self.tls_ca.clone(),
+        };
+        tls.validate()?;
+        Ok(vms_proto::net::client(&self.coordinator, token, &tls)?)
     }
 }
 

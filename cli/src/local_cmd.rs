@@ -195,7 +195,7 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
     let stop = rt.block_on(async { crate::role_cmd::stop_on_signals() });
     let out = a.out.clone();
     let result = rt.block_on(async {
-        let mut client = vms_proto::net::client(&url, None)?;
+        let mut client = vms_proto::net::client(&url, None, &Default::default())?;
         let t0 = Instant::now();
         while client.list_jobs(ListJobsRequest {}).await.is_err() {
             if let Some((n, st)) = children.exited() {

@@ -9,6 +9,7 @@ mod motion_cmd;
 mod plot_cmd;
 mod robot_cmd;
 mod role_cmd;
+mod router_cmd;
 mod sim_cmd;
 mod train_cmd;
 
@@ -46,6 +47,8 @@ enum Command {
     Actor(role_cmd::ActorArgs),
     /// Role: the learner (PPO updates from the actors' chunks, publishes weights).
     Learner(role_cmd::LearnerArgs),
+    /// Role: a zenoh router where actors, learner and subscribers on other hosts meet.
+    Router(router_cmd::RouterArgs),
     /// Submit a job to a coordinator.
     #[command(subcommand)]
     Submit(client_cmd::SubmitCmd),
@@ -98,6 +101,7 @@ fn main() -> std::process::ExitCode {
         Command::Coordinator(a) => role_cmd::coordinator(a),
         Command::Actor(a) => role_cmd::actor(a),
         Command::Learner(a) => role_cmd::learner(a),
+        Command::Router(a) => router_cmd::router(a),
         Command::Submit(c) => client_cmd::submit(c),
         Command::Jobs(a) => client_cmd::jobs(a),
         Command::Watch(a) => client_cmd::watch(a),

@@ -1,6 +1,7 @@
-//! The service roles: `vms coordinator`, `vms actor`, `vms learner`. Each reads an optional
-//! TOML config (`--config FILE`, the same keys as the flags, with `_` for `-`); flags override
-//! it. Every role shuts down cleanly on Ctrl-C or SIGTERM.
+//! The service roles: `vms coordinator`, `vms actor`, `vms learner`, `vms router`. Each reads
+//! an optional TOML config (`--config FILE`, the same keys as the flags, with `_` for `-`);
+//! flags override it. Every role takes `--tls-cert/--tls-key/--tls-ca` and `--metrics ADDR`,
+//! and shuts down cleanly on Ctrl-C or SIGTERM.
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
@@ -26,7 +27,9 @@ pub fn read_token(path: Option<&Path>) -> anyhow::Result<Option<String>> {
     }
 }
 
-fn read_toml<T: for<'de> Deserialize<'de> + Default>(path: Option<&Path>) -> anyhow::Result<T> {
+pub(crate) fn read_toml<T: for<'de> Deserialize<'de> + Default>(
+    path: Option<&Path>,
+) -> anyhow::Result<T> {
     match path {
         None => Ok(T::default()),
         Some(p) => {
@@ -68,6 +71,66 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .build()?)
 }
 
+/// Flags every role shares: TLS files and the Prometheus endpoint.
+#[derive(Args, Clone, Default)]
+pub struct CommonArgs {
+    /// This role's certificate chain (PEM): served by the coordinator and zenoh listeners,
+    /// presented to servers that require mutual TLS.
+    #[arg(long)]
+    pub tls_cert: Option<PathBuf>,
+    /// The private key of --tls-cert (PEM).
+    #[arg(long)]
+    pub tls_key: Option<PathBuf>,
+    /// The CA that signed the deployment's certificates (PEM): clients trust only it; a server
+    /// with it requires client certificates (mutual TLS).
+    #[arg(long)]
+    pub tls_ca: Option<PathBuf>,
+    /// Serve Prometheus metrics at http://ADDR/metrics (e.g. 0.0.0.0:9100).
+    #[arg(long)]
+    pub metrics: Option<SocketAddr>,
+}
+
+/// The same keys in a role's TOML file.
+#[derive(Deserialize, Default, Clone)]
+#[serde(deny_unknown_fields)]
+pub(crate) struct CommonToml {
+    tls_cert: Option<PathBuf>,
+    tls_key: Option<PathBuf>,
+    tls_ca: Option<PathBuf>,
+    metrics: Option<SocketAddr>,
+}
+
+/// Flags over file: the TLS files (checked now, so a typo stops the role at start) and the
+/// metrics address.
+pub(crate) fn common(
+    a: CommonArgs,
+    f: CommonToml,
+) -> anyhow::Result<(vms_proto::net::TlsFiles, Option<SocketAddr>)> {
+    let tls = vms_proto::net::TlsFiles {
+        cert: a.tls_cert.or(f.tls_cert),
+        key: a.tls_key.or(f.tls_key),
+        ca: a.tls_ca.or(f.tls_ca),
+    };
+    tls.validate()?;
+    Ok((tls, a.metrics.or(f.metrics)))
+}
+
+/// Serves `registry` at `addr` when given, until `stop`.
+pub(crate) async fn metrics_server(
+    addr: Option<SocketAddr>,
+    registry: vms_proto::metrics::Registry,
+    stop: &Arc<AtomicBool>,
+) -> anyhow::Result<Option<tokio::task::JoinHandle<()>>> {
+    match addr {
+        None => Ok(None),
+        Some(a) => Ok(Some(
+            vms_proto::metrics::serve(a, Arc::new(registry), stop.clone())
+                .await
+                .with_context(|| format!("--metrics {a}"))?,
+        )),
+    }
+}
+
 #[derive(Args)]
 pub struct CoordinatorArgs {
     /// TOML config with any of: listen, db, artifacts, token_file, lease_ttl_ms.
@@ -88,6 +151,8 @@ pub struct CoordinatorArgs {
     /// A lease without a heartbeat for this long expires [ms].
     #[arg(long)]
     lease_ttl_ms: Option<u64>,
+    #[command(flatten)]
+    common: CommonArgs,
 }
 
 #[derive(Deserialize, Default)]
@@ -98,10 +163,14 @@ struct CoordinatorToml {
     artifacts: Option<PathBuf>,
     token_file: Option<PathBuf>,
     lease_ttl_ms: Option<u64>,
+    #[serde(flatten)]
+    common: CommonToml,
 }
 
 pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
     let f: CoordinatorToml = read_toml(a.config.as_deref())?;
+    let (tls, metrics_addr) = common(a.common, f.common)?;
+    let metrics = vms_coordinator::metrics::CoordinatorMetrics::default();
     let listen = a
         .listen
         .or(f.listen)
@@ -114,13 +183,20 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
             .unwrap_or_else(|| "artifacts".into()),
         token: read_token(a.token_file.or(f.token_file).as_deref())?,
         lease_ttl: Duration::from_millis(a.lease_ttl_ms.or(f.lease_ttl_ms).unwrap_or(10_000)),
+        tls,
+        metrics: Some(metrics.clone()),
     };
     runtime()?.block_on(async move {
         let listener = tokio::net::TcpListener::bind(listen)
             .await
             .with_context(|| format!("binding {listen}"))?;
         let stop = stop_on_signals();
-        vms_coordinator::serve(listener, cfg, stopped(stop)).await?;
+        let m = metrics_server(metrics_addr, metrics.registry(), &stop).await?;
+        vms_coordinator::serve(listener, cfg, stopped(stop.clone())).await?;
+        stop.store(true, Ordering::SeqCst);
+        if let Some(m) = m {
+            let _ = m.await;
+        }
         Ok(())
     })
 }
@@ -154,6 +230,8 @@ pub struct ActorArgs {
     /// Threads for the envs (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    #[command(flatten)]
+    common: CommonArgs,
 }
 
 #[derive(Deserialize, Default)]
@@ -167,9 +245,11 @@ struct ActorToml {
     zenoh_connect: Vec<String>,
     envs: Option<usize>,
     threads: Option<usize>,
+    #[serde(flatten)]
+    common: CommonToml,
 }
 
-fn pick(flags: Vec<String>, file: Vec<String>) -> Vec<String> {
+pub(crate) fn pick(flags: Vec<String>, file: Vec<String>) -> Vec<String> {
     if flags.is_empty() {
         file
     } else {
@@ -185,6 +265,7 @@ fn host() -> String {
 
 pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
     let f: ActorToml = read_toml(a.config.as_deref())?;
+    let (tls, metrics_addr) = common(a.common, f.common)?;
     let opts = vms_actor::service::ActorOptions {
         coordinator: a
             .coordinator
@@ -196,6 +277,7 @@ pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
         threads: a.threads.or(f.threads).unwrap_or(0),
         max_envs: a.envs.or(f.envs).unwrap_or(0),
         host: host(),
+        tls,
     };
     anyhow::ensure!(
         !opts.zenoh_connect.is_empty() || !opts.zenoh_listen.is_empty(),
@@ -203,8 +285,14 @@ pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
     );
     runtime()?.block_on(async move {
         let stop = stop_on_signals();
-        vms_actor::service::run(opts, stop).await?;
-        Ok(())
+        let metrics = vms_actor::metrics::ActorMetrics::default();
+        let m = metrics_server(metrics_addr, metrics.registry(), &stop).await?;
+        let r = vms_actor::service::run(opts, stop.clone(), metrics).await;
+        stop.store(true, Ordering::SeqCst);
+        if let Some(m) = m {
+            let _ = m.await;
+        }
+        Ok(r?)
     })
 }
 
@@ -222,6 +310,8 @@ pub struct LearnerArgs {
     /// Local directory for each job's metrics and checkpoints (DIR/<job>/).
     #[arg(long)]
     work_dir: Option<PathBuf>,
+    #[command(flatten)]
+    common: CommonArgs,
 }
 
 #[derive(Deserialize, Default)]
@@ -234,10 +324,13 @@ struct LearnerToml {
     #[serde(default)]
     zenoh_connect: Vec<String>,
     work_dir: Option<PathBuf>,
+    #[serde(flatten)]
+    common: CommonToml,
 }
 
 pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
     let f: LearnerToml = read_toml(a.config.as_deref())?;
+    let (tls, metrics_addr) = common(a.common, f.common)?;
     let opts = vms_learner::service::LearnerOptions {
         coordinator: a
             .coordinator
@@ -251,6 +344,7 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
             .or(f.work_dir)
             .unwrap_or_else(|| "learner-work".into()),
         host: host(),
+        tls,
     };
     anyhow::ensure!(
         !opts.zenoh_listen.is_empty() || !opts.zenoh_connect.is_empty(),
@@ -258,7 +352,13 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
     );
     runtime()?.block_on(async move {
         let stop = stop_on_signals();
-        vms_learner::service::run(opts, stop).await?;
-        Ok(())
+        let metrics = vms_learner::metrics::LearnerMetrics::default();
+        let m = metrics_server(metrics_addr, metrics.registry(), &stop).await?;
+        let r = vms_learner::service::run(opts, stop.clone(), metrics).await;
+        stop.store(true, Ordering::SeqCst);
+        if let Some(m) = m {
+            let _ = m.await;
+        }
+        Ok(r?)
     })
 }

@@ -6,6 +6,7 @@
 
 pub mod artifacts;
 pub mod error;
+pub mod metrics;
 pub mod server;
 pub mod service;
 pub mod store;

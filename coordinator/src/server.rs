@@ -1,6 +1,7 @@
 //! Serving: binds the address, opens the store and the artifacts, registers the Coordinator,
 //! `grpc.health.v1.Health` and server reflection, checks the bearer token on every Coordinator
-//! call when one is configured, expires leases in the background, and stops on the shutdown
+//! call when one is configured, serves over TLS (mutual with a CA) when it has a certificate,
+//! expires leases and refreshes its metrics in the background, and stops on the shutdown
 //! future.
 
 use std::future::Future;
@@ -27,6 +28,10 @@ pub struct ServerConfig {
     pub token: Option<String>,
     /// A lease without a heartbeat for this long expires.
     pub lease_ttl: Duration,
+    /// Certificate, key and (for mutual TLS) client CA; none: plain HTTP/2.
+    pub tls: vms_proto::net::TlsFiles,
+    /// The metrics to keep current (served by the caller at `--metrics`).
+    pub metrics: Option<crate::metrics::CoordinatorMetrics>,
 }
 
 /// Checks `authorization: Bearer <token>`.
@@ -60,8 +65,13 @@ pub async fn serve(
             "{kept} active leases kept from before the restart (renewed for {ttl_ms} ms)"
         );
     }
+    let tls = cfg
+        .tls
+        .server()
+        .map_err(|e| CoordinatorError::Invalid(e.to_string()))?;
+    let store = Arc::new(Mutex::new(store));
     let service = Arc::new(CoordinatorService {
-        store: Arc::new(Mutex::new(store)),
+        store: store.clone(),
         artifacts: Artifacts::local(&cfg.artifacts)?,
         events: tokio::sync::broadcast::channel(1024).0,
         lease_ttl_ms: ttl_ms,
@@ -70,11 +80,19 @@ pub async fn serve(
     let expiry = {
         let s = service.clone();
         let period = Duration::from_millis((ttl_ms / 4).max(50) as u64);
+        let metrics = cfg.metrics.clone();
         tokio::spawn(async move {
             let mut tick = tokio::time::interval(period);
+            let mut last_metrics = std::time::Instant::now() - Duration::from_secs(1);
             loop {
                 tick.tick().await;
                 s.expire();
+                if let Some(m) = &metrics {
+                    if last_metrics.elapsed() >= Duration::from_millis(500) {
+                        m.update(&store);
+                        last_metrics = std::time::Instant::now();
+                    }
+                }
             }
         })
     };
@@ -99,8 +117,14 @@ pub async fn serve(
         },
     );
     let addr: SocketAddr = listener.local_addr()?;
-    tracing::info!(%addr, db = %db, artifacts = %cfg.artifacts.display(), auth = cfg.token.is_some(), "coordinator serving");
-    let r = Server::builder()
+    tracing::info!(%addr, db = %db, artifacts = %cfg.artifacts.display(), auth = cfg.token.is_some(), tls = tls.is_some(), mtls = tls.is_some() && cfg.tls.ca.is_some(), "coordinator serving");
+    let mut builder = Server::builder();
+    if let Some(t) = tls {
+        builder = builder
+            .tls_config(t)
+            .map_err(|e| CoordinatorError::Invalid(format!("TLS: {e}")))?;
+    }
+    let r = builder
         .add_service(health_service)
         .add_service(reflection)
         .add_service(coordinator)

@@ -36,6 +36,18 @@ pub struct UnitSpec {
     pub motions: Vec<String>,
 }
 
+/// Counts of the store's rows for the metrics.
+#[derive(Debug, Clone, Default, PartialEq, Eq)]
+pub struct Census {
+    /// (JobState as i32, number of jobs in it).
+    pub jobs: Vec<(i32, i64)>,
+    pub leases_active: i64,
+    /// Leases that ran out without a heartbeat, ever (kept in the store across restarts).
+    pub leases_expired: i64,
+    /// Workers heard from (register, lease, heartbeat) recently.
+    pub workers: i64,
+}
+
 /// Whether a lease is still good, and why not.
 #[derive(Debug, Clone, PartialEq)]
 pub enum LeaseCheck {
@@ -504,6 +516,37 @@ impl Store {
             .collect::<rusqlite::Result<Vec<_>>>()
             .map_err(|e| self.err(e))?;
         Ok(rows)
+    }
+
+    /// What the coordinator's metrics show, counted from the tables.
+    pub fn census(&self, worker_seen_within_ms: i64) -> Result<Census, CoordinatorError> {
+        let count = |sql: &str, p: &[&dyn rusqlite::ToSql]| -> Result<i64, CoordinatorError> {
+            self.conn
+                .query_row(sql, p, |r| r.get(0))
+                .map_err(|e| self.err(e))
+        };
+        let mut jobs = Vec::new();
+        {
+            let mut st = self
+                .conn
+                .prepare("SELECT state, COUNT(*) FROM jobs GROUP BY state")
+                .map_err(|e| self.err(e))?;
+            let rows = st
+                .query_map([], |r| Ok((r.get::<_, i32>(0)?, r.get::<_, i64>(1)?)))
+                .map_err(|e| self.err(e))?;
+            for r in rows {
+                jobs.push(r.map_err(|e| self.err(e))?);
+            }
+        }
+        Ok(Census {
+            jobs,
+            leases_active: count("SELECT COUNT(*) FROM leases WHERE state = 'active'", &[])?,
+            leases_expired: count("SELECT COUNT(*) FROM leases WHERE state = 'expired'", &[])?,
+            workers: count(
+                "SELECT COUNT(*) FROM workers WHERE last_seen >= ?1",
+                &[&(now_ms() - worker_seen_within_ms)],
+            )?,
+        })
     }
 
     /// Number of active leases (for logs).

@@ -58,6 +58,8 @@ pub struct BatchAssembler {
     /// Largest policy lag taken (0 = on-policy).
     pub max_lag: u64,
     pub counters: ChunkCounters,
+    /// Policy lag (current version − acting version) of each chunk of the last batch taken.
+    pub last_lags: Vec<u64>,
     seen: HashSet<(String, u64)>,
     pending: BTreeMap<u32, TrajectoryChunk>,
 }
@@ -69,6 +71,7 @@ impl BatchAssembler {
             units,
             max_lag,
             counters: ChunkCounters::default(),
+            last_lags: Vec::new(),
             seen: HashSet::new(),
             pending: BTreeMap::new(),
         }
@@ -172,12 +175,16 @@ impl BatchAssembler {
         self.pending.len()
     }
 
-    /// The batch (by unit), when ready.
-    pub fn take(&mut self) -> Option<Vec<TrajectoryChunk>> {
+    /// The batch (by unit) for policy version `current`, when ready.
+    pub fn take(&mut self, current: u64) -> Option<Vec<TrajectoryChunk>> {
         if !self.ready() {
             return None;
         }
         let batch: Vec<TrajectoryChunk> = std::mem::take(&mut self.pending).into_values().collect();
+        self.last_lags = batch
+            .iter()
+            .map(|c| current.saturating_sub(c.policy_version))
+            .collect();
         self.counters.consumed += batch.len() as u64;
         Some(batch)
     }

@@ -268,6 +268,7 @@ impl Learn {
         self.penalty_scale = self.config.penalty_curriculum.next(self.penalty_scale, el);
         Ok(IterationStats {
             iteration: self.iteration,
+            transitions: transitions as u64,
             samples_per_s: f64::NAN,
             mean_reward,
             mean_episode_return: er,

@@ -10,6 +10,7 @@ pub mod curriculum;
 pub mod error;
 pub mod fused;
 pub mod learn;
+pub mod metrics;
 pub mod ppo;
 pub mod runner;
 pub mod service;

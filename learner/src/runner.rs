@@ -15,6 +15,8 @@ pub use vms_config::RunnerConfig;
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
 pub struct IterationStats {
     pub iteration: usize,
+    /// Transitions (env steps) in this iteration's batch.
+    pub transitions: u64,
     pub samples_per_s: f64,
     /// Mean per-step reward over the batch.
     pub mean_reward: f64,

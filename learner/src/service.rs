@@ -25,6 +25,7 @@ use zenoh::Wait;
 use crate::batch::{BatchAssembler, ChunkSpec};
 use crate::error::LearnerError;
 use crate::learn::Learn;
+use crate::metrics::LearnerMetrics;
 use crate::runner::{IterationStats, MetricsCsv};
 use crate::tensorboard::SummaryWriter;
 use crate::train_loop::{self, Ended, Hooks, Incoming, Transport};
@@ -38,6 +39,8 @@ pub struct LearnerOptions {
     /// Local directory for each job's metrics, event files and checkpoints (`DIR/<job>/`).
     pub work_dir: PathBuf,
     pub host: String,
+    /// TLS files for the coordinator (https) and zenoh (`tls/` endpoints).
+    pub tls: vms_proto::net::TlsFiles,
 }
 
 fn zerr(e: impl std::fmt::Display) -> LearnerError {
@@ -59,15 +62,27 @@ pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
     }
 }
 
-/// Runs the learner until `stop` is raised.
-pub async fn run(opts: LearnerOptions, stop: Arc<AtomicBool>) -> Result<(), LearnerError> {
-    let session = zenoh::open(
-        vms_proto::net::zenoh_config(&opts.zenoh_listen, &opts.zenoh_connect).map_err(zerr)?,
+/// Runs the learner until `stop` is raised, keeping `metrics` current.
+pub async fn run(
+    opts: LearnerOptions,
+    stop: Arc<AtomicBool>,
+    metrics: LearnerMetrics,
+) -> Result<(), LearnerError> {
+    let config = vms_proto::net::zenoh_config(
+        vms_proto::net::ZenohMode::Member,
+        &opts.zenoh_listen,
+        &opts.zenoh_connect,
+        &opts.tls,
     )
-    .await
     .map_err(zerr)?;
-    let client = vms_proto::net::client(&opts.coordinator, opts.token.clone())
-        .map_err(|e| LearnerError::Batch(format!("coordinator address: {e}")))?;
+    let Some(session) = vms_proto::net::open_session(config, &stop)
+        .await
+        .map_err(zerr)?
+    else {
+        return Ok(());
+    };
+    let client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
+        .map_err(|e| LearnerError::Batch(e.to_string()))?;
     let register = || {
         let mut c = client.clone();
         let req = RegisterWorkerRequest {
@@ -116,6 +131,7 @@ pub async fn run(opts: LearnerOptions, stop: Arc<AtomicBool>) -> Result<(), Lear
             work_dir: opts.work_dir.join(&a.job_id),
             stop: stop.clone(),
             lost: lost.clone(),
+            metrics: metrics.clone(),
         };
         let result = tokio::task::spawn_blocking(move || job.run())
             .await
@@ -163,6 +179,7 @@ struct JobRun {
     work_dir: PathBuf,
     stop: Arc<AtomicBool>,
     lost: Arc<Mutex<Option<String>>>,
+    metrics: LearnerMetrics,
 }
 
 /// A gRPC call from the blocking thread, bounded in time.
@@ -311,7 +328,10 @@ impl JobRun {
             publisher,
             latest,
             last_put: Instant::now(),
+            metrics: self.metrics.clone(),
         };
+        self.metrics.new_job();
+        self.metrics.policy_version.set(learn.version() as i64);
         let mut hooks = ServiceHooks {
             run: &self,
             csv: MetricsCsv::create(&self.work_dir.join("metrics.csv"), resumed)?,
@@ -352,6 +372,7 @@ struct Zenoh {
     publisher: zenoh::pubsub::Publisher<'static>,
     latest: Arc<Mutex<Vec<u8>>>,
     last_put: Instant,
+    metrics: LearnerMetrics,
 }
 
 impl Transport for Zenoh {
@@ -376,6 +397,7 @@ impl Transport for Zenoh {
         match self.sub.recv_timeout(timeout) {
             Ok(Some(s)) => {
                 let key = s.key_expr().as_str().to_string();
+                self.metrics.received(s.payload().len() as u64);
                 Ok(Some(
                     match TrajectoryChunk::decode(&*s.payload().to_bytes()) {
                         Ok(c) => Incoming::Chunk(Box::new(c)),
@@ -437,6 +459,9 @@ impl Hooks for ServiceHooks<'_> {
         b: &BatchAssembler,
     ) -> Result<(), LearnerError> {
         self.csv.write(s)?;
+        self.run
+            .metrics
+            .iteration(s, b.counters, &b.last_lags, learn.version());
         self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
         tracing::info!(
             job = %self.run.a.job_id,
@@ -466,7 +491,8 @@ impl Hooks for ServiceHooks<'_> {
     }
 
     fn idle(&mut self, learn: &Learn, b: &BatchAssembler) -> bool {
-        let _ = (learn, b);
+        let _ = learn;
+        self.run.metrics.counters(b.counters);
         self.run.lost.lock().map(|l| l.is_some()).unwrap_or(true)
     }
 }

@@ -84,7 +84,7 @@ pub fn run(
                 }
                 None => {}
             }
-            if let Some(b) = batches.take() {
+            if let Some(b) = batches.take(learn.version()) {
                 break b;
             }
         };

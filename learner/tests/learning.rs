@@ -139,7 +139,9 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
                 .unwrap();
             let chunk = collector.collect(24).unwrap();
             batches.offer(chunk, learn.version()).unwrap();
-            learn.update(&batches.take().unwrap()).unwrap()
+            learn
+                .update(&batches.take(learn.version()).unwrap())
+                .unwrap()
         })
         .collect();
     assert_eq!(learn.version(), 40);

@@ -14,7 +14,11 @@ pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("vms_
 pub use v1::*;
 
 #[cfg(feature = "net")]
+pub mod metrics;
+#[cfg(feature = "net")]
 pub mod net;
+#[cfg(feature = "net")]
+pub mod tls;
 
 /// zenoh key on which actor `actor` of job `job` publishes its trajectory chunks.
 pub fn rollout_key(job: &str, actor: &str) -> String {

@@ -1,6 +1,7 @@
 //! Connections every role makes: a zenoh session with explicit endpoints and multicast
 //! scouting off (never rely on a LAN being there, never reach past it), and a coordinator
-//! client that sends the bearer token on every call.
+//! client that sends the bearer token on every call; both over TLS when the role has its files
+//! ([`crate::tls`]).
 
 use std::time::Duration;
 
@@ -9,15 +10,42 @@ use tonic::transport::{Channel, Endpoint};
 use tonic::{Request, Status};
 
 use crate::coordinator_client::CoordinatorClient;
+pub use crate::tls::{TlsError, TlsFiles};
 
-/// A zenoh peer listening on `listen` and connecting to `connect` (zenohd's flag names),
-/// with multicast scouting off. Connections to peers that are not up yet are retried in the
-/// background, so roles may start in any order.
-pub fn zenoh_config(listen: &[String], connect: &[String]) -> zenoh::Result<zenoh::Config> {
+/// How a zenoh session takes part.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum ZenohMode {
+    /// Actors, the learner, outside subscribers: a zenoh *peer* when it listens (others
+    /// connect to it: the learner without a router), a zenoh *client* when it only connects
+    /// (to a router or to a listening peer), which is how zenoh routes through a router.
+    Member,
+    /// `vms router`: the meeting point of members on other hosts.
+    Router,
+}
+
+/// A zenoh session listening on `listen` and connecting to `connect` (zenohd's flag names;
+/// `tcp/HOST:PORT` or `tls/HOST:PORT`), with multicast scouting and gossip off: a session
+/// meets exactly the endpoints it is given. Connections to endpoints that are not up yet are
+/// retried in the background, so roles may start in any order. `tls` sets the `tls/`
+/// transport's certificate, key and CA.
+pub fn zenoh_config(
+    mode: ZenohMode,
+    listen: &[String],
+    connect: &[String],
+    tls: &TlsFiles,
+) -> Result<zenoh::Config, TlsError> {
+    let z = |e: zenoh::Error| TlsError::Zenoh(e.to_string());
     let mut c = zenoh::Config::default();
-    c.insert_json5("mode", "\"peer\"")?;
-    c.insert_json5("scouting/multicast/enabled", "false")?;
-    c.insert_json5("scouting/gossip/enabled", "false")?;
+    let m = match mode {
+        ZenohMode::Member if listen.is_empty() => "\"client\"",
+        ZenohMode::Member => "\"peer\"",
+        ZenohMode::Router => "\"router\"",
+    };
+    c.insert_json5("mode", m).map_err(z)?;
+    c.insert_json5("scouting/multicast/enabled", "false")
+        .map_err(z)?;
+    c.insert_json5("scouting/gossip/enabled", "false")
+        .map_err(z)?;
     let list = |v: &[String]| {
         format!(
             "[{}]",
@@ -27,19 +55,60 @@ pub fn zenoh_config(listen: &[String], connect: &[String]) -> zenoh::Result<zeno
                 .join(",")
         )
     };
-    c.insert_json5("listen/endpoints", &list(listen))?;
-    c.insert_json5("connect/endpoints", &list(connect))?;
-    // Peers keep retrying their connect endpoints (an actor may start before its learner).
-    c.insert_json5("connect/timeout_ms", "{ router: -1, peer: -1, client: 0 }")?;
+    c.insert_json5("listen/endpoints", &list(listen))
+        .map_err(z)?;
+    c.insert_json5("connect/endpoints", &list(connect))
+        .map_err(z)?;
+    // Peers and routers keep retrying their connect endpoints in the background (an actor may
+    // start before its learner or router); a client's open gives up after a second and
+    // [`open_session`] opens it again.
+    c.insert_json5(
+        "connect/timeout_ms",
+        "{ router: -1, peer: -1, client: 1000 }",
+    )
+    .map_err(z)?;
     c.insert_json5(
         "connect/exit_on_failure",
-        "{ router: false, peer: false, client: true }",
-    )?;
+        "{ router: false, peer: false, client: false }",
+    )
+    .map_err(z)?;
     c.insert_json5(
         "connect/retry",
         "{ period_init_ms: 100, period_max_ms: 1000, period_increase_factor: 2 }",
-    )?;
+    )
+    .map_err(z)?;
+    if tls.is_set() {
+        tls.apply_zenoh(&mut c)?;
+    }
     Ok(c)
+}
+
+/// Opens a zenoh session; a client (a session that only connects) tries its endpoints for a
+/// second at a time until one answers or `stop` is raised. None: stopped.
+pub async fn open_session(
+    config: zenoh::Config,
+    stop: &std::sync::atomic::AtomicBool,
+) -> zenoh::Result<Option<zenoh::Session>> {
+    let mut wait = Duration::from_millis(100);
+    loop {
+        match zenoh::open(config.clone()).await {
+            Ok(s) => return Ok(Some(s)),
+            Err(e) => {
+                if stop.load(std::sync::atomic::Ordering::SeqCst) {
+                    return Ok(None);
+                }
+                if !format!("{e}").contains("Unable to connect") {
+                    return Err(e);
+                }
+                tracing::warn!("zenoh: {e} (retrying)");
+            }
+        }
+        tokio::time::sleep(wait).await;
+        wait = (wait * 2).min(Duration::from_secs(1));
+        if stop.load(std::sync::atomic::Ordering::SeqCst) {
+            return Ok(None);
+        }
+    }
 }
 
 /// Adds `authorization: Bearer <token>` to every request.
@@ -60,13 +129,55 @@ impl tonic::service::Interceptor for BearerToken {
 
 pub type Client = CoordinatorClient<InterceptedService<Channel, BearerToken>>;
 
-/// A client of the coordinator at `url` (`http://127.0.0.1:50051`). The channel connects
-/// lazily and reconnects by itself after the coordinator restarts.
-pub fn client(url: &str, token: Option<String>) -> Result<Client, tonic::transport::Error> {
-    let ch = Endpoint::from_shared(url.to_string())?
+/// Why a coordinator client could not be made.
+#[derive(Debug, thiserror::Error)]
+pub enum ClientError {
+    #[error("coordinator address {url}: {source}")]
+    Address {
+        url: String,
+        source: tonic::transport::Error,
+    },
+    #[error("coordinator {url}: https:// needs --tls-ca (the CA that signed its certificate)")]
+    NoCa { url: String },
+    #[error("coordinator {url}: --tls-ca is given but the URL is http:// (use https://)")]
+    NotHttps { url: String },
+    #[error(transparent)]
+    Tls(#[from] TlsError),
+}
+
+/// A client of the coordinator at `url` (`http://127.0.0.1:50051`, or `https://HOST:PORT`
+/// with `tls.ca`, checking the certificate's name against HOST). The channel connects lazily
+/// and reconnects by itself after the coordinator restarts.
+pub fn client(url: &str, token: Option<String>, tls: &TlsFiles) -> Result<Client, ClientError> {
+    let address = |source| ClientError::Address {
+        url: url.to_string(),
+        source,
+    };
+    let mut ep = Endpoint::from_shared(url.to_string())
+        .map_err(address)?
         .connect_timeout(Duration::from_secs(2))
-        .timeout(Duration::from_secs(30))
-        .connect_lazy();
+        .timeout(Duration::from_secs(30));
+    let https = url.starts_with("https://");
+    match (https, tls.ca.is_some()) {
+        (true, false) => {
+            return Err(ClientError::NoCa {
+                url: url.to_string(),
+            })
+        }
+        (false, true) => {
+            return Err(ClientError::NotHttps {
+                url: url.to_string(),
+            })
+        }
+        _ => {}
+    }
+    if https {
+        let host = ep.uri().host().unwrap_or_default().to_string();
+        if let Some(c) = tls.client(host.trim_start_matches('[').trim_end_matches(']'))? {
+            ep = ep.tls_config(c).map_err(address)?;
+        }
+    }
+    let ch = ep.connect_lazy();
     Ok(
         CoordinatorClient::with_interceptor(ch, BearerToken(Some(token).flatten()))
             .max_decoding_message_size(64 << 20)

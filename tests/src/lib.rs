@@ -6,6 +6,8 @@ use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
+pub mod certs;
+
 use vms_proto::net::Client;
 use vms_proto::{GetJobRequest, Job, JobState};
 
@@ -56,12 +58,28 @@ minibatches = 2
 enabled = false
 "#;
 
+/// PEM files of a test deployment: one CA, one certificate (for 127.0.0.1 and localhost) that
+/// every process uses.
+#[derive(Debug, Clone)]
+pub struct TlsPaths {
+    pub ca: PathBuf,
+    pub cert: PathBuf,
+    pub key: PathBuf,
+}
+
 pub struct Cluster {
     pub dir: tempfile::TempDir,
     pub grpc: u16,
     pub zenoh: u16,
     pub lease_ttl_ms: u64,
     pub token_file: Option<PathBuf>,
+    /// TLS on gRPC (server certificate) and zenoh (mutual) for every process.
+    pub tls: Option<TlsPaths>,
+    /// Whether the learner and the actors meet at a `vms router` (on port `zenoh`) instead of
+    /// the actors connecting to the learner.
+    pub router: bool,
+    /// The metrics port of each process, by name (every process serves `--metrics`).
+    pub metrics: Vec<(String, u16)>,
     procs: Vec<(String, Child)>,
     spawned: usize,
 }
@@ -74,6 +92,9 @@ impl Cluster {
             zenoh: free_port(),
             lease_ttl_ms,
             token_file: None,
+            tls: None,
+            router: false,
+            metrics: Vec::new(),
             procs: Vec::new(),
             spawned: 0,
         }
@@ -91,11 +112,45 @@ impl Cluster {
     }
 
     pub fn url(&self) -> String {
-        format!("http://127.0.0.1:{}", self.grpc)
+        match self.tls {
+            Some(_) => format!("https://127.0.0.1:{}", self.grpc),
+            None => format!("http://127.0.0.1:{}", self.grpc),
+        }
     }
 
     pub fn zenoh_endpoint(&self) -> String {
-        format!("tcp/127.0.0.1:{}", self.zenoh)
+        match self.tls {
+            Some(_) => format!("tls/127.0.0.1:{}", self.zenoh),
+            None => format!("tcp/127.0.0.1:{}", self.zenoh),
+        }
+    }
+
+    /// `--tls-cert/--tls-key` (and `--tls-ca` when `ca`) of the cluster's TLS files.
+    fn tls_args(&self, ca: bool) -> Vec<String> {
+        let Some(t) = &self.tls else {
+            return Vec::new();
+        };
+        let mut v = vec![
+            "--tls-cert".to_string(),
+            t.cert.to_string_lossy().into(),
+            "--tls-key".into(),
+            t.key.to_string_lossy().into(),
+        ];
+        if ca {
+            v.push("--tls-ca".into());
+            v.push(t.ca.to_string_lossy().into());
+        }
+        v
+    }
+
+    /// The metrics port of process `name`.
+    pub fn metrics_port(&self, name: &str) -> u16 {
+        self.metrics
+            .iter()
+            .rev()
+            .find(|(n, _)| n == name)
+            .map(|(_, p)| *p)
+            .expect("process by name")
     }
 
     pub fn log(&self, name: &str) -> PathBuf {
@@ -107,15 +162,30 @@ impl Cluster {
         std::fs::read_to_string(self.log(name)).unwrap_or_default()
     }
 
-    fn spawn(&mut self, name: &str, args: Vec<String>) {
+    /// Starts `vms ARGS` as process `name` with `--metrics` on a free loopback port.
+    fn spawn(&mut self, name: &str, mut args: Vec<String>) {
+        let port = free_port();
+        args.push("--metrics".into());
+        args.push(format!("127.0.0.1:{port}"));
+        self.metrics.push((name.to_string(), port));
+        self.spawn_in(name, &[], args);
+    }
+
+    /// Starts `PREFIX… vms ARGS` (e.g. `ip netns exec NS`) as process `name`, its output in
+    /// `name.log`.
+    pub fn spawn_in(&mut self, name: &str, prefix: &[String], args: Vec<String>) {
         self.spawned += 1;
         let log = std::fs::OpenOptions::new()
             .create(true)
             .append(true)
             .open(self.log(name))
             .expect("log file");
-        let child = Command::new(vms_bin())
-            .args(&args)
+        let bin = vms_bin().to_string_lossy().to_string();
+        let mut argv: Vec<String> = prefix.to_vec();
+        argv.push(bin);
+        argv.extend(args);
+        let child = Command::new(&argv[0])
+            .args(&argv[1..])
             .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn")
             .stdin(Stdio::null())
             .stdout(log.try_clone().expect("log"))
@@ -142,6 +212,7 @@ impl Cluster {
             args.push("--token-file".into());
             args.push(t.to_string_lossy().into());
         }
+        args.extend(self.tls_args(false));
         self.spawn("coordinator", args);
     }
 
@@ -152,17 +223,36 @@ impl Cluster {
         }
     }
 
+    /// A `vms router` listening on the cluster's zenoh endpoint; the learner started after it
+    /// connects to it.
+    pub fn start_router(&mut self) {
+        self.router = true;
+        let mut args = vec![
+            "router".to_string(),
+            "--listen".into(),
+            self.zenoh_endpoint(),
+        ];
+        args.extend(self.tls_args(true));
+        self.spawn("router", args);
+    }
+
     pub fn start_learner(&mut self) {
+        let zenoh_flag = if self.router {
+            "--zenoh-connect"
+        } else {
+            "--zenoh-listen"
+        };
         let mut args = vec![
             "learner".to_string(),
             "--coordinator".into(),
             self.url(),
-            "--zenoh-listen".into(),
+            zenoh_flag.into(),
             self.zenoh_endpoint(),
             "--work-dir".into(),
             self.dir.path().join("learner").to_string_lossy().into(),
         ];
         args.extend(self.token_args());
+        args.extend(self.tls_args(true));
         self.spawn("learner", args);
     }
 
@@ -177,6 +267,7 @@ impl Cluster {
             "1".into(),
         ];
         args.extend(self.token_args());
+        args.extend(self.tls_args(true));
         self.spawn(name, args);
     }
 
@@ -202,7 +293,11 @@ impl Cluster {
     }
 
     pub fn client(&self, token: Option<&str>) -> Client {
-        vms_proto::net::client(&self.url(), token.map(String::from)).expect("client")
+        let tls = vms_proto::net::TlsFiles {
+            ca: self.tls.as_ref().map(|t| t.ca.clone()),
+            ..Default::default()
+        };
+        vms_proto::net::client(&self.url(), token.map(String::from), &tls).expect("client")
     }
 
     /// Waits until `f(job)` holds (polling GetJob), or panics with the logs after `timeout`.
@@ -277,6 +372,66 @@ impl Drop for Cluster {
             let _ = c.wait();
         }
     }
+}
+
+/// `GET /metrics` from 127.0.0.1:`port`: the samples as (name with labels, value); panics
+/// on a line that is not the Prometheus/OpenMetrics text format.
+pub fn scrape(addr: &str) -> Vec<(String, f64)> {
+    use std::io::{Read, Write};
+    let mut s = std::net::TcpStream::connect(addr).expect("metrics endpoint");
+    s.set_read_timeout(Some(Duration::from_secs(5))).ok();
+    write!(s, "GET /metrics HTTP/1.0\r\nHost: {addr}\r\n\r\n").expect("request");
+    let mut text = String::new();
+    s.read_to_string(&mut text).expect("response");
+    let (head, body) = text.split_once("\r\n\r\n").expect("an HTTP response");
+    assert!(
+        head.starts_with("HTTP/1.") && head.contains(" 200 "),
+        "{head}"
+    );
+    parse_metrics(body)
+}
+
+/// Parses the text exposition format: `# HELP`, `# TYPE`, `# EOF` and `name{labels} value`.
+pub fn parse_metrics(body: &str) -> Vec<(String, f64)> {
+    let mut out = Vec::new();
+    for line in body.lines().filter(|l| !l.is_empty()) {
+        if let Some(c) = line.strip_prefix("# ") {
+            assert!(
+                c.starts_with("HELP ")
+                    || c.starts_with("TYPE ")
+                    || c == "EOF"
+                    || c.starts_with("UNIT "),
+                "bad comment line: {line}"
+            );
+            continue;
+        }
+        let (name, value) = line
+            .rsplit_once(' ')
+            .unwrap_or_else(|| panic!("bad sample line: {line}"));
+        let base = name.split('{').next().unwrap_or_default();
+        assert!(
+            !base.is_empty()
+                && base
+                    .chars()
+                    .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == ':'),
+            "bad metric name in: {line}"
+        );
+        if name.contains('{') {
+            assert!(name.ends_with('}'), "bad labels in: {line}");
+        }
+        let v: f64 = match value {
+            "+Inf" => f64::INFINITY,
+            "-Inf" => f64::NEG_INFINITY,
+            v => v.parse().unwrap_or_else(|_| panic!("bad value in: {line}")),
+        };
+        out.push((name.to_string(), v));
+    }
+    out
+}
+
+/// The value of sample `name` (exact, labels included) in a scrape.
+pub fn metric(samples: &[(String, f64)], name: &str) -> Option<f64> {
+    samples.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
 }
 
 pub fn progress(j: &Job) -> vms_proto::Progress {
