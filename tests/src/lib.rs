@@ -7,6 +7,7 @@ use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 pub mod certs;
+pub mod netns;
 
 use vms_proto::net::Client;
 use vms_proto::{GetJobRequest, Job, JobState};
