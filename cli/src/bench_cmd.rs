@@ -32,6 +32,8 @@ pub enum BenchCmd {
     Learner(crate::bench_learner::LearnerBench),
     /// Training throughput through the service (`vms local`) against the in-process loop.
     E2e(crate::bench_e2e::E2eBench),
+    /// One learner and 8-512 actor hosts on paper, from rates measured here.
+    Scale(crate::bench_scale::ScaleBench),
 }
 
 /// `vms bench sim` arguments.
@@ -77,6 +79,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
         }
         BenchCmd::Learner(b) => crate::bench_learner::run(b),
         BenchCmd::E2e(b) => crate::bench_e2e::run(b),
+        BenchCmd::Scale(b) => crate::bench_scale::run(b),
     }
 }
 

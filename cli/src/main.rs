@@ -3,6 +3,7 @@
 mod bench_cmd;
 mod bench_e2e;
 mod bench_learner;
+mod bench_scale;
 mod client_cmd;
 mod local_cmd;
 mod motion_cmd;

@@ -292,14 +292,14 @@ impl Learn {
         let base = dir.join(format!("model_{}", self.iteration));
         let p = &self.ppo.policy;
         let optim = self.ppo.optimizer_state();
-        let mut files = vec![
-            base.with_extension("safetensors"),
-            base.with_extension("json"),
-        ];
+        // The JSON last: whoever copies the files in this order (the learner service uploads
+        // them to the artifact store) makes a checkpoint visible only once it is whole.
+        let mut files = vec![base.with_extension("safetensors")];
         if let Some(o) = &optim {
             save_optimizer(&optim_path(&base), o)?;
             files.push(optim_path(&base));
         }
+        files.push(base.with_extension("json"));
         let (rng_seed, rng_stream, word_pos) = self.ppo.rng_state();
         let trainer = TrainerState {
             rng_seed,

@@ -247,7 +247,9 @@ impl JobRun {
             }),
         )
         .map_err(gerr)?;
-        let newest = job
+        let has = |n: &str| job.artifacts.iter().any(|a| a.name == n);
+        // Checkpoints whose JSON (uploaded last) and weights are in the store, newest first.
+        let mut ks: Vec<u64> = job
             .artifacts
             .iter()
             .filter_map(|a| {
@@ -257,20 +259,33 @@ impl JobRun {
                     .parse::<u64>()
                     .ok()
             })
-            .max();
-        let Some(k) = newest else { return Ok(()) };
+            .filter(|k| has(&format!("model_{k}.safetensors")))
+            .collect();
+        ks.sort_unstable_by(|a, b| b.cmp(a));
         let dir = self.work_dir.join("resume");
         std::fs::create_dir_all(&dir).map_err(self.io(&dir))?;
-        let names: Vec<String> = ["json", "safetensors", "optim.safetensors"]
-            .iter()
-            .map(|e| format!("model_{k}.{e}"))
-            .collect();
-        for n in &names {
-            if job.artifacts.iter().any(|a| &a.name == n) {
-                self.download(n, &dir.join(n))?;
+        let mut restored = None;
+        for k in ks {
+            let names: Vec<String> = ["json", "safetensors", "optim.safetensors"]
+                .iter()
+                .map(|e| format!("model_{k}.{e}"))
+                .filter(|n| has(n))
+                .collect();
+            let fetched: Result<(), LearnerError> = names
+                .iter()
+                .try_for_each(|n| self.download(n, &dir.join(n)));
+            match fetched.and_then(|_| learn.resume(&dir.join(format!("model_{k}")))) {
+                Ok(()) => {
+                    restored = Some(k);
+                    break;
+                }
+                // A learner killed while uploading leaves a checkpoint without all its files.
+                Err(e) => {
+                    tracing::warn!(job = %self.a.job_id, "checkpoint model_{k} unusable ({e}); trying an older one")
+                }
             }
         }
-        learn.resume(&dir.join(format!("model_{k}")))?;
+        let Some(k) = restored else { return Ok(()) };
         let reported = job.progress.map(|p| p.policy_version).unwrap_or(0);
         if reported >= learn.version() {
             learn.ppo.policy.version = reported + 1;
