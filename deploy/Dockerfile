@@ -1,7 +1,7 @@
 # The `vms` binary (every role: router, coordinator, learner, actor, and the client commands)
 # in a small runtime image. Build from the repository root:
 #   docker build -f deploy/Dockerfile -t vms:latest .
-FROM rust:1.85-bookworm AS build
+FROM rust:1-bookworm AS build
 WORKDIR /src
 COPY . .
 # protoc is vendored (protoc-bin-vendored) and SQLite bundled: no system packages needed.

@@ -41,6 +41,10 @@ pub struct ScaleBench {
     /// in the tests; the default is an assumption, say what yours measures).
     #[arg(long, default_value_t = 1.0)]
     gpu_update_s: f64,
+    /// The CPU learner's update time for the whole batch [s], instead of the one measured
+    /// here on `--measure-envs` (e.g. from `vms bench learner --envs 4096`).
+    #[arg(long)]
+    cpu_update_s: Option<f64>,
     /// Envs used to measure the rates (one thread).
     #[arg(long, default_value_t = 256)]
     measure_envs: usize,
