@@ -10,7 +10,9 @@ pub mod certs;
 pub mod netns;
 
 use vms_proto::net::Client;
-use vms_proto::{GetJobRequest, Job, JobState};
+use vms_proto::{
+    GetJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest, SubmitJobRequest,
+};
 
 /// The `vms` binary built beside this test (`target/<profile>/vms`).
 pub fn vms_bin() -> PathBuf {
@@ -301,6 +303,30 @@ impl Cluster {
         vms_proto::net::client(&self.url(), token.map(String::from), &tls).expect("client")
     }
 
+    /// A client (with `token`) once the coordinator answers; panics with the logs after 30 s.
+    pub async fn ready(&self, token: Option<&str>) -> Client {
+        let mut c = self.client(token);
+        for _ in 0..300 {
+            if c.list_jobs(ListJobsRequest {}).await.is_ok() {
+                return c;
+            }
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        panic!("coordinator not up\n{}", self.all_logs());
+    }
+
+    /// Waits until the job has done `n` iterations.
+    pub async fn wait_iteration(&self, client: &mut Client, id: &str, n: u64) -> Job {
+        self.wait_job(
+            client,
+            id,
+            Duration::from_secs(120),
+            &format!("iteration {n}"),
+            |j| progress(j).iteration >= n,
+        )
+        .await
+    }
+
     /// Waits until `f(job)` holds (polling GetJob), or panics with the logs after `timeout`.
     pub async fn wait_job(
         &self,
@@ -433,6 +459,25 @@ pub fn parse_metrics(body: &str) -> Vec<(String, f64)> {
 /// The value of sample `name` (exact, labels included) in a scrape.
 pub fn metric(samples: &[(String, f64)], name: &str) -> Option<f64> {
     samples.iter().find(|(n, _)| n == name).map(|(_, v)| *v)
+}
+
+/// A TRAIN_TEACHER spec: `config` (TOML) for `iterations` over `units` work units.
+pub fn train_spec(config: &str, iterations: i64, units: i64) -> JobSpec {
+    JobSpec {
+        kind: JobKind::TrainTeacher as i32,
+        config_toml: config.to_string(),
+        iterations,
+        work_units: units,
+        ..JobSpec::default()
+    }
+}
+
+/// Submits `spec`; panics when the coordinator refuses it.
+pub async fn submit(c: &mut Client, spec: JobSpec) -> Job {
+    c.submit_job(SubmitJobRequest { spec: Some(spec) })
+        .await
+        .expect("submit")
+        .into_inner()
 }
 
 pub fn progress(j: &Job) -> vms_proto::Progress {

@@ -8,7 +8,7 @@
 
 use std::time::{Duration, Instant};
 
-use vms_e2e::{progress, state, Cluster, TINY};
+use vms_e2e::{progress, state, submit, train_spec, Cluster, TINY};
 use vms_proto::*;
 
 /// splitmix64: the schedule's random numbers.
@@ -71,28 +71,8 @@ fn chaos(seed: u64, iterations: i64, actors: usize) {
     let rt = tokio::runtime::Runtime::new().unwrap();
     let mut faults: Vec<String> = Vec::new();
     rt.block_on(async {
-        let mut c = cl.client(None);
-        let mut up = false;
-        for _ in 0..300 {
-            if c.list_jobs(ListJobsRequest {}).await.is_ok() {
-                up = true;
-                break;
-            }
-            tokio::time::sleep(Duration::from_millis(100)).await;
-        }
-        assert!(up, "coordinator not up\n{}", cl.all_logs());
-        let spec = JobSpec {
-            kind: JobKind::TrainTeacher as i32,
-            config_toml: TINY.to_string(),
-            iterations,
-            work_units: UNITS,
-            ..JobSpec::default()
-        };
-        let job = c
-            .submit_job(SubmitJobRequest { spec: Some(spec) })
-            .await
-            .unwrap()
-            .into_inner();
+        let mut c = cl.ready(None).await;
+        let job = submit(&mut c, train_spec(TINY, iterations, UNITS)).await;
         let t0 = Instant::now();
         // The learner dies once, when the job is a third to a half done.
         let learner_at = rng.range(iterations as u64 / 3, iterations as u64 / 2);

@@ -3,7 +3,7 @@
 
 use std::time::Duration;
 
-use vms_e2e::{metric, progress, scrape, Cluster, TINY};
+use vms_e2e::{metric, scrape, submit, train_spec, Cluster, TINY};
 use vms_proto::*;
 
 #[test]
@@ -16,36 +16,9 @@ fn every_role_serves_prometheus_metrics_with_live_values_during_a_job() {
     cl.start_actor("actor-b");
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
-        let mut c = cl.client(None);
-        let mut up = false;
-        for _ in 0..300 {
-            if c.list_jobs(ListJobsRequest {}).await.is_ok() {
-                up = true;
-                break;
-            }
-            tokio::time::sleep(Duration::from_millis(100)).await;
-        }
-        assert!(up, "coordinator not up\n{}", cl.all_logs());
-        let spec = JobSpec {
-            kind: JobKind::TrainTeacher as i32,
-            config_toml: TINY.to_string(),
-            iterations: 400,
-            work_units: 2,
-            ..JobSpec::default()
-        };
-        let job = c
-            .submit_job(SubmitJobRequest { spec: Some(spec) })
-            .await
-            .unwrap()
-            .into_inner();
-        cl.wait_job(
-            &mut c,
-            &job.id,
-            Duration::from_secs(120),
-            "three iterations",
-            |j| progress(j).iteration >= 3,
-        )
-        .await;
+        let mut c = cl.ready(None).await;
+        let job = submit(&mut c, train_spec(TINY, 400, 2)).await;
+        cl.wait_iteration(&mut c, &job.id, 3).await;
         // The coordinator refreshes its figures twice a second.
         tokio::time::sleep(Duration::from_millis(800)).await;
         let at = |name: &str| format!("127.0.0.1:{}", cl.metrics_port(name));

@@ -19,32 +19,10 @@ fn rt() -> tokio::runtime::Runtime {
         .unwrap()
 }
 
-fn spec(config: &str, iterations: i64, units: i64) -> JobSpec {
-    JobSpec {
-        kind: JobKind::TrainTeacher as i32,
-        config_toml: config.to_string(),
-        iterations,
-        work_units: units,
-        ..JobSpec::default()
-    }
-}
-
-async fn submit(c: &mut vms_proto::net::Client, s: JobSpec) -> Job {
-    c.submit_job(SubmitJobRequest { spec: Some(s) })
-        .await
-        .expect("submit")
-        .into_inner()
-}
+use vms_e2e::{submit, train_spec as spec};
 
 async fn ready(cl: &Cluster) -> vms_proto::net::Client {
-    let mut c = cl.client(None);
-    for _ in 0..300 {
-        if c.list_jobs(ListJobsRequest {}).await.is_ok() {
-            return c;
-        }
-        tokio::time::sleep(Duration::from_millis(100)).await;
-    }
-    panic!("coordinator not up\n{}", cl.all_logs());
+    cl.ready(None).await
 }
 
 fn is(s: JobState) -> impl Fn(&Job) -> bool {
@@ -378,21 +356,8 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
             .unwrap_err();
         assert_eq!(e.code(), tonic::Code::Unimplemented);
         // The server still serves, and a real job runs while garbage arrives on its rollout key.
-        let job = c
-            .submit_job(SubmitJobRequest {
-                spec: Some(spec(TINY, 30, 1)),
-            })
-            .await
-            .unwrap()
-            .into_inner();
-        cl.wait_job(
-            &mut c,
-            &job.id,
-            Duration::from_secs(120),
-            "iteration 1",
-            |j| progress(j).iteration >= 1,
-        )
-        .await;
+        let job = submit(&mut c, spec(TINY, 30, 1)).await;
+        cl.wait_iteration(&mut c, &job.id, 1).await;
         let mut zc = zenoh::Config::default();
         zc.insert_json5("scouting/multicast/enabled", "false")
             .unwrap();

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use vms_e2e::{certs, free_port, progress, state, Cluster, TINY};
+use vms_e2e::{certs, free_port, progress, state, submit, train_spec, Cluster, TINY};
 use vms_proto::net::TlsFiles;
 use vms_proto::*;
 
@@ -106,27 +106,9 @@ fn tls_with_tokens_works_and_wrong_ca_plain_http_or_no_token_are_refused() {
         assert!(plain.list_jobs(ListJobsRequest {}).await.is_err());
 
         // A job over TLS everywhere (gRPC, zenoh with mutual TLS) succeeds.
-        let spec = JobSpec {
-            kind: JobKind::TrainTeacher as i32,
-            config_toml: TINY.to_string(),
-            // Long enough (about 15 s) to look at the weights while it runs.
-            iterations: 300,
-            work_units: 2,
-            ..JobSpec::default()
-        };
-        let job = c
-            .submit_job(SubmitJobRequest { spec: Some(spec) })
-            .await
-            .unwrap()
-            .into_inner();
-        cl.wait_job(
-            &mut c,
-            &job.id,
-            Duration::from_secs(120),
-            "two iterations",
-            |j| progress(j).iteration >= 2,
-        )
-        .await;
+        // Long enough (about 15 s) to look at the weights while it runs.
+        let job = submit(&mut c, train_spec(TINY, 300, 2)).await;
+        cl.wait_iteration(&mut c, &job.id, 2).await;
         // While it runs: a zenoh session with the deployment's files sees the weights, one
         // with a foreign CA and certificate does not.
         let key = vms_proto::policy_key(&job.id);
