@@ -362,3 +362,35 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
         Ok(r?)
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn deploy(name: &str) -> PathBuf {
+        Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../deploy/config")
+            .join(name)
+    }
+
+    /// The deployment's configs use only keys the roles know (unknown keys are errors).
+    #[test]
+    fn deploy_configs_parse() {
+        let c: CoordinatorToml = read_toml(Some(&deploy("coordinator.toml"))).unwrap();
+        assert!(c.listen.is_some() && c.common.metrics.is_some());
+        let l: LearnerToml = read_toml(Some(&deploy("learner.toml"))).unwrap();
+        assert_eq!(l.zenoh_connect, vec!["tcp/router:7447".to_string()]);
+        let a: ActorToml = read_toml(Some(&deploy("actor.toml"))).unwrap();
+        assert!(a.coordinator.is_some());
+        let bad = tempfile::NamedTempFile::new().unwrap();
+        std::fs::write(
+            bad.path(),
+            "listen = \"0.0.0.0:1\"\nmetrix = \"0.0.0.0:2\"\n",
+        )
+        .unwrap();
+        let Err(e) = read_toml::<CoordinatorToml>(Some(bad.path())) else {
+            panic!("an unknown key was accepted");
+        };
+        assert!(format!("{e:#}").contains("metrix"), "{e:#}");
+    }
+}

@@ -180,6 +180,14 @@ pub fn router(a: RouterArgs) -> anyhow::Result<()> {
 #[cfg(test)]
 mod tests {
     #[test]
+    fn the_deploy_router_config_parses() {
+        let p =
+            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../deploy/config/router.toml");
+        let r: super::RouterToml = crate::role_cmd::read_toml(Some(&p)).unwrap();
+        assert_eq!(r.listen, vec!["tcp/0.0.0.0:7447".to_string()]);
+    }
+
+    #[test]
     fn keys_are_sorted_by_kind() {
         assert_eq!(super::kind("vms/job-1/rollout/worker-2"), "rollout");
         assert_eq!(super::kind("vms/job-1/policy"), "policy");
