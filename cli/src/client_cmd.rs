@@ -20,25 +20,16 @@ pub struct Conn {
     pub coordinator: String,
     #[arg(long)]
     pub token_file: Option<PathBuf>,
-    /// The CA of a TLS coordinator (`https://` URL).
-    #[arg(long)]
-    pub tls_ca: Option<PathBuf>,
-    /// Client certificate and key, for a coordinator that requires mutual TLS.
-    #[arg(long)]
-    pub tls_cert: Option<PathBuf>,
-    #[arg(long)]
-    pub tls_key: Option<PathBuf>,
+    /// `--tls-ca` for an `https://` coordinator; `--tls-cert/--tls-key` where it requires
+    /// client certificates.
+    #[command(flatten)]
+    pub tls: crate::role_cmd::TlsArgs,
 }
 
 impl Conn {
     pub fn client(&self) -> anyhow::Result<Client> {
         let token = crate::role_cmd::read_token(self.token_file.as_deref())?;
-        let tls = vms_proto::net::TlsFiles {
-            cert: self.tls_cert.clone(),
-            key: self.tls_key.clone(),
-            ca: self.tls_ca.clone(),
-        };
-        tls.validate()?;
+        let tls = self.tls.files(&Default::default())?;
         Ok(vms_proto::net::client(&self.coordinator, token, &tls)?)
     }
 }

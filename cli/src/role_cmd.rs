@@ -71,9 +71,9 @@ pub fn runtime() -> anyhow::Result<tokio::runtime::Runtime> {
         .build()?)
 }
 
-/// Flags every role shares: TLS files and the Prometheus endpoint.
+/// The TLS files (every role and every client command).
 #[derive(Args, Clone, Default)]
-pub struct CommonArgs {
+pub struct TlsArgs {
     /// This role's certificate chain (PEM): served by the coordinator and zenoh listeners,
     /// presented to servers that require mutual TLS.
     #[arg(long)]
@@ -85,6 +85,27 @@ pub struct CommonArgs {
     /// with it requires client certificates (mutual TLS).
     #[arg(long)]
     pub tls_ca: Option<PathBuf>,
+}
+
+impl TlsArgs {
+    /// The files, each flag over the config file's key, checked now (a typo stops the role at
+    /// start).
+    pub fn files(&self, f: &CommonToml) -> anyhow::Result<vms_proto::net::TlsFiles> {
+        let tls = vms_proto::net::TlsFiles {
+            cert: self.tls_cert.clone().or(f.tls_cert.clone()),
+            key: self.tls_key.clone().or(f.tls_key.clone()),
+            ca: self.tls_ca.clone().or(f.tls_ca.clone()),
+        };
+        tls.validate()?;
+        Ok(tls)
+    }
+}
+
+/// Flags every role shares: TLS files and the Prometheus endpoint.
+#[derive(Args, Clone, Default)]
+pub struct CommonArgs {
+    #[command(flatten)]
+    pub tls: TlsArgs,
     /// Serve Prometheus metrics at http://ADDR/metrics (e.g. 0.0.0.0:9100).
     #[arg(long)]
     pub metrics: Option<SocketAddr>,
@@ -93,7 +114,7 @@ pub struct CommonArgs {
 /// The same keys in a role's TOML file.
 #[derive(Deserialize, Default, Clone)]
 #[serde(deny_unknown_fields)]
-pub(crate) struct CommonToml {
+pub struct CommonToml {
     tls_cert: Option<PathBuf>,
     tls_key: Option<PathBuf>,
     tls_ca: Option<PathBuf>,
@@ -106,12 +127,7 @@ pub(crate) fn common(
     a: CommonArgs,
     f: CommonToml,
 ) -> anyhow::Result<(vms_proto::net::TlsFiles, Option<SocketAddr>)> {
-    let tls = vms_proto::net::TlsFiles {
-        cert: a.tls_cert.or(f.tls_cert),
-        key: a.tls_key.or(f.tls_key),
-        ca: a.tls_ca.or(f.tls_ca),
-    };
-    tls.validate()?;
+    let tls = a.tls.files(&f)?;
     Ok((tls, a.metrics.or(f.metrics)))
 }
 
