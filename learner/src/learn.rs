@@ -333,7 +333,29 @@ impl Learn {
     /// iteration, learning rate, penalty scale, and where saved the Adam moments and the random
     /// stream, so that the run continues as if it had not stopped.
     pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+        // Every file is read and parsed before anything changes, so a checkpoint that lacks a
+        // file (a learner killed while uploading it) leaves this learner as it was.
         let meta = checkpoint::read_meta(base, &self.spec.layout_hash)?;
+        let trainer = match meta.trainer {
+            None => None,
+            Some(t) => {
+                let bad = |message: String| LearnerError::Checkpoint {
+                    path: base.with_extension("json"),
+                    message,
+                };
+                let t: TrainerState =
+                    serde_json::from_value(t).map_err(|e| bad(format!("trainer: {e}")))?;
+                let word_pos: u128 = t
+                    .rng_word_pos
+                    .parse()
+                    .map_err(|e| bad(format!("trainer.rng_word_pos: {e}")))?;
+                let optim = match t.optimizer {
+                    true => Some(load_optimizer(&optim_path(base))?),
+                    false => None,
+                };
+                Some((t, word_pos, optim))
+            }
+        };
         let p = &mut self.ppo.policy;
         checkpoint::load_weights(base, &mut p.vars)?;
         p.actor_norm = meta.actor_normalizer;
@@ -346,22 +368,11 @@ impl Learn {
         if let Some(s) = meta.penalty_scale {
             self.penalty_scale = s;
         }
-        if let Some(t) = meta.trainer {
-            let bad = |message: String| LearnerError::Checkpoint {
-                path: base.with_extension("json"),
-                message,
-            };
-            let t: TrainerState =
-                serde_json::from_value(t).map_err(|e| bad(format!("trainer: {e}")))?;
-            let word_pos: u128 = t
-                .rng_word_pos
-                .parse()
-                .map_err(|e| bad(format!("trainer.rng_word_pos: {e}")))?;
+        if let Some((t, word_pos, optim)) = trainer {
             self.ppo.set_rng_state(t.rng_seed, t.rng_stream, word_pos);
             self.samples = t.samples;
             self.recent = t.recent.into_iter().collect();
-            if t.optimizer {
-                let o = load_optimizer(&optim_path(base))?;
+            if let Some(o) = optim {
                 // false: the autodiff backend keeps candle's (private) moments, so Adam restarts.
                 let _restored = self.ppo.set_optimizer_state(&o)?;
             }

@@ -235,4 +235,15 @@ fn resume_from_a_checkpoint_is_exact() {
     );
     assert_eq!(pa, pb, "the resumed learner's third update differs");
     assert_eq!(a.ppo.policy.actor_norm, b.ppo.policy.actor_norm);
+
+    // The JSON is the last file written (an uploader in this order publishes whole
+    // checkpoints), and a checkpoint without its optimizer file is refused without changing
+    // the learner that tried it.
+    assert!(files.last().unwrap().to_string_lossy().ends_with(".json"));
+    std::fs::remove_file(base.with_extension("optim.safetensors")).unwrap();
+    let mut c = new_learn();
+    let fresh = c.ppo.policy.named_params().unwrap();
+    assert!(c.resume(&base).is_err());
+    assert_eq!((c.iteration, c.version(), c.samples), (0, 0, 0));
+    assert_eq!(c.ppo.policy.named_params().unwrap(), fresh);
 }
