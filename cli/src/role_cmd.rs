@@ -131,20 +131,28 @@ pub(crate) fn common(
     Ok((tls, a.metrics.or(f.metrics)))
 }
 
-/// Serves `registry` at `addr` when given, until `stop`.
-pub(crate) async fn metrics_server(
+/// Runs `role` with `registry` served at `addr` (when given); when the role ends, raises
+/// `stop` and waits for the metrics server to close.
+pub(crate) async fn with_metrics<T>(
     addr: Option<SocketAddr>,
     registry: vms_proto::metrics::Registry,
     stop: &Arc<AtomicBool>,
-) -> anyhow::Result<Option<tokio::task::JoinHandle<()>>> {
-    match addr {
-        None => Ok(None),
-        Some(a) => Ok(Some(
+    role: impl std::future::Future<Output = T>,
+) -> anyhow::Result<T> {
+    let server = match addr {
+        None => None,
+        Some(a) => Some(
             vms_proto::metrics::serve(a, Arc::new(registry), stop.clone())
                 .await
                 .with_context(|| format!("--metrics {a}"))?,
-        )),
+        ),
+    };
+    let r = role.await;
+    stop.store(true, Ordering::SeqCst);
+    if let Some(h) = server {
+        let _ = h.await;
     }
+    Ok(r)
 }
 
 #[derive(Args)]
@@ -207,12 +215,8 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
             .await
             .with_context(|| format!("binding {listen}"))?;
         let stop = stop_on_signals();
-        let m = metrics_server(metrics_addr, metrics.registry(), &stop).await?;
-        vms_coordinator::serve(listener, cfg, stopped(stop.clone())).await?;
-        stop.store(true, Ordering::SeqCst);
-        if let Some(m) = m {
-            let _ = m.await;
-        }
+        let serving = vms_coordinator::serve(listener, cfg, stopped(stop.clone()));
+        with_metrics(metrics_addr, metrics.registry(), &stop, serving).await??;
         Ok(())
     })
 }
@@ -302,13 +306,10 @@ pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
     runtime()?.block_on(async move {
         let stop = stop_on_signals();
         let metrics = vms_actor::metrics::ActorMetrics::default();
-        let m = metrics_server(metrics_addr, metrics.registry(), &stop).await?;
-        let r = vms_actor::service::run(opts, stop.clone(), metrics).await;
-        stop.store(true, Ordering::SeqCst);
-        if let Some(m) = m {
-            let _ = m.await;
-        }
-        Ok(r?)
+        let registry = metrics.registry();
+        let running = vms_actor::service::run(opts, stop.clone(), metrics);
+        with_metrics(metrics_addr, registry, &stop, running).await??;
+        Ok(())
     })
 }
 
@@ -369,13 +370,10 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
     runtime()?.block_on(async move {
         let stop = stop_on_signals();
         let metrics = vms_learner::metrics::LearnerMetrics::default();
-        let m = metrics_server(metrics_addr, metrics.registry(), &stop).await?;
-        let r = vms_learner::service::run(opts, stop.clone(), metrics).await;
-        stop.store(true, Ordering::SeqCst);
-        if let Some(m) = m {
-            let _ = m.await;
-        }
-        Ok(r?)
+        let registry = metrics.registry();
+        let running = vms_learner::service::run(opts, stop.clone(), metrics);
+        with_metrics(metrics_addr, registry, &stop, running).await??;
+        Ok(())
     })
 }
 

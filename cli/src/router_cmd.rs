@@ -10,10 +10,9 @@ use std::time::Duration;
 use clap::Args;
 use serde::Deserialize;
 use vms_proto::metrics::{Counter, Family, Gauge, Registry};
-use zenoh::Wait;
 
 use crate::role_cmd::{
-    common, metrics_server, pick, read_toml, runtime, stop_on_signals, CommonArgs, CommonToml,
+    common, pick, read_toml, runtime, stop_on_signals, with_metrics, CommonArgs, CommonToml,
 };
 
 #[derive(Args)]
@@ -86,30 +85,31 @@ fn kind(key: &str) -> &'static str {
     }
 }
 
-/// Counts the router's sessions by mode from its admin space (`@/<zid>/router`).
-fn count_sessions(session: &zenoh::Session, m: &RouterMetrics) {
+/// The router's sessions by mode (client, peer, router), from its admin space
+/// (`@/<zid>/router`), set on the gauges.
+async fn count_sessions(session: &zenoh::Session, m: &RouterMetrics) -> [i64; 3] {
+    const MODES: [&str; 3] = ["client", "peer", "router"];
+    let mut counts = [0i64; 3];
     let key = format!("@/{}/router", session.zid());
-    let Ok(replies) = session.get(&key).timeout(Duration::from_secs(1)).wait() else {
-        return;
-    };
-    let mut counts = [("client", 0i64), ("peer", 0), ("router", 0)];
-    while let Ok(r) = replies.recv_timeout(Duration::from_secs(1)) {
-        let Some(reply) = r else { break };
-        let Ok(sample) = reply.result() else { continue };
-        let Ok(v) = serde_json::from_slice::<serde_json::Value>(&sample.payload().to_bytes())
-        else {
-            continue;
-        };
-        for s in v["sessions"].as_array().into_iter().flatten() {
-            let w = s["whatami"].as_str().unwrap_or_default();
-            if let Some(c) = counts.iter_mut().find(|(n, _)| *n == w) {
-                c.1 += 1;
+    if let Ok(replies) = session.get(&key).timeout(Duration::from_secs(1)).await {
+        while let Ok(reply) = replies.recv_async().await {
+            let Ok(sample) = reply.result() else { continue };
+            let Ok(v) = serde_json::from_slice::<serde_json::Value>(&sample.payload().to_bytes())
+            else {
+                continue;
+            };
+            for s in v["sessions"].as_array().into_iter().flatten() {
+                let w = s["whatami"].as_str().unwrap_or_default();
+                if let Some(i) = MODES.iter().position(|m| *m == w) {
+                    counts[i] += 1;
+                }
             }
         }
     }
-    for (mode, n) in counts {
+    for (mode, n) in MODES.iter().zip(counts) {
         m.sessions.get_or_create(&[("mode", mode)]).set(n);
     }
+    counts
 }
 
 pub fn router(a: RouterArgs) -> anyhow::Result<()> {
@@ -149,29 +149,23 @@ pub fn router(a: RouterArgs) -> anyhow::Result<()> {
                 .await
                 .map_err(|e| anyhow::anyhow!("router meter: {e}"))?
         };
-        let server = metrics_server(metrics_addr, m.registry(), &stop).await?;
-        let mut last = Vec::new();
-        while !stop.load(Ordering::SeqCst) {
-            let (s2, m2) = (session.clone(), m.clone());
-            let _ = tokio::task::spawn_blocking(move || count_sessions(&s2, &m2)).await;
-            let now: Vec<i64> = ["client", "peer", "router"]
-                .iter()
-                .map(|k| m.sessions.get_or_create(&[("mode", k)]).get())
-                .collect();
-            if now != last {
-                tracing::info!(clients = now[0], peers = now[1], routers = now[2], "router sessions");
-                last = now;
+        let watch = async {
+            let mut last = None;
+            while !stop.load(Ordering::SeqCst) {
+                let now = count_sessions(&session, &m).await;
+                if last != Some(now) {
+                    tracing::info!(clients = now[0], peers = now[1], routers = now[2], "router sessions");
+                    last = Some(now);
+                }
+                tokio::time::sleep(Duration::from_millis(500)).await;
             }
-            tokio::time::sleep(Duration::from_millis(500)).await;
-        }
+        };
+        with_metrics(metrics_addr, m.registry(), &stop, watch).await?;
         drop(meter);
         session
             .close()
             .await
             .map_err(|e| anyhow::anyhow!("closing the router: {e}"))?;
-        if let Some(h) = server {
-            let _ = h.await;
-        }
         tracing::info!("router stopped");
         Ok(())
     })

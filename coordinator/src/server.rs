@@ -80,22 +80,23 @@ pub async fn serve(
     let expiry = {
         let s = service.clone();
         let period = Duration::from_millis((ttl_ms / 4).max(50) as u64);
-        let metrics = cfg.metrics.clone();
         tokio::spawn(async move {
             let mut tick = tokio::time::interval(period);
-            let mut last_metrics = std::time::Instant::now() - Duration::from_secs(1);
             loop {
                 tick.tick().await;
                 s.expire();
-                if let Some(m) = &metrics {
-                    if last_metrics.elapsed() >= Duration::from_millis(500) {
-                        m.update(&store);
-                        last_metrics = std::time::Instant::now();
-                    }
-                }
             }
         })
     };
+    let metrics = cfg.metrics.clone().map(|m| {
+        tokio::spawn(async move {
+            let mut tick = tokio::time::interval(Duration::from_millis(500));
+            loop {
+                tick.tick().await;
+                m.update(&store);
+            }
+        })
+    });
     let (health, health_service) = tonic_health::server::health_reporter();
     health
         .set_serving::<CoordinatorServer<Arc<CoordinatorService>>>()
@@ -134,6 +135,9 @@ pub async fn serve(
         )
         .await;
     expiry.abort();
+    if let Some(m) = metrics {
+        m.abort();
+    }
     tracing::info!("coordinator stopped");
     Ok(r?)
 }
