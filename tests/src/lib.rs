@@ -315,6 +315,14 @@ impl Cluster {
         panic!("coordinator not up\n{}", self.all_logs());
     }
 
+    /// Waits until the job has succeeded, at most `secs` seconds.
+    pub async fn wait_success(&self, client: &mut Client, id: &str, secs: u64) -> Job {
+        self.wait_job(client, id, Duration::from_secs(secs), "success", |j| {
+            state(j) == JobState::Succeeded
+        })
+        .await
+    }
+
     /// Waits until the job has done `n` iterations.
     pub async fn wait_iteration(&self, client: &mut Client, id: &str, n: u64) -> Job {
         self.wait_job(

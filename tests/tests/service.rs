@@ -21,30 +21,14 @@ fn rt() -> tokio::runtime::Runtime {
 
 use vms_e2e::{submit, train_spec as spec};
 
-async fn ready(cl: &Cluster) -> vms_proto::net::Client {
-    cl.ready(None).await
-}
-
-fn is(s: JobState) -> impl Fn(&Job) -> bool {
-    move |j| state(j) == s
-}
-
 #[test]
 fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chunks() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
     rt().block_on(async {
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let job = submit(&mut c, spec(TINY, 6, 2)).await;
-        let done = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(120),
-                "success",
-                is(JobState::Succeeded),
-            )
-            .await;
+        let done = cl.wait_success(&mut c, &job.id, 120).await;
         let p = progress(&done);
         assert!(p.policy_version >= 3, "versions: {p:?}");
         assert_eq!(p.iteration, 6);
@@ -100,16 +84,9 @@ fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
     rt().block_on(async {
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
-        cl.wait_job(
-            &mut c,
-            &job.id,
-            Duration::from_secs(120),
-            "iteration 3",
-            |j| progress(j).iteration >= 3,
-        )
-        .await;
+        cl.wait_iteration(&mut c, &job.id, 3).await;
         cl.signal("actor-a", libc::SIGKILL);
         let before = progress(
             &cl.wait_job(&mut c, &job.id, Duration::from_secs(5), "job", |_| true)
@@ -117,15 +94,7 @@ fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
         )
         .iteration;
         cl.start_actor("actor-c");
-        let done = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(180),
-                "success",
-                is(JobState::Succeeded),
-            )
-            .await;
+        let done = cl.wait_success(&mut c, &job.id, 180).await;
         let p = progress(&done);
         assert!(
             before < 40,
@@ -153,21 +122,13 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut cl = Cluster::started(5000, &["actor-a", "actor-b"]);
     rt().block_on(async {
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
-        let mid = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(120),
-                "iteration 3",
-                |j| progress(j).iteration >= 3,
-            )
-            .await;
+        let mid = cl.wait_iteration(&mut c, &job.id, 3).await;
         cl.signal("coordinator", libc::SIGKILL);
         tokio::time::sleep(Duration::from_millis(500)).await;
         cl.start_coordinator();
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let after = c
             .get_job(GetJobRequest {
                 job_id: job.id.clone(),
@@ -180,15 +141,7 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
             progress(&after).iteration >= progress(&mid).iteration,
             "progress survives the restart"
         );
-        let done = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(180),
-                "success",
-                is(JobState::Succeeded),
-            )
-            .await;
+        let done = cl.wait_success(&mut c, &job.id, 180).await;
         assert_eq!(progress(&done).iteration, 40);
     });
 }
@@ -198,7 +151,7 @@ fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
     rt().block_on(async {
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let job = submit(&mut c, spec(TINY, 40, 2)).await;
         let mid = cl
             .wait_job(
@@ -215,15 +168,7 @@ fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
         cl.signal("learner", libc::SIGKILL);
         let v_before = progress(&mid).policy_version;
         cl.start_learner();
-        let done = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(180),
-                "success",
-                is(JobState::Succeeded),
-            )
-            .await;
+        let done = cl.wait_success(&mut c, &job.id, 180).await;
         assert!(
             progress(&done).policy_version > v_before,
             "{} after {}",
@@ -240,16 +185,9 @@ fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
     let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
     let cl = Cluster::started(2000, &["actor-a", "actor-b"]);
     rt().block_on(async {
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let job = submit(&mut c, spec(TINY, 100_000, 2)).await;
-        cl.wait_job(
-            &mut c,
-            &job.id,
-            Duration::from_secs(120),
-            "iteration 2",
-            |j| progress(j).iteration >= 2,
-        )
-        .await;
+        cl.wait_iteration(&mut c, &job.id, 2).await;
         let t0 = std::time::Instant::now();
         let j = c
             .cancel_job(CancelJobRequest {
@@ -381,15 +319,7 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
             ..TrajectoryChunk::default()
         };
         publisher.put(foreign.encode_to_vec()).wait().unwrap();
-        let done = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(180),
-                "success",
-                is(JobState::Succeeded),
-            )
-            .await;
+        let done = cl.wait_success(&mut c, &job.id, 180).await;
         assert!(
             progress(&done).chunks_rejected >= 2,
             "{:?}",
@@ -423,7 +353,7 @@ fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
     };
     run(&["motion", "builtin", "--out", data.to_str().unwrap()]);
     rt().block_on(async {
-        let mut c = ready(&cl).await;
+        let mut c = cl.ready(None).await;
         let url = cl.url();
         let printed = run(&[
             "push-dataset",
@@ -439,13 +369,6 @@ fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
             "motions = [\"artifact:builtin\"]",
         );
         let job = submit(&mut c, spec(&config, 3, 1)).await;
-        cl.wait_job(
-            &mut c,
-            &job.id,
-            Duration::from_secs(120),
-            "success",
-            is(JobState::Succeeded),
-        )
-        .await;
+        cl.wait_success(&mut c, &job.id, 120).await;
     });
 }

@@ -8,7 +8,7 @@ use std::time::Duration;
 
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use vms_e2e::{certs, free_port, progress, state, submit, train_spec, Cluster, TINY};
+use vms_e2e::{certs, free_port, progress, submit, train_spec, Cluster, TINY};
 use vms_proto::net::TlsFiles;
 use vms_proto::*;
 
@@ -78,12 +78,7 @@ fn tls_with_tokens_works_and_wrong_ca_plain_http_or_no_token_are_refused() {
     cl.start_actor("actor-b");
     let rt = tokio::runtime::Runtime::new().unwrap();
     rt.block_on(async {
-        let mut c = cl.client(Some("s3cret"));
-        assert!(
-            up(&mut c).await,
-            "TLS coordinator not up\n{}",
-            cl.all_logs()
-        );
+        let mut c = cl.ready(Some("s3cret")).await;
 
         // The right CA without a token: refused by the interceptor.
         let mut none = cl.client(None);
@@ -124,15 +119,7 @@ fn tls_with_tokens_works_and_wrong_ca_plain_http_or_no_token_are_refused() {
             cl.all_logs()
         );
         assert!(!zenoh_sees(&ep, &files(&evil), &key, Duration::from_secs(3)).await);
-        let done = cl
-            .wait_job(
-                &mut c,
-                &job.id,
-                Duration::from_secs(180),
-                "success over TLS",
-                |j| state(j) == JobState::Succeeded,
-            )
-            .await;
+        let done = cl.wait_success(&mut c, &job.id, 180).await;
         assert_eq!(progress(&done).chunks_consumed, 600);
     });
     drop(cl);
