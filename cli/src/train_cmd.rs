@@ -131,7 +131,7 @@ impl Hooks for LocalOutputs {
         self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
         self.bar.suspend(|| log_iteration(s));
         self.bar.inc(1);
-        if learn.iteration % self.save_every == 0 {
+        if learn.iteration.is_multiple_of(self.save_every) {
             learn.save(&self.out)?;
         }
         Ok(())

@@ -492,7 +492,8 @@ impl Hooks for ServiceHooks<'_> {
             s.mean_episode_length,
             s.samples_per_s,
         );
-        if learn.iteration % self.save_every == 0 && (learn.iteration as u64) < self.total {
+        if learn.iteration.is_multiple_of(self.save_every) && (learn.iteration as u64) < self.total
+        {
             let (_, files) = learn.save(&self.run.work_dir)?;
             if let Err(e) = self.run.upload(&files) {
                 tracing::warn!("checkpoint upload: {e} (kept locally)");

@@ -79,7 +79,7 @@ fn decompress(path: &Path, raw: Vec<u8>) -> Result<Vec<u8>, MotionError> {
         MotionError::invalid(path, "file", format!("corrupt compressed joblib file: {e}"))
     };
     match raw.as_slice() {
-        [0x78, b, ..] if (0x78u16 * 256 + *b as u16) % 31 == 0 => {
+        [0x78, b, ..] if (0x78u16 * 256 + *b as u16).is_multiple_of(31) => {
             let mut out = Vec::new();
             flate2::read::ZlibDecoder::new(&raw[..]).read_to_end(&mut out).map_err(err)?;
             Ok(out)
