@@ -7,6 +7,8 @@
 pub mod collect;
 pub mod environment;
 pub mod error;
+pub mod evaluate;
+pub mod loaded;
 pub mod metrics;
 pub mod motions;
 pub mod service;

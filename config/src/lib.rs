@@ -6,6 +6,7 @@
 pub mod actor;
 pub mod env;
 pub mod error;
+pub mod eval;
 pub mod obs;
 pub mod ppo;
 pub mod runner;

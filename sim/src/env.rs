@@ -231,6 +231,37 @@ impl TrackingEnv {
         let motion = self.rng.random_range(0..self.refs.len());
         let frames = self.refs[motion].clip.frames();
         let start_frame = self.rng.random_range(0..frames.saturating_sub(2).max(1));
+        self.begin(seed, motion, start_frame);
+    }
+
+    /// Starts an episode of `motion` at `start_frame` (evaluation: frame 0 of every clip); the
+    /// randomization and RSI noise still come from `seed`. Errors when the motion or frame does
+    /// not exist, or the clip is too short to take a step (fewer than 2 frames).
+    pub fn reset_at(
+        &mut self,
+        seed: u64,
+        motion: usize,
+        start_frame: usize,
+    ) -> Result<(), crate::SimError> {
+        let Some(r) = self.refs.get(motion) else {
+            return Err(crate::SimError::Episode(format!(
+                "motion {motion} of {}",
+                self.refs.len()
+            )));
+        };
+        if start_frame + 1 >= r.clip.frames() {
+            return Err(crate::SimError::Episode(format!(
+                "start frame {start_frame} of `{}` ({} frames): no step left",
+                r.clip.name,
+                r.clip.frames()
+            )));
+        }
+        self.rng = ChaCha8Rng::seed_from_u64(seed);
+        self.begin(seed, motion, start_frame);
+        Ok(())
+    }
+
+    fn begin(&mut self, seed: u64, motion: usize, start_frame: usize) {
         let dr = self.config.randomization.clone();
         let (friction, base_mass_offset, motor_strength, default_pos_offset) = if dr.enabled {
             (
@@ -333,6 +364,27 @@ impl TrackingEnv {
             .collect()
     }
 
+    /// A kinematic step for evaluation checks: instead of simulating, the robot is set to the
+    /// reference frame `frame() + 1 + shift` (clamped to the clip) and the step is scored as a
+    /// policy step with a zero action. `shift = 0` replays the reference (zero tracking errors
+    /// when frames are aligned); `shift = 1` is an off-by-one trajectory with known errors.
+    pub fn step_replay(&mut self, shift: isize) -> StepResult {
+        let last = self.reference().clip.frames() as isize - 1;
+        let t = (self.frame() as isize + 1 + shift).clamp(0, last) as usize;
+        let r = self.reference().frame(t);
+        let v = [
+            r.root_lin_vel.x,
+            r.root_lin_vel.y,
+            r.root_lin_vel.z,
+            r.root_ang_vel.x,
+            r.root_ang_vel.y,
+            r.root_ang_vel.z,
+        ];
+        self.world.set_state(&r.root_pose(), &r.q, &v, &r.q_vel);
+        self.last_torques = [0.0; G1_DOF];
+        self.finish_step(&[0.0; G1_DOF])
+    }
+
     /// One policy step with action a (23 values).
     pub fn step(&mut self, action: &[f64; G1_DOF]) -> StepResult {
         if self.step_count == self.next_push {
@@ -359,6 +411,11 @@ impl TrackingEnv {
         }
         self.timing.physics += t0.elapsed();
         self.timing.physics_steps += self.config.decimation as u64;
+        self.finish_step(action)
+    }
+
+    /// After the world has moved one policy step: the new state, rewards, errors, termination.
+    fn finish_step(&mut self, action: &[f64; G1_DOF]) -> StepResult {
         let t1 = std::time::Instant::now();
         self.step_count += 1;
         self.state = self.read_state();

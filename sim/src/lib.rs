@@ -11,6 +11,7 @@ pub mod actuation;
 pub mod articulated;
 pub mod bodies;
 pub mod env;
+pub mod error;
 pub mod hold;
 pub mod obs;
 pub mod replay;
@@ -20,5 +21,6 @@ pub mod vec_env;
 pub mod world;
 
 pub use actuation::{Gains, PdController};
+pub use error::SimError;
 pub use hold::{hold, stand_gains, HoldReport, HoldSim};
 pub use world::{Engine, G1World, WorldConfig, PHYSICS_DT};

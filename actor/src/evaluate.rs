@@ -1,0 +1,201 @@
+//! Evaluation rollouts (paper §IV): every listed clip from frame 0 to its last frame, R rollouts
+//! each, deterministic actions (the Gaussian's mean), the training termination; per rollout the
+//! summed tracking errors, the scored frames and whether it completed (see `vms_config::eval`
+//! for how frames count). The same function serves `vms eval`, the `EVALUATE` and
+//! `CURATE_DATASET` jobs (each actor evaluates its shard of clips) and the student.
+//!
+//! Rollouts run B at a time in parallel (rayon), one env per rollout, so a batch of rollouts
+//! makes one batched policy call per step. Every rollout's seed is
+//! `episode_seed(seed, clip index, rollout)`: a clip's rollouts are the same whichever shard or
+//! batch evaluates them.
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+use vms_config::eval::{ClipResult, ErrorSums, RolloutStats};
+use vms_config::{EnvConfig, RsiNoise};
+use vms_robot::{Robot, G1_DOF};
+use vms_sim::env::{Reference, TrackingEnv};
+use vms_sim::vec_env::episode_seed;
+
+use crate::error::ActorError;
+
+/// Which observation the policy reads.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Observation {
+    Teacher,
+    Student,
+}
+
+/// What moves the robot.
+pub enum Driver<'a> {
+    /// A policy's deterministic action from its observation rows (n × dim → n × 23).
+    Policy {
+        observation: Observation,
+        act: &'a (dyn Fn(&[f32], usize) -> Result<Vec<f32>, ActorError> + Sync),
+    },
+    /// Kinematic replay of the reference shifted by `shift` frames (`TrackingEnv::step_replay`):
+    /// 0 must score zero errors and full success, 1 the errors between consecutive frames.
+    Replay { shift: isize },
+}
+
+/// How to evaluate.
+#[derive(Debug, Clone)]
+pub struct EvalOptions {
+    /// The training env config (termination, horizon, history, randomization as trained).
+    pub env: EnvConfig,
+    /// Rollouts per clip (R).
+    pub rollouts: usize,
+    /// Domain randomization, pushes and RSI noise as in training; off: nominal physics, no
+    /// pushes, the exact reference state at frame 0.
+    pub randomize: bool,
+    pub seed: u64,
+    /// Rollouts stepped together.
+    pub batch: usize,
+}
+
+impl EvalOptions {
+    /// The env config the rollouts run with.
+    pub fn env_config(&self) -> EnvConfig {
+        let mut c = self.env.clone();
+        if !self.randomize {
+            c.randomization.enabled = false;
+            c.rsi = RsiNoise::off();
+        }
+        c
+    }
+}
+
+/// Evaluates the clips `clips` (indices into `refs`) and returns one result per clip in that
+/// order. `progress` is called with the number of rollouts finished so far.
+pub fn evaluate(
+    robot: &'static Robot,
+    refs: Arc<Vec<Reference>>,
+    clips: &[usize],
+    opts: &EvalOptions,
+    driver: &Driver,
+    progress: &mut dyn FnMut(usize),
+) -> Result<Vec<ClipResult>, ActorError> {
+    if opts.rollouts == 0 {
+        return Err(ActorError::Config("rollouts: must be at least 1".into()));
+    }
+    for &c in clips {
+        let r = refs
+            .get(c)
+            .ok_or_else(|| ActorError::Motion(format!("clip {c} of {}", refs.len())))?;
+        if r.clip.frames() < 2 {
+            return Err(ActorError::Motion(format!(
+                "clip `{}` has {} frame(s): nothing to evaluate",
+                r.clip.name,
+                r.clip.frames()
+            )));
+        }
+    }
+    let config = opts.env_config();
+    let jobs: Vec<(usize, usize)> = clips
+        .iter()
+        .flat_map(|&c| (0..opts.rollouts).map(move |r| (c, r)))
+        .collect();
+    let batch = opts.batch.max(1).min(jobs.len().max(1));
+    let mut envs: Vec<TrackingEnv> = (0..batch)
+        .into_par_iter()
+        .map(|i| TrackingEnv::new(robot, refs.clone(), config.clone(), i as u64))
+        .collect();
+    let mut stats: Vec<RolloutStats> = Vec::with_capacity(jobs.len());
+    for group in jobs.chunks(batch) {
+        let envs = &mut envs[..group.len()];
+        let mut out: Vec<RolloutStats> = group
+            .iter()
+            .map(|&(c, r)| RolloutStats {
+                seed: episode_seed(opts.seed, c, r as u64),
+                ..Default::default()
+            })
+            .collect();
+        for (env, (o, &(c, _))) in envs.iter_mut().zip(out.iter().zip(group)) {
+            env.reset_at(o.seed, c, 0)
+                .map_err(|e| ActorError::Motion(e.to_string()))?;
+        }
+        let mut active: Vec<bool> = vec![true; group.len()];
+        while active.iter().any(|&a| a) {
+            let idx: Vec<usize> = (0..group.len()).filter(|&i| active[i]).collect();
+            let actions: Option<Vec<f32>> = match driver {
+                Driver::Replay { .. } => None,
+                Driver::Policy { observation, act } => {
+                    let rows: Vec<Vec<f32>> = idx
+                        .par_iter()
+                        .map(|&i| {
+                            let mut row = Vec::new();
+                            match observation {
+                                Observation::Teacher => envs[i].teacher_obs(&mut row),
+                                Observation::Student => envs[i].student_obs(&mut row),
+                            }
+                            row
+                        })
+                        .collect();
+                    let a = act(&rows.concat(), idx.len())?;
+                    if a.len() != idx.len() * G1_DOF {
+                        return Err(ActorError::Config(format!(
+                            "policy returned {} action values for {} rollouts",
+                            a.len(),
+                            idx.len()
+                        )));
+                    }
+                    Some(a)
+                }
+            };
+            let mut pick: Vec<Option<&mut TrackingEnv>> = envs.iter_mut().map(Some).collect();
+            let stepping: Vec<(usize, &mut TrackingEnv)> = idx
+                .iter()
+                .map(|&i| (i, pick[i].take().expect("each env once")))
+                .collect();
+            let results: Vec<(usize, vms_sim::env::StepResult)> = stepping
+                .into_par_iter()
+                .enumerate()
+                .map(|(j, (i, env))| {
+                    let r = match (driver, &actions) {
+                        (Driver::Replay { shift }, _) => env.step_replay(*shift),
+                        (_, Some(a)) => {
+                            let a: [f64; G1_DOF] =
+                                std::array::from_fn(|k| a[j * G1_DOF + k] as f64);
+                            env.step(&a)
+                        }
+                        (_, None) => unreachable!("a policy driver always has actions"),
+                    };
+                    (i, r)
+                })
+                .collect();
+            for (i, r) in results {
+                let o = &mut out[i];
+                let e = ErrorSums {
+                    mpkpe_mm: r.errors.mpkpe_mm,
+                    mpjpe_rad: r.errors.mpjpe_rad,
+                    pos_mm: r.errors.pos_mm,
+                    vel_mps: r.errors.vel,
+                };
+                // A diverged state (terminated by the finiteness check) has no error to score.
+                if e.is_finite() {
+                    o.frames += 1;
+                    o.errors.add(&e);
+                }
+                if r.terminated || r.truncated {
+                    active[i] = false;
+                    o.success = r.truncated;
+                }
+            }
+        }
+        stats.extend(out);
+        progress(stats.len());
+    }
+    let mut results: Vec<ClipResult> = clips
+        .iter()
+        .map(|&c| ClipResult {
+            name: refs[c].clip.name.clone(),
+            frames: refs[c].clip.frames(),
+            rollouts: Vec::with_capacity(opts.rollouts),
+        })
+        .collect();
+    for (k, s) in stats.into_iter().enumerate() {
+        results[k / opts.rollouts].rollouts.push(s);
+    }
+    Ok(results)
+}

@@ -1,0 +1,194 @@
+//! Evaluation rollouts: exact frame alignment (replaying the reference scores zero error and
+//! full success; a one-frame shift scores exactly the errors between consecutive frames), seeds
+//! independent of batching, and the errors for bad requests.
+
+use std::sync::Arc;
+
+use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use vms_actor::ActorError;
+use vms_config::eval::Metrics;
+use vms_config::TrainConfig;
+use vms_robot::{Robot, G1_DOF};
+use vms_sim::env::{Reference, TrackingErrors};
+
+fn refs(names: &[&str]) -> Arc<Vec<Reference>> {
+    let robot = Robot::g1();
+    Arc::new(
+        names
+            .iter()
+            .map(|n| {
+                let spec = vms_motion::builtin::catalog()
+                    .iter()
+                    .find(|s| s.name == *n)
+                    .unwrap();
+                Reference::new(vms_motion::builtin::generate(spec, robot).unwrap(), robot)
+            })
+            .collect(),
+    )
+}
+
+fn opts(randomize: bool, batch: usize, rollouts: usize) -> EvalOptions {
+    EvalOptions {
+        env: TrainConfig::preset("smoke").unwrap().env,
+        rollouts,
+        randomize,
+        seed: 11,
+        batch,
+    }
+}
+
+#[test]
+fn replaying_the_reference_scores_zero_error_and_full_success() {
+    let refs = refs(&["walk_forward", "arm_wave"]);
+    let mut calls = 0;
+    let res = evaluate(
+        Robot::g1(),
+        refs.clone(),
+        &[0, 1],
+        &opts(false, 4, 2),
+        &Driver::Replay { shift: 0 },
+        &mut |_| calls += 1,
+    )
+    .unwrap();
+    assert!(calls >= 1);
+    assert_eq!(res.len(), 2);
+    for (c, r) in res.iter().zip(refs.iter()) {
+        assert_eq!(c.name, r.clip.name);
+        assert_eq!(c.frames, r.clip.frames());
+        assert_eq!(c.rollouts.len(), 2);
+        let m = Metrics::of(&c.rollouts);
+        assert_eq!(m.success_rate, 1.0, "{}", c.name);
+        // Every frame 1 … F−1 is scored.
+        assert_eq!(m.scored_frames, 2 * (c.frames - 1));
+        assert!(m.e_mpkpe_mm < 1e-6, "{}: {}", c.name, m.e_mpkpe_mm);
+        assert!(m.e_mpjpe_rad < 1e-9, "{}: {}", c.name, m.e_mpjpe_rad);
+        assert!(m.e_pos_mm < 1e-6, "{}: {}", c.name, m.e_pos_mm);
+        assert!(m.e_vel_mps < 1e-9, "{}: {}", c.name, m.e_vel_mps);
+    }
+}
+
+#[test]
+fn an_off_by_one_replay_scores_the_errors_between_consecutive_frames() {
+    let refs = refs(&["walk_forward"]);
+    let res = evaluate(
+        Robot::g1(),
+        refs.clone(),
+        &[0],
+        &opts(false, 1, 1),
+        &Driver::Replay { shift: 1 },
+        &mut |_| {},
+    )
+    .unwrap();
+    let m = Metrics::of(&res[0].rollouts);
+    // Expected, straight from the reference: robot at frame t+1 (the clip's last frame at the
+    // end), compared with frame t, for t = 1 … F−1.
+    let r = &refs[0];
+    let f = r.clip.frames();
+    let mut e = [0.0f64; 4];
+    for t in 1..f {
+        let x = TrackingErrors::between(&r.frame((t + 1).min(f - 1)), &r.frame(t));
+        e[0] += x.mpkpe_mm;
+        e[1] += x.mpjpe_rad;
+        e[2] += x.pos_mm;
+        e[3] += x.vel;
+    }
+    let n = (f - 1) as f64;
+    let close = |a: f64, b: f64| (a - b).abs() <= 1e-6 * b.abs().max(1.0);
+    assert!(
+        close(m.e_mpkpe_mm, e[0] / n),
+        "{} vs {}",
+        m.e_mpkpe_mm,
+        e[0] / n
+    );
+    assert!(close(m.e_mpjpe_rad, e[1] / n));
+    assert!(
+        close(m.e_pos_mm, e[2] / n),
+        "{} vs {}",
+        m.e_pos_mm,
+        e[2] / n
+    );
+    assert!(close(m.e_vel_mps, e[3] / n));
+    // Walking forward at ~0.2 m/s moves the root ~4 mm per 20 ms frame: a shift is visible.
+    assert!(m.e_pos_mm > 2.0, "{}", m.e_pos_mm);
+    assert!(m.e_mpjpe_rad > 1e-3, "{}", m.e_mpjpe_rad);
+    assert_eq!(m.success_rate, 1.0);
+}
+
+#[test]
+fn policy_rollouts_are_deterministic_and_independent_of_batching() {
+    let refs = refs(&["stand", "squat"]);
+    let zero =
+        |_obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> { Ok(vec![0.0; n * G1_DOF]) };
+    let driver = Driver::Policy {
+        observation: Observation::Teacher,
+        act: &zero,
+    };
+    let run = |batch: usize| {
+        evaluate(
+            Robot::g1(),
+            refs.clone(),
+            &[1, 0],
+            &opts(true, batch, 3),
+            &driver,
+            &mut |_| {},
+        )
+        .unwrap()
+    };
+    let a = run(6);
+    let b = run(2);
+    assert_eq!(a, b);
+    // Input order is kept; seeds differ between rollouts; success means the last frame.
+    assert_eq!(a[0].name, refs[1].clip.name);
+    let seeds: std::collections::HashSet<u64> = a
+        .iter()
+        .flat_map(|c| c.rollouts.iter().map(|r| r.seed))
+        .collect();
+    assert_eq!(seeds.len(), 6);
+    for c in &a {
+        for r in &c.rollouts {
+            assert!(r.frames <= c.frames - 1);
+            assert_eq!(r.success, r.frames == c.frames - 1);
+        }
+    }
+    // The student observation is served too (a wrong action count is refused).
+    let short = |_obs: &[f32], _n: usize| -> Result<Vec<f32>, ActorError> { Ok(vec![0.0; 3]) };
+    let e = evaluate(
+        Robot::g1(),
+        refs.clone(),
+        &[0],
+        &opts(false, 1, 1),
+        &Driver::Policy {
+            observation: Observation::Student,
+            act: &short,
+        },
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("3 action values"), "{e}");
+}
+
+#[test]
+fn bad_requests_are_errors() {
+    let refs = refs(&["stand"]);
+    let replay = Driver::Replay { shift: 0 };
+    let e = evaluate(
+        Robot::g1(),
+        refs.clone(),
+        &[0],
+        &opts(false, 1, 0),
+        &replay,
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("rollouts"), "{e}");
+    let e = evaluate(
+        Robot::g1(),
+        refs,
+        &[3],
+        &opts(false, 1, 1),
+        &replay,
+        &mut |_| {},
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("clip 3 of 1"), "{e}");
+}

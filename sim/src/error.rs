@@ -1,0 +1,8 @@
+//! Errors of the environment API for requests that can be wrong (an episode asked for at a
+//! motion or frame that does not exist).
+
+#[derive(Debug, thiserror::Error)]
+pub enum SimError {
+    #[error("no such episode: {0}")]
+    Episode(String),
+}
