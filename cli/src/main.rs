@@ -5,6 +5,7 @@ mod bench_e2e;
 mod bench_learner;
 mod bench_scale;
 mod client_cmd;
+mod eval_cmd;
 mod local_cmd;
 mod motion_cmd;
 mod plot_cmd;
@@ -63,6 +64,8 @@ enum Command {
     PushDataset(client_cmd::PushArgs),
     /// Download a job's artifacts (checkpoints, metrics).
     Fetch(client_cmd::FetchArgs),
+    /// Evaluate a checkpoint on motion clips with the paper's metrics (success, E_mpkpe, …).
+    Eval(eval_cmd::EvalArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
     Plot(plot_cmd::PlotArgs),
     /// Benchmarks that print throughput figures.
@@ -109,6 +112,7 @@ fn main() -> std::process::ExitCode {
         Command::Cancel(a) => client_cmd::cancel(a),
         Command::Fetch(a) => client_cmd::fetch(a),
         Command::PushDataset(a) => client_cmd::push_dataset(a),
+        Command::Eval(a) => eval_cmd::run(a),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };

@@ -49,7 +49,7 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
 }
 
 /// Registers a TrueType font as plotters' "sans-serif" (once per process).
-fn register_font() -> anyhow::Result<()> {
+pub fn register_font() -> anyhow::Result<()> {
     static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
     DONE.get_or_init(|| {
         let candidates: Vec<PathBuf> = std::env::var_os("VMS_FONT")

@@ -355,13 +355,8 @@ fn sim_replay_scores_a_kinematic_playback() {
     assert!(v["max_errors"]["vel"].as_f64().unwrap() < 1e-3);
 }
 
-#[test]
-fn train_writes_metrics_and_checkpoints_and_resumes() {
-    let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("tiny.toml");
-    std::fs::write(
-        &cfg,
-        r#"
+/// A training config that runs in seconds.
+const TINY: &str = r#"
 num_envs = 4
 motions = ["builtin:stand"]
 [runner]
@@ -379,9 +374,13 @@ head_hidden = [8]
 critic_hidden = [16]
 epochs = 2
 minibatches = 2
-"#,
-    )
-    .unwrap();
+"#;
+
+#[test]
+fn train_writes_metrics_and_checkpoints_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
     let out = dir.path().join("run");
     let o = vms(&[
         "train",
@@ -505,4 +504,130 @@ minibatches = 2
         e.contains("no_such_column") && e.contains("mean_episode_length"),
         "{e}"
     );
+}
+
+#[test]
+fn eval_reports_the_paper_metrics_of_a_checkpoint() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let run = dir.path().join("run");
+    let o = vms(&[
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let ckpt = run.join("model_1");
+    let out = dir.path().join("eval");
+    let args = |extra: &[&str]| -> Vec<String> {
+        let mut v: Vec<String> = [
+            "eval",
+            ckpt.to_str().unwrap(),
+            "--motions",
+            "builtin:stand",
+            "builtin:squat",
+            "--rollouts",
+            "2",
+            "--randomize",
+            "on",
+            "--seed",
+            "3",
+            "--threads",
+            "1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        v.extend(extra.iter().map(|s| s.to_string()));
+        v
+    };
+    let a = args(&["--json", "--out", out.to_str().unwrap()]);
+    let o = vms(&a.iter().map(String::as_str).collect::<Vec<_>>());
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = stdout_json(&o);
+    for k in [
+        "success_rate",
+        "e_mpkpe_mm",
+        "e_mpjpe_rad",
+        "e_pos_mm",
+        "e_vel_mps",
+        "checkpoint",
+    ] {
+        assert!(v.get(k).is_some(), "no `{k}` in {v}");
+    }
+    assert_eq!(v["policy_version"], 1);
+    assert_eq!(v["rollouts"], 4);
+    let clips = v["clips"].as_array().unwrap();
+    assert_eq!(clips.len(), 2);
+    assert_eq!(clips[0]["name"], "stand");
+    assert_eq!(clips[1]["name"], "squat");
+    // An untrained policy falls or drifts: errors are measured, not zero.
+    assert!(v["e_mpkpe_mm"].as_f64().unwrap() > 0.0);
+    // The files, the same report in each.
+    let saved: Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("eval.json")).unwrap()).unwrap();
+    assert_eq!(saved, v);
+    let csv = std::fs::read_to_string(out.join("clips.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3);
+    let md = std::fs::read_to_string(out.join("table.md")).unwrap();
+    assert!(
+        md.contains("| **all 2 clips** |") && md.contains("| squat |"),
+        "{md}"
+    );
+    if std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists() {
+        for png in ["errors_vs_duration.png", "success.png"] {
+            assert_eq!(&std::fs::read(out.join(png)).unwrap()[..4], b"\x89PNG");
+        }
+    }
+    // Deterministic: the same command gives the same report.
+    let a = args(&["--json"]);
+    let again = stdout_json(&vms(&a.iter().map(String::as_str).collect::<Vec<_>>()));
+    assert_eq!(again, v);
+    // Replaying the reference scores zero error and full success (frame alignment).
+    let o = vms(&[
+        "eval",
+        "--replay",
+        "--motions",
+        "builtin:walk_forward",
+        "--json",
+    ]);
+    let r = stdout_json(&o);
+    assert_eq!(r["success_rate"], 1.0);
+    assert!(r["e_mpkpe_mm"].as_f64().unwrap() < 1e-6 && r["e_pos_mm"].as_f64().unwrap() < 1e-6);
+    let o = vms(&[
+        "eval",
+        "--replay",
+        "--replay-shift",
+        "1",
+        "--motions",
+        "builtin:walk_forward",
+        "--json",
+    ]);
+    assert!(stdout_json(&o)["e_pos_mm"].as_f64().unwrap() > 2.0);
+    // Bad input names what is wrong.
+    let o = vms(&["eval", dir.path().join("nope").to_str().unwrap()]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("nope.json"));
+    let meta = run.join("model_1.json");
+    let text = std::fs::read_to_string(&meta).unwrap();
+    let mut j: Value = serde_json::from_str(&text).unwrap();
+    j["layout_hash"] = Value::from("0000");
+    std::fs::write(&meta, j.to_string()).unwrap();
+    let o = vms(&["eval", ckpt.to_str().unwrap(), "--motions", "builtin:stand"]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("0000"),
+        "{}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let o = vms(&["eval", "--replay", "--motions", "builtin:no_such"]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no_such"));
 }

@@ -1,0 +1,256 @@
+//! `vms eval`: a checkpoint on every clip of a motion set with the paper's metrics (success,
+//! E_mpkpe, E_mpjpe, E_pos, E_vel), in one process; `--json` prints the report, `--out DIR`
+//! writes `eval.json`, `clips.csv`, `table.md` (Table I's shape) and two PNG plots (errors
+//! against clip duration as the paper's Fig. 6; success per clip). `--replay` scores the
+//! reference itself (zero errors: the frame-alignment check) instead of a policy.
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+
+use anyhow::{bail, Context};
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+use plotters::prelude::*;
+use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use vms_actor::loaded::load_policy;
+use vms_actor::ActorError;
+use vms_config::eval::{EvalHeader, EvalReport};
+use vms_config::TrainConfig;
+use vms_robot::Robot;
+
+#[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum OnOff {
+    On,
+    Off,
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    /// The checkpoint (path without extension, e.g. runs/x/model_100, or its .json).
+    checkpoint: Option<PathBuf>,
+    /// Motions: `builtin:NAME` or dataset directories (default: the checkpoint's own).
+    #[arg(long, num_args = 1..)]
+    motions: Vec<String>,
+    /// Rollouts per clip (the paper samples 1,000).
+    #[arg(long, default_value_t = 1)]
+    rollouts: usize,
+    /// Domain randomization, pushes and RSI noise as in training (on), or nominal (off).
+    #[arg(long, value_enum, default_value_t = OnOff::Off)]
+    randomize: OnOff,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Writes eval.json, clips.csv, table.md and PNG plots here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Prints the report as one JSON object.
+    #[arg(long)]
+    json: bool,
+    /// Replays the reference kinematically instead of running a policy (shifted by
+    /// `--replay-shift` frames): zero errors and 100 % success when frames are aligned.
+    #[arg(long)]
+    replay: bool,
+    #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
+    replay_shift: isize,
+    /// Rollouts stepped together.
+    #[arg(long, default_value_t = 64)]
+    batch: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+}
+
+pub fn run(a: EvalArgs) -> anyhow::Result<()> {
+    if let Some(t) = a.threads {
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(t)
+            .build_global()
+            .context("--threads")?;
+    }
+    let loaded = match (&a.checkpoint, a.replay) {
+        (Some(c), _) => Some(load_policy(c)?),
+        (None, true) => None,
+        (None, false) => bail!("give a CHECKPOINT (or --replay to score the reference itself)"),
+    };
+    let config = match &loaded {
+        Some(l) => l.config.clone(),
+        None => TrainConfig::preset("smoke")?,
+    };
+    let motions = if a.motions.is_empty() {
+        config.motions.clone()
+    } else {
+        a.motions.clone()
+    };
+    let robot = Robot::g1();
+    let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
+    let opts = EvalOptions {
+        env: config.env.clone(),
+        rollouts: a.rollouts,
+        randomize: a.randomize == OnOff::On,
+        seed: a.seed,
+        batch: a.batch,
+    };
+    let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
+        let p = &loaded
+            .as_ref()
+            .expect("a policy driver has a checkpoint")
+            .policy;
+        Ok(p.mean_action(obs, n)?)
+    };
+    let driver = if a.replay {
+        Driver::Replay {
+            shift: a.replay_shift,
+        }
+    } else {
+        Driver::Policy {
+            observation: Observation::Teacher,
+            act: &act,
+        }
+    };
+    let clips: Vec<usize> = (0..refs.len()).collect();
+    let bar = ProgressBar::new((clips.len() * a.rollouts) as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} rollouts, eta {eta}")
+            .expect("valid template"),
+    );
+    if a.json {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    let results = evaluate(robot, refs, &clips, &opts, &driver, &mut |n| {
+        bar.set_position(n as u64)
+    })?;
+    bar.finish_and_clear();
+    let header = EvalHeader {
+        checkpoint: match (&a.checkpoint, a.replay) {
+            (_, true) => format!("replay (shift {})", a.replay_shift),
+            (Some(c), false) => c.display().to_string(),
+            (None, false) => unreachable!("checked above"),
+        },
+        policy_version: loaded.as_ref().map_or(0, |l| l.meta.policy_version),
+        policy_kind: if a.replay { "replay" } else { "teacher" }.into(),
+        rollouts_per_clip: a.rollouts,
+        randomize: opts.randomize,
+        seed: a.seed,
+    };
+    let report = EvalReport::new(header, &results);
+    if let Some(dir) = &a.out {
+        write_outputs(&report, dir)?;
+    }
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print!("{}", report.markdown());
+        if let Some(dir) = &a.out {
+            println!(
+                "\nwrote {}/{{eval.json,clips.csv,table.md,errors_vs_duration.png,success.png}}",
+                dir.display()
+            );
+        }
+    }
+    Ok(())
+}
+
+/// eval.json, clips.csv, table.md and the two plots.
+pub fn write_outputs(report: &EvalReport, dir: &Path) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let write = |name: &str, text: String| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
+    };
+    write("eval.json", serde_json::to_string_pretty(report)?)?;
+    write("clips.csv", report.csv())?;
+    write("table.md", report.markdown())?;
+    plot_errors(report, &dir.join("errors_vs_duration.png"))?;
+    plot_success(report, &dir.join("success.png"))?;
+    Ok(())
+}
+
+/// Four panels (E_mpkpe, E_mpjpe, E_pos, E_vel), each clip a point at its duration.
+fn plot_errors(report: &EvalReport, png: &Path) -> anyhow::Result<()> {
+    crate::plot_cmd::register_font()?;
+    let draw = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", png.display());
+    let root = BitMapBackend::new(png, (1000, 700)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw(&e))?;
+    let panels: [(&str, fn(&vms_config::eval::Metrics) -> f64); 4] = [
+        ("E_mpkpe (mm)", |m| m.e_mpkpe_mm),
+        ("E_mpjpe (rad)", |m| m.e_mpjpe_rad),
+        ("E_pos (mm)", |m| m.e_pos_mm),
+        ("E_vel (m/s)", |m| m.e_vel_mps),
+    ];
+    let x1 = report
+        .clips
+        .iter()
+        .map(|c| c.duration_s)
+        .fold(1.0f64, f64::max)
+        * 1.05;
+    for (area, (name, get)) in root.split_evenly((2, 2)).iter().zip(panels) {
+        let pts: Vec<(f64, f64)> = report
+            .clips
+            .iter()
+            .map(|c| (c.duration_s, get(&c.metrics)))
+            .collect();
+        let y1 = pts.iter().map(|p| p.1).fold(0.0f64, f64::max).max(1e-6) * 1.1;
+        let mut chart = ChartBuilder::on(area)
+            .caption(format!("{name} vs clip duration"), ("sans-serif", 18))
+            .margin(10)
+            .x_label_area_size(30)
+            .y_label_area_size(60)
+            .build_cartesian_2d(0.0..x1, 0.0..y1)
+            .map_err(|e| draw(&e))?;
+        chart
+            .configure_mesh()
+            .x_desc("duration (s)")
+            .label_style(("sans-serif", 12))
+            .draw()
+            .map_err(|e| draw(&e))?;
+        chart
+            .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
+            .map_err(|e| draw(&e))?;
+    }
+    root.present().map_err(|e| draw(&e))?;
+    Ok(())
+}
+
+/// One bar per clip: its success rate.
+fn plot_success(report: &EvalReport, png: &Path) -> anyhow::Result<()> {
+    crate::plot_cmd::register_font()?;
+    let draw = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", png.display());
+    let n = report.clips.len().max(1);
+    let root = BitMapBackend::new(png, ((60 + 28 * n as u32).max(500), 420)).into_drawing_area();
+    root.fill(&WHITE).map_err(|e| draw(&e))?;
+    let mut chart = ChartBuilder::on(&root)
+        .caption("success per clip (%)", ("sans-serif", 18))
+        .margin(10)
+        .x_label_area_size(120)
+        .y_label_area_size(50)
+        .build_cartesian_2d((0..n.saturating_sub(1)).into_segmented(), 0.0..100.0)
+        .map_err(|e| draw(&e))?;
+    let names: Vec<String> = report.clips.iter().map(|c| c.name.clone()).collect();
+    chart
+        .configure_mesh()
+        .x_labels(n)
+        .x_label_formatter(&|v| match v {
+            SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
+            _ => String::new(),
+        })
+        .x_label_style(
+            ("sans-serif", 11)
+                .into_font()
+                .transform(FontTransform::Rotate90),
+        )
+        .label_style(("sans-serif", 12))
+        .draw()
+        .map_err(|e| draw(&e))?;
+    chart
+        .draw_series(report.clips.iter().enumerate().map(|(i, c)| {
+            Rectangle::new(
+                [
+                    (SegmentValue::Exact(i), 0.0),
+                    (SegmentValue::Exact(i + 1), 100.0 * c.metrics.success_rate),
+                ],
+                GREEN.mix(0.7).filled(),
+            )
+        }))
+        .map_err(|e| draw(&e))?;
+    root.present().map_err(|e| draw(&e))?;
+    Ok(())
+}
