@@ -16,4 +16,6 @@ pub enum ActorError {
     Zenoh(String),
     #[error("job config: {0}")]
     Config(String),
+    #[error("interrupted")]
+    Interrupted,
 }

@@ -27,12 +27,15 @@ pub enum Observation {
     Student,
 }
 
+/// A policy's deterministic action from its observation rows (n × dim → n × 23).
+pub type ActFn<'a> = dyn Fn(&[f32], usize) -> Result<Vec<f32>, ActorError> + Sync + 'a;
+
 /// What moves the robot.
 pub enum Driver<'a> {
     /// A policy's deterministic action from its observation rows (n × dim → n × 23).
     Policy {
         observation: Observation,
-        act: &'a (dyn Fn(&[f32], usize) -> Result<Vec<f32>, ActorError> + Sync),
+        act: &'a ActFn<'a>,
     },
     /// Kinematic replay of the reference shifted by `shift` frames (`TrackingEnv::step_replay`):
     /// 0 must score zero errors and full success, 1 the errors between consecutive frames.
@@ -67,14 +70,15 @@ impl EvalOptions {
 }
 
 /// Evaluates the clips `clips` (indices into `refs`) and returns one result per clip in that
-/// order. `progress` is called with the number of rollouts finished so far.
+/// order. `progress` is called with the number of rollouts finished so far after each batch;
+/// when it returns false the evaluation stops with [`ActorError::Interrupted`].
 pub fn evaluate(
     robot: &'static Robot,
     refs: Arc<Vec<Reference>>,
     clips: &[usize],
     opts: &EvalOptions,
     driver: &Driver,
-    progress: &mut dyn FnMut(usize),
+    progress: &mut dyn FnMut(usize) -> bool,
 ) -> Result<Vec<ClipResult>, ActorError> {
     if opts.rollouts == 0 {
         return Err(ActorError::Config("rollouts: must be at least 1".into()));
@@ -184,7 +188,9 @@ pub fn evaluate(
             }
         }
         stats.extend(out);
-        progress(stats.len());
+        if !progress(stats.len()) {
+            return Err(ActorError::Interrupted);
+        }
     }
     let mut results: Vec<ClipResult> = clips
         .iter()

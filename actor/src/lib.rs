@@ -7,6 +7,7 @@
 pub mod collect;
 pub mod environment;
 pub mod error;
+pub mod eval_unit;
 pub mod evaluate;
 pub mod loaded;
 pub mod metrics;

@@ -16,7 +16,7 @@ use vms_config::TrainConfig;
 use vms_policy::{Policy, PolicyShape};
 use vms_proto::net::Client;
 use vms_proto::{
-    LeaseWorkRequest, PolicyWeights, RegisterWorkerRequest, WorkAssignment, WorkerRole,
+    JobKind, LeaseWorkRequest, PolicyWeights, RegisterWorkerRequest, WorkAssignment, WorkerRole,
 };
 use vms_robot::Robot;
 use vms_sim::vec_env::VecEnv;
@@ -121,6 +121,39 @@ pub async fn run(
             continue;
         };
         tracing::info!(job = %a.job_id, lease = %a.lease_id, unit = a.unit, envs = a.num_envs, "unit leased");
+        if matches!(
+            JobKind::try_from(a.kind),
+            Ok(JobKind::Evaluate | JobKind::CurateDataset)
+        ) {
+            let lost: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
+            let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
+                client.clone(),
+                worker_id.clone(),
+                a.lease_id.clone(),
+                heartbeat,
+                lost.clone(),
+            ));
+            metrics.leases_active.set(1);
+            metrics.leases_taken.inc();
+            let r = crate::eval_unit::run(
+                &mut client,
+                &a,
+                &worker_id,
+                pool.clone(),
+                stop.clone(),
+                lost,
+            )
+            .await;
+            metrics.leases_active.set(0);
+            hb.abort();
+            match r {
+                Ok(end) => {
+                    tracing::info!(job = %a.job_id, lease = %a.lease_id, "unit ended: {end}")
+                }
+                Err(e) => tracing::error!(job = %a.job_id, lease = %a.lease_id, "unit failed: {e}"),
+            }
+            continue;
+        }
         let datasets = match fetch_datasets(&mut client, &a.motions, &worker_id).await {
             Ok(d) => d,
             Err(e) => {
@@ -327,7 +360,7 @@ impl Unit<'_> {
 
 /// Downloads every `artifact:NAME` dataset of `motions` (manifest, then its clip files) into a
 /// cache directory of this actor; returns (NAME, directory) pairs.
-async fn fetch_datasets(
+pub(crate) async fn fetch_datasets(
     client: &mut Client,
     motions: &[String],
     worker: &str,

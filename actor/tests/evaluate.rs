@@ -47,7 +47,10 @@ fn replaying_the_reference_scores_zero_error_and_full_success() {
         &[0, 1],
         &opts(false, 4, 2),
         &Driver::Replay { shift: 0 },
-        &mut |_| calls += 1,
+        &mut |_| {
+            calls += 1;
+            true
+        },
     )
     .unwrap();
     assert!(calls >= 1);
@@ -76,7 +79,7 @@ fn an_off_by_one_replay_scores_the_errors_between_consecutive_frames() {
         &[0],
         &opts(false, 1, 1),
         &Driver::Replay { shift: 1 },
-        &mut |_| {},
+        &mut |_| true,
     )
     .unwrap();
     let m = Metrics::of(&res[0].rollouts);
@@ -130,7 +133,7 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
             &[1, 0],
             &opts(true, batch, 3),
             &driver,
-            &mut |_| {},
+            &mut |_| true,
         )
         .unwrap()
     };
@@ -146,7 +149,7 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
     assert_eq!(seeds.len(), 6);
     for c in &a {
         for r in &c.rollouts {
-            assert!(r.frames <= c.frames - 1);
+            assert!(r.frames < c.frames);
             assert_eq!(r.success, r.frames == c.frames - 1);
         }
     }
@@ -161,7 +164,7 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
             observation: Observation::Student,
             act: &short,
         },
-        &mut |_| {},
+        &mut |_| true,
     )
     .unwrap_err();
     assert!(e.to_string().contains("3 action values"), "{e}");
@@ -177,7 +180,7 @@ fn bad_requests_are_errors() {
         &[0],
         &opts(false, 1, 0),
         &replay,
-        &mut |_| {},
+        &mut |_| true,
     )
     .unwrap_err();
     assert!(e.to_string().contains("rollouts"), "{e}");
@@ -187,7 +190,7 @@ fn bad_requests_are_errors() {
         &[3],
         &opts(false, 1, 1),
         &replay,
-        &mut |_| {},
+        &mut |_| true,
     )
     .unwrap_err();
     assert!(e.to_string().contains("clip 3 of 1"), "{e}");

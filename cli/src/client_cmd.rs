@@ -1,4 +1,4 @@
-//! Client commands: `vms submit train-teacher`, `vms jobs`, `vms watch`, `vms cancel`,
+//! Client commands: `vms submit train-teacher|evaluate|curate`, `vms jobs`, `vms watch`, `vms cancel`,
 //! `vms fetch`. Each talks to `--coordinator URL` (with `--token-file F` when the coordinator
 //! requires a token).
 
@@ -38,6 +38,64 @@ impl Conn {
 pub enum SubmitCmd {
     /// A TRAIN_TEACHER job.
     TrainTeacher(SubmitArgs),
+    /// An EVALUATE job: a checkpoint on every clip, sharded over actors (report: `eval.json`).
+    Evaluate(EvalSubmitArgs),
+    /// A CURATE_DATASET job: static filters, then the oracle on every clip of a dataset
+    /// artifact; writes the curated dataset artifact and `curation_report.json`.
+    Curate(CurateSubmitArgs),
+}
+
+#[derive(Args)]
+pub struct EvalSubmitArgs {
+    #[command(flatten)]
+    conn: Conn,
+    /// `JOB_ID/model_N` (a training job's checkpoint artifact) or a path the actors read.
+    #[arg(long)]
+    checkpoint: String,
+    /// Clips: `builtin:NAME`, `artifact:NAME` or a dataset directory (default: the
+    /// checkpoint's training motions).
+    #[arg(long, num_args = 1..)]
+    motions: Vec<String>,
+    #[arg(long, default_value_t = 1)]
+    rollouts: u32,
+    /// Domain randomization, pushes and RSI noise as in training.
+    #[arg(long)]
+    randomize: bool,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// Shards (actor units) the clips are split over (default 2).
+    #[arg(long, allow_negative_numbers = true)]
+    work_units: Option<i64>,
+    #[arg(long)]
+    json: bool,
+}
+
+#[derive(Args)]
+pub struct CurateSubmitArgs {
+    #[command(flatten)]
+    conn: Conn,
+    /// The oracle: `JOB_ID/model_N` or a checkpoint path the actors read.
+    #[arg(long)]
+    oracle: String,
+    /// The source dataset, `artifact:NAME` (upload with `vms push-dataset`).
+    #[arg(long)]
+    dataset: String,
+    /// Name of the curated dataset artifact to write.
+    #[arg(long)]
+    output: String,
+    /// Lowest oracle success rate a clip keeps its place with.
+    #[arg(long, default_value_t = 1.0)]
+    min_success: f64,
+    #[arg(long, default_value_t = 1)]
+    rollouts: u32,
+    #[arg(long)]
+    randomize: bool,
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    #[arg(long, allow_negative_numbers = true)]
+    work_units: Option<i64>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -82,7 +140,7 @@ pub fn train_spec(
         iterations: iterations.unwrap_or(0),
         work_units: work_units.unwrap_or(0),
         max_lag: max_lag.unwrap_or(0),
-        name: String::new(),
+        ..JobSpec::default()
     })
 }
 
@@ -126,27 +184,58 @@ fn status(e: tonic::Status) -> anyhow::Error {
 }
 
 pub fn submit(c: SubmitCmd) -> anyhow::Result<()> {
-    let SubmitCmd::TrainTeacher(a) = c;
-    anyhow::ensure!(
-        a.preset.is_some() || a.config.is_some(),
-        "give --preset NAME or --config FILE"
-    );
-    let spec = train_spec(
-        a.preset.as_deref(),
-        a.config.as_deref(),
-        a.iterations,
-        a.work_units,
-        a.max_lag,
-    )?;
+    let (conn, json, spec) = match c {
+        SubmitCmd::TrainTeacher(a) => {
+            anyhow::ensure!(
+                a.preset.is_some() || a.config.is_some(),
+                "give --preset NAME or --config FILE"
+            );
+            let spec = train_spec(
+                a.preset.as_deref(),
+                a.config.as_deref(),
+                a.iterations,
+                a.work_units,
+                a.max_lag,
+            )?;
+            (a.conn, a.json, spec)
+        }
+        SubmitCmd::Evaluate(a) => {
+            let spec = JobSpec {
+                kind: JobKind::Evaluate as i32,
+                checkpoint: a.checkpoint,
+                motions: a.motions,
+                rollouts: a.rollouts,
+                randomize: a.randomize,
+                seed: a.seed,
+                work_units: a.work_units.unwrap_or(0),
+                ..JobSpec::default()
+            };
+            (a.conn, a.json, spec)
+        }
+        SubmitCmd::Curate(a) => {
+            let spec = JobSpec {
+                kind: JobKind::CurateDataset as i32,
+                checkpoint: a.oracle,
+                motions: vec![a.dataset],
+                output: a.output,
+                min_success: a.min_success,
+                rollouts: a.rollouts,
+                randomize: a.randomize,
+                seed: a.seed,
+                work_units: a.work_units.unwrap_or(0),
+                ..JobSpec::default()
+            };
+            (a.conn, a.json, spec)
+        }
+    };
     crate::role_cmd::runtime()?.block_on(async move {
-        let job = a
-            .conn
+        let job = conn
             .client()?
             .submit_job(SubmitJobRequest { spec: Some(spec) })
             .await
             .map_err(status)?
             .into_inner();
-        if a.json {
+        if json {
             println!("{}", job_json(&job));
         } else {
             println!("{}", job.id);

@@ -14,7 +14,7 @@ use plotters::prelude::*;
 use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use vms_actor::loaded::load_policy;
 use vms_actor::ActorError;
-use vms_config::eval::{EvalHeader, EvalReport};
+use vms_config::eval::{EvalHeader, EvalReport, Metrics};
 use vms_config::TrainConfig;
 use vms_robot::Robot;
 
@@ -116,7 +116,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
     }
     let results = evaluate(robot, refs, &clips, &opts, &driver, &mut |n| {
-        bar.set_position(n as u64)
+        bar.set_position(n as u64);
+        true
     })?;
     bar.finish_and_clear();
     let header = EvalHeader {
@@ -170,7 +171,8 @@ fn plot_errors(report: &EvalReport, png: &Path) -> anyhow::Result<()> {
     let draw = |e: &dyn std::fmt::Display| anyhow::anyhow!("{}: {e}", png.display());
     let root = BitMapBackend::new(png, (1000, 700)).into_drawing_area();
     root.fill(&WHITE).map_err(|e| draw(&e))?;
-    let panels: [(&str, fn(&vms_config::eval::Metrics) -> f64); 4] = [
+    type Get = fn(&Metrics) -> f64;
+    let panels: [(&str, Get); 4] = [
         ("E_mpkpe (mm)", |m| m.e_mpkpe_mm),
         ("E_mpjpe (rad)", |m| m.e_mpjpe_rad),
         ("E_pos (mm)", |m| m.e_pos_mm),

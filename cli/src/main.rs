@@ -5,6 +5,7 @@ mod bench_e2e;
 mod bench_learner;
 mod bench_scale;
 mod client_cmd;
+mod curate_cmd;
 mod eval_cmd;
 mod local_cmd;
 mod motion_cmd;
@@ -66,6 +67,8 @@ enum Command {
     Fetch(client_cmd::FetchArgs),
     /// Evaluate a checkpoint on motion clips with the paper's metrics (success, E_mpkpe, …).
     Eval(eval_cmd::EvalArgs),
+    /// Curate a dataset: static filters, then an oracle policy on every clip; writes the kept clips.
+    Curate(curate_cmd::CurateArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
     Plot(plot_cmd::PlotArgs),
     /// Benchmarks that print throughput figures.
@@ -113,6 +116,7 @@ fn main() -> std::process::ExitCode {
         Command::Fetch(a) => client_cmd::fetch(a),
         Command::PushDataset(a) => client_cmd::push_dataset(a),
         Command::Eval(a) => eval_cmd::run(a),
+        Command::Curate(a) => curate_cmd::run(a),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };

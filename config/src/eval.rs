@@ -295,6 +295,32 @@ pub struct EvalHeader {
     pub seed: u64,
 }
 
+/// The config of an `EVALUATE` or `CURATE_DATASET` job, as the coordinator stores it and every
+/// actor of the job reads it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EvalJob {
+    /// `JOB_ID/model_N` (a checkpoint artifact) or a checkpoint path the actors can read.
+    pub checkpoint: String,
+    /// The clips (empty: the checkpoint's training motions).
+    pub motions: Vec<String>,
+    pub rollouts: usize,
+    pub randomize: bool,
+    pub seed: u64,
+    /// Set for `CURATE_DATASET`.
+    pub curate: Option<CurateJob>,
+}
+
+/// What curation adds to an evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurateJob {
+    /// The source dataset artifact (`NAME` of `artifact:NAME`).
+    pub source: String,
+    /// The curated dataset artifact to write.
+    pub output: String,
+    pub min_success: f64,
+    pub filters: crate::curate::StaticFilters,
+}
+
 /// The result of one shard of an `EVALUATE` (or `CURATE_DATASET`) job, as an actor uploads it.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalShard {
@@ -303,6 +329,9 @@ pub struct EvalShard {
     /// i mod units), so that merged reports keep the input order.
     pub indices: Vec<usize>,
     pub clips: Vec<ClipResult>,
+    /// Clips of the shard the static filters excluded (curation; not evaluated).
+    #[serde(default)]
+    pub excluded: Vec<crate::curate::Exclusion>,
 }
 
 /// Merges the shards of a job into one report in the input's clip order.
@@ -388,11 +417,13 @@ mod tests {
             header: h.clone(),
             indices: vec![0, 2],
             clips: vec![clip("a", 10.0, true), clip("c", 30.0, false)],
+            excluded: vec![],
         };
         let s1 = EvalShard {
             header: h,
             indices: vec![1],
             clips: vec![clip("b", 20.0, true)],
+            excluded: vec![],
         };
         let rep = merge_shards(&[s1, s0]).unwrap();
         let names: Vec<&str> = rep.clips.iter().map(|c| c.name.as_str()).collect();

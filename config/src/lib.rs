@@ -4,6 +4,7 @@
 //! coordinator validates a submitted job with this crate alone, without linking any of them.
 
 pub mod actor;
+pub mod curate;
 pub mod env;
 pub mod error;
 pub mod eval;

@@ -5,6 +5,7 @@
 //! the networks: a job spec is validated with `vms-config` alone.
 
 pub mod artifacts;
+pub mod curation;
 pub mod error;
 pub mod metrics;
 pub mod server;

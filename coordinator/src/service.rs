@@ -10,6 +10,7 @@ use bytes::{Bytes, BytesMut};
 use futures::{Stream, StreamExt};
 use tokio::sync::broadcast;
 use tonic::{Request, Response, Status, Streaming};
+use vms_config::eval::{merge_shards, CurateJob, EvalJob, EvalShard};
 use vms_config::{MotionSource, TrainConfig};
 use vms_proto::coordinator_server::Coordinator;
 use vms_proto::*;
@@ -73,59 +74,47 @@ impl CoordinatorService {
     }
 
     /// Resolves and validates a job spec into the stored config and its units.
-    fn plan(&self, spec: &JobSpec) -> Result<(TrainConfig, Vec<UnitSpec>), Status> {
+    fn plan(&self, spec: &JobSpec) -> Result<Plan, Status> {
         let kind = JobKind::try_from(spec.kind).map_err(|_| {
             Status::invalid_argument(format!("spec.kind: unknown job kind {}", spec.kind))
         })?;
         match kind {
-            JobKind::TrainTeacher => {}
-            JobKind::Unspecified => {
-                return Err(Status::invalid_argument(
-                    "spec.kind: give a job kind (TRAIN_TEACHER)",
-                ))
-            }
-            other => {
-                return Err(Status::unimplemented(format!(
-                    "job kind {} is not implemented yet (only TRAIN_TEACHER runs today)",
-                    other.as_str_name()
-                )))
-            }
+            JobKind::TrainTeacher => self.plan_train(spec),
+            JobKind::Evaluate => self.plan_eval(spec, false),
+            JobKind::CurateDataset => self.plan_eval(spec, true),
+            JobKind::Unspecified => Err(Status::invalid_argument(
+                "spec.kind: give a job kind (TRAIN_TEACHER, EVALUATE, CURATE_DATASET)",
+            )),
+            other => Err(Status::unimplemented(format!(
+                "job kind {} is not implemented yet",
+                other.as_str_name()
+            ))),
         }
-        let preset = (!spec.preset.is_empty()).then_some(spec.preset.as_str());
-        let toml = (!spec.config_toml.is_empty()).then_some(spec.config_toml.as_str());
-        let iterations = (spec.iterations != 0).then_some(spec.iterations);
-        let cfg = TrainConfig::resolve(preset, toml, iterations)
-            .map_err(|e| Status::invalid_argument(format!("spec.{}: {}", e.field, e.message)))?;
+    }
+
+    fn work_units(spec: &JobSpec) -> Result<usize, Status> {
         if spec.work_units < 0 {
             return Err(Status::invalid_argument(format!(
                 "spec.work_units: must not be negative, got {}",
                 spec.work_units
             )));
         }
-        if spec.max_lag < 0 {
-            return Err(Status::invalid_argument(format!(
-                "spec.max_lag: must not be negative, got {}",
-                spec.max_lag
-            )));
-        }
-        let units = if spec.work_units == 0 {
+        Ok(if spec.work_units == 0 {
             2
         } else {
             spec.work_units as usize
-        };
-        if units > cfg.num_envs {
-            return Err(Status::invalid_argument(format!(
-                "spec.work_units: {units} units for {} envs (each unit needs at least one env)",
-                cfg.num_envs
-            )));
-        }
-        for (i, m) in cfg.motions.iter().enumerate() {
+        })
+    }
+
+    /// Every `motions` entry names something that exists (`field` names the list in errors).
+    fn check_motions(&self, motions: &[String], field: &str) -> Result<(), Status> {
+        for (i, m) in motions.iter().enumerate() {
             match MotionSource::parse(m) {
                 MotionSource::Dataset(dir)
                     if !std::path::Path::new(&dir).join("manifest.json").is_file() =>
                 {
                     return Err(Status::invalid_argument(format!(
-                        "spec.motions[{i}]: no dataset at `{dir}` (no manifest.json)"
+                        "{field}[{i}]: no dataset at `{dir}` (no manifest.json)"
                     )))
                 }
                 MotionSource::Artifact(name) => {
@@ -133,13 +122,44 @@ impl CoordinatorService {
                     let shared = self.with_store(|s| s.artifacts(""))?;
                     if !shared.iter().any(|a| a.name == manifest) {
                         return Err(Status::invalid_argument(format!(
-                            "spec.motions[{i}]: no dataset artifact `{name}` (upload it with `vms push-dataset DIR --name {name}`)"
+                            "{field}[{i}]: no dataset artifact `{name}` (upload it with `vms push-dataset DIR --name {name}`)"
                         )));
                     }
+                }
+                MotionSource::Builtin(name)
+                    if !vms_config::BUILTIN_MOTIONS.contains(&name.as_str()) =>
+                {
+                    return Err(Status::invalid_argument(format!(
+                        "{field}[{i}]: unknown built-in motion `{name}` (built-in: {})",
+                        vms_config::BUILTIN_MOTIONS.join(", ")
+                    )))
                 }
                 _ => {}
             }
         }
+        Ok(())
+    }
+
+    fn plan_train(&self, spec: &JobSpec) -> Result<Plan, Status> {
+        let preset = (!spec.preset.is_empty()).then_some(spec.preset.as_str());
+        let toml = (!spec.config_toml.is_empty()).then_some(spec.config_toml.as_str());
+        let iterations = (spec.iterations != 0).then_some(spec.iterations);
+        let cfg = TrainConfig::resolve(preset, toml, iterations)
+            .map_err(|e| Status::invalid_argument(format!("spec.{}: {}", e.field, e.message)))?;
+        let units = Self::work_units(spec)?;
+        if spec.max_lag < 0 {
+            return Err(Status::invalid_argument(format!(
+                "spec.max_lag: must not be negative, got {}",
+                spec.max_lag
+            )));
+        }
+        if units > cfg.num_envs {
+            return Err(Status::invalid_argument(format!(
+                "spec.work_units: {units} units for {} envs (each unit needs at least one env)",
+                cfg.num_envs
+            )));
+        }
+        self.check_motions(&cfg.motions, "spec.motions")?;
         let mut out = Vec::with_capacity(units + 1);
         let (base, extra) = (cfg.num_envs / units, cfg.num_envs % units);
         for u in 0..units {
@@ -161,12 +181,206 @@ impl CoordinatorService {
             seed: cfg.runner.seed,
             motions: cfg.motions.clone(),
         });
-        Ok((cfg, out))
+        Ok(Plan {
+            config_json: serde_json::to_string(&cfg)
+                .map_err(|e| Status::internal(e.to_string()))?,
+            total: cfg.runner.iterations as u64,
+            units: out,
+        })
+    }
+
+    /// `EVALUATE` / `CURATE_DATASET`: actor units only, each evaluating the clips i with
+    /// i mod units = unit; the job ends when every unit has reported its shard.
+    fn plan_eval(&self, spec: &JobSpec, curate: bool) -> Result<Plan, Status> {
+        if spec.checkpoint.is_empty() {
+            return Err(Status::invalid_argument(
+                "spec.checkpoint: give the policy (`JOB_ID/model_N` or a checkpoint path)",
+            ));
+        }
+        self.check_checkpoint(&spec.checkpoint)?;
+        self.check_motions(&spec.motions, "spec.motions")?;
+        let units = Self::work_units(spec)?;
+        if units > 256 {
+            return Err(Status::invalid_argument(format!(
+                "spec.work_units: at most 256 evaluation shards, got {units}"
+            )));
+        }
+        let curate = if curate {
+            let source =
+                match spec.motions.as_slice() {
+                    [one] => match MotionSource::parse(one) {
+                        MotionSource::Artifact(name) => name,
+                        _ => return Err(Status::invalid_argument(
+                            "spec.motions: curation reads one dataset artifact, `artifact:NAME`",
+                        )),
+                    },
+                    _ => {
+                        return Err(Status::invalid_argument(format!(
+                    "spec.motions: curation reads exactly one dataset (`artifact:NAME`), got {}",
+                    spec.motions.len()
+                )))
+                    }
+                };
+            if spec.output.is_empty() || spec.output == source {
+                return Err(Status::invalid_argument(
+                    "spec.output: name the curated dataset artifact (not the source's name)",
+                ));
+            }
+            crate::artifacts::check_name(&format!("{}/manifest.json", spec.output))
+                .map_err(|e| Status::invalid_argument(format!("spec.output: {e}")))?;
+            let manifest = format!("{}/manifest.json", spec.output);
+            if self
+                .with_store(|s| s.artifacts(""))?
+                .iter()
+                .any(|a| a.name == manifest)
+            {
+                return Err(Status::already_exists(format!(
+                    "spec.output: a dataset artifact `{}` exists already",
+                    spec.output
+                )));
+            }
+            if !(0.0..=1.0).contains(&spec.min_success) {
+                return Err(Status::invalid_argument(format!(
+                    "spec.min_success: a rate in [0, 1], got {}",
+                    spec.min_success
+                )));
+            }
+            Some(CurateJob {
+                source,
+                output: spec.output.clone(),
+                min_success: spec.min_success,
+                filters: Default::default(),
+            })
+        } else {
+            None
+        };
+        let job = EvalJob {
+            checkpoint: spec.checkpoint.clone(),
+            motions: spec.motions.clone(),
+            rollouts: spec.rollouts.max(1) as usize,
+            randomize: spec.randomize,
+            seed: spec.seed,
+            curate,
+        };
+        let out = (0..units)
+            .map(|u| UnitSpec {
+                unit: u as u32,
+                role: WorkerRole::Actor,
+                num_envs: 1,
+                seed: spec.seed,
+                motions: spec.motions.clone(),
+            })
+            .collect();
+        Ok(Plan {
+            config_json: serde_json::to_string(&job)
+                .map_err(|e| Status::internal(e.to_string()))?,
+            total: units as u64,
+            units: out,
+        })
+    }
+
+    /// A checkpoint is `JOB_ID/NAME` with `NAME.json` among the job's artifacts, or a path
+    /// with a `.json` beside it.
+    fn check_checkpoint(&self, c: &str) -> Result<(), Status> {
+        if let Some((job, name)) = c.split_once('/') {
+            if let Ok(list) = self.with_store(|s| s.artifacts(job)) {
+                if list.iter().any(|a| a.name == format!("{name}.json")) {
+                    return Ok(());
+                }
+            }
+        }
+        let base = std::path::Path::new(c);
+        if base.with_extension("json").is_file() {
+            return Ok(());
+        }
+        Err(Status::invalid_argument(format!(
+            "spec.checkpoint: `{c}` is neither a checkpoint artifact (JOB_ID/model_N with model_N.json) nor a checkpoint path with a .json"
+        )))
+    }
+
+    /// Every unit of an evaluation or curation job has reported: merge the shards into
+    /// `eval.json` (and for curation write the curated dataset and `curation_report.json`),
+    /// then end the job.
+    async fn finish_eval(&self, job_id: &str) -> Result<String, Status> {
+        let job = self.with_store(|s| s.job(job_id))?;
+        let cfg: EvalJob = serde_json::from_str(&job.config_json)
+            .map_err(|e| Status::internal(format!("job {job_id}: config: {e}")))?;
+        let mut shards = Vec::new();
+        for a in self.with_store(|s| s.artifacts(job_id))? {
+            if a.name.starts_with("shard_") && a.name.ends_with(".json") {
+                let bytes = self.artifacts.get(job_id, &a.name).await?;
+                let shard: EvalShard = serde_json::from_slice(&bytes)
+                    .map_err(|e| Status::invalid_argument(format!("{}: {e}", a.name)))?;
+                shards.push(shard);
+            }
+        }
+        let report =
+            merge_shards(&shards).ok_or_else(|| Status::internal("no evaluation shard"))?;
+        self.put_json(job_id, "eval.json", &report).await?;
+        let mut summary = format!(
+            "{} clips, success {:.1} %, E_mpkpe {:.1} mm",
+            report.clips.len(),
+            100.0 * report.metrics.success_rate,
+            report.metrics.e_mpkpe_mm
+        );
+        if let Some(c) = &cfg.curate {
+            let excluded: Vec<_> = shards
+                .iter()
+                .flat_map(|s| s.excluded.iter().cloned())
+                .collect();
+            let cur = crate::curation::write_curated(
+                &self.artifacts,
+                c,
+                &cfg.checkpoint,
+                &shards,
+                excluded,
+            )
+            .await?;
+            for name in &cur.written {
+                self.with_store(|s| s.put_artifact("", &name.0, name.1))?;
+            }
+            self.put_json(job_id, "curation_report.json", &cur.report)
+                .await?;
+            summary = format!(
+                "kept {} of {} clips in `{}`; {summary}",
+                cur.report.clips_kept, cur.report.clips_in, c.output
+            );
+        }
+        Ok(summary)
+    }
+
+    async fn put_json<T: serde::Serialize>(
+        &self,
+        job_id: &str,
+        name: &str,
+        value: &T,
+    ) -> Result<(), Status> {
+        let bytes = Bytes::from(
+            serde_json::to_vec_pretty(value).map_err(|e| Status::internal(e.to_string()))?,
+        );
+        let size = self.artifacts.put(job_id, name, bytes).await?;
+        self.with_store(|s| s.put_artifact(job_id, name, size))
+    }
+
+    /// Whether a job is run by actors alone (evaluation, curation).
+    fn actors_only(&self, job_id: &str) -> Result<bool, Status> {
+        let job = self.with_store(|s| s.job(job_id))?;
+        Ok(matches!(
+            job.spec.map(|s| JobKind::try_from(s.kind)),
+            Some(Ok(JobKind::Evaluate | JobKind::CurateDataset))
+        ))
     }
 
     fn check_lease(&self, lease: &str, ttl: Option<i64>) -> Result<LeaseCheck, Status> {
         self.with_store(|s| s.renew(lease, ttl))
     }
+}
+
+/// A planned job: the config every worker reads, the progress total, the units.
+struct Plan {
+    config_json: String,
+    total: u64,
+    units: Vec<UnitSpec>,
 }
 
 type EventStream = Pin<Box<dyn Stream<Item = Result<JobEvent, Status>> + Send>>;
@@ -179,11 +393,10 @@ impl Coordinator for CoordinatorService {
             .into_inner()
             .spec
             .ok_or_else(|| Status::invalid_argument("spec: missing"))?;
-        let (cfg, units) = self.plan(&spec)?;
-        let json = serde_json::to_string(&cfg).map_err(|e| Status::internal(e.to_string()))?;
+        let plan = self.plan(&spec)?;
         let job =
-            self.with_store(|s| s.insert_job(&spec, &json, cfg.runner.iterations as u64, &units))?;
-        tracing::info!(job = %job.id, units = units.len() - 1, iterations = cfg.runner.iterations, "job submitted");
+            self.with_store(|s| s.insert_job(&spec, &plan.config_json, plan.total, &plan.units))?;
+        tracing::info!(job = %job.id, kind = JobKind::try_from(spec.kind).map(|k| k.as_str_name()).unwrap_or("?"), units = plan.units.len(), total = plan.total, "job submitted");
         let _ = self.events.send(job.clone());
         Ok(Response::new(job))
     }
@@ -366,6 +579,46 @@ impl Coordinator for CoordinatorService {
             } => {
                 self.with_store(|s| s.complete(&job_id, r.success, &r.message))?;
                 tracing::info!(job = %job_id, success = r.success, message = %r.message, "job ended");
+                self.publish(&job_id);
+                Ok(Response::new(CompleteWorkResponse {}))
+            }
+            LeaseCheck::Valid {
+                job_id,
+                role: WorkerRole::Actor,
+            } if self.actors_only(&job_id)? => {
+                let (job_id, done, total) =
+                    self.with_store(|s| s.finish_unit(&r.lease_id, r.success, &r.message))?;
+                tracing::info!(job = %job_id, lease = %r.lease_id, success = r.success, done, total, "unit finished");
+                if !r.success {
+                    self.with_store(|s| {
+                        s.complete(&job_id, false, &format!("unit failed: {}", r.message))
+                    })?;
+                } else {
+                    self.with_store(|s| {
+                        s.set_progress(
+                            &job_id,
+                            &Progress {
+                                iteration: done as u64,
+                                total_iterations: total as u64,
+                                ..Default::default()
+                            },
+                        )
+                    })?;
+                    if done == total {
+                        match self.finish_eval(&job_id).await {
+                            Ok(summary) => {
+                                tracing::info!(job = %job_id, "job ended: {summary}");
+                                self.with_store(|s| s.complete(&job_id, true, &summary))?
+                            }
+                            Err(e) => {
+                                tracing::error!(job = %job_id, "merging the shards: {e}");
+                                self.with_store(|s| {
+                                    s.complete(&job_id, false, &format!("merging the shards: {e}"))
+                                })?
+                            }
+                        }
+                    }
+                }
                 self.publish(&job_id);
                 Ok(Response::new(CompleteWorkResponse {}))
             }

@@ -5,7 +5,7 @@
 
 use prost::Message;
 use rusqlite::{params, Connection, OptionalExtension};
-use vms_proto::{Artifact, Job, JobSpec, JobState, Progress, WorkAssignment, WorkerRole};
+use vms_proto::{Artifact, Job, JobKind, JobSpec, JobState, Progress, WorkAssignment, WorkerRole};
 
 use crate::error::CoordinatorError;
 
@@ -86,6 +86,9 @@ impl Store {
              CREATE TABLE IF NOT EXISTS workers (
                  id TEXT PRIMARY KEY, role INTEGER NOT NULL, host TEXT NOT NULL,
                  capacity INTEGER NOT NULL, last_seen INTEGER NOT NULL);
+             CREATE TABLE IF NOT EXISTS unit_results (
+                 job_id TEXT NOT NULL, unit INTEGER NOT NULL, success INTEGER NOT NULL,
+                 message TEXT NOT NULL, PRIMARY KEY (job_id, unit));
              CREATE TABLE IF NOT EXISTS artifacts (
                  job_id TEXT NOT NULL, name TEXT NOT NULL, size INTEGER NOT NULL,
                  created INTEGER NOT NULL, PRIMARY KEY (job_id, name));",
@@ -378,7 +381,13 @@ impl Store {
                 params![lease_id, job_id, role as i32, unit],
             )
             .map_err(|e| self.err(e))?;
-        if role == WorkerRole::Learner {
+        // A job runs from its learner's lease, or (evaluation, curation: actors only) from its
+        // first actor's.
+        let actors_only = matches!(
+            JobKind::try_from(spec.kind),
+            Ok(JobKind::Evaluate | JobKind::CurateDataset)
+        );
+        if role == WorkerRole::Learner || actors_only {
             self.conn
                 .execute(
                     "UPDATE jobs SET state = ?2, updated = ?3 WHERE id = ?1 AND state = ?4",
@@ -481,6 +490,42 @@ impl Store {
             JobState::Failed
         };
         self.set_state(job_id, state, message)
+    }
+
+    /// Records the result of an actor unit of an actors-only job (evaluation, curation) from
+    /// its lease, which ends (`done`; the unit is not leased again). Returns the job, the units
+    /// finished so far and the job's actor units.
+    pub fn finish_unit(
+        &self,
+        lease: &str,
+        success: bool,
+        message: &str,
+    ) -> Result<(String, u32, u32), CoordinatorError> {
+        let (job_id, unit): (String, u32) = self
+            .conn
+            .query_row(
+                "SELECT job_id, unit FROM leases WHERE id = ?1",
+                [lease],
+                |r| Ok((r.get(0)?, r.get(1)?)),
+            )
+            .map_err(|e| self.err(e))?;
+        self.conn
+            .execute("UPDATE leases SET state = 'done' WHERE id = ?1", [lease])
+            .map_err(|e| self.err(e))?;
+        self.conn
+            .execute(
+                "INSERT OR REPLACE INTO unit_results VALUES (?1, ?2, ?3, ?4)",
+                params![job_id, unit, success as i32, message],
+            )
+            .map_err(|e| self.err(e))?;
+        let count = |sql: &str| -> Result<u32, CoordinatorError> {
+            self.conn
+                .query_row(sql, params![job_id, WorkerRole::Actor as i32], |r| r.get(0))
+                .map_err(|e| self.err(e))
+        };
+        let done = count("SELECT COUNT(*) FROM unit_results WHERE job_id = ?1 AND ?2 = ?2")?;
+        let total = count("SELECT COUNT(*) FROM units WHERE job_id = ?1 AND role = ?2")?;
+        Ok((job_id, done, total))
     }
 
     pub fn put_artifact(

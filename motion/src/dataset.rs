@@ -361,6 +361,45 @@ impl Dataset {
     }
 
     /// Loads a clip back (float32 precision) and checks its content hash.
+    /// Writes the clips `keep` (indices into the manifest) as a new dataset in `out`, which
+    /// must not hold a dataset yet: their entries verbatim (content hashes kept), copies of
+    /// their files, the manifest last. Returns the new dataset.
+    pub fn write_subset(&self, out: &Path, keep: &[usize]) -> Result<Dataset, DatasetError> {
+        if out.join(MANIFEST).exists() {
+            return Err(DatasetError::Corrupt {
+                path: out.join(MANIFEST),
+                message: "a dataset exists here already (choose another output)".into(),
+            });
+        }
+        let mut manifest = Manifest {
+            clips: Vec::with_capacity(keep.len()),
+            ..self.manifest.clone()
+        };
+        for &i in keep {
+            let e = self
+                .manifest
+                .clips
+                .get(i)
+                .ok_or_else(|| DatasetError::Corrupt {
+                    path: self.dir.join(MANIFEST),
+                    message: format!("no clip {i} ({} clips)", self.manifest.clips.len()),
+                })?;
+            let (from, to) = (self.dir.join(&e.file), out.join(&e.file));
+            if let Some(parent) = to.parent() {
+                std::fs::create_dir_all(parent).map_err(io(parent))?;
+            }
+            let bytes = std::fs::read(&from).map_err(io(&from))?;
+            write_atomic(&to, &bytes)?;
+            manifest.clips.push(e.clone());
+        }
+        let text = serde_json::to_string_pretty(&manifest).expect("manifest serializes");
+        write_atomic(&out.join(MANIFEST), text.as_bytes())?;
+        Ok(Dataset {
+            dir: out.to_path_buf(),
+            manifest,
+        })
+    }
+
     pub fn load_clip(&self, entry: &ClipEntry) -> Result<MotionClip, DatasetError> {
         let path = self.dir.join(&entry.file);
         let bytes = std::fs::read(&path).map_err(io(&path))?;

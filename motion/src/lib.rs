@@ -5,6 +5,7 @@
 
 pub mod builtin;
 pub mod clip;
+pub mod curate;
 pub mod dataset;
 pub mod error;
 pub mod import;

@@ -285,7 +285,7 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
         let e = c
             .submit_job(SubmitJobRequest {
                 spec: Some(JobSpec {
-                    kind: JobKind::Evaluate as i32,
+                    kind: JobKind::DistillStudent as i32,
                     preset: "smoke".into(),
                     ..JobSpec::default()
                 }),

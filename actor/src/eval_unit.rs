@@ -1,0 +1,185 @@
+//! An actor's unit of an `EVALUATE` or `CURATE_DATASET` job: fetch the checkpoint (a job's
+//! artifact, or a path this host reads) and the datasets, evaluate the clips of this shard
+//! (clip i belongs to unit i mod units; for curation the static filters run first and the
+//! clips they exclude are not rolled out), upload the shard as `shard_<unit>.json` of the job,
+//! and complete the unit with the coordinator, which merges the shards when the last arrives.
+
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+
+use vms_config::curate::Exclusion;
+use vms_config::eval::{EvalHeader, EvalJob, EvalShard};
+use vms_proto::net::Client;
+use vms_proto::{CompleteWorkRequest, WorkAssignment};
+use vms_robot::Robot;
+use vms_sim::env::Reference;
+
+use crate::error::ActorError;
+use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::loaded::load_policy;
+
+/// Rollouts stepped together by an evaluation unit.
+const EVAL_BATCH: usize = 64;
+
+/// Runs the unit to its end; returns how it ended (an error completes the unit as failed,
+/// which fails the job with the message; a lost lease or a stop does not complete it).
+pub async fn run(
+    client: &mut Client,
+    a: &WorkAssignment,
+    worker: &str,
+    pool: Arc<rayon::ThreadPool>,
+    stop: Arc<AtomicBool>,
+    lost: Arc<Mutex<Option<String>>>,
+) -> Result<String, ActorError> {
+    match shard(client, a, worker, pool, stop, lost).await {
+        Ok(Some(shard)) => {
+            let bytes = serde_json::to_vec(&shard)
+                .map_err(|e| ActorError::Config(format!("shard: {e}")))?;
+            let name = format!("shard_{}.json", a.unit);
+            vms_proto::net::put_artifact(client, &a.job_id, &name, &bytes).await?;
+            let rollouts: usize = shard.clips.iter().map(|c| c.rollouts.len()).sum();
+            let message = format!(
+                "{} clips evaluated ({rollouts} rollouts), {} excluded by the static filters",
+                shard.clips.len(),
+                shard.excluded.len()
+            );
+            complete(client, a, true, &message).await?;
+            Ok(message)
+        }
+        Ok(None) => Ok("interrupted (lease lost or actor stopping)".into()),
+        Err(e) => {
+            complete(client, a, false, &e.to_string()).await?;
+            Err(e)
+        }
+    }
+}
+
+async fn complete(
+    client: &mut Client,
+    a: &WorkAssignment,
+    success: bool,
+    message: &str,
+) -> Result<(), ActorError> {
+    client
+        .complete_work(CompleteWorkRequest {
+            lease_id: a.lease_id.clone(),
+            success,
+            message: message.to_string(),
+        })
+        .await?;
+    Ok(())
+}
+
+/// The checkpoint's local base path: the path itself when this host has it, else the job
+/// artifact `JOB_ID/NAME` downloaded into this actor's cache.
+async fn checkpoint(client: &mut Client, c: &str, worker: &str) -> Result<PathBuf, ActorError> {
+    let local = crate::loaded::checkpoint_base(std::path::Path::new(c));
+    if local.with_extension("json").is_file() {
+        return Ok(local);
+    }
+    let (job, name) = c.split_once('/').ok_or_else(|| {
+        ActorError::Config(format!(
+            "checkpoint `{c}`: not a file here and not JOB_ID/NAME"
+        ))
+    })?;
+    let dir = std::env::temp_dir()
+        .join(format!("vms-actor-{worker}"))
+        .join("checkpoints")
+        .join(job);
+    std::fs::create_dir_all(&dir)
+        .map_err(|e| ActorError::Config(format!("{}: {e}", dir.display())))?;
+    for ext in ["safetensors", "json"] {
+        let data = vms_proto::net::get_artifact(client, job, &format!("{name}.{ext}")).await?;
+        let path = dir.join(format!("{name}.{ext}"));
+        std::fs::write(&path, data)
+            .map_err(|e| ActorError::Config(format!("{}: {e}", path.display())))?;
+    }
+    Ok(dir.join(name))
+}
+
+async fn shard(
+    client: &mut Client,
+    a: &WorkAssignment,
+    worker: &str,
+    pool: Arc<rayon::ThreadPool>,
+    stop: Arc<AtomicBool>,
+    lost: Arc<Mutex<Option<String>>>,
+) -> Result<Option<EvalShard>, ActorError> {
+    let job: EvalJob = serde_json::from_str(&a.config_json)
+        .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
+    let base = checkpoint(client, &job.checkpoint, worker).await?;
+    let loaded = load_policy(&base)?;
+    let motions = if job.motions.is_empty() {
+        loaded.config.motions.clone()
+    } else {
+        job.motions.clone()
+    };
+    let datasets = crate::service::fetch_datasets(client, &motions, worker).await?;
+    let (unit, units) = (a.unit as usize, a.units.max(1) as usize);
+    let work = move || -> Result<Option<EvalShard>, ActorError> {
+        let robot = Robot::g1();
+        let local = |name: &str| {
+            datasets
+                .iter()
+                .find(|(n, _)| n == name)
+                .map(|(_, d)| d.clone())
+        };
+        let refs: Arc<Vec<Reference>> =
+            Arc::new(crate::motions::references(&motions, robot, &local)?);
+        let mut indices = Vec::new();
+        let mut excluded = Vec::new();
+        for i in (0..refs.len()).filter(|i| i % units == unit) {
+            let r = &refs[i];
+            match job
+                .curate
+                .as_ref()
+                .and_then(|c| vms_motion::curate::check(&r.clip, &r.track, robot, &c.filters))
+            {
+                Some(ex) => excluded.push(Exclusion { index: i, ..ex }),
+                None => indices.push(i),
+            }
+        }
+        let opts = EvalOptions {
+            env: loaded.config.env.clone(),
+            rollouts: job.rollouts,
+            randomize: job.randomize,
+            seed: job.seed,
+            batch: EVAL_BATCH,
+        };
+        let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
+            Ok(loaded.policy.mean_action(obs, n)?)
+        };
+        let driver = Driver::Policy {
+            observation: Observation::Teacher,
+            act: &act,
+        };
+        let mut done = 0usize;
+        let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |n| {
+            done = n;
+            !stop.load(Ordering::SeqCst) && lost.lock().map(|l| l.is_none()).unwrap_or(false)
+        });
+        let clips = match result {
+            Ok(c) => c,
+            Err(ActorError::Interrupted) => return Ok(None),
+            Err(e) => return Err(e),
+        };
+        tracing::debug!(rollouts = done, "shard evaluated");
+        Ok(Some(EvalShard {
+            header: EvalHeader {
+                checkpoint: job.checkpoint.clone(),
+                policy_version: loaded.meta.policy_version,
+                policy_kind: "teacher".into(),
+                rollouts_per_clip: job.rollouts,
+                randomize: job.randomize,
+                seed: job.seed,
+            },
+            indices,
+            clips,
+            excluded,
+        }))
+    };
+    tokio::task::spawn_blocking(move || pool.install(work))
+        .await
+        .map_err(|e| ActorError::Config(format!("evaluation thread: {e}")))?
+}
