@@ -49,8 +49,10 @@ pub struct EvalOptions {
     pub env: EnvConfig,
     /// Rollouts per clip (R).
     pub rollouts: usize,
-    /// Domain randomization, pushes and RSI noise as in training; off: nominal physics, no
-    /// pushes, the exact reference state at frame 0.
+    /// On: domain randomization and pushes with the config's ranges (Table III unless the
+    /// config changed them), enabled even where training had them off, and the config's RSI
+    /// noise (Table III's where the config has none). Off: nominal physics, no pushes, the
+    /// exact reference state at frame 0.
     pub randomize: bool,
     pub seed: u64,
     /// Rollouts stepped together.
@@ -61,7 +63,12 @@ impl EvalOptions {
     /// The env config the rollouts run with.
     pub fn env_config(&self) -> EnvConfig {
         let mut c = self.env.clone();
-        if !self.randomize {
+        if self.randomize {
+            c.randomization.enabled = true;
+            if c.rsi == RsiNoise::off() {
+                c.rsi = RsiNoise::default();
+            }
+        } else {
             c.randomization.enabled = false;
             c.rsi = RsiNoise::off();
         }

@@ -9,6 +9,8 @@ pub mod environment;
 pub mod error;
 pub mod eval_unit;
 pub mod evaluate;
+pub mod experts;
+pub mod export;
 pub mod loaded;
 pub mod metrics;
 pub mod motions;

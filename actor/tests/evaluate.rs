@@ -140,6 +140,9 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
     let a = run(6);
     let b = run(2);
     assert_eq!(a, b);
+    // Randomized rollouts of one clip differ (the smoke config trains without randomization:
+    // `randomize` turns it on).
+    assert_ne!(a[0].rollouts[0].errors, a[0].rollouts[1].errors);
     // Input order is kept; seeds differ between rollouts; success means the last frame.
     assert_eq!(a[0].name, refs[1].clip.name);
     let seeds: std::collections::HashSet<u64> = a

@@ -58,7 +58,8 @@ pub struct EvalSubmitArgs {
     motions: Vec<String>,
     #[arg(long, default_value_t = 1)]
     rollouts: u32,
-    /// Domain randomization, pushes and RSI noise as in training.
+    /// Domain randomization, pushes and RSI noise (the config's ranges, on even where training
+    /// had them off).
     #[arg(long)]
     randomize: bool,
     #[arg(long, default_value_t = 0)]

@@ -34,7 +34,8 @@ pub struct EvalArgs {
     /// Rollouts per clip (the paper samples 1,000).
     #[arg(long, default_value_t = 1)]
     rollouts: usize,
-    /// Domain randomization, pushes and RSI noise as in training (on), or nominal (off).
+    /// On: domain randomization, pushes and RSI noise with the config's ranges (Table III
+    /// unless changed), even where training had them off. Off: nominal physics.
     #[arg(long, value_enum, default_value_t = OnOff::Off)]
     randomize: OnOff,
     #[arg(long, default_value_t = 0)]
@@ -201,6 +202,7 @@ fn plot_errors(report: &EvalReport, png: &Path) -> anyhow::Result<()> {
         chart
             .configure_mesh()
             .x_desc("duration (s)")
+            .light_line_style(WHITE)
             .label_style(("sans-serif", 12))
             .draw()
             .map_err(|e| draw(&e))?;
@@ -230,6 +232,7 @@ fn plot_success(report: &EvalReport, png: &Path) -> anyhow::Result<()> {
     chart
         .configure_mesh()
         .x_labels(n)
+        .light_line_style(WHITE)
         .x_label_formatter(&|v| match v {
             SegmentValue::CenterOf(i) => names.get(*i).cloned().unwrap_or_default(),
             _ => String::new(),

@@ -1,5 +1,6 @@
 //! `vms`: every role and every user command of VMS as subcommands.
 
+mod analyze_cmd;
 mod bench_cmd;
 mod bench_e2e;
 mod bench_learner;
@@ -7,6 +8,7 @@ mod bench_scale;
 mod client_cmd;
 mod curate_cmd;
 mod eval_cmd;
+mod export_cmd;
 mod local_cmd;
 mod motion_cmd;
 mod plot_cmd;
@@ -67,6 +69,11 @@ enum Command {
     Fetch(client_cmd::FetchArgs),
     /// Evaluate a checkpoint on motion clips with the paper's metrics (success, E_mpkpe, …).
     Eval(eval_cmd::EvalArgs),
+    /// Analyses of a trained policy (`experts`: expert usage per clip, PCA of the features).
+    #[command(subcommand)]
+    Analyze(analyze_cmd::AnalyzeCmd),
+    /// Export a checkpoint's policy as ONNX (normalization in the graph, metadata for a runtime).
+    Export(export_cmd::ExportArgs),
     /// Curate a dataset: static filters, then an oracle policy on every clip; writes the kept clips.
     Curate(curate_cmd::CurateArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
@@ -117,6 +124,8 @@ fn main() -> std::process::ExitCode {
         Command::PushDataset(a) => client_cmd::push_dataset(a),
         Command::Eval(a) => eval_cmd::run(a),
         Command::Curate(a) => curate_cmd::run(a),
+        Command::Export(a) => export_cmd::run(a),
+        Command::Analyze(c) => analyze_cmd::run(c),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };

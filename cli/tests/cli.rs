@@ -611,6 +611,49 @@ fn eval_reports_the_paper_metrics_of_a_checkpoint() {
         "--json",
     ]);
     assert!(stdout_json(&o)["e_pos_mm"].as_f64().unwrap() > 2.0);
+    // Export: an ONNX file with the runtime's metadata.
+    let onnx = dir.path().join("policy.onnx");
+    let o = vms(&[
+        "export",
+        ckpt.to_str().unwrap(),
+        "--onnx",
+        onnx.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let props: std::collections::HashMap<String, String> =
+        vms_policy::onnx::read_metadata(&std::fs::read(&onnx).unwrap())
+            .unwrap()
+            .into_iter()
+            .collect();
+    assert_eq!(props["vms.policy_version"], "1");
+    assert_eq!(props["vms.action_dim"], "23");
+    // Expert analysis: per clip the mean router weights (they sum to 1).
+    let ex = dir.path().join("experts");
+    let o = vms(&[
+        "analyze",
+        "experts",
+        ckpt.to_str().unwrap(),
+        "--motions",
+        "builtin:stand",
+        "builtin:squat",
+        "--out",
+        ex.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let rep: Value =
+        serde_json::from_str(&std::fs::read_to_string(ex.join("experts.json")).unwrap()).unwrap();
+    assert_eq!(rep["experts"], 2);
+    for c in rep["clips"].as_array().unwrap() {
+        let w: f64 = c["mean_weights"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|x| x.as_f64().unwrap())
+            .sum();
+        assert!((w - 1.0).abs() < 1e-4, "{c}");
+        assert!(c["steps"].as_u64().unwrap() >= 1);
+    }
+    assert!(!rep["pca_points"].as_array().unwrap().is_empty());
     // Bad input names what is wrong.
     let o = vms(&["eval", dir.path().join("nope").to_str().unwrap()]);
     assert!(!o.status.success());

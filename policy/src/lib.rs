@@ -9,6 +9,8 @@ pub mod error;
 pub mod gram_schmidt;
 pub mod mlp;
 pub mod normalizer;
+pub mod onnx;
+pub mod onnx_pb;
 pub mod policy;
 
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};

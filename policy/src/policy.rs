@@ -122,6 +122,29 @@ impl Policy {
         Ok(self.actor.mean(&x)?.flatten_all()?.to_vec1()?)
     }
 
+    /// For the mixture actors, per observation row the router weights α (n × M) and the mixed
+    /// expert feature z = Σ α_i v_i that the head reads (n × d); `None` for the MLP actor.
+    #[allow(clippy::type_complexity)]
+    pub fn expert_activity(
+        &self,
+        raw: &[f32],
+        n: usize,
+    ) -> Result<Option<(Vec<f32>, Vec<f32>)>, PolicyError> {
+        let mut obs = raw.to_vec();
+        self.actor_norm.normalize(&mut obs);
+        let x = tensor(&obs, n, obs.len() / n.max(1), &self.device)?;
+        let actor = &self.actor.actor;
+        let (Some(alpha), Some(v)) = (actor.expert_weights(&x)?, actor.expert_features(&x)?) else {
+            return Ok(None);
+        };
+        // (n, M, d) · (n, M, 1) summed over M.
+        let z = v.broadcast_mul(&alpha.unsqueeze(2)?)?.sum(1)?;
+        Ok(Some((
+            alpha.flatten_all()?.to_vec1()?,
+            z.flatten_all()?.to_vec1()?,
+        )))
+    }
+
     /// V(ŝ) for n normalized critic observations.
     pub fn values_normalized(&self, obs: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
         let x = tensor(obs, n, obs.len() / n.max(1), &self.device)?;

@@ -1,0 +1,115 @@
+//! `vms export --onnx`: a checkpoint's policy as an ONNX file a robot runtime can run alone —
+//! the graph from `vms_policy::onnx` (normalization inside), and `metadata_props` with
+//! everything the runtime needs to build the observation and apply the action:
+//!
+//! | key | value |
+//! |---|---|
+//! | `vms.policy_kind` | `teacher` (the student: `student`) |
+//! | `vms.policy_version`, `vms.training_step` | the checkpoint's |
+//! | `vms.observation` | `teacher` or `student`: which layout the input follows |
+//! | `vms.obs_layout` | JSON: the layouts (`teacher_state`, `teacher_goal`, `student_state`, `student_goal`), each a list of `{name, offset, dim}`, with `horizon`, `history`, `keybodies` |
+//! | `vms.obs_layout_hash` | the layout hash checkpoints and chunks carry |
+//! | `vms.obs_dim`, `vms.action_dim` | input and output widths |
+//! | `vms.joint_names` | JSON list, the 23-DoF order of actions and joint observations |
+//! | `vms.default_pos` | JSON list [rad] (q* = default_pos + action_scale · a) |
+//! | `vms.action_scale` | number |
+//! | `vms.kp`, `vms.kd` | JSON lists [N m/rad], [N m s/rad], the training gains |
+//! | `vms.effort_limit` | JSON list [N m] |
+//! | `vms.control_hz`, `vms.physics_hz` | 50, 200 |
+//! | `vms.keybodies` | JSON list of keybody names (order of the keybody blocks) |
+//! | `vms.quaternion` | `xyzw` |
+
+use vms_config::obs::Layout;
+use vms_config::GainSet;
+use vms_robot::Robot;
+use vms_sim::actuation::Gains;
+
+use crate::error::ActorError;
+use crate::loaded::LoadedPolicy;
+
+fn layout_json(l: &Layout) -> serde_json::Value {
+    serde_json::Value::Array(
+        l.fields
+            .iter()
+            .map(|f| serde_json::json!({"name": f.name, "offset": f.offset, "dim": f.dim}))
+            .collect(),
+    )
+}
+
+/// The metadata of an exported policy.
+pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
+    let cfg = &loaded.config;
+    let layouts = vms_config::g1_layouts(&cfg.env);
+    let gains = match cfg.env.gains {
+        GainSet::Robot => Gains::from_robot(robot),
+        GainSet::Stand => vms_sim::stand_gains(robot),
+    };
+    let effort: Vec<f64> = (0..vms_robot::G1_DOF)
+        .map(|j| robot.model.dof_joint(j).limit.effort)
+        .collect();
+    let s = |v: serde_json::Value| v.to_string();
+    let obs = serde_json::json!({
+        "horizon": layouts.params.horizon,
+        "history": layouts.params.history,
+        "keybodies": layouts.params.keybodies,
+        "teacher_state": layout_json(&layouts.teacher_state),
+        "teacher_goal": layout_json(&layouts.teacher_goal),
+        "student_state": layout_json(&layouts.student_state),
+        "student_goal": layout_json(&layouts.student_goal),
+    });
+    let physics_hz = (1.0 / vms_sim::PHYSICS_DT).round();
+    vec![
+        ("vms.policy_kind".into(), "teacher".into()),
+        (
+            "vms.policy_version".into(),
+            loaded.meta.policy_version.to_string(),
+        ),
+        (
+            "vms.training_step".into(),
+            loaded.meta.training_step.to_string(),
+        ),
+        ("vms.observation".into(), "teacher".into()),
+        ("vms.obs_layout".into(), s(obs)),
+        ("vms.obs_layout_hash".into(), layouts.hash()),
+        ("vms.obs_dim".into(), layouts.teacher_dim().to_string()),
+        ("vms.action_dim".into(), vms_robot::G1_DOF.to_string()),
+        (
+            "vms.joint_names".into(),
+            s(serde_json::json!(robot.model.dof_names())),
+        ),
+        (
+            "vms.default_pos".into(),
+            s(serde_json::json!(robot.default_pose().to_vec())),
+        ),
+        (
+            "vms.action_scale".into(),
+            robot.config.action_scale.to_string(),
+        ),
+        ("vms.kp".into(), s(serde_json::json!(gains.kp.to_vec()))),
+        ("vms.kd".into(), s(serde_json::json!(gains.kd.to_vec()))),
+        ("vms.effort_limit".into(), s(serde_json::json!(effort))),
+        (
+            "vms.control_hz".into(),
+            (physics_hz / cfg.env.decimation as f64).to_string(),
+        ),
+        ("vms.physics_hz".into(), physics_hz.to_string()),
+        (
+            "vms.keybodies".into(),
+            s(serde_json::json!(robot
+                .config
+                .keybody
+                .iter()
+                .map(|k| k.name.clone())
+                .collect::<Vec<_>>())),
+        ),
+        ("vms.quaternion".into(), "xyzw".into()),
+    ]
+}
+
+/// The ONNX file of a loaded checkpoint.
+pub fn onnx(loaded: &LoadedPolicy, robot: &Robot) -> Result<Vec<u8>, ActorError> {
+    Ok(vms_policy::onnx::export(
+        &loaded.policy,
+        &metadata(loaded, robot),
+    )?)
+}

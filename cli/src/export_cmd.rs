@@ -1,0 +1,39 @@
+//! `vms export CHECKPOINT --onnx FILE`: the checkpoint's deterministic policy as one ONNX file
+//! (observation normalization inside the graph) with the metadata a robot runtime needs: the
+//! observation layout, joint order, default pose, action scale, PD gains, control rate and the
+//! policy version (`vms_actor::export` lists the keys).
+
+use std::path::PathBuf;
+
+use anyhow::Context;
+use clap::Args;
+use vms_actor::loaded::load_policy;
+use vms_robot::Robot;
+
+#[derive(Args)]
+pub struct ExportArgs {
+    /// The checkpoint (path without extension, or its .json).
+    checkpoint: PathBuf,
+    /// The ONNX file to write.
+    #[arg(long)]
+    onnx: PathBuf,
+}
+
+pub fn run(a: ExportArgs) -> anyhow::Result<()> {
+    let loaded = load_policy(&a.checkpoint)?;
+    let bytes = vms_actor::export::onnx(&loaded, Robot::g1())?;
+    let tmp = a.onnx.with_extension("onnx.tmp");
+    std::fs::write(&tmp, &bytes).with_context(|| format!("writing {}", tmp.display()))?;
+    std::fs::rename(&tmp, &a.onnx).with_context(|| format!("writing {}", a.onnx.display()))?;
+    println!(
+        "wrote {} ({} bytes): input `{}` ({} values), output `{}` ({} actions), policy version {}",
+        a.onnx.display(),
+        bytes.len(),
+        vms_policy::onnx::INPUT,
+        loaded.policy.shape.actor_dim,
+        vms_policy::onnx::OUTPUT,
+        loaded.policy.shape.action_dim,
+        loaded.meta.policy_version
+    );
+    Ok(())
+}
