@@ -119,14 +119,11 @@ async fn shard(
     let (unit, units) = (a.unit as usize, a.units.max(1) as usize);
     let work = move || -> Result<Option<EvalShard>, ActorError> {
         let robot = Robot::g1();
-        let local = |name: &str| {
-            datasets
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, d)| d.clone())
-        };
-        let refs: Arc<Vec<Reference>> =
-            Arc::new(crate::motions::references(&motions, robot, &local)?);
+        let refs: Arc<Vec<Reference>> = Arc::new(crate::motions::references(
+            &motions,
+            robot,
+            &crate::motions::fetched(&datasets),
+        )?);
         let mut indices = Vec::new();
         let mut excluded = Vec::new();
         for i in (0..refs.len()).filter(|i| i % units == unit) {

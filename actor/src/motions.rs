@@ -46,6 +46,17 @@ pub fn references(
     Ok(out)
 }
 
+/// The `artifact_dir` of [`references`] for datasets fetched into local directories
+/// ((NAME, directory) pairs).
+pub fn fetched(datasets: &[(String, PathBuf)]) -> impl Fn(&str) -> Option<PathBuf> + '_ {
+    move |name| {
+        datasets
+            .iter()
+            .find(|(n, _)| n == name)
+            .map(|(_, d)| d.clone())
+    }
+}
+
 fn load_dataset(
     dir: &Path,
     i: usize,

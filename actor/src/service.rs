@@ -121,47 +121,6 @@ pub async fn run(
             continue;
         };
         tracing::info!(job = %a.job_id, lease = %a.lease_id, unit = a.unit, envs = a.num_envs, "unit leased");
-        if matches!(
-            JobKind::try_from(a.kind),
-            Ok(JobKind::Evaluate | JobKind::CurateDataset)
-        ) {
-            let lost: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
-            let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
-                client.clone(),
-                worker_id.clone(),
-                a.lease_id.clone(),
-                heartbeat,
-                lost.clone(),
-            ));
-            metrics.leases_active.set(1);
-            metrics.leases_taken.inc();
-            let r = crate::eval_unit::run(
-                &mut client,
-                &a,
-                &worker_id,
-                pool.clone(),
-                stop.clone(),
-                lost,
-            )
-            .await;
-            metrics.leases_active.set(0);
-            hb.abort();
-            match r {
-                Ok(end) => {
-                    tracing::info!(job = %a.job_id, lease = %a.lease_id, "unit ended: {end}")
-                }
-                Err(e) => tracing::error!(job = %a.job_id, lease = %a.lease_id, "unit failed: {e}"),
-            }
-            continue;
-        }
-        let datasets = match fetch_datasets(&mut client, &a.motions, &worker_id).await {
-            Ok(d) => d,
-            Err(e) => {
-                tracing::error!(job = %a.job_id, "unit's datasets: {e}");
-                tokio::time::sleep(Duration::from_secs(1)).await;
-                continue;
-            }
-        };
         let lost: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
         let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
             client.clone(),
@@ -170,31 +129,53 @@ pub async fn run(
             heartbeat,
             lost.clone(),
         ));
-        let (session2, pool2, stop2, lost2, worker2, a2, m2) = (
-            session.clone(),
-            pool.clone(),
-            stop.clone(),
-            lost.clone(),
-            worker_id.clone(),
-            a.clone(),
-            metrics.clone(),
-        );
         metrics.leases_active.set(1);
         metrics.leases_taken.inc();
-        let result = tokio::task::spawn_blocking(move || {
-            let unit = Unit {
-                session: &session2,
-                a: &a2,
-                datasets: &datasets,
-                worker: &worker2,
-                stop: &stop2,
-                lost: &lost2,
-                metrics: &m2,
-            };
-            pool2.install(|| unit.run())
-        })
-        .await
-        .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?;
+        let result = if matches!(
+            JobKind::try_from(a.kind),
+            Ok(JobKind::Evaluate | JobKind::CurateDataset)
+        ) {
+            crate::eval_unit::run(
+                &mut client,
+                &a,
+                &worker_id,
+                pool.clone(),
+                stop.clone(),
+                lost,
+            )
+            .await
+        } else {
+            match fetch_datasets(&mut client, &a.motions, &worker_id).await {
+                Ok(datasets) => {
+                    let (session2, pool2, stop2, worker2, a2, m2) = (
+                        session.clone(),
+                        pool.clone(),
+                        stop.clone(),
+                        worker_id.clone(),
+                        a.clone(),
+                        metrics.clone(),
+                    );
+                    tokio::task::spawn_blocking(move || {
+                        let unit = Unit {
+                            session: &session2,
+                            a: &a2,
+                            datasets: &datasets,
+                            worker: &worker2,
+                            stop: &stop2,
+                            lost: &lost,
+                            metrics: &m2,
+                        };
+                        pool2.install(|| unit.run())
+                    })
+                    .await
+                    .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?
+                }
+                Err(e) => {
+                    tokio::time::sleep(Duration::from_secs(1)).await;
+                    Err(ActorError::Motion(format!("the unit's datasets: {e}")))
+                }
+            }
+        };
         metrics.leases_active.set(0);
         hb.abort();
         match result {
@@ -255,13 +236,11 @@ impl Unit<'_> {
         let cfg: TrainConfig = serde_json::from_str(&a.config_json)
             .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
         let robot = Robot::g1();
-        let local = |name: &str| {
-            datasets
-                .iter()
-                .find(|(n, _)| n == name)
-                .map(|(_, d)| d.clone())
-        };
-        let refs = Arc::new(crate::motions::references(&a.motions, robot, &local)?);
+        let refs = Arc::new(crate::motions::references(
+            &a.motions,
+            robot,
+            &crate::motions::fetched(datasets),
+        )?);
         let env = SimEnv(VecEnv::new(
             robot,
             refs,

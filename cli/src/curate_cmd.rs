@@ -9,7 +9,6 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
 use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use vms_actor::loaded::load_policy;
 use vms_actor::ActorError;
@@ -91,14 +90,7 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         observation: Observation::Teacher,
         act: &act,
     };
-    let bar = ProgressBar::new((indices.len() * a.rollouts) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} oracle rollouts, eta {eta}")
-            .expect("valid template"),
-    );
-    if a.json {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = crate::eval_cmd::rollout_bar(indices.len() * a.rollouts, "oracle rollouts", a.json);
     let clips = evaluate(robot, refs, &indices, &opts, &driver, &mut |n| {
         bar.set_position(n as u64);
         true

@@ -108,14 +108,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         }
     };
     let clips: Vec<usize> = (0..refs.len()).collect();
-    let bar = ProgressBar::new((clips.len() * a.rollouts) as u64);
-    bar.set_style(
-        ProgressStyle::with_template("{bar:40} {pos}/{len} rollouts, eta {eta}")
-            .expect("valid template"),
-    );
-    if a.json {
-        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
-    }
+    let bar = rollout_bar(clips.len() * a.rollouts, "rollouts", a.json);
     let results = evaluate(robot, refs, &clips, &opts, &driver, &mut |n| {
         bar.set_position(n as u64);
         true
@@ -149,6 +142,19 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         }
     }
     Ok(())
+}
+
+/// A progress bar over `n` rollouts (hidden when stdout carries JSON).
+pub fn rollout_bar(n: usize, what: &str, hidden: bool) -> ProgressBar {
+    let bar = ProgressBar::new(n as u64);
+    bar.set_style(
+        ProgressStyle::with_template(&format!("{{bar:40}} {{pos}}/{{len}} {what}, eta {{eta}}"))
+            .expect("valid template"),
+    );
+    if hidden {
+        bar.set_draw_target(indicatif::ProgressDrawTarget::hidden());
+    }
+    bar
 }
 
 /// eval.json, clips.csv, table.md and the two plots.

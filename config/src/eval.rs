@@ -164,17 +164,8 @@ pub struct ClipReport {
 /// The evaluation report (`vms eval --json`, the `EVALUATE` job's `eval.json`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EvalReport {
-    /// The checkpoint evaluated (as given).
-    pub checkpoint: String,
-    /// Its policy version.
-    pub policy_version: u64,
-    /// `teacher` or `student`.
-    pub policy_kind: String,
-    /// Rollouts per clip.
-    pub rollouts_per_clip: usize,
-    /// Whether domain randomization, pushes and RSI noise were on.
-    pub randomize: bool,
-    pub seed: u64,
+    #[serde(flatten)]
+    pub header: EvalHeader,
     /// The aggregate over every clip.
     #[serde(flatten)]
     pub metrics: Metrics,
@@ -189,12 +180,7 @@ impl EvalReport {
     pub fn new(header: EvalHeader, clips: &[ClipResult]) -> EvalReport {
         let all = Metrics::of(clips.iter().flat_map(|c| c.rollouts.iter()));
         EvalReport {
-            checkpoint: header.checkpoint,
-            policy_version: header.policy_version,
-            policy_kind: header.policy_kind,
-            rollouts_per_clip: header.rollouts_per_clip,
-            randomize: header.randomize,
-            seed: header.seed,
+            header,
             metrics: all,
             clips: clips
                 .iter()
@@ -229,12 +215,12 @@ impl EvalReport {
             "Checkpoint `{}` (policy version {}, {}), {} rollout(s) per clip, randomization {}, seed {}.\n\n\
              | clip | frames | Succ. (%) ↑ | E_mpkpe (mm) ↓ | E_mpjpe (rad) ↓ | E_pos (mm) ↓ | E_vel (m/s) ↓ |\n\
              |---|---:|---:|---:|---:|---:|---:|\n",
-            self.checkpoint,
-            self.policy_version,
-            self.policy_kind,
-            self.rollouts_per_clip,
-            if self.randomize { "on" } else { "off" },
-            self.seed
+            self.header.checkpoint,
+            self.header.policy_version,
+            self.header.policy_kind,
+            self.header.rollouts_per_clip,
+            if self.header.randomize { "on" } else { "off" },
+            self.header.seed
         );
         let row = |name: &str, frames: usize, m: &Metrics| {
             let c = m.table_cells();
@@ -287,13 +273,28 @@ impl EvalReport {
 /// What a report says about how it was made.
 #[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct EvalHeader {
+    /// The checkpoint evaluated (as given).
     pub checkpoint: String,
+    /// Its policy version.
     pub policy_version: u64,
+    /// `teacher`, `student`, or `replay` (the reference itself).
     pub policy_kind: String,
+    /// Rollouts per clip.
     pub rollouts_per_clip: usize,
+    /// Whether domain randomization, pushes and RSI noise were on.
     pub randomize: bool,
     pub seed: u64,
 }
+
+/// The report's keys of the paper's metrics (top level and per clip; each error also with
+/// `_std`).
+pub const METRIC_KEYS: [&str; 5] = [
+    "success_rate",
+    "e_mpkpe_mm",
+    "e_mpjpe_rad",
+    "e_pos_mm",
+    "e_vel_mps",
+];
 
 /// The config of an `EVALUATE` or `CURATE_DATASET` job, as the coordinator stores it and every
 /// actor of the job reads it.
@@ -433,15 +434,7 @@ mod tests {
         assert!((rep.clips[0].duration_s - 0.2).abs() < 1e-12);
         // The JSON carries the issue's exact keys at the top level and per clip.
         let v = serde_json::to_value(&rep).unwrap();
-        for k in [
-            "success_rate",
-            "e_mpkpe_mm",
-            "e_mpjpe_rad",
-            "e_pos_mm",
-            "e_vel_mps",
-            "clips",
-            "checkpoint",
-        ] {
+        for k in METRIC_KEYS.iter().chain(&["clips", "checkpoint"]) {
             assert!(v.get(k).is_some(), "missing key {k}");
         }
         for k in ["name", "frames", "success_rate", "e_mpkpe_mm", "e_vel_mps"] {

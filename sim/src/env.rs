@@ -372,14 +372,7 @@ impl TrackingEnv {
         let last = self.reference().clip.frames() as isize - 1;
         let t = (self.frame() as isize + 1 + shift).clamp(0, last) as usize;
         let r = self.reference().frame(t);
-        let v = [
-            r.root_lin_vel.x,
-            r.root_lin_vel.y,
-            r.root_lin_vel.z,
-            r.root_ang_vel.x,
-            r.root_ang_vel.y,
-            r.root_ang_vel.z,
-        ];
+        let v = r.root_twist6();
         self.world.set_state(&r.root_pose(), &r.q, &v, &r.q_vel);
         self.last_torques = [0.0; G1_DOF];
         self.finish_step(&[0.0; G1_DOF])

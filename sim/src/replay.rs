@@ -23,14 +23,7 @@ pub fn replay(
     (0..frames)
         .map(|t| {
             let r = reference.frame(t);
-            let v = [
-                r.root_lin_vel.x,
-                r.root_lin_vel.y,
-                r.root_lin_vel.z,
-                r.root_ang_vel.x,
-                r.root_ang_vel.y,
-                r.root_ang_vel.z,
-            ];
+            let v = r.root_twist6();
             world.set_state(&r.root_pose(), &r.q, &v, &r.q_vel);
             let root = world.root_pose();
             let (lin, ang) = world.root_twist();

@@ -99,6 +99,11 @@ impl KinState {
     pub fn root_pose(&self) -> Isometry3<f64> {
         Isometry3::from_parts(Translation3::from(self.root_pos), self.root_rot)
     }
+    /// The root twist [v; ω] in the world, as `G1World::set_state` takes it.
+    pub fn root_twist6(&self) -> [f64; 6] {
+        let (v, w) = (self.root_lin_vel, self.root_ang_vel);
+        [v.x, v.y, v.z, w.x, w.y, w.z]
+    }
 }
 
 /// The 6-D rotation representation: the first two columns of the rotation matrix.
