@@ -33,11 +33,55 @@ pub struct Collector<E: Environment> {
     pub penalty_scale: f64,
     rng: ChaCha8Rng,
     layout_hash: String,
+    tally: EpisodeTally,
+}
+
+/// The running return and length of every env's episode, closed into an [`EpisodeEnd`] when it
+/// ends (and the next episode's [`EpisodeStart`] recorded when it begins within the chunk).
+pub(crate) struct EpisodeTally {
     returns: Vec<f64>,
     lengths: Vec<u32>,
 }
 
-fn start(env: u32, step: u32, r: EpisodeRecord) -> EpisodeStart {
+impl EpisodeTally {
+    pub(crate) fn new(n: usize) -> EpisodeTally {
+        EpisodeTally {
+            returns: vec![0.0; n],
+            lengths: vec![0; n],
+        }
+    }
+
+    /// Accounts step `t` (of `steps`) of every env.
+    pub(crate) fn record(
+        &mut self,
+        b: &crate::environment::StepBatch,
+        t: usize,
+        steps: usize,
+        env: &impl Environment,
+        finished: &mut Vec<EpisodeEnd>,
+        episodes: &mut Vec<EpisodeStart>,
+    ) {
+        for e in 0..self.returns.len() {
+            self.returns[e] += b.rewards[e] as f64;
+            self.lengths[e] += 1;
+            if b.terminated[e] || b.truncated[e] {
+                finished.push(EpisodeEnd {
+                    env: e as u32,
+                    episode_return: self.returns[e],
+                    length: self.lengths[e],
+                    terminated: b.terminated[e],
+                });
+                self.returns[e] = 0.0;
+                self.lengths[e] = 0;
+                if t + 1 < steps {
+                    episodes.push(start(e as u32, t as u32 + 1, env.episode(e)));
+                }
+            }
+        }
+    }
+}
+
+pub(crate) fn start(env: u32, step: u32, r: EpisodeRecord) -> EpisodeStart {
     EpisodeStart {
         env,
         step,
@@ -64,8 +108,7 @@ impl<E: Environment> Collector<E> {
             sequence: 0,
             penalty_scale: 1.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
-            returns: vec![0.0; n],
-            lengths: vec![0; n],
+            tally: EpisodeTally::new(n),
         }
     }
 
@@ -132,24 +175,8 @@ impl<E: Environment> Collector<E> {
             c.rewards.extend_from_slice(&b.rewards);
             c.terminated.extend(b.terminated.iter().map(|&x| x as u8));
             c.truncated.extend(b.truncated.iter().map(|&x| x as u8));
-            for e in 0..n {
-                self.returns[e] += b.rewards[e] as f64;
-                self.lengths[e] += 1;
-                if b.terminated[e] || b.truncated[e] {
-                    c.finished.push(EpisodeEnd {
-                        env: e as u32,
-                        episode_return: self.returns[e],
-                        length: self.lengths[e],
-                        terminated: b.terminated[e],
-                    });
-                    self.returns[e] = 0.0;
-                    self.lengths[e] = 0;
-                    if t + 1 < steps {
-                        c.episodes
-                            .push(start(e as u32, t as u32 + 1, env.episode(e)));
-                    }
-                }
-            }
+            self.tally
+                .record(&b, t, steps, env, &mut c.finished, &mut c.episodes);
         }
         c.stds = self.policy.std()?;
         c.bootstrap_obs = env.critic_obs();

@@ -8,15 +8,14 @@ use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
-use vms_config::curate::Exclusion;
-use vms_config::eval::{EvalHeader, EvalJob, EvalShard};
+use vms_config::eval::{EvalJob, EvalShard};
 use vms_proto::net::Client;
 use vms_proto::{CompleteWorkRequest, WorkAssignment};
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::evaluate::{evaluate, Driver, EvalOptions};
 use crate::loaded::load_policy;
 
 /// Rollouts stepped together by an evaluation unit.
@@ -110,11 +109,7 @@ async fn shard(
         .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
     let base = checkpoint(client, &job.checkpoint, worker).await?;
     let loaded = load_policy(&base)?;
-    let motions = if job.motions.is_empty() {
-        loaded.config.motions.clone()
-    } else {
-        job.motions.clone()
-    };
+    let motions = loaded.motions_or(&job.motions);
     let datasets = crate::service::fetch_datasets(client, &motions, worker).await?;
     let (unit, units) = (a.unit as usize, a.units.max(1) as usize);
     let work = move || -> Result<Option<EvalShard>, ActorError> {
@@ -124,19 +119,11 @@ async fn shard(
             robot,
             &crate::motions::fetched(&datasets),
         )?);
-        let mut indices = Vec::new();
-        let mut excluded = Vec::new();
-        for i in (0..refs.len()).filter(|i| i % units == unit) {
-            let r = &refs[i];
-            match job
-                .curate
-                .as_ref()
-                .and_then(|c| vms_motion::curate::check(&r.clip, &r.track, robot, &c.filters))
-            {
-                Some(ex) => excluded.push(Exclusion { index: i, ..ex }),
-                None => indices.push(i),
-            }
-        }
+        let mine = (0..refs.len()).filter(|i| i % units == unit);
+        let (indices, excluded) = match &job.curate {
+            Some(c) => crate::curate::screen(&refs, mine, robot, &c.filters),
+            None => (mine.collect(), Vec::new()),
+        };
         let opts = EvalOptions {
             env: loaded.config.env.clone(),
             rollouts: job.rollouts,
@@ -144,16 +131,12 @@ async fn shard(
             seed: job.seed,
             batch: EVAL_BATCH,
         };
-        let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
-            Ok(loaded.policy.mean_action(obs, n)?)
-        };
+        let act = |obs: &[f32], n: usize| loaded.act(obs, n);
         let driver = Driver::Policy {
-            observation: Observation::Teacher,
+            observation: loaded.observation(),
             act: &act,
         };
-        let mut done = 0usize;
-        let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |n| {
-            done = n;
+        let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |_| {
             !stop.load(Ordering::SeqCst) && lost.lock().map(|l| l.is_none()).unwrap_or(false)
         });
         let clips = match result {
@@ -161,16 +144,8 @@ async fn shard(
             Err(ActorError::Interrupted) => return Ok(None),
             Err(e) => return Err(e),
         };
-        tracing::debug!(rollouts = done, "shard evaluated");
         Ok(Some(EvalShard {
-            header: EvalHeader {
-                checkpoint: job.checkpoint.clone(),
-                policy_version: loaded.meta.policy_version,
-                policy_kind: "teacher".into(),
-                rollouts_per_clip: job.rollouts,
-                randomize: job.randomize,
-                seed: job.seed,
-            },
+            header: loaded.eval_header(&job.checkpoint, &opts),
             indices,
             clips,
             excluded,

@@ -129,8 +129,10 @@ pub fn evaluate(
         let mut active: Vec<bool> = vec![true; group.len()];
         while active.iter().any(|&a| a) {
             let idx: Vec<usize> = (0..group.len()).filter(|&i| active[i]).collect();
-            let actions: Option<Vec<f32>> = match driver {
-                Driver::Replay { .. } => None,
+            // The policy's actions for the active rollouts, row j for env idx[j] (none for a
+            // replay).
+            let actions: Vec<f32> = match driver {
+                Driver::Replay { .. } => Vec::new(),
                 Driver::Policy { observation, act } => {
                     let rows: Vec<Vec<f32>> = idx
                         .par_iter()
@@ -151,26 +153,22 @@ pub fn evaluate(
                             idx.len()
                         )));
                     }
-                    Some(a)
+                    a
                 }
             };
-            let mut pick: Vec<Option<&mut TrackingEnv>> = envs.iter_mut().map(Some).collect();
-            let stepping: Vec<(usize, &mut TrackingEnv)> = idx
-                .iter()
-                .map(|&i| (i, pick[i].take().expect("each env once")))
-                .collect();
-            let results: Vec<(usize, vms_sim::env::StepResult)> = stepping
-                .into_par_iter()
+            let results: Vec<(usize, vms_sim::env::StepResult)> = envs
+                .par_iter_mut()
                 .enumerate()
-                .map(|(j, (i, env))| {
-                    let r = match (driver, &actions) {
-                        (Driver::Replay { shift }, _) => env.step_replay(*shift),
-                        (_, Some(a)) => {
+                .filter(|(i, _)| active[*i])
+                .map(|(i, env)| {
+                    let r = match driver {
+                        Driver::Replay { shift } => env.step_replay(*shift),
+                        Driver::Policy { .. } => {
+                            let j = idx.binary_search(&i).expect("an active env");
                             let a: [f64; G1_DOF] =
-                                std::array::from_fn(|k| a[j * G1_DOF + k] as f64);
+                                std::array::from_fn(|k| actions[j * G1_DOF + k] as f64);
                             env.step(&a)
                         }
-                        (_, None) => unreachable!("a policy driver always has actions"),
                     };
                     (i, r)
                 })

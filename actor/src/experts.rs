@@ -10,7 +10,7 @@ use serde::Serialize;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::evaluate::{evaluate, Driver, EvalOptions};
 use crate::loaded::LoadedPolicy;
 
 /// One clip's expert usage.
@@ -50,31 +50,30 @@ pub fn analyze(
     let mut rows: Vec<(usize, Vec<f32>)> = Vec::new();
     let mut experts = 0;
     for c in 0..refs.len() {
-        let record: Mutex<(Vec<f64>, usize, Vec<Vec<f32>>)> =
-            Mutex::new((Vec::new(), 0, Vec::new()));
+        // Σ α over the rollout's steps, and the feature row of every step.
+        let record: Mutex<(Vec<f64>, Vec<Vec<f32>>)> = Mutex::new((Vec::new(), Vec::new()));
         let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
-            let Some((alpha, z)) = loaded.policy.expert_activity(obs, n)? else {
+            let Some(a) = loaded.policy.expert_activity(obs, n)? else {
                 return Err(ActorError::Config(
                     "the checkpoint's actor is an MLP: it has no experts to analyse".into(),
                 ));
             };
-            let m = alpha.len() / n.max(1);
-            let d = z.len() / n.max(1);
+            let m = a.alpha.len() / n.max(1);
+            let d = a.features.len() / n.max(1);
             let mut r = record.lock().expect("record lock");
             if r.0.is_empty() {
                 r.0 = vec![0.0; m];
             }
-            for row in alpha.chunks_exact(m) {
-                for (s, &a) in r.0.iter_mut().zip(row) {
-                    *s += a as f64;
+            for row in a.alpha.chunks_exact(m) {
+                for (s, &w) in r.0.iter_mut().zip(row) {
+                    *s += w as f64;
                 }
             }
-            r.1 += n;
-            r.2.extend(z.chunks_exact(d).map(|x| x.to_vec()));
-            Ok(loaded.policy.mean_action(obs, n)?)
+            r.1.extend(a.features.chunks_exact(d).map(|x| x.to_vec()));
+            Ok(a.means)
         };
         let driver = Driver::Policy {
-            observation: Observation::Teacher,
+            observation: loaded.observation(),
             act: &act,
         };
         evaluate(
@@ -85,7 +84,8 @@ pub fn analyze(
             &driver,
             &mut |_| true,
         )?;
-        let (sums, steps, z) = record.into_inner().expect("record lock");
+        let (sums, z) = record.into_inner().expect("record lock");
+        let steps = z.len();
         experts = sums.len();
         clips.push(ClipExperts {
             name: refs[c].clip.name.clone(),

@@ -58,8 +58,13 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
         "student_goal": layout_json(&layouts.student_goal),
     });
     let physics_hz = (1.0 / vms_sim::PHYSICS_DT).round();
+    let kind = loaded.kind().name();
+    let obs_dim = match loaded.kind() {
+        vms_policy::PolicyKind::Teacher => layouts.teacher_dim(),
+        vms_policy::PolicyKind::Student => layouts.student_dim(),
+    };
     vec![
-        ("vms.policy_kind".into(), "teacher".into()),
+        ("vms.policy_kind".into(), kind.into()),
         (
             "vms.policy_version".into(),
             loaded.meta.policy_version.to_string(),
@@ -68,10 +73,10 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
             "vms.training_step".into(),
             loaded.meta.training_step.to_string(),
         ),
-        ("vms.observation".into(), "teacher".into()),
+        ("vms.observation".into(), kind.into()),
         ("vms.obs_layout".into(), s(obs)),
         ("vms.obs_layout_hash".into(), layouts.hash()),
-        ("vms.obs_dim".into(), layouts.teacher_dim().to_string()),
+        ("vms.obs_dim".into(), obs_dim.to_string()),
         ("vms.action_dim".into(), vms_robot::G1_DOF.to_string()),
         (
             "vms.joint_names".into(),

@@ -5,6 +5,8 @@
 //! job's policy weights, publish chunks, heartbeat).
 
 pub mod collect;
+pub mod curate;
+pub mod dagger;
 pub mod environment;
 pub mod error;
 pub mod eval_unit;

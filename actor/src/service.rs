@@ -13,7 +13,7 @@ use std::time::Duration;
 
 use prost::Message;
 use vms_config::TrainConfig;
-use vms_policy::{Policy, PolicyShape};
+use vms_policy::{Policy, PolicyKind, PolicyShape};
 use vms_proto::net::Client;
 use vms_proto::{
     JobKind, LeaseWorkRequest, PolicyWeights, RegisterWorkerRequest, WorkAssignment, WorkerRole,
@@ -131,10 +131,7 @@ pub async fn run(
         ));
         metrics.leases_active.set(1);
         metrics.leases_taken.inc();
-        let result = if matches!(
-            JobKind::try_from(a.kind),
-            Ok(JobKind::Evaluate | JobKind::CurateDataset)
-        ) {
+        let result = if JobKind::try_from(a.kind).is_ok_and(JobKind::actors_only) {
             crate::eval_unit::run(
                 &mut client,
                 &a,
@@ -190,11 +187,20 @@ pub async fn run(
 
 /// The policy shape of a job's config.
 pub fn policy_shape(cfg: &TrainConfig) -> PolicyShape {
+    policy_shape_of(cfg, PolicyKind::Teacher)
+}
+
+/// The networks of a `kind` policy trained with `cfg`: the actor (`cfg.actor`) reads the
+/// teacher's or the student's observation; the critic is always on the critic observation.
+pub fn policy_shape_of(cfg: &TrainConfig, kind: PolicyKind) -> PolicyShape {
     let l = vms_config::g1_layouts(&cfg.env);
     PolicyShape {
         actor: cfg.actor.clone(),
         critic_hidden: cfg.ppo.critic_hidden.clone(),
-        actor_dim: l.teacher_dim(),
+        actor_dim: match kind {
+            PolicyKind::Teacher => l.teacher_dim(),
+            PolicyKind::Student => l.student_dim(),
+        },
         critic_dim: l.critic_dim(),
         action_dim: vms_config::G1_DOF,
     }

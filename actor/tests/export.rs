@@ -1,4 +1,5 @@
-//! ONNX export round trip: a checkpoint of each actor kind (OMoE, soft MoE, MLP), exported and run
+//! ONNX export round trip: a teacher checkpoint of each actor kind (OMoE, soft MoE, MLP) and a
+//! student's (OMoE on the student observation), exported and run
 //! by a pure-Rust ONNX runtime (tract), gives the project's own deterministic actions to 1e-5
 //! on observations recorded from the G1 environment, with normalization inside the graph; the
 //! metadata carries the layout, joint order and gains.
@@ -7,10 +8,10 @@ use std::sync::Arc;
 
 use tract_onnx::prelude::*;
 use vms_actor::loaded::load_policy;
-use vms_actor::service::policy_shape;
+use vms_actor::service::policy_shape_of;
 use vms_config::{ActorKind, TrainConfig};
 use vms_policy::checkpoint::{self, CheckpointMeta};
-use vms_policy::Policy;
+use vms_policy::{Policy, PolicyKind};
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::Reference;
 use vms_sim::vec_env::VecEnv;
@@ -28,8 +29,8 @@ fn config(kind: ActorKind) -> TrainConfig {
     cfg
 }
 
-/// Teacher observations of 8 envs over 6 steps of the fresh policy's sampled actions.
-fn recorded(policy: &Policy, cfg: &TrainConfig) -> Vec<f32> {
+/// The policy's observations (teacher or student) of 8 envs over 6 steps of its sampled actions.
+fn recorded(policy: &Policy, cfg: &TrainConfig, kind: PolicyKind) -> Vec<f32> {
     let robot = Robot::g1();
     let refs: Vec<Reference> = ["walk_forward", "squat"]
         .iter()
@@ -45,7 +46,10 @@ fn recorded(policy: &Policy, cfg: &TrainConfig) -> Vec<f32> {
     let mut rng = rand::rng();
     let mut rows = Vec::new();
     for _ in 0..6 {
-        let obs = env.teacher_obs();
+        let obs = match kind {
+            PolicyKind::Teacher => env.teacher_obs(),
+            PolicyKind::Student => env.student_obs(),
+        };
         rows.extend_from_slice(&obs);
         let a = policy.act(&obs, 8, &mut rng).unwrap();
         env.step(&a.actions);
@@ -56,19 +60,29 @@ fn recorded(policy: &Policy, cfg: &TrainConfig) -> Vec<f32> {
 #[test]
 fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
     let dir = tempfile::tempdir().unwrap();
-    for kind in [ActorKind::Omoe, ActorKind::Moe, ActorKind::Mlp] {
+    for (kind, pk) in [
+        (ActorKind::Omoe, PolicyKind::Teacher),
+        (ActorKind::Moe, PolicyKind::Teacher),
+        (ActorKind::Mlp, PolicyKind::Teacher),
+        (ActorKind::Omoe, PolicyKind::Student),
+    ] {
         let cfg = config(kind);
-        let mut policy = Policy::new(policy_shape(&cfg), candle_core::Device::Cpu).unwrap();
-        let obs = recorded(&policy, &cfg);
+        let mut policy = Policy::new(policy_shape_of(&cfg, pk), candle_core::Device::Cpu).unwrap();
+        let obs = recorded(&policy, &cfg, pk);
         // Non-trivial normalization: statistics of the recorded rows.
         policy.actor_norm.update(&obs);
         policy.version = 42;
         let layouts = vms_config::g1_layouts(&cfg.env);
-        let base = dir.path().join(format!("{kind:?}"));
+        let d = match pk {
+            PolicyKind::Teacher => layouts.teacher_dim(),
+            PolicyKind::Student => layouts.student_dim(),
+        };
+        let base = dir.path().join(format!("{kind:?}-{}", pk.name()));
         let meta = CheckpointMeta {
+            kind: pk,
             actor: cfg.actor.clone(),
             critic_hidden: cfg.ppo.critic_hidden.clone(),
-            actor_input: layouts.teacher_dim(),
+            actor_input: d,
             critic_input: layouts.critic_dim(),
             action_dim: G1_DOF,
             layout_hash: layouts.hash(),
@@ -85,8 +99,7 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
         let loaded = load_policy(&base).unwrap();
         let bytes = vms_actor::export::onnx(&loaded, Robot::g1()).unwrap();
 
-        let n = obs.len() / layouts.teacher_dim();
-        let d = layouts.teacher_dim();
+        let n = obs.len() / d;
         let model = tract_onnx::onnx()
             .model_for_read(&mut std::io::Cursor::new(&bytes))
             .unwrap()
@@ -131,6 +144,8 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
         assert_eq!(props["vms.obs_layout_hash"], layouts.hash());
         assert_eq!(props["vms.policy_version"], "42");
         assert_eq!(props["vms.obs_dim"], d.to_string());
+        assert_eq!(props["vms.policy_kind"], pk.name());
+        assert_eq!(props["vms.observation"], pk.name());
         assert_eq!(props["vms.control_hz"], "50");
         let joints: Vec<String> = serde_json::from_str(&props["vms.joint_names"]).unwrap();
         assert_eq!(joints.len(), G1_DOF);

@@ -34,11 +34,7 @@ pub struct ExpertsArgs {
 pub fn run(cmd: AnalyzeCmd) -> anyhow::Result<()> {
     let AnalyzeCmd::Experts(a) = cmd;
     let loaded = load_policy(&a.checkpoint)?;
-    let motions = if a.motions.is_empty() {
-        loaded.config.motions.clone()
-    } else {
-        a.motions.clone()
-    };
+    let motions = loaded.motions_or(&a.motions);
     let refs = Arc::new(vms_actor::motions::references(
         &motions,
         Robot::g1(),

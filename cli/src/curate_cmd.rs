@@ -9,11 +9,10 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
-use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use vms_actor::evaluate::{evaluate, Driver, EvalOptions};
 use vms_actor::loaded::load_policy;
-use vms_actor::ActorError;
-use vms_config::curate::{oracle_verdicts, CurationReport, Exclusion, StaticFilters};
-use vms_config::eval::{EvalHeader, EvalReport};
+use vms_config::curate::{oracle_verdicts, CurationReport, StaticFilters};
+use vms_config::eval::EvalReport;
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 
@@ -67,14 +66,7 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
     for e in &ds.manifest.clips {
         refs.push(Reference::new(ds.load_clip(e)?, robot));
     }
-    let mut indices = Vec::new();
-    let mut excluded = Vec::new();
-    for (i, r) in refs.iter().enumerate() {
-        match vms_motion::curate::check(&r.clip, &r.track, robot, &filters) {
-            Some(ex) => excluded.push(Exclusion { index: i, ..ex }),
-            None => indices.push(i),
-        }
-    }
+    let (indices, mut excluded) = vms_actor::curate::screen(&refs, 0..refs.len(), robot, &filters);
     let refs = Arc::new(refs);
     let opts = EvalOptions {
         env: oracle.config.env.clone(),
@@ -83,11 +75,9 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         seed: a.seed,
         batch: 64,
     };
-    let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
-        Ok(oracle.policy.mean_action(obs, n)?)
-    };
+    let act = |obs: &[f32], n: usize| oracle.act(obs, n);
     let driver = Driver::Policy {
-        observation: Observation::Teacher,
+        observation: oracle.observation(),
         act: &act,
     };
     let bar = crate::eval_cmd::rollout_bar(indices.len() * a.rollouts, "oracle rollouts", a.json);
@@ -101,15 +91,10 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
     excluded.sort_by_key(|e| e.index);
     kept.sort_unstable();
     let curated = ds.write_subset(&a.out, &kept)?;
-    let header = EvalHeader {
-        checkpoint: a.oracle.display().to_string(),
-        policy_version: oracle.meta.policy_version,
-        policy_kind: "teacher".into(),
-        rollouts_per_clip: a.rollouts,
-        randomize: opts.randomize,
-        seed: a.seed,
-    };
-    let eval = EvalReport::new(header, &clips);
+    let eval = EvalReport::new(
+        oracle.eval_header(&a.oracle.display().to_string(), &opts),
+        &clips,
+    );
     let report = CurationReport {
         source: a.dataset.display().to_string(),
         output: a.out.display().to_string(),

@@ -72,14 +72,17 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         (None, true) => None,
         (None, false) => bail!("give a CHECKPOINT (or --replay to score the reference itself)"),
     };
-    let config = match &loaded {
-        Some(l) => l.config.clone(),
-        None => TrainConfig::preset("smoke")?,
-    };
-    let motions = if a.motions.is_empty() {
-        config.motions.clone()
-    } else {
-        a.motions.clone()
+    let (config, motions) = match &loaded {
+        Some(l) => (l.config.clone(), l.motions_or(&a.motions)),
+        None => {
+            let c = TrainConfig::preset("smoke")?;
+            let m = if a.motions.is_empty() {
+                c.motions.clone()
+            } else {
+                a.motions.clone()
+            };
+            (c, m)
+        }
     };
     let robot = Robot::g1();
     let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
@@ -91,11 +94,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         batch: a.batch,
     };
     let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
-        let p = &loaded
+        loaded
             .as_ref()
             .expect("a policy driver has a checkpoint")
-            .policy;
-        Ok(p.mean_action(obs, n)?)
+            .act(obs, n)
     };
     let driver = if a.replay {
         Driver::Replay {
@@ -103,7 +105,9 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         }
     } else {
         Driver::Policy {
-            observation: Observation::Teacher,
+            observation: loaded
+                .as_ref()
+                .map_or(Observation::Teacher, |l| l.observation()),
             act: &act,
         }
     };
@@ -114,17 +118,16 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         true
     })?;
     bar.finish_and_clear();
-    let header = EvalHeader {
-        checkpoint: match (&a.checkpoint, a.replay) {
-            (_, true) => format!("replay (shift {})", a.replay_shift),
-            (Some(c), false) => c.display().to_string(),
-            (None, false) => unreachable!("checked above"),
+    let header = match (&loaded, &a.checkpoint) {
+        (Some(l), Some(c)) if !a.replay => l.eval_header(&c.display().to_string(), &opts),
+        _ => EvalHeader {
+            checkpoint: format!("replay (shift {})", a.replay_shift),
+            policy_version: loaded.as_ref().map_or(0, |l| l.meta.policy_version),
+            policy_kind: "replay".into(),
+            rollouts_per_clip: a.rollouts,
+            randomize: opts.randomize,
+            seed: a.seed,
         },
-        policy_version: loaded.as_ref().map_or(0, |l| l.meta.policy_version),
-        policy_kind: if a.replay { "replay" } else { "teacher" }.into(),
-        rollouts_per_clip: a.rollouts,
-        randomize: opts.randomize,
-        seed: a.seed,
     };
     let report = EvalReport::new(header, &results);
     if let Some(dir) = &a.out {

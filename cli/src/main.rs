@@ -7,6 +7,7 @@ mod bench_learner;
 mod bench_scale;
 mod client_cmd;
 mod curate_cmd;
+mod distill_cmd;
 mod eval_cmd;
 mod export_cmd;
 mod local_cmd;
@@ -44,6 +45,8 @@ enum Command {
     Sim(sim_cmd::SimCmd),
     /// Train the PPO teacher in one process (`--preset smoke|default` or `--config FILE`).
     Train(train_cmd::TrainArgs),
+    /// Distil the deployable student from a teacher checkpoint by DAgger, in one process.
+    Distill(distill_cmd::DistillArgs),
     /// The whole service on this machine over loopback (coordinator, learner, N actors).
     Local(local_cmd::LocalArgs),
     /// Role: the gRPC coordinator (job store, leases, artifacts).
@@ -111,6 +114,7 @@ fn main() -> std::process::ExitCode {
         Command::Motion(c) => motion_cmd::run(c),
         Command::Sim(c) => sim_cmd::run(c),
         Command::Train(a) => train_cmd::run(a),
+        Command::Distill(a) => distill_cmd::run(a),
         Command::Local(a) => local_cmd::run(a),
         Command::Coordinator(a) => role_cmd::coordinator(a),
         Command::Actor(a) => role_cmd::actor(a),

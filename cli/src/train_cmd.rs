@@ -172,12 +172,14 @@ pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
     }
 }
 
-/// Draws `DIR/curve.png` from `DIR/metrics.csv`.
+/// Draws `DIR/curve.png` from `DIR/metrics.csv` (the training columns).
 pub fn draw_curve(out: &Path) {
-    let cols: Vec<String> = crate::plot_cmd::DEFAULT_COLUMNS
-        .iter()
-        .map(|s| s.to_string())
-        .collect();
+    draw_columns(out, &crate::plot_cmd::DEFAULT_COLUMNS);
+}
+
+/// Draws `columns` of `DIR/metrics.csv` as `DIR/curve.png` (a warning where it cannot).
+pub fn draw_columns(out: &Path, columns: &[&str]) {
+    let cols: Vec<String> = columns.iter().map(|s| s.to_string()).collect();
     match crate::plot_cmd::plot_csv(&out.join("metrics.csv"), &out.join("curve.png"), &cols) {
         Ok(()) => tracing::info!("curve: {}", out.join("curve.png").display()),
         Err(e) => tracing::warn!("no curve.png: {e:#}"),
@@ -278,7 +280,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
 }
 
 /// Stops training cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
-fn ctrlc_handler(f: impl Fn() + Send + 'static) {
+pub fn ctrlc_handler(f: impl Fn() + Send + 'static) {
     if let Err(e) = ctrlc::set_handler(f) {
         tracing::warn!("cannot install the Ctrl-C/SIGTERM handler: {e}");
     }

@@ -356,6 +356,44 @@ fn sim_replay_scores_a_kinematic_playback() {
 }
 
 /// A training config that runs in seconds.
+/// A one-iteration `vms train` of the TINY config into `DIR/run` (its `model_1`).
+fn train_tiny(dir: &std::path::Path) -> std::path::PathBuf {
+    let cfg = dir.join("tiny.toml");
+    std::fs::write(&cfg, TINY).unwrap();
+    let run = dir.join("run");
+    let o = vms(&[
+        "train",
+        "--config",
+        cfg.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    run
+}
+
+/// `vms export CKPT --onnx FILE`, then the file's `metadata_props`.
+fn export_props(
+    ckpt: &std::path::Path,
+    onnx: &std::path::Path,
+) -> std::collections::HashMap<String, String> {
+    let o = vms(&[
+        "export",
+        ckpt.to_str().unwrap(),
+        "--onnx",
+        onnx.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    vms_policy::onnx::read_metadata(&std::fs::read(onnx).unwrap())
+        .unwrap()
+        .into_iter()
+        .collect()
+}
+
 const TINY: &str = r#"
 num_envs = 4
 motions = ["builtin:stand"]
@@ -509,21 +547,7 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
 #[test]
 fn eval_reports_the_paper_metrics_of_a_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
-    let cfg = dir.path().join("tiny.toml");
-    std::fs::write(&cfg, TINY).unwrap();
-    let run = dir.path().join("run");
-    let o = vms(&[
-        "train",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        run.to_str().unwrap(),
-        "--iterations",
-        "1",
-        "--threads",
-        "1",
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let run = train_tiny(dir.path());
     let ckpt = run.join("model_1");
     let out = dir.path().join("eval");
     let args = |extra: &[&str]| -> Vec<String> {
@@ -612,19 +636,7 @@ fn eval_reports_the_paper_metrics_of_a_checkpoint() {
     ]);
     assert!(stdout_json(&o)["e_pos_mm"].as_f64().unwrap() > 2.0);
     // Export: an ONNX file with the runtime's metadata.
-    let onnx = dir.path().join("policy.onnx");
-    let o = vms(&[
-        "export",
-        ckpt.to_str().unwrap(),
-        "--onnx",
-        onnx.to_str().unwrap(),
-    ]);
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    let props: std::collections::HashMap<String, String> =
-        vms_policy::onnx::read_metadata(&std::fs::read(&onnx).unwrap())
-            .unwrap()
-            .into_iter()
-            .collect();
+    let props = export_props(&ckpt, &dir.path().join("policy.onnx"));
     assert_eq!(props["vms.policy_version"], "1");
     assert_eq!(props["vms.action_dim"], "23");
     // Expert analysis: per clip the mean router weights (they sum to 1).
@@ -673,4 +685,96 @@ fn eval_reports_the_paper_metrics_of_a_checkpoint() {
     let o = vms(&["eval", "--replay", "--motions", "builtin:no_such"]);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("no_such"));
+}
+
+#[test]
+fn distill_writes_a_student_that_eval_and_export_read_and_resumes() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = train_tiny(dir.path());
+    let dcfg = dir.path().join("distill.toml");
+    std::fs::write(
+        &dcfg,
+        "num_envs = 4\nsteps_per_env = 6\nepochs = 2\nminibatches = 2\nsave_every = 1\n[beta]\nstart = 1.0\nend = 0.0\ndecay = 2\n",
+    )
+    .unwrap();
+    let student = dir.path().join("student");
+    let distill = |iterations: &str, resume: Option<&str>| {
+        let teacher = run.join("model_1");
+        let mut a: Vec<String> = [
+            "distill",
+            "--teacher",
+            teacher.to_str().unwrap(),
+            "--config",
+            dcfg.to_str().unwrap(),
+            "--iterations",
+            iterations,
+            "--out",
+            student.to_str().unwrap(),
+            "--threads",
+            "1",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        if let Some(r) = resume {
+            a.extend(["--resume".to_string(), r.to_string()]);
+        }
+        vms(&a.iter().map(String::as_str).collect::<Vec<_>>())
+    };
+    let o = distill("2", None);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(student.join("metrics.csv")).unwrap();
+    assert!(csv.starts_with("iteration,transitions,beta,teacher_fraction,action_mse"));
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    let ckpt = student.join("model_2");
+    let meta: Value =
+        serde_json::from_str(&std::fs::read_to_string(ckpt.with_extension("json")).unwrap())
+            .unwrap();
+    assert_eq!(meta["kind"], "student");
+    assert_eq!(meta["policy_version"], 2);
+    // Resume continues the iterations and the metrics file.
+    let resume = ckpt.to_str().unwrap().to_string();
+    let o = distill("3", Some(&resume));
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(student.join("metrics.csv"))
+            .unwrap()
+            .lines()
+            .count(),
+        4
+    );
+    let ckpt = student.join("model_3");
+    // `vms eval` reads the student's kind and observation.
+    let o = vms(&[
+        "eval",
+        ckpt.to_str().unwrap(),
+        "--motions",
+        "builtin:stand",
+        "--json",
+        "--threads",
+        "1",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v = stdout_json(&o);
+    assert_eq!(v["policy_kind"], "student");
+    assert_eq!(v["policy_version"], 3);
+    assert!(v["scored_frames"].as_u64().unwrap() > 0);
+    // `vms export` writes the student's graph on the student observation.
+    let props = export_props(&ckpt, &dir.path().join("student.onnx"));
+    assert_eq!(props["vms.policy_kind"], "student");
+    assert_eq!(props["vms.obs_dim"], "1280");
+    // A student is no teacher to distil from; a bad setting is named.
+    let o = vms(&[
+        "distill",
+        "--teacher",
+        ckpt.to_str().unwrap(),
+        "--out",
+        dir.path().join("x").to_str().unwrap(),
+    ]);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("student checkpoint"));
+    std::fs::write(&dcfg, "epochs = 0\n").unwrap();
+    let o = distill("1", None);
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("distill.epochs"));
 }

@@ -5,6 +5,7 @@
 
 pub mod actor;
 pub mod curate;
+pub mod distill;
 pub mod env;
 pub mod error;
 pub mod eval;
@@ -14,6 +15,7 @@ pub mod runner;
 pub mod train;
 
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
+pub use distill::{BetaSchedule, DistillConfig};
 pub use env::{
     Engine, EnvConfig, GainSet, Randomization, RewardConfig, RsiNoise, Termination, TrackingMode,
 };

@@ -24,7 +24,6 @@ pub async fn write_curated(
     c: &CurateJob,
     checkpoint: &str,
     shards: &[EvalShard],
-    mut excluded: Vec<Exclusion>,
 ) -> Result<Curated, Status> {
     let source_manifest = artifacts
         .get("", &format!("{}/manifest.json", c.source))
@@ -36,6 +35,8 @@ pub async fn write_curated(
         .cloned()
         .ok_or_else(|| Status::internal(format!("{}/manifest.json: no clips", c.source)))?;
     let mut kept_idx = Vec::new();
+    // The static filters' exclusions, then the oracle's.
+    let mut excluded: Vec<Exclusion> = shards.iter().flat_map(|s| s.excluded.clone()).collect();
     for s in shards {
         let (kept, out) = oracle_verdicts(&s.indices, &s.clips, c.min_success);
         kept_idx.extend(kept);

@@ -106,6 +106,15 @@ impl CoordinatorService {
         })
     }
 
+    /// Whether the shared dataset space holds a dataset `name` (its manifest).
+    fn dataset_artifact_exists(&self, name: &str) -> Result<bool, Status> {
+        let manifest = format!("{name}/manifest.json");
+        Ok(self
+            .with_store(|s| s.artifacts(""))?
+            .iter()
+            .any(|a| a.name == manifest))
+    }
+
     /// Every `motions` entry names something that exists (`field` names the list in errors).
     fn check_motions(&self, motions: &[String], field: &str) -> Result<(), Status> {
         for (i, m) in motions.iter().enumerate() {
@@ -117,14 +126,10 @@ impl CoordinatorService {
                         "{field}[{i}]: no dataset at `{dir}` (no manifest.json)"
                     )))
                 }
-                MotionSource::Artifact(name) => {
-                    let manifest = format!("{name}/manifest.json");
-                    let shared = self.with_store(|s| s.artifacts(""))?;
-                    if !shared.iter().any(|a| a.name == manifest) {
-                        return Err(Status::invalid_argument(format!(
-                            "{field}[{i}]: no dataset artifact `{name}` (upload it with `vms push-dataset DIR --name {name}`)"
-                        )));
-                    }
+                MotionSource::Artifact(name) if !self.dataset_artifact_exists(&name)? => {
+                    return Err(Status::invalid_argument(format!(
+                        "{field}[{i}]: no dataset artifact `{name}` (upload it with `vms push-dataset DIR --name {name}`)"
+                    )))
                 }
                 MotionSource::Builtin(name)
                     if !vms_config::BUILTIN_MOTIONS.contains(&name.as_str()) =>
@@ -228,12 +233,7 @@ impl CoordinatorService {
             }
             crate::artifacts::check_name(&format!("{}/manifest.json", spec.output))
                 .map_err(|e| Status::invalid_argument(format!("spec.output: {e}")))?;
-            let manifest = format!("{}/manifest.json", spec.output);
-            if self
-                .with_store(|s| s.artifacts(""))?
-                .iter()
-                .any(|a| a.name == manifest)
-            {
+            if self.dataset_artifact_exists(&spec.output)? {
                 return Err(Status::already_exists(format!(
                     "spec.output: a dataset artifact `{}` exists already",
                     spec.output
@@ -324,18 +324,8 @@ impl CoordinatorService {
             report.metrics.e_mpkpe_mm
         );
         if let Some(c) = &cfg.curate {
-            let excluded: Vec<_> = shards
-                .iter()
-                .flat_map(|s| s.excluded.iter().cloned())
-                .collect();
-            let cur = crate::curation::write_curated(
-                &self.artifacts,
-                c,
-                &cfg.checkpoint,
-                &shards,
-                excluded,
-            )
-            .await?;
+            let cur = crate::curation::write_curated(&self.artifacts, c, &cfg.checkpoint, &shards)
+                .await?;
             for name in &cur.written {
                 self.with_store(|s| s.put_artifact("", &name.0, name.1))?;
             }
@@ -365,10 +355,9 @@ impl CoordinatorService {
     /// Whether a job is run by actors alone (evaluation, curation).
     fn actors_only(&self, job_id: &str) -> Result<bool, Status> {
         let job = self.with_store(|s| s.job(job_id))?;
-        Ok(matches!(
-            job.spec.map(|s| JobKind::try_from(s.kind)),
-            Some(Ok(JobKind::Evaluate | JobKind::CurateDataset))
-        ))
+        Ok(job
+            .spec
+            .is_some_and(|s| JobKind::try_from(s.kind).is_ok_and(JobKind::actors_only)))
     }
 
     fn check_lease(&self, lease: &str, ttl: Option<i64>) -> Result<LeaseCheck, Status> {

@@ -383,10 +383,7 @@ impl Store {
             .map_err(|e| self.err(e))?;
         // A job runs from its learner's lease, or (evaluation, curation: actors only) from its
         // first actor's.
-        let actors_only = matches!(
-            JobKind::try_from(spec.kind),
-            Ok(JobKind::Evaluate | JobKind::CurateDataset)
-        );
+        let actors_only = JobKind::try_from(spec.kind).is_ok_and(JobKind::actors_only);
         if role == WorkerRole::Learner || actors_only {
             self.conn
                 .execute(
@@ -518,13 +515,22 @@ impl Store {
                 params![job_id, unit, success as i32, message],
             )
             .map_err(|e| self.err(e))?;
-        let count = |sql: &str| -> Result<u32, CoordinatorError> {
-            self.conn
-                .query_row(sql, params![job_id, WorkerRole::Actor as i32], |r| r.get(0))
-                .map_err(|e| self.err(e))
-        };
-        let done = count("SELECT COUNT(*) FROM unit_results WHERE job_id = ?1 AND ?2 = ?2")?;
-        let total = count("SELECT COUNT(*) FROM units WHERE job_id = ?1 AND role = ?2")?;
+        let done: u32 = self
+            .conn
+            .query_row(
+                "SELECT COUNT(*) FROM unit_results WHERE job_id = ?1",
+                [&job_id],
+                |r| r.get(0),
+            )
+            .map_err(|e| self.err(e))?;
+        let total: u32 = self
+            .conn
+            .query_row(
+                "SELECT COUNT(*) FROM units WHERE job_id = ?1 AND role = ?2",
+                params![job_id, WorkerRole::Actor as i32],
+                |r| r.get(0),
+            )
+            .map_err(|e| self.err(e))?;
         Ok((job_id, done, total))
     }
 

@@ -310,6 +310,7 @@ impl Learn {
             optimizer: optim.is_some(),
         };
         let meta = CheckpointMeta {
+            kind: vms_policy::checkpoint::PolicyKind::Teacher,
             actor: self.actor_cfg.clone(),
             critic_hidden: self.ppo.config.critic_hidden.clone(),
             actor_input: p.actor_norm.dim(),

@@ -7,6 +7,7 @@
 
 pub mod batch;
 pub mod curriculum;
+pub mod distill;
 pub mod error;
 pub mod fused;
 pub mod learn;
@@ -20,6 +21,7 @@ pub mod train_loop;
 
 pub use batch::{BatchAssembler, ChunkCounters, ChunkSpec, Refusal};
 pub use curriculum::PenaltyCurriculum;
+pub use distill::{Distill, DistillSpec, DistillStats};
 pub use error::LearnerError;
 pub use learn::Learn;
 pub use ppo::{adaptive_learning_rate, Backend, Ppo, PpoConfig, Sampled, Schedule, UpdateStats};

@@ -12,8 +12,30 @@ use crate::actor::ActorConfig;
 use crate::error::PolicyError;
 use crate::normalizer::Normalizer;
 
+/// Which policy a checkpoint holds: the PPO teacher (actor on [s_tea, g_tea]) or the DAgger
+/// student (actor on [s_stu, g_stu]; its critic is the teacher's, on the critic observation).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PolicyKind {
+    #[default]
+    Teacher,
+    Student,
+}
+
+impl PolicyKind {
+    pub fn name(self) -> &'static str {
+        match self {
+            PolicyKind::Teacher => "teacher",
+            PolicyKind::Student => "student",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CheckpointMeta {
+    /// Teacher or student (checkpoints from before students existed are teachers).
+    #[serde(default)]
+    pub kind: PolicyKind,
     pub actor: ActorConfig,
     pub critic_hidden: Vec<usize>,
     pub actor_input: usize,

@@ -14,9 +14,10 @@ pub mod onnx_pb;
 pub mod policy;
 
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};
+pub use checkpoint::PolicyKind;
 pub use device::parse_device;
 pub use error::PolicyError;
 pub use gram_schmidt::{gram_schmidt, gram_schmidt_list};
 pub use mlp::Mlp;
 pub use normalizer::Normalizer;
-pub use policy::{NamedParam, Policy, PolicyShape, Sampled};
+pub use policy::{ExpertActivity, NamedParam, Policy, PolicyShape, Sampled};

@@ -23,6 +23,17 @@ pub struct Sampled {
     pub stds: Vec<f32>,
 }
 
+/// What a mixture actor did on n observation rows (row-major).
+#[derive(Debug, Clone, PartialEq)]
+pub struct ExpertActivity {
+    /// Router weights α, n × M.
+    pub alpha: Vec<f32>,
+    /// Mixed expert features z = Σ α_i v_i, n × d.
+    pub features: Vec<f32>,
+    /// Action means μ = head(z), n × A.
+    pub means: Vec<f32>,
+}
+
 /// The sizes that make a policy (all a receiver needs to build one before loading weights).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PolicyShape {
@@ -122,14 +133,17 @@ impl Policy {
         Ok(self.actor.mean(&x)?.flatten_all()?.to_vec1()?)
     }
 
-    /// For the mixture actors, per observation row the router weights α (n × M) and the mixed
-    /// expert feature z = Σ α_i v_i that the head reads (n × d); `None` for the MLP actor.
-    #[allow(clippy::type_complexity)]
+    /// For the mixture actors, from one forward pass: per observation row the router weights α
+    /// (n × M), the mixed expert feature z = Σ α_i v_i that the head reads (n × d) and the
+    /// action mean μ = head(z) (n × A, equal to `mean_action`); `None` for the MLP actor.
     pub fn expert_activity(
         &self,
         raw: &[f32],
         n: usize,
-    ) -> Result<Option<(Vec<f32>, Vec<f32>)>, PolicyError> {
+    ) -> Result<Option<ExpertActivity>, PolicyError> {
+        let crate::actor::Actor::Mixture { head, .. } = &self.actor.actor else {
+            return Ok(None);
+        };
         let mut obs = raw.to_vec();
         self.actor_norm.normalize(&mut obs);
         let x = tensor(&obs, n, obs.len() / n.max(1), &self.device)?;
@@ -139,10 +153,12 @@ impl Policy {
         };
         // (n, M, d) · (n, M, 1) summed over M.
         let z = v.broadcast_mul(&alpha.unsqueeze(2)?)?.sum(1)?;
-        Ok(Some((
-            alpha.flatten_all()?.to_vec1()?,
-            z.flatten_all()?.to_vec1()?,
-        )))
+        let mean = head.forward(&z)?;
+        Ok(Some(ExpertActivity {
+            alpha: alpha.flatten_all()?.to_vec1()?,
+            features: z.flatten_all()?.to_vec1()?,
+            means: mean.flatten_all()?.to_vec1()?,
+        }))
     }
 
     /// V(ŝ) for n normalized critic observations.
@@ -176,6 +192,29 @@ impl Policy {
         }
         out.sort_by(|a, b| a.0.cmp(&b.0));
         Ok(out)
+    }
+
+    /// Copies every parameter whose name starts with `prefix` from `other` (same names and
+    /// shapes, e.g. a teacher's `critic.` into its student); returns how many.
+    pub fn copy_params_from(&self, other: &Policy, prefix: &str) -> Result<usize, PolicyError> {
+        let src = other.vars.data().lock().expect("var map lock");
+        let dst = self.vars.data().lock().expect("var map lock");
+        let mut n = 0;
+        for (name, var) in dst.iter().filter(|(n, _)| n.starts_with(prefix)) {
+            let from = src.get(name).ok_or_else(|| {
+                PolicyError::Config(format!("parameter `{name}` missing in the source policy"))
+            })?;
+            if from.dims() != var.dims() {
+                return Err(PolicyError::Config(format!(
+                    "parameter `{name}`: shape {:?} in the source, {:?} here",
+                    from.dims(),
+                    var.dims()
+                )));
+            }
+            var.set(from.as_tensor())?;
+            n += 1;
+        }
+        Ok(n)
     }
 
     /// Sets every parameter from `params`: each of this policy's parameters must be present

@@ -180,6 +180,7 @@ fn normalizer_does_not_amplify_a_nearly_constant_input() {
 
 fn meta(hash: &str, cfg: &ActorConfig) -> CheckpointMeta {
     CheckpointMeta {
+        kind: vms_policy::checkpoint::PolicyKind::Teacher,
         learning_rate: Some(3e-4),
         penalty_scale: Some(0.5),
         actor: cfg.clone(),

@@ -20,6 +20,14 @@ pub mod net;
 #[cfg(feature = "net")]
 pub mod tls;
 
+impl JobKind {
+    /// Jobs run by actors alone (evaluation shards; no learner unit): each actor unit ends on
+    /// its own with `CompleteWork`.
+    pub fn actors_only(self) -> bool {
+        matches!(self, JobKind::Evaluate | JobKind::CurateDataset)
+    }
+}
+
 /// zenoh key on which actor `actor` of job `job` publishes its trajectory chunks.
 pub fn rollout_key(job: &str, actor: &str) -> String {
     format!("vms/{job}/rollout/{actor}")

@@ -1,0 +1,121 @@
+//! DAgger rollouts (paper §III-D, Ross et al. 2011): N envs driven by the student π_stu on its
+//! own observation [s_stu, g_stu], except that in each env and step the frozen teacher's action
+//! is executed instead with probability β; the teacher labels every visited state with its
+//! deterministic action μ_tea from its own (privileged) observation of that same state. The
+//! result is a [`DaggerChunk`]: the student's raw observations and the labels, which is all the
+//! regression (`vms_learner::distill`) needs, plus what replays each episode.
+
+use rand::{Rng, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use vms_policy::Policy;
+use vms_proto::DaggerChunk;
+
+use crate::collect::{start, ChunkSource, EpisodeTally};
+use crate::environment::{Environment, SimEnv};
+use crate::error::ActorError;
+
+pub struct DaggerCollector {
+    pub env: SimEnv,
+    /// The frozen teacher (actor on the teacher observation).
+    pub teacher: Policy,
+    /// The student being distilled (actor on the student observation), version
+    /// `student.version`.
+    pub student: Policy,
+    pub source: ChunkSource,
+    /// Sequence number of the next chunk.
+    pub sequence: u64,
+    rng: ChaCha8Rng,
+    tally: EpisodeTally,
+}
+
+impl DaggerCollector {
+    /// `seed` drives the β coin flips (the envs have their own seeds).
+    pub fn new(
+        env: SimEnv,
+        teacher: Policy,
+        student: Policy,
+        source: ChunkSource,
+        seed: u64,
+    ) -> Result<DaggerCollector, ActorError> {
+        let l = &env.0.envs[0].layouts;
+        let (td, sd) = (l.teacher_dim(), l.student_dim());
+        if teacher.shape.actor_dim != td {
+            return Err(ActorError::Config(format!(
+                "teacher reads {} observation values, the teacher observation has {td}",
+                teacher.shape.actor_dim
+            )));
+        }
+        if student.shape.actor_dim != sd {
+            return Err(ActorError::Config(format!(
+                "student reads {} observation values, the student observation has {sd}",
+                student.shape.actor_dim
+            )));
+        }
+        let n = env.num_envs();
+        Ok(DaggerCollector {
+            env,
+            teacher,
+            student,
+            source,
+            sequence: 0,
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            tally: EpisodeTally::new(n),
+        })
+    }
+
+    /// Steps every env `steps` times, executing the teacher's action with probability `beta`
+    /// (per env and step) and the student's deterministic action otherwise.
+    pub fn collect(&mut self, steps: usize, beta: f64) -> Result<DaggerChunk, ActorError> {
+        if !(0.0..=1.0).contains(&beta) {
+            return Err(ActorError::Config(format!(
+                "beta {beta} is not a probability"
+            )));
+        }
+        let n = self.env.num_envs();
+        let a = self.env.action_dim();
+        let sd = self.student.shape.actor_dim;
+        let mut c = DaggerChunk {
+            job_id: self.source.job_id.clone(),
+            actor_id: self.source.actor_id.clone(),
+            lease_id: self.source.lease_id.clone(),
+            sequence: self.sequence,
+            policy_version: self.student.version,
+            layout_hash: self.env.layout_hash(),
+            unit: self.source.unit,
+            num_envs: n as u32,
+            steps: steps as u32,
+            student_dim: sd as u32,
+            action_dim: a as u32,
+            beta,
+            ..DaggerChunk::default()
+        };
+        c.student_obs.reserve(steps * n * sd);
+        c.teacher_actions.reserve(steps * n * a);
+        c.episodes = (0..n)
+            .map(|e| start(e as u32, 0, self.env.episode(e)))
+            .collect();
+        for t in 0..steps {
+            let sobs = self.env.0.student_obs();
+            let labels = self.teacher.mean_action(&self.env.0.teacher_obs(), n)?;
+            let coins: Vec<bool> = (0..n).map(|_| self.rng.random_bool(beta)).collect();
+            let mut exec = if coins.iter().all(|&x| x) {
+                labels.clone()
+            } else {
+                self.student.mean_action(&sobs, n)?
+            };
+            for (e, &teacher) in coins.iter().enumerate() {
+                if teacher {
+                    exec[e * a..(e + 1) * a].copy_from_slice(&labels[e * a..(e + 1) * a]);
+                }
+            }
+            let b = self.env.step(&exec);
+            c.student_obs.extend_from_slice(&sobs);
+            c.teacher_actions.extend_from_slice(&labels);
+            c.teacher_executed.extend(coins.iter().map(|&x| x as u8));
+            self.tally
+                .record(&b, t, steps, &self.env, &mut c.finished, &mut c.episodes);
+        }
+        self.sequence += 1;
+        Ok(c)
+    }
+}

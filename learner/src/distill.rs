@@ -1,0 +1,387 @@
+//! The student stage's learning half (paper §III-D): DAgger's aggregated regression. From the
+//! [`DaggerChunk`]s of one iteration (states visited under the β-mixed policy, each labelled by
+//! the frozen teacher): the student's action error on them before any update (the DAgger
+//! figure: how far the student still is from the teacher on its own state distribution), the
+//! student's observation statistics, then epochs × minibatches of Adam steps on
+//! L = mean ‖a_tea − μ_stu(ŝ_stu)‖² over the last `buffer_iterations` iterations' data →
+//! student version v + 1. The acting half is `vms_actor::dagger`.
+
+use std::collections::VecDeque;
+use std::path::{Path, PathBuf};
+
+use candle_core::{Tensor, Var};
+use candle_nn::{AdamW, Optimizer, ParamsAdamW};
+use rand::seq::SliceRandom;
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+use vms_config::DistillConfig;
+use vms_policy::checkpoint::{self, CheckpointMeta, PolicyKind};
+use vms_policy::Policy;
+use vms_proto::DaggerChunk;
+
+use crate::error::LearnerError;
+use crate::ppo::clip_grad_norm;
+
+/// What every chunk of a distillation must match.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistillSpec {
+    pub layout_hash: String,
+    pub student_dim: usize,
+    pub action_dim: usize,
+}
+
+/// One iteration's figures (a row of the distillation's metrics.csv).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct DistillStats {
+    pub iteration: usize,
+    pub transitions: u64,
+    /// β the batch was acted with.
+    pub beta: f64,
+    /// Share of the executed actions that were the teacher's.
+    pub teacher_fraction: f64,
+    /// mean ‖a_tea − μ_stu‖² / |A| on the batch, with the student that acted (before the update).
+    pub action_mse: f64,
+    /// The regression loss over the last epoch's minibatches (after the update's steps).
+    pub loss: f64,
+    /// Mean length of the last 100 episodes that ended [policy steps].
+    pub mean_episode_length: f64,
+    pub samples_per_s: f64,
+    pub collect_s: f64,
+    pub learn_s: f64,
+}
+
+impl DistillStats {
+    pub const CSV_HEADER: &'static str = "iteration,transitions,beta,teacher_fraction,action_mse,loss,mean_episode_length,samples_per_s,collect_s,learn_s";
+
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{},{:.4},{:.4},{:.6},{:.6},{:.2},{:.1},{:.3},{:.3}",
+            self.iteration,
+            self.transitions,
+            self.beta,
+            self.teacher_fraction,
+            self.action_mse,
+            self.loss,
+            self.mean_episode_length,
+            self.samples_per_s,
+            self.collect_s,
+            self.learn_s
+        )
+    }
+}
+
+/// What a student checkpoint adds to `CheckpointMeta`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+struct DistillState {
+    /// The teacher checkpoint the student was distilled from.
+    teacher: String,
+    distill: DistillConfig,
+    samples: u64,
+    recent: Vec<u32>,
+}
+
+pub struct Distill {
+    /// The student: actor on the student observation, the teacher's critic.
+    pub student: Policy,
+    pub config: DistillConfig,
+    /// Iterations done.
+    pub iteration: usize,
+    /// Transitions learned from so far.
+    pub samples: u64,
+    /// The training config the student's checkpoints carry (the teacher's env, the student's
+    /// actor).
+    pub train_config: serde_json::Value,
+    /// The teacher checkpoint (recorded in the student's checkpoints).
+    pub teacher: String,
+    spec: DistillSpec,
+    vars: Vec<Var>,
+    opt: AdamW,
+    /// (raw student observations, teacher actions) of the last iterations.
+    buffer: VecDeque<(Vec<f32>, Vec<f32>)>,
+    recent: VecDeque<u32>,
+    rng: ChaCha8Rng,
+}
+
+impl Distill {
+    pub fn new(
+        student: Policy,
+        spec: DistillSpec,
+        config: DistillConfig,
+        train_config: serde_json::Value,
+        teacher: String,
+    ) -> Result<Distill, LearnerError> {
+        if student.shape.actor_dim != spec.student_dim
+            || student.shape.action_dim != spec.action_dim
+        {
+            return Err(LearnerError::Batch(format!(
+                "the student maps {} → {} values, the distillation has {} → {}",
+                student.shape.actor_dim,
+                student.shape.action_dim,
+                spec.student_dim,
+                spec.action_dim
+            )));
+        }
+        // The actor's mean network; log σ plays no part in the regression.
+        let mut named: Vec<(String, Var)> = student
+            .vars
+            .data()
+            .lock()
+            .expect("var map lock")
+            .iter()
+            .filter(|(n, _)| n.starts_with("actor.") && n.as_str() != "actor.log_std")
+            .map(|(n, v)| (n.clone(), v.clone()))
+            .collect();
+        named.sort_by(|a, b| a.0.cmp(&b.0));
+        let vars: Vec<Var> = named.into_iter().map(|(_, v)| v).collect();
+        let opt = AdamW::new(
+            vars.clone(),
+            ParamsAdamW {
+                lr: config.learning_rate,
+                weight_decay: 0.0,
+                ..Default::default()
+            },
+        )?;
+        Ok(Distill {
+            rng: ChaCha8Rng::seed_from_u64(config.seed),
+            student,
+            config,
+            iteration: 0,
+            samples: 0,
+            train_config,
+            teacher,
+            spec,
+            vars,
+            opt,
+            buffer: VecDeque::new(),
+            recent: VecDeque::new(),
+        })
+    }
+
+    pub fn spec(&self) -> &DistillSpec {
+        &self.spec
+    }
+
+    /// Refuses a chunk of another layout or size, or with non-finite values (naming what).
+    pub fn check(&self, c: &DaggerChunk) -> Result<(), LearnerError> {
+        let s = &self.spec;
+        let bad = |m: String| {
+            Err(LearnerError::Batch(format!(
+                "dagger chunk {}/{} of actor `{}`: {m}",
+                c.lease_id, c.sequence, c.actor_id
+            )))
+        };
+        if c.layout_hash != s.layout_hash {
+            return bad(format!(
+                "layout hash {} (the student's: {})",
+                c.layout_hash, s.layout_hash
+            ));
+        }
+        if c.student_dim as usize != s.student_dim || c.action_dim as usize != s.action_dim {
+            return bad(format!(
+                "student_dim {} / action_dim {} (expected {} / {})",
+                c.student_dim, c.action_dim, s.student_dim, s.action_dim
+            ));
+        }
+        let rows = c.steps as usize * c.num_envs as usize;
+        if c.student_obs.len() != rows * s.student_dim
+            || c.teacher_actions.len() != rows * s.action_dim
+            || c.teacher_executed.len() != rows
+        {
+            return bad(format!(
+                "{} observation, {} label and {} flag values for {rows} rows",
+                c.student_obs.len(),
+                c.teacher_actions.len(),
+                c.teacher_executed.len()
+            ));
+        }
+        if let Some(i) = c.student_obs.iter().position(|x| !x.is_finite()) {
+            return bad(format!("non-finite student_obs value at {i}"));
+        }
+        if let Some(i) = c.teacher_actions.iter().position(|x| !x.is_finite()) {
+            return bad(format!("non-finite teacher_actions value at {i}"));
+        }
+        Ok(())
+    }
+
+    /// mean ‖a_tea − μ_stu(ŝ)‖² / |A| of the current student on raw observations `obs`.
+    pub fn action_mse(&self, obs: &[f32], labels: &[f32]) -> Result<f64, LearnerError> {
+        let rows = labels.len() / self.spec.action_dim.max(1);
+        if rows == 0 {
+            return Ok(0.0);
+        }
+        let mu = self.student.mean_action(obs, rows)?;
+        Ok(mu
+            .iter()
+            .zip(labels)
+            .map(|(m, y)| ((m - y) as f64).powi(2))
+            .sum::<f64>()
+            / labels.len() as f64)
+    }
+
+    /// One DAgger iteration on the chunks of the current student version.
+    pub fn update(&mut self, chunks: &[DaggerChunk]) -> Result<DistillStats, LearnerError> {
+        if chunks.is_empty() {
+            return Err(LearnerError::Batch("no dagger chunk to learn from".into()));
+        }
+        for c in chunks {
+            self.check(c)?;
+        }
+        let t0 = std::time::Instant::now();
+        let obs: Vec<f32> = chunks
+            .iter()
+            .flat_map(|c| c.student_obs.iter().copied())
+            .collect();
+        let labels: Vec<f32> = chunks
+            .iter()
+            .flat_map(|c| c.teacher_actions.iter().copied())
+            .collect();
+        let flags = chunks.iter().flat_map(|c| c.teacher_executed.iter());
+        let rows = labels.len() / self.spec.action_dim;
+        let teacher_fraction = flags.map(|&f| f as f64).sum::<f64>() / rows.max(1) as f64;
+        let action_mse = self.action_mse(&obs, &labels)?;
+        // The statistics the next version acts with, and that this update trains under.
+        self.student.actor_norm.update(&obs);
+        self.buffer.push_back((obs, labels));
+        while self.buffer.len() > self.config.buffer_iterations {
+            self.buffer.pop_front();
+        }
+        let loss = self.regress()?;
+        for c in chunks {
+            for e in &c.finished {
+                self.recent.push_back(e.length);
+                if self.recent.len() > 100 {
+                    self.recent.pop_front();
+                }
+            }
+        }
+        self.student.version += 1;
+        self.iteration += 1;
+        self.samples += rows as u64;
+        let learn_s = t0.elapsed().as_secs_f64();
+        Ok(DistillStats {
+            iteration: self.iteration,
+            transitions: rows as u64,
+            beta: chunks.iter().map(|c| c.beta).sum::<f64>() / chunks.len() as f64,
+            teacher_fraction,
+            action_mse,
+            loss,
+            mean_episode_length: if self.recent.is_empty() {
+                0.0
+            } else {
+                self.recent.iter().map(|&l| l as f64).sum::<f64>() / self.recent.len() as f64
+            },
+            learn_s,
+            ..DistillStats::default()
+        })
+    }
+
+    /// Epochs × minibatches of Adam steps on the buffer; the mean loss of the last epoch.
+    fn regress(&mut self) -> Result<f64, LearnerError> {
+        let (sd, a) = (self.spec.student_dim, self.spec.action_dim);
+        let mut x: Vec<f32> = Vec::new();
+        let mut y: Vec<f32> = Vec::new();
+        for (o, l) in &self.buffer {
+            let mut n = o.clone();
+            self.student.actor_norm.normalize(&mut n);
+            x.extend(n);
+            y.extend_from_slice(l);
+        }
+        let rows = y.len() / a;
+        let mb = rows.div_ceil(self.config.minibatches).max(1);
+        let dev = self.student.device().clone();
+        let mut order: Vec<usize> = (0..rows).collect();
+        let mut last = 0.0;
+        for _ in 0..self.config.epochs {
+            order.shuffle(&mut self.rng);
+            let mut sum = 0.0;
+            let mut count = 0;
+            for idx in order.chunks(mb) {
+                let xb: Vec<f32> = idx
+                    .iter()
+                    .flat_map(|&i| x[i * sd..(i + 1) * sd].iter().copied())
+                    .collect();
+                let yb: Vec<f32> = idx
+                    .iter()
+                    .flat_map(|&i| y[i * a..(i + 1) * a].iter().copied())
+                    .collect();
+                let xt = Tensor::from_slice(&xb, (idx.len(), sd), &dev)?;
+                let yt = Tensor::from_slice(&yb, (idx.len(), a), &dev)?;
+                let mu = self.student.actor.mean(&xt)?;
+                let loss = (mu - yt)?.sqr()?.mean_all()?;
+                let mut grads = loss.backward()?;
+                clip_grad_norm(&mut grads, &self.vars, self.config.max_grad_norm)?;
+                self.opt.step(&grads)?;
+                sum += loss.to_scalar::<f32>()? as f64;
+                count += 1;
+            }
+            last = sum / count.max(1) as f64;
+        }
+        Ok(last)
+    }
+
+    /// Writes `dir/model_<iteration>` (a student checkpoint; the JSON last) and returns its base.
+    pub fn save(&self, dir: &Path) -> Result<PathBuf, LearnerError> {
+        std::fs::create_dir_all(dir).map_err(|source| LearnerError::Io {
+            path: dir.to_path_buf(),
+            source,
+        })?;
+        let base = dir.join(format!("model_{}", self.iteration));
+        let p = &self.student;
+        let state = DistillState {
+            teacher: self.teacher.clone(),
+            distill: self.config.clone(),
+            samples: self.samples,
+            recent: self.recent.iter().copied().collect(),
+        };
+        let meta = CheckpointMeta {
+            kind: PolicyKind::Student,
+            actor: p.shape.actor.clone(),
+            critic_hidden: p.shape.critic_hidden.clone(),
+            actor_input: p.shape.actor_dim,
+            critic_input: p.shape.critic_dim,
+            action_dim: p.shape.action_dim,
+            layout_hash: self.spec.layout_hash.clone(),
+            actor_normalizer: p.actor_norm.clone(),
+            critic_normalizer: p.critic_norm.clone(),
+            policy_version: p.version,
+            training_step: self.iteration as u64,
+            learning_rate: Some(self.config.learning_rate),
+            penalty_scale: None,
+            trainer: Some(serde_json::to_value(&state).expect("plain data")),
+            config: self.train_config.clone(),
+        };
+        checkpoint::save(&base, &p.vars, &meta)?;
+        Ok(base)
+    }
+
+    /// Continues from a student checkpoint (`base` without extension): weights, normalizers,
+    /// version, iteration, episode statistics. The Adam moments and the DAgger buffer start
+    /// afresh (the buffer refills within `buffer_iterations` iterations).
+    pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+        let meta = checkpoint::read_meta(base, &self.spec.layout_hash)?;
+        if meta.kind != PolicyKind::Student {
+            return Err(LearnerError::Checkpoint {
+                path: base.with_extension("json"),
+                message: "a teacher checkpoint: --resume takes a student's".into(),
+            });
+        }
+        checkpoint::load_weights(base, &mut self.student.vars)?;
+        let state: DistillState = meta
+            .trainer
+            .clone()
+            .and_then(|v| serde_json::from_value(v).ok())
+            .ok_or_else(|| LearnerError::Checkpoint {
+                path: base.with_extension("json"),
+                message: "no distillation state (`trainer`)".into(),
+            })?;
+        let p = &mut self.student;
+        p.actor_norm = meta.actor_normalizer;
+        p.critic_norm = meta.critic_normalizer;
+        p.version = meta.policy_version;
+        self.iteration = meta.training_step as usize;
+        self.samples = state.samples;
+        self.recent = state.recent.into_iter().collect();
+        Ok(())
+    }
+}
