@@ -31,11 +31,27 @@ pub fn vms_bin() -> PathBuf {
     bin
 }
 
+/// A free TCP port on 127.0.0.1 for a child process to listen on.
+///
+/// Ports come from 20000–31999, below the kernel's ephemeral range (32768–60999 by default):
+/// a port the kernel hands out for `bind(0)` or for another process's outgoing connection can be
+/// taken again before the child binds it (seen: a metrics listener's "Address already in use"),
+/// while these are never allocated implicitly. This process hands each out once; test binaries
+/// start at different offsets (by pid).
 pub fn free_port() -> u16 {
-    std::net::TcpListener::bind("127.0.0.1:0")
-        .and_then(|l| l.local_addr())
-        .map(|a| a.port())
-        .expect("a free port")
+    use std::sync::atomic::{AtomicU32, Ordering};
+    const LOW: u32 = 20_000;
+    const SPAN: u32 = 12_000;
+    static NEXT: AtomicU32 = AtomicU32::new(0);
+    let offset = (std::process::id() % 97) * 120;
+    for _ in 0..SPAN {
+        let k = NEXT.fetch_add(1, Ordering::Relaxed);
+        let port = (LOW + (offset + k) % SPAN) as u16;
+        if std::net::TcpListener::bind(("127.0.0.1", port)).is_ok() {
+            return port;
+        }
+    }
+    panic!("no free port in {LOW}–{}", LOW + SPAN - 1)
 }
 
 /// A tiny TRAIN_TEACHER config: seconds per job on 2 cores.
