@@ -141,8 +141,11 @@ pub struct Randomization {
     pub motor_strength: [f64; 2],
     /// Offset of the default joint positions [rad].
     pub default_pos: [f64; 2],
-    /// Push: root velocity kick, uniform in ±this per horizontal axis [m/s].
+    /// Push: root linear velocity kick, uniform in ±this per horizontal axis [m/s].
     pub push_vel: f64,
+    /// Push: root angular velocity kick, uniform in ±this about each axis (roll, pitch, yaw)
+    /// [rad/s] (paper: "additional linear and angular velocities").
+    pub push_ang_vel: f64,
     /// Seconds between pushes, uniform in this range.
     pub push_interval_s: [f64; 2],
 }
@@ -156,6 +159,7 @@ impl Default for Randomization {
             motor_strength: [0.9, 1.1],
             default_pos: [-0.01, 0.01],
             push_vel: 0.5,
+            push_ang_vel: 0.5,
             push_interval_s: [5.0, 10.0],
         }
     }
@@ -239,7 +243,8 @@ pub struct EnvConfig {
     pub horizon: usize,
     /// Past steps K in the student state.
     pub history: usize,
-    /// Physics steps per policy step.
+    /// Physics steps per policy step. Only 4 runs (200 Hz physics, 50 Hz policy: one 50 Hz
+    /// reference frame per policy step); `TrainConfig::validate` refuses any other.
     pub decimation: usize,
     pub reward: RewardConfig,
     pub randomization: Randomization,
@@ -252,6 +257,16 @@ pub struct EnvConfig {
     /// articulated: largest number of projected Gauss–Seidel sweeps per physics step.
     pub pgs_sweeps: usize,
     pub gains: GainSet,
+}
+
+/// Physics time step [s] (200 Hz).
+pub const PHYSICS_DT: f64 = 0.005;
+
+impl EnvConfig {
+    /// The policy step Δt = decimation · physics Δt [s] (0.02 s, 50 Hz).
+    pub fn policy_dt(&self) -> f64 {
+        self.decimation as f64 * PHYSICS_DT
+    }
 }
 
 impl Default for EnvConfig {

@@ -1,8 +1,12 @@
-//! The training loop's settings (`[runner]`) and the penalty curriculum (humanoidverse / PBHC):
-//! the regularization penalties start scaled down by s₀ so that an untrained policy is rewarded
-//! for staying alive, and the scale s follows the mean episode length L̄:
-//! s ← s · (1 + δ) if L̄ > L_up, s ← s · (1 − δ) if L̄ < L_down, clamped to [s_min, s_max].
-//! Updated once per iteration; s is saved in checkpoints with the rest of the runner state.
+//! The training loop's settings (`[runner]`) and the penalty curriculum (after humanoidverse /
+//! PBHC): the regularization penalties start scaled down by s₀ so that an untrained policy is
+//! rewarded for staying alive, and the scale s follows how many of the recent episodes (the last
+//! 100) end by time-out — the clip's end — rather than by termination, f_timeout:
+//! s ← s · (1 + δ) if f_timeout > f_up, s ← s · (1 − δ) if f_timeout < f_down, clamped to
+//! [s_min, s_max]. A perfect tracker reaches f_timeout = 1 on any dataset, however short its clips
+//! and wherever its episodes start (the humanoidverse level, a mean episode length in steps, is
+//! out of reach of episodes that end with clips shorter than it). Updated once per iteration; s
+//! is saved in checkpoints with the rest of the runner state.
 
 use serde::{Deserialize, Serialize};
 
@@ -42,12 +46,18 @@ pub struct PenaltyCurriculum {
     pub initial: f64,
     pub min: f64,
     pub max: f64,
-    /// L_down [policy steps].
-    pub level_down: f64,
-    /// L_up [policy steps].
-    pub level_up: f64,
+    /// f_down: below this fraction of recent episodes ending by time-out, penalties soften.
+    pub timeout_down: f64,
+    /// f_up: above this fraction, penalties harden.
+    pub timeout_up: f64,
     /// δ, the relative change per iteration.
     pub degree: f64,
+    /// The former levels (a mean episode length in steps), still read from older configs and
+    /// checkpoints so that they load, and ignored.
+    #[serde(default, skip_serializing)]
+    pub level_down: Option<f64>,
+    #[serde(default, skip_serializing)]
+    pub level_up: Option<f64>,
 }
 
 impl Default for PenaltyCurriculum {
@@ -57,23 +67,25 @@ impl Default for PenaltyCurriculum {
             initial: 0.1,
             min: 0.0,
             max: 1.0,
-            level_down: 50.0,
-            level_up: 150.0,
+            timeout_down: 0.5,
+            timeout_up: 0.8,
             degree: 0.02,
+            level_down: None,
+            level_up: None,
         }
     }
 }
 
 impl PenaltyCurriculum {
-    /// The next scale given the current one and the mean episode length (NaN: no episode ended
-    /// yet, the scale is kept).
-    pub fn next(&self, scale: f64, mean_episode_length: f64) -> f64 {
-        if !self.enabled || mean_episode_length.is_nan() {
+    /// The next scale given the current one and the fraction of recent episodes that ended by
+    /// time-out (NaN: no episode ended yet, the scale is kept).
+    pub fn next(&self, scale: f64, timeout_fraction: f64) -> f64 {
+        if !self.enabled || timeout_fraction.is_nan() {
             return scale;
         }
-        let s = if mean_episode_length > self.level_up {
+        let s = if timeout_fraction > self.timeout_up {
             scale * (1.0 + self.degree)
-        } else if mean_episode_length < self.level_down {
+        } else if timeout_fraction < self.timeout_down {
             scale * (1.0 - self.degree)
         } else {
             scale
@@ -87,17 +99,30 @@ mod tests {
     use super::*;
 
     #[test]
-    fn scale_follows_episode_length_within_bounds() {
+    fn scale_follows_the_timeout_fraction_within_bounds() {
         let c = PenaltyCurriculum::default();
-        assert_eq!(c.next(0.1, 200.0), 0.1 * 1.02);
-        assert_eq!(c.next(0.1, 10.0), 0.1 * 0.98);
-        assert_eq!(c.next(0.1, 100.0), 0.1);
+        assert_eq!(c.next(0.1, 0.9), 0.1 * 1.02);
+        assert_eq!(c.next(0.1, 0.2), 0.1 * 0.98);
+        assert_eq!(c.next(0.1, 0.6), 0.1);
         assert_eq!(c.next(0.1, f64::NAN), 0.1);
-        assert_eq!(c.next(1.0, 1e4), 1.0);
+        assert_eq!(c.next(1.0, 1.0), 1.0);
         let off = PenaltyCurriculum {
             enabled: false,
-            ..c
+            ..c.clone()
         };
-        assert_eq!(off.next(0.3, 1e4), 0.3);
+        assert_eq!(off.next(0.3, 1.0), 0.3);
+        // A perfect tracker on clips of any length raises the scale to its maximum.
+        let mut s = c.initial;
+        for _ in 0..200 {
+            s = c.next(s, 1.0);
+        }
+        assert_eq!(s, c.max);
+    }
+
+    #[test]
+    fn older_configs_with_episode_length_levels_still_load() {
+        let c: PenaltyCurriculum = toml::from_str("level_down = 50.0\nlevel_up = 150.0").unwrap();
+        assert_eq!(c.timeout_up, PenaltyCurriculum::default().timeout_up);
+        assert!(!toml::to_string(&c).unwrap().contains("level_up"));
     }
 }

@@ -223,6 +223,24 @@ impl TrainConfig {
                 _ => {}
             }
         }
+        let pc = &self.runner.penalty_curriculum;
+        for (field, f) in [
+            ("runner.penalty_curriculum.timeout_down", pc.timeout_down),
+            ("runner.penalty_curriculum.timeout_up", pc.timeout_up),
+        ] {
+            if !(0.0..=1.0).contains(&f) {
+                return Err(ConfigError::new(
+                    field,
+                    format!("{f} is not a fraction of episodes in [0, 1]"),
+                ));
+            }
+        }
+        if pc.timeout_down > pc.timeout_up {
+            return Err(ConfigError::new(
+                "runner.penalty_curriculum.timeout_down",
+                format!("{} is above timeout_up {}", pc.timeout_down, pc.timeout_up),
+            ));
+        }
         for (field, x) in [
             ("ppo.learning_rate", self.ppo.learning_rate),
             ("ppo.critic_learning_rate", self.ppo.critic_learning_rate),

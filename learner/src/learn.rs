@@ -32,8 +32,8 @@ pub struct Learn {
     pub penalty_scale: f64,
     /// Transitions learned from so far.
     pub samples: u64,
-    /// (return, length) of the last 100 finished episodes.
-    recent: VecDeque<(f64, u32)>,
+    /// (return, length, ended by time-out) of the last 100 finished episodes.
+    recent: VecDeque<(f64, u32, bool)>,
     spec: ChunkSpec,
     /// The whole training config, stored in checkpoints.
     pub full_config: serde_json::Value,
@@ -47,6 +47,9 @@ struct TrainerState {
     rng_word_pos: String,
     samples: u64,
     recent: Vec<(f64, u32)>,
+    /// Per recent episode, whether it ended by time-out (absent in older checkpoints).
+    #[serde(default)]
+    recent_timeout: Vec<bool>,
     /// `NAME.optim.safetensors` beside the weights (fused backend).
     optimizer: bool,
 }
@@ -237,18 +240,20 @@ impl Learn {
         let transitions: usize = chunks.iter().map(|c| (c.num_envs * c.steps) as usize).sum();
         self.samples += transitions as u64;
         for e in chunks.iter().flat_map(|c| &c.finished) {
-            self.recent.push_back((e.episode_return, e.length));
+            self.recent
+                .push_back((e.episode_return, e.length, !e.terminated));
             if self.recent.len() > 100 {
                 self.recent.pop_front();
             }
         }
-        let (er, el) = if self.recent.is_empty() {
-            (f64::NAN, f64::NAN)
+        let (er, el, timeouts) = if self.recent.is_empty() {
+            (f64::NAN, f64::NAN, f64::NAN)
         } else {
             let k = self.recent.len() as f64;
             (
                 self.recent.iter().map(|x| x.0).sum::<f64>() / k,
                 self.recent.iter().map(|x| x.1 as f64).sum::<f64>() / k,
+                self.recent.iter().filter(|x| x.2).count() as f64 / k,
             )
         };
         // Reward terms: the env-weighted mean over the chunks.
@@ -265,7 +270,10 @@ impl Learn {
         }
         let std = self.ppo.policy.std()?;
         let penalty_scale = self.penalty_scale;
-        self.penalty_scale = self.config.penalty_curriculum.next(self.penalty_scale, el);
+        self.penalty_scale = self
+            .config
+            .penalty_curriculum
+            .next(self.penalty_scale, timeouts);
         Ok(IterationStats {
             iteration: self.iteration,
             transitions: transitions as u64,
@@ -273,6 +281,7 @@ impl Learn {
             mean_reward,
             mean_episode_return: er,
             mean_episode_length: el,
+            timeout_fraction: timeouts,
             update,
             mean_std: std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
             penalty_scale,
@@ -306,7 +315,8 @@ impl Learn {
             rng_stream,
             rng_word_pos: word_pos.to_string(),
             samples: self.samples,
-            recent: self.recent.iter().copied().collect(),
+            recent: self.recent.iter().map(|x| (x.0, x.1)).collect(),
+            recent_timeout: self.recent.iter().map(|x| x.2).collect(),
             optimizer: optim.is_some(),
         };
         let meta = CheckpointMeta {
@@ -372,7 +382,13 @@ impl Learn {
         if let Some((t, word_pos, optim)) = trainer {
             self.ppo.set_rng_state(t.rng_seed, t.rng_stream, word_pos);
             self.samples = t.samples;
-            self.recent = t.recent.into_iter().collect();
+            // Older checkpoints did not record how episodes ended: counted as terminations.
+            self.recent = t
+                .recent
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (x.0, x.1, t.recent_timeout.get(i).copied().unwrap_or(false)))
+                .collect();
             if let Some(o) = optim {
                 // false: the autodiff backend keeps candle's (private) moments, so Adam restarts.
                 let _restored = self.ppo.set_optimizer_state(&o)?;

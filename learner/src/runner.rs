@@ -23,6 +23,9 @@ pub struct IterationStats {
     /// Mean return and length of the episodes that ended recently (last 100).
     pub mean_episode_return: f64,
     pub mean_episode_length: f64,
+    /// Fraction of those episodes that ended by time-out (the clip's end) rather than by
+    /// termination: what the penalty curriculum follows.
+    pub timeout_fraction: f64,
     pub update: UpdateStats,
     pub mean_std: f64,
     /// Penalty scale s used during this iteration's rollout.
@@ -41,6 +44,7 @@ impl IterationStats {
             ("Train/mean_reward", self.mean_reward),
             ("Train/mean_episode_return", self.mean_episode_return),
             ("Train/mean_episode_length", self.mean_episode_length),
+            ("Train/timeout_fraction", self.timeout_fraction),
             ("Loss/surrogate", u.surrogate_loss),
             ("Loss/value_function", u.value_loss),
             ("Loss/entropy", u.entropy),
@@ -115,6 +119,7 @@ impl MetricsCsv {
                 "penalty_scale",
                 "collect_s",
                 "learn_s",
+                "timeout_fraction",
             ]
             .into_iter()
             .map(String::from)
@@ -138,6 +143,7 @@ impl MetricsCsv {
             format!("{:.5}", s.penalty_scale),
             format!("{:.3}", s.collect_s),
             format!("{:.3}", s.learn_s),
+            format!("{:.4}", s.timeout_fraction),
         ];
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
         writeln!(self.file, "{}", row.join(",")).map_err(io)

@@ -247,3 +247,119 @@ fn resume_from_a_checkpoint_is_exact() {
     assert_eq!((c.iteration, c.version(), c.samples), (0, 0, 0));
     assert_eq!(c.ppo.policy.named_params().unwrap(), fresh);
 }
+
+/// Episodes of a fixed length that all end the same way: by time-out or by termination.
+struct Clock {
+    t: Vec<usize>,
+    len: usize,
+    terminate: bool,
+}
+
+impl Environment for Clock {
+    fn num_envs(&self) -> usize {
+        self.t.len()
+    }
+    fn actor_dim(&self) -> usize {
+        4
+    }
+    fn critic_dim(&self) -> usize {
+        4
+    }
+    fn action_dim(&self) -> usize {
+        2
+    }
+    fn layout_hash(&self) -> String {
+        "clock".into()
+    }
+    fn critic_obs(&self) -> Vec<f32> {
+        self.t
+            .iter()
+            .flat_map(|&t| [t as f32 / 40.0, 0.0, 0.0, 0.0])
+            .collect()
+    }
+    fn set_penalty_scale(&mut self, _: f64) {}
+    fn step(&mut self, _actions: &[f32]) -> StepBatch {
+        let mut b = StepBatch::default();
+        for t in &mut self.t {
+            *t += 1;
+            let end = *t >= self.len;
+            b.rewards.push(0.01);
+            b.terminated.push(end && self.terminate);
+            b.truncated.push(end && !self.terminate);
+            if end {
+                *t = 0;
+            }
+        }
+        b
+    }
+}
+
+/// The penalty curriculum follows how episodes end, not how long they are: on 40-step
+/// episodes (far below the 150-step level it once had) that all end by time-out, the scale
+/// rises every iteration; when every episode is a termination it falls.
+#[test]
+fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
+    for terminate in [false, true] {
+        let actor = ActorConfig {
+            kind: ActorKind::Mlp,
+            experts: 2,
+            expert_hidden: vec![8],
+            feature_dim: 8,
+            router_hidden: vec![8],
+            head_hidden: vec![8],
+            init_std: 1.0,
+            output_init_scale: 1.0,
+        };
+        let cfg = RunnerConfig {
+            steps_per_env: 48,
+            penalty_curriculum: PenaltyCurriculum::default(),
+            ..RunnerConfig::default()
+        };
+        let spec = ChunkSpec {
+            layout_hash: "clock".into(),
+            actor_dim: 4,
+            critic_dim: 4,
+            action_dim: 2,
+            steps: cfg.steps_per_env,
+        };
+        let mut learn = Learn::new(
+            spec.clone(),
+            actor,
+            PpoConfig {
+                critic_hidden: vec![8],
+                ..PpoConfig::default()
+            },
+            cfg,
+            serde_json::Value::Null,
+        )
+        .unwrap();
+        let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+        let env = Clock {
+            t: (0..16).map(|e| e % 40).collect(),
+            len: 40,
+            terminate,
+        };
+        let mut collector = Collector::new(env, policy, ChunkSource::default(), 5);
+        let mut batches = BatchAssembler::new(spec, 1, 0);
+        let s0 = learn.penalty_scale;
+        for _ in 0..3 {
+            collector
+                .apply_weights(&learn.weights("clock", 0, false).unwrap())
+                .unwrap();
+            batches
+                .offer(collector.collect(48).unwrap(), learn.version())
+                .unwrap();
+            let s = learn
+                .update(&batches.take(learn.version()).unwrap())
+                .unwrap();
+            assert!(s.mean_episode_length <= 40.0);
+            assert_eq!(s.timeout_fraction, if terminate { 0.0 } else { 1.0 });
+        }
+        let want = s0 * if terminate { 0.98f64 } else { 1.02 }.powi(3);
+        assert!(
+            (learn.penalty_scale - want).abs() < 1e-12,
+            "terminate {terminate}: {} vs {want}",
+            learn.penalty_scale
+        );
+    }
+}

@@ -1,5 +1,7 @@
-//! Explicit PD actuation: τ = s · clip(kp (q* − q) − kd q̇, ±τ_max), applied at every physics
-//! step, with q* = q_default + scale · a held over the policy step.
+//! Explicit PD actuation: τ = clip(s · (kp (q* − q) − kd q̇), ±τ_max), applied at every physics
+//! step, with q* = q_default + scale · a held over the policy step. The motor strength s scales
+//! the PD torque before the effort clamp (Table III): a stronger motor saturates earlier, never
+//! beyond its effort limit.
 
 use vms_robot::{Robot, G1_DOF};
 
@@ -54,7 +56,41 @@ impl PdController {
     ) -> [f64; G1_DOF] {
         std::array::from_fn(|i| {
             let raw = self.gains.kp[i] * (target[i] - q[i]) - self.gains.kd[i] * qd[i];
-            self.strength[i] * raw.clamp(-self.effort[i], self.effort[i])
+            (self.strength[i] * raw).clamp(-self.effort[i], self.effort[i])
         })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn motor_strength_scales_before_the_effort_clamp() {
+        let robot = Robot::g1();
+        let mut pd = PdController::new(robot, Gains::from_robot(robot));
+        let (q, qd) = ([0.0; G1_DOF], [0.0; G1_DOF]);
+        // Saturated: a 10 % stronger motor still stops at its effort limit.
+        pd.strength = [1.1; G1_DOF];
+        let tau = pd.torques(&[10.0; G1_DOF], &q, &qd);
+        assert_eq!(tau, pd.effort);
+        // Unsaturated: the torque is s times the PD torque.
+        let small: [f64; G1_DOF] = std::array::from_fn(|i| 0.1 * pd.effort[i] / pd.gains.kp[i]);
+        let tau = pd.torques(&small, &q, &qd);
+        for i in 0..G1_DOF {
+            let want = 1.1 * pd.gains.kp[i] * small[i];
+            assert!(
+                (tau[i] - want).abs() < 1e-9,
+                "joint {i}: {} vs {want}",
+                tau[i]
+            );
+        }
+        // A weaker motor saturates later: 0.9 × a torque 5 % past the limit is within it.
+        pd.strength = [0.9; G1_DOF];
+        let over: [f64; G1_DOF] = std::array::from_fn(|i| 1.05 * pd.effort[i] / pd.gains.kp[i]);
+        let tau = pd.torques(&over, &q, &qd);
+        for (i, (t, e)) in tau.iter().zip(&pd.effort).enumerate() {
+            assert!((t - 0.9 * 1.05 * e).abs() < 1e-9, "joint {i}");
+        }
     }
 }

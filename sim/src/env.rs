@@ -64,8 +64,8 @@ pub struct EpisodeInfo {
     pub base_mass_offset: f64,
     pub motor_strength: [f64; G1_DOF],
     pub default_pos_offset: [f64; G1_DOF],
-    /// (policy step, Δv) of every push so far.
-    pub pushes: Vec<(usize, [f64; 3])>,
+    /// (policy step, [Δv; Δω]) of every push so far (world frame; Δv_z = 0).
+    pub pushes: Vec<(usize, [f64; 6])>,
 }
 
 /// Per-step tracking errors for evaluation (paper §IV metrics).
@@ -341,7 +341,7 @@ impl TrackingEnv {
 
     fn push_delay(&mut self) -> usize {
         let s = uniform(&mut self.rng, self.config.randomization.push_interval_s);
-        self.step_count + (s * 50.0).round().max(1.0) as usize
+        self.step_count + (s / self.config.policy_dt()).round().max(1.0) as usize
     }
 
     fn read_state(&mut self) -> KinState {
@@ -356,12 +356,23 @@ impl TrackingEnv {
         &self.state
     }
 
-    /// Reference frames t … t + H (clamped at the clip's end).
+    /// The reference frames the goal previews at the current frame t: t + 1 … t + H (each
+    /// clamped to the clip's last frame when read).
+    pub fn goal_frames(&self) -> std::ops::RangeInclusive<usize> {
+        self.frame() + 1..=self.frame() + self.config.horizon
+    }
+
+    /// The segment-reward window after a step that reached frame t: t … t + H − 1, exactly the
+    /// frames the observation before the step previewed (its `goal_frames`); the first is the
+    /// current frame, which the step-wise terms use alone.
+    pub fn reward_window_frames(&self) -> std::ops::Range<usize> {
+        self.frame()..self.frame() + self.config.horizon.max(1)
+    }
+
+    /// The reference states of `reward_window_frames` (clamped at the clip's end).
     fn window(&self) -> Vec<KinState> {
         let r = self.reference();
-        (0..=self.config.horizon)
-            .map(|tau| r.frame(self.frame() + tau))
-            .collect()
+        self.reward_window_frames().map(|t| r.frame(t)).collect()
     }
 
     /// A kinematic step for evaluation checks: instead of simulating, the robot is set to the
@@ -381,14 +392,23 @@ impl TrackingEnv {
     /// One policy step with action a (23 values).
     pub fn step(&mut self, action: &[f64; G1_DOF]) -> StepResult {
         if self.step_count == self.next_push {
-            let pv = self.config.randomization.push_vel;
-            let dv = [
-                self.rng.random_range(-pv..=pv),
-                self.rng.random_range(-pv..=pv),
-                0.0,
-            ];
-            self.world.push_root(Vector3::from(dv));
-            self.episode.pushes.push((self.step_count, dv));
+            let (pv, pw) = (
+                self.config.randomization.push_vel,
+                self.config.randomization.push_ang_vel,
+            );
+            let mut kick = [0.0; 6];
+            for (k, x) in kick.iter_mut().enumerate() {
+                *x = match k {
+                    0 | 1 => self.rng.random_range(-pv..=pv),
+                    2 => 0.0,
+                    _ => self.rng.random_range(-pw..=pw),
+                };
+            }
+            self.world.push_root(
+                Vector3::new(kick[0], kick[1], kick[2]),
+                Vector3::new(kick[3], kick[4], kick[5]),
+            );
+            self.episode.pushes.push((self.step_count, kick));
             self.next_push = self.push_delay();
         }
         let scale = self.robot.config.action_scale;
@@ -414,7 +434,7 @@ impl TrackingEnv {
         self.state = self.read_state();
         let refs = self.window();
         let mut terms = tracking_terms(&self.config.reward, &self.state, &refs);
-        let dt = 1.0 / 50.0;
+        let dt = self.config.policy_dt();
         let q_acc: [f64; G1_DOF] =
             std::array::from_fn(|i| (self.state.q_vel[i] - self.last_q_vel[i]) / dt);
         let (lo, hi) = self.robot.joint_limits();
@@ -536,8 +556,8 @@ impl TrackingEnv {
             i: 0,
         };
         let rf = self.reference();
-        for h in 1..=self.config.horizon {
-            let g = rf.frame(self.frame() + h);
+        for (h, t) in (1..).zip(self.goal_frames()) {
+            let g = rf.frame(t);
             w.put_future(h, "q_ref", g.q.iter().copied());
             w.put_future(h, "q_vel_ref", g.q_vel.iter().copied());
             w.put_future(
@@ -586,8 +606,8 @@ impl TrackingEnv {
             layout: &self.layouts.student_goal,
             i: 0,
         };
-        for h in 1..=self.config.horizon {
-            let g = rf.frame(self.frame() + h);
+        for (h, t) in (1..).zip(self.goal_frames()) {
+            let g = rf.frame(t);
             w.put_future(h, "q_ref", g.q.iter().copied());
             w.put_future(h, "q_vel_ref", g.q_vel.iter().copied());
             w.put_future(

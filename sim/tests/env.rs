@@ -196,9 +196,19 @@ fn randomization_stays_in_its_ranges() {
         }
     }
     assert!(e.episode.pushes.len() >= 3, "{:?}", e.episode.pushes);
-    for (_, dv) in &e.episode.pushes {
-        assert!(dv[0].abs() <= 0.5 && dv[1].abs() <= 0.5 && dv[2] == 0.0);
+    for (_, kick) in &e.episode.pushes {
+        assert!(kick[0].abs() <= 0.5 && kick[1].abs() <= 0.5 && kick[2] == 0.0);
+        assert!(kick[3..].iter().all(|w| w.abs() <= 0.5));
     }
+    // Angular kicks as well as linear ones (paper: "additional linear and angular velocities").
+    assert!(
+        e.episode
+            .pushes
+            .iter()
+            .any(|(_, k)| k[3..].iter().any(|w| w.abs() > 0.05)),
+        "{:?}",
+        e.episode.pushes
+    );
 }
 
 #[test]
@@ -304,4 +314,34 @@ fn stand_gains_keep_zero_actions_up_where_the_training_gains_fall() {
         !fell && stand >= training,
         "stand gains: {stand} steps, fell {fell}"
     );
+}
+
+/// The segment reward after a step looks at exactly the frames the observation before it
+/// previewed; the push interval is in seconds of policy steps (Δt = decimation · 5 ms).
+#[test]
+fn reward_window_is_the_previewed_goal_and_pushes_follow_the_policy_rate() {
+    let robot = Robot::g1();
+    let mut cfg = EnvConfig::default();
+    cfg.randomization.push_interval_s = [0.5, 0.5];
+    cfg.termination.root_height_dev = 10.0;
+    cfg.termination.keybody_dev = 100.0;
+    cfg.termination.tilt_dev = 10.0;
+    assert!((cfg.policy_dt() - 0.02).abs() < 1e-12);
+    let mut e = TrackingEnv::new(robot, Arc::new(vec![reference("squat")]), cfg, 9);
+    e.reset_at(9, 0, 0).unwrap();
+    for _ in 0..60 {
+        let preview: Vec<usize> = e.goal_frames().collect();
+        assert_eq!(preview.len(), e.config.horizon);
+        assert_eq!(preview[0], e.frame() + 1);
+        if e.step(&[0.0; G1_DOF]).truncated {
+            break;
+        }
+        let window: Vec<usize> = e.reward_window_frames().collect();
+        assert_eq!(window, preview, "the window must be the previewed frames");
+    }
+    let steps: Vec<usize> = e.episode.pushes.iter().map(|(s, _)| *s).collect();
+    assert!(steps.len() >= 2, "{steps:?}");
+    for w in steps.windows(2) {
+        assert_eq!(w[1] - w[0], 25, "0.5 s at 50 Hz: {steps:?}");
+    }
 }

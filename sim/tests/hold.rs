@@ -65,7 +65,7 @@ fn engines_agree_on_the_training_gains_fall() {
 
 #[test]
 #[allow(clippy::needless_range_loop)]
-fn torques_are_clipped_and_scaled_by_motor_strength() {
+fn torques_are_scaled_by_motor_strength_then_clipped() {
     let robot = Robot::g1();
     let mut pd = PdController::new(robot, Gains::from_robot(robot));
     let q = [0.0; G1_DOF];
@@ -81,7 +81,12 @@ fn torques_are_clipped_and_scaled_by_motor_strength() {
         let want = robot.config.joint[i].kp * 0.01 - robot.config.joint[i].kd * 0.1;
         assert!((tau[i] - want).abs() < 1e-12);
     }
+    // Strength scales the PD torque before the clamp: a weaker motor far from its target
+    // still saturates at its effort limit, and a small torque is scaled.
     pd.strength = [0.9; G1_DOF];
     let tau = pd.torques(&target, &q, &q);
-    assert!((tau[3] - 0.9 * 139.0).abs() < 1e-9);
+    assert_eq!(tau[3], 139.0);
+    let tau = pd.torques(&small, &q, &qd);
+    let want = 0.9 * (robot.config.joint[3].kp * 0.01 - robot.config.joint[3].kd * 0.1);
+    assert!((tau[3] - want).abs() < 1e-12);
 }

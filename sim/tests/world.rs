@@ -58,3 +58,45 @@ fn check_poses(engine: Engine) {
         );
     }
 }
+
+/// A push adds Δv to the pelvis-origin linear velocity and Δω to the angular velocity, the same
+/// in both engines (rapier's root velocity is the pelvis centre-of-mass twist, converted).
+#[test]
+fn pushes_add_linear_and_angular_root_velocity_in_both_engines() {
+    let robot = Robot::g1();
+    for engine in [Engine::Articulated, Engine::Rapier] {
+        let mut w = G1World::new(
+            robot,
+            &WorldConfig {
+                engine,
+                ..Default::default()
+            },
+        );
+        let root = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 2.0),
+            UnitQuaternion::from_euler_angles(0.2, -0.1, 0.5),
+        );
+        let v0 = [0.1, -0.2, 0.3, 0.05, -0.1, 0.2];
+        w.set_state(&root, &robot.default_pose(), &v0, &[0.0; G1_DOF]);
+        let (dv, dw) = (
+            nalgebra::Vector3::new(0.4, -0.3, 0.0),
+            nalgebra::Vector3::new(-0.5, 0.25, 0.45),
+        );
+        w.push_root(dv, dw);
+        let (v, om) = w.root_twist();
+        for k in 0..3 {
+            assert!(
+                (v[k] - v0[k] - dv[k]).abs() < 1e-5,
+                "{engine:?} v[{k}]: {} vs {}",
+                v[k],
+                v0[k] + dv[k]
+            );
+            assert!(
+                (om[k] - v0[3 + k] - dw[k]).abs() < 1e-5,
+                "{engine:?} ω[{k}]: {} vs {}",
+                om[k],
+                v0[3 + k] + dw[k]
+            );
+        }
+    }
+}

@@ -221,9 +221,11 @@ impl ArticulatedWorld {
         )
     }
 
-    /// Adds Δv to the root linear velocity (a push).
-    pub fn push_root(&mut self, dv: Vector3<f64>) {
+    /// Adds Δv to the root (pelvis-origin) linear velocity and Δω to its angular velocity
+    /// (world frame; a push).
+    pub fn push_root(&mut self, dv: Vector3<f64>, dw: Vector3<f64>) {
         for k in 0..3 {
+            self.nu[k] += dw[k];
             self.nu[3 + k] += dv[k];
         }
     }

@@ -20,7 +20,7 @@ use crate::bodies::BodyTree;
 pub use rapier::RapierWorld;
 
 /// Physics time step [s] (200 Hz).
-pub const PHYSICS_DT: f64 = 0.005;
+pub const PHYSICS_DT: f64 = vms_config::env::PHYSICS_DT;
 
 pub use vms_config::Engine;
 
@@ -125,9 +125,10 @@ impl G1World {
         each!(self, w => w.root_twist())
     }
 
-    /// Adds Δv to the root linear velocity (a push).
-    pub fn push_root(&mut self, dv: Vector3<f64>) {
-        each!(self, w => w.push_root(dv))
+    /// Adds Δv to the root (pelvis-origin) linear velocity and Δω to its angular velocity,
+    /// both in the world frame (a push).
+    pub fn push_root(&mut self, dv: Vector3<f64>, dw: Vector3<f64>) {
+        each!(self, w => w.push_root(dv, dw))
     }
 
     /// Sets the full state: root pose, joint positions q, root twist [v; ω] (world, pelvis

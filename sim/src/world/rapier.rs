@@ -249,12 +249,17 @@ impl RapierWorld {
         )
     }
 
-    /// Adds Δv to the root linear velocity (a push).
-    pub fn push_root(&mut self, dv: Vector3<f64>) {
+    /// Adds Δv to the root (pelvis-origin) linear velocity and Δω to its angular velocity
+    /// (world frame; a push). The multibody's root velocity is the pelvis centre-of-mass twist:
+    /// Δv_com = Δv + Δω × (com − origin).
+    pub fn push_root(&mut self, dv: Vector3<f64>, dw: Vector3<f64>) {
+        let r = self.root_pose().rotation * self.tree.bodies[0].com;
+        let dv_com = dv + dw.cross(&r);
         let (mb, bodies) = self.multibody_and_bodies();
         let mut vel = mb.generalized_velocity_mut();
         for k in 0..3 {
-            vel[k] += dv[k] as Real;
+            vel[k] += dv_com[k] as Real;
+            vel[3 + k] += dw[k] as Real;
         }
         mb.update_rigid_bodies(bodies, false);
     }
