@@ -178,6 +178,11 @@ impl<E: Environment> Collector<E> {
             self.tally
                 .record(&b, t, steps, env, &mut c.finished, &mut c.episodes);
         }
+        c.sampling = env
+            .sampling()
+            .into_iter()
+            .map(|(name, mean)| RewardTerm { name, mean })
+            .collect();
         c.stds = self.policy.std()?;
         c.bootstrap_obs = env.critic_obs();
         c.terms = terms

@@ -42,6 +42,10 @@ pub trait Environment {
     fn step(&mut self, actions: &[f32]) -> StepBatch;
     /// Sets the factor s on the regularization penalties.
     fn set_penalty_scale(&mut self, scale: f64);
+    /// Per clip, the probability that an episode starts in it (empty where not known).
+    fn sampling(&self) -> Vec<(String, f64)> {
+        Vec::new()
+    }
     /// The current episode of env `env` (after any auto-reset).
     fn episode(&self, _env: usize) -> EpisodeRecord {
         EpisodeRecord::default()
@@ -92,6 +96,9 @@ impl Environment for SimEnv {
             truncated: self.0.truncated(),
             terms,
         }
+    }
+    fn sampling(&self) -> Vec<(String, f64)> {
+        self.0.sampling_weights()
     }
     fn episode(&self, env: usize) -> EpisodeRecord {
         let e = &self.0.envs[env];

@@ -257,6 +257,39 @@ pub struct EnvConfig {
     /// articulated: largest number of projected Gauss–Seidel sweeps per physics step.
     pub pgs_sweeps: usize,
     pub gains: GainSet,
+    pub sampling: MotionSampling,
+}
+
+/// How episodes pick their clip and start frame. Uniform (the default): a clip uniformly, then
+/// a start frame uniformly. Adaptive (BeyondMimic's and GMT's lever, not in the paper): each
+/// clip is cut into time bins of `bin_s` seconds; a running failure count per bin (an
+/// exponential moving average, weight `ema` per vectorized step, of the terminations that
+/// happened in it) is spread to the `kernel_bins` bins before it with weights
+/// `kernel_decay`^k (an episode should start a little before the hard part), normalized, and
+/// mixed with the uniform law: p = (1 − floor) · p_fail + floor · p_uniform, so that no bin is
+/// starved. Until a termination is seen, p = p_uniform.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(default, deny_unknown_fields)]
+pub struct MotionSampling {
+    pub adaptive: bool,
+    pub bin_s: f64,
+    pub floor: f64,
+    pub ema: f64,
+    pub kernel_bins: usize,
+    pub kernel_decay: f64,
+}
+
+impl Default for MotionSampling {
+    fn default() -> Self {
+        MotionSampling {
+            adaptive: false,
+            bin_s: 1.0,
+            floor: 0.1,
+            ema: 0.001,
+            kernel_bins: 3,
+            kernel_decay: 0.8,
+        }
+    }
 }
 
 /// Physics time step [s] (200 Hz).
@@ -283,6 +316,7 @@ impl Default for EnvConfig {
             solver_iterations: 1,
             pgs_sweeps: 20,
             gains: GainSet::Robot,
+            sampling: MotionSampling::default(),
         }
     }
 }

@@ -17,7 +17,8 @@ pub mod train;
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
 pub use distill::{BetaSchedule, DistillConfig};
 pub use env::{
-    Engine, EnvConfig, GainSet, Randomization, RewardConfig, RsiNoise, Termination, TrackingMode,
+    Engine, EnvConfig, GainSet, MotionSampling, Randomization, RewardConfig, RsiNoise, Termination,
+    TrackingMode,
 };
 pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};

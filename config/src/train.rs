@@ -223,6 +223,25 @@ impl TrainConfig {
                 _ => {}
             }
         }
+        let ms = &self.env.sampling;
+        for (field, x, ok) in [
+            ("env.sampling.bin_s", ms.bin_s, ms.bin_s > 0.0),
+            (
+                "env.sampling.floor",
+                ms.floor,
+                (0.0..=1.0).contains(&ms.floor),
+            ),
+            ("env.sampling.ema", ms.ema, ms.ema > 0.0 && ms.ema <= 1.0),
+            (
+                "env.sampling.kernel_decay",
+                ms.kernel_decay,
+                (0.0..=1.0).contains(&ms.kernel_decay),
+            ),
+        ] {
+            if !(x.is_finite() && ok) {
+                return Err(ConfigError::new(field, format!("{x} is out of range")));
+            }
+        }
         let pc = &self.runner.penalty_curriculum;
         for (field, f) in [
             ("runner.penalty_curriculum.timeout_down", pc.timeout_down),

@@ -63,6 +63,26 @@ fn state_of(n: &Normalizer) -> NormalizerState {
     }
 }
 
+/// The env-weighted mean of a named figure list over the chunks (by position; names from the
+/// first chunk that has each).
+fn weighted_mean(
+    chunks: &[TrajectoryChunk],
+    pick: impl Fn(&TrajectoryChunk) -> &Vec<vms_proto::RewardTerm>,
+) -> Vec<(String, f64)> {
+    let mut out: Vec<(String, f64)> = Vec::new();
+    let total_envs: f64 = chunks.iter().map(|c| c.num_envs as f64).sum();
+    for c in chunks {
+        let w = c.num_envs as f64 / total_envs;
+        for (k, term) in pick(c).iter().enumerate() {
+            match out.get_mut(k) {
+                Some(e) => e.1 += w * term.mean,
+                None => out.push((term.name.clone(), w * term.mean)),
+            }
+        }
+    }
+    out
+}
+
 fn optim_path(base: &Path) -> PathBuf {
     base.with_extension("optim.safetensors")
 }
@@ -256,18 +276,9 @@ impl Learn {
                 self.recent.iter().filter(|x| x.2).count() as f64 / k,
             )
         };
-        // Reward terms: the env-weighted mean over the chunks.
-        let mut terms: Vec<(String, f64)> = Vec::new();
-        let total_envs: f64 = chunks.iter().map(|c| c.num_envs as f64).sum();
-        for c in chunks {
-            let w = c.num_envs as f64 / total_envs;
-            for (k, term) in c.terms.iter().enumerate() {
-                match terms.get_mut(k) {
-                    Some(e) => e.1 += w * term.mean,
-                    None => terms.push((term.name.clone(), w * term.mean)),
-                }
-            }
-        }
+        // Reward terms and start probabilities: the env-weighted means over the chunks.
+        let terms = weighted_mean(chunks, |c| &c.terms);
+        let sampling = weighted_mean(chunks, |c| &c.sampling);
         let std = self.ppo.policy.std()?;
         let penalty_scale = self.penalty_scale;
         self.penalty_scale = self
@@ -288,6 +299,7 @@ impl Learn {
             collect_s: 0.0,
             learn_s: start.elapsed().as_secs_f64(),
             terms,
+            sampling,
         })
     }
 

@@ -34,6 +34,9 @@ pub struct IterationStats {
     pub collect_s: f64,
     pub learn_s: f64,
     pub terms: Vec<(String, f64)>,
+    /// Per clip, the probability that an episode starts in it (the actors' mean; adaptive
+    /// motion sampling).
+    pub sampling: Vec<(String, f64)>,
 }
 
 impl IterationStats {
@@ -65,6 +68,11 @@ impl IterationStats {
             self.terms
                 .iter()
                 .map(|(n, x)| (format!("Episode/rew_{n}"), *x)),
+        );
+        v.extend(
+            self.sampling
+                .iter()
+                .map(|(n, x)| (format!("Sampling/{n}"), *x)),
         );
         v
     }

@@ -16,6 +16,7 @@ pub mod hold;
 pub mod obs;
 pub mod replay;
 pub mod reward;
+pub mod sampling;
 pub mod state;
 pub mod vec_env;
 pub mod world;

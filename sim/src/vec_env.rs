@@ -14,6 +14,7 @@ use vms_robot::{Robot, G1_DOF};
 
 use crate::env::{EnvConfig, Reference, StepResult, TrackingEnv};
 use crate::reward::RewardTerms;
+use crate::sampling::MotionSampler;
 
 /// Seed of env `env`'s `episode`-th episode (SplitMix64 of the three).
 pub fn episode_seed(seed: u64, env: usize, episode: u64) -> u64 {
@@ -44,6 +45,9 @@ pub struct VecEnv {
     /// Per env, the critic observation of its current state (its first `teacher_dim` values are
     /// the teacher observation), written in the same parallel pass as the step.
     critic_rows: Vec<Vec<f32>>,
+    /// Adaptive episode starts (`[env.sampling] adaptive`); None: uniform.
+    sampler: Option<MotionSampler>,
+    names: Vec<String>,
 }
 
 impl VecEnv {
@@ -73,12 +77,18 @@ impl VecEnv {
                 row
             })
             .collect();
+        let sampler = config
+            .sampling
+            .adaptive
+            .then(|| MotionSampler::new(&refs, &config.sampling, config.policy_dt()));
         VecEnv {
             envs,
             seed,
             episodes: vec![0; n],
             last: Vec::new(),
             critic_rows,
+            sampler,
+            names: refs.iter().map(|r| r.clip.name.clone()).collect(),
         }
     }
 
@@ -106,7 +116,10 @@ impl VecEnv {
             "actions must be N × 23"
         );
         let seed = self.seed;
-        let results: Vec<(StepResult, Duration, Duration)> = self
+        let adaptive = self.sampler.is_some();
+        // (result, physics + reward time, observation time, (motion, frame) where it ended).
+        type Stepped = (StepResult, Duration, Duration, Option<(usize, usize)>);
+        let results: Vec<Stepped> = self
             .envs
             .par_iter_mut()
             .zip(self.episodes.par_iter_mut())
@@ -116,27 +129,79 @@ impl VecEnv {
                 let t0 = Instant::now();
                 let a: [f64; G1_DOF] = std::array::from_fn(|j| actions[i * G1_DOF + j] as f64);
                 let r = env.step(&a);
+                let mut ended = None;
                 if r.terminated || r.truncated {
-                    *ep += 1;
-                    env.reset(episode_seed(seed, i, *ep));
+                    ended = Some((env.episode.motion, env.frame()));
+                    if !adaptive {
+                        *ep += 1;
+                        env.reset(episode_seed(seed, i, *ep));
+                    }
                 }
                 let t1 = Instant::now();
-                env.critic_obs(row);
+                if ended.is_none() || !adaptive {
+                    env.critic_obs(row);
+                }
                 let obs = t1.elapsed();
                 env.timing.observation += obs;
-                (r, t1 - t0, obs)
+                (r, t1 - t0, obs, ended)
             })
             .collect();
+        if let Some(sampler) = self.sampler.as_mut() {
+            // In env order, whatever the threads: the terminations, then the restarts drawn
+            // from the updated law.
+            let mut starts: Vec<Option<(u64, usize, usize)>> = vec![None; results.len()];
+            for (r, _, _, ended) in &results {
+                if let (true, Some((m, f))) = (r.terminated, ended) {
+                    sampler.record_failure(*m, *f);
+                }
+            }
+            sampler.end_step();
+            for (i, (_, _, _, ended)) in results.iter().enumerate() {
+                if ended.is_some() {
+                    self.episodes[i] += 1;
+                    let s = episode_seed(seed, i, self.episodes[i]);
+                    let u = episode_seed(s, usize::MAX, 0x5A3F);
+                    let (m, f) = sampler.sample(
+                        (u >> 11) as f64 / (1u64 << 53) as f64,
+                        (u & 0xFFFF_FFFF) as f64 / (1u64 << 32) as f64,
+                    );
+                    starts[i] = Some((s, m, f));
+                }
+            }
+            self.envs
+                .par_iter_mut()
+                .zip(self.critic_rows.par_iter_mut())
+                .zip(starts.par_iter())
+                .for_each(|((env, row), start)| {
+                    if let Some((s, m, f)) = *start {
+                        // The sampler draws only valid starts; a refusal falls back to uniform.
+                        if env.reset_at(s, m, f).is_err() {
+                            env.reset(s);
+                        }
+                        env.critic_obs(row);
+                    }
+                });
+        }
         let mut times = PhaseTimes::default();
         self.last = results
             .into_iter()
-            .map(|(r, t, obs)| {
+            .map(|(r, t, obs, _)| {
                 times.physics_and_reward += t;
                 times.observation += obs;
                 r
             })
             .collect();
         times
+    }
+
+    /// Per clip (by name), the probability that an episode starts in it: the adaptive law, or
+    /// 1/M each when starts are uniform.
+    pub fn sampling_weights(&self) -> Vec<(String, f64)> {
+        let w = match &self.sampler {
+            Some(s) => s.motion_weights(),
+            None => vec![1.0 / self.names.len().max(1) as f64; self.names.len()],
+        };
+        self.names.iter().cloned().zip(w).collect()
     }
 
     /// Teacher observations, N × teacher_dim (the leading part of each critic row).

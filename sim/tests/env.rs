@@ -345,3 +345,61 @@ fn reward_window_is_the_previewed_goal_and_pushes_follow_the_policy_rate() {
         assert_eq!(w[1] - w[0], 25, "0.5 s at 50 Hz: {steps:?}");
     }
 }
+
+/// Adaptive episode starts: terminations move the start law towards the clip where they happen
+/// (a floor keeps the other), restarts follow the law, and the run is the same on any number of
+/// threads.
+#[test]
+fn adaptive_sampling_favours_where_episodes_fail_and_stays_deterministic() {
+    use vms_sim::vec_env::VecEnv;
+    let robot = Robot::g1();
+    // `stand` is easy with zero actions for a few steps; the kick falls (tight termination).
+    let refs = Arc::new(vec![reference("stand"), reference("kick")]);
+    let mut cfg = EnvConfig::default();
+    cfg.sampling.adaptive = true;
+    cfg.sampling.ema = 0.2;
+    cfg.randomization.enabled = false;
+    cfg.rsi = vms_sim::env::RsiNoise::off();
+    cfg.gains = vms_sim::env::GainSet::Stand;
+    cfg.termination.keybody_dev = 0.15;
+    let run = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let mut v = VecEnv::new(robot, refs.clone(), cfg.clone(), 8, 4);
+            let mut log = Vec::new();
+            for _ in 0..40 {
+                v.step(&vec![0.0; 8 * G1_DOF]);
+                let starts: Vec<(usize, usize)> = v
+                    .envs
+                    .iter()
+                    .map(|e| (e.episode.motion, e.episode.start_frame))
+                    .collect();
+                log.push((v.terminated(), starts, v.sampling_weights()));
+            }
+            log
+        })
+    };
+    let a = run(1);
+    assert_eq!(a, run(2));
+    let fails: usize = a.iter().map(|s| s.0.iter().filter(|&&t| t).count()).sum();
+    assert!(fails > 0, "no termination to adapt to");
+    let w = &a.last().unwrap().2;
+    assert_eq!(w[0].0, "stand");
+    let total: f64 = w.iter().map(|x| x.1).sum();
+    assert!((total - 1.0).abs() < 1e-9, "{w:?}");
+    // Only the kick fails: it gets everything but the floor's share of the stand, 0.1 × 1/2.
+    assert!((w[0].1 - 0.05).abs() < 1e-9, "{w:?}");
+    // Every start is a valid frame of its clip.
+    for (_, starts, _) in &a {
+        for &(m, f) in starts {
+            assert!(f + 1 < refs[m].clip.frames());
+        }
+    }
+    // Uniform starts report 1/M per clip.
+    let u = VecEnv::new(robot, refs.clone(), EnvConfig::default(), 2, 4).sampling_weights();
+    assert_eq!(u.iter().map(|x| x.1).collect::<Vec<_>>(), vec![0.5, 0.5]);
+    eprintln!("start law after {fails} terminations: {w:?}");
+}
