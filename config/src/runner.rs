@@ -65,7 +65,8 @@ impl Default for PenaltyCurriculum {
         PenaltyCurriculum {
             enabled: true,
             initial: 0.1,
-            min: 0.0,
+            // Above 0: the rule is multiplicative, and a scale that reached 0 could never rise.
+            min: 0.01,
             max: 1.0,
             timeout_down: 0.5,
             timeout_up: 0.8,
@@ -114,6 +115,16 @@ mod tests {
         // A perfect tracker on clips of any length raises the scale to its maximum.
         let mut s = c.initial;
         for _ in 0..200 {
+            s = c.next(s, 1.0);
+        }
+        assert_eq!(s, c.max);
+        // After a long run of failures it still recovers: the floor keeps it above 0.
+        for _ in 0..1000 {
+            s = c.next(s, 0.0);
+        }
+        assert_eq!(s, c.min);
+        assert!(c.min > 0.0);
+        for _ in 0..300 {
             s = c.next(s, 1.0);
         }
         assert_eq!(s, c.max);
