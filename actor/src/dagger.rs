@@ -63,6 +63,12 @@ impl DaggerCollector {
         })
     }
 
+    /// Follows the learner's student version `w` (its parameters, normalizers and version).
+    pub fn apply_weights(&mut self, w: &vms_proto::PolicyWeights) -> Result<(), ActorError> {
+        let hash = self.env.layout_hash();
+        crate::weights::apply(&mut self.student, w, &hash)
+    }
+
     /// Steps every env `steps` times, executing the teacher's action with probability `beta`
     /// (per env and step) and the student's deterministic action otherwise.
     pub fn collect(&mut self, steps: usize, beta: f64) -> Result<DaggerChunk, ActorError> {
@@ -98,16 +104,17 @@ impl DaggerCollector {
             let sobs = self.env.0.student_obs();
             let labels = self.teacher.mean_action(&self.env.0.teacher_obs(), n)?;
             let coins: Vec<bool> = (0..n).map(|_| self.rng.random_bool(beta)).collect();
-            let mut exec = if coins.iter().all(|&x| x) {
+            let exec = if coins.iter().all(|&x| x) {
                 labels.clone()
             } else {
-                self.student.mean_action(&sobs, n)?
-            };
-            for (e, &teacher) in coins.iter().enumerate() {
-                if teacher {
-                    exec[e * a..(e + 1) * a].copy_from_slice(&labels[e * a..(e + 1) * a]);
+                let mut mixed = self.student.mean_action(&sobs, n)?;
+                for (e, &teacher) in coins.iter().enumerate() {
+                    if teacher {
+                        mixed[e * a..(e + 1) * a].copy_from_slice(&labels[e * a..(e + 1) * a]);
+                    }
                 }
-            }
+                mixed
+            };
             let b = self.env.step(&exec);
             c.student_obs.extend_from_slice(&sobs);
             c.teacher_actions.extend_from_slice(&labels);

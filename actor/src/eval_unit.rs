@@ -4,7 +4,6 @@
 //! clips they exclude are not rolled out), upload the shard as `shard_<unit>.json` of the job,
 //! and complete the unit with the coordinator, which merges the shards when the last arrives.
 
-use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 
@@ -15,7 +14,7 @@ use vms_robot::Robot;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions};
+use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use crate::loaded::load_policy;
 
 /// Rollouts stepped together by an evaluation unit.
@@ -70,33 +69,6 @@ async fn complete(
     Ok(())
 }
 
-/// The checkpoint's local base path: the path itself when this host has it, else the job
-/// artifact `JOB_ID/NAME` downloaded into this actor's cache.
-async fn checkpoint(client: &mut Client, c: &str, worker: &str) -> Result<PathBuf, ActorError> {
-    let local = crate::loaded::checkpoint_base(std::path::Path::new(c));
-    if local.with_extension("json").is_file() {
-        return Ok(local);
-    }
-    let (job, name) = c.split_once('/').ok_or_else(|| {
-        ActorError::Config(format!(
-            "checkpoint `{c}`: not a file here and not JOB_ID/NAME"
-        ))
-    })?;
-    let dir = std::env::temp_dir()
-        .join(format!("vms-actor-{worker}"))
-        .join("checkpoints")
-        .join(job);
-    std::fs::create_dir_all(&dir)
-        .map_err(|e| ActorError::Config(format!("{}: {e}", dir.display())))?;
-    for ext in ["safetensors", "json"] {
-        let data = vms_proto::net::get_artifact(client, job, &format!("{name}.{ext}")).await?;
-        let path = dir.join(format!("{name}.{ext}"));
-        std::fs::write(&path, data)
-            .map_err(|e| ActorError::Config(format!("{}: {e}", path.display())))?;
-    }
-    Ok(dir.join(name))
-}
-
 async fn shard(
     client: &mut Client,
     a: &WorkAssignment,
@@ -107,7 +79,7 @@ async fn shard(
 ) -> Result<Option<EvalShard>, ActorError> {
     let job: EvalJob = serde_json::from_str(&a.config_json)
         .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
-    let base = checkpoint(client, &job.checkpoint, worker).await?;
+    let base = crate::service::fetch_checkpoint(client, &job.checkpoint, worker).await?;
     let loaded = load_policy(&base)?;
     let motions = loaded.motions_or(&job.motions);
     let datasets = crate::service::fetch_datasets(client, &motions, worker).await?;
@@ -131,9 +103,9 @@ async fn shard(
             seed: job.seed,
             batch: EVAL_BATCH,
         };
-        let act = |obs: &[f32], n: usize| loaded.act(obs, n);
+        let act = |obs: &[f32], n: usize| loaded.act(obs, n).map_err(ActorError::from);
         let driver = Driver::Policy {
-            observation: loaded.observation(),
+            observation: Observation::of(loaded.kind()),
             act: &act,
         };
         let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |_| {
@@ -145,7 +117,7 @@ async fn shard(
             Err(e) => return Err(e),
         };
         Ok(Some(EvalShard {
-            header: loaded.eval_header(&job.checkpoint, &opts),
+            header: opts.header(&loaded, &job.checkpoint),
             indices,
             clips,
             excluded,

@@ -10,7 +10,7 @@ use serde::Serialize;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions};
+use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use crate::loaded::LoadedPolicy;
 
 /// One clip's expert usage.
@@ -73,7 +73,7 @@ pub fn analyze(
             Ok(a.means)
         };
         let driver = Driver::Policy {
-            observation: loaded.observation(),
+            observation: Observation::of(loaded.kind()),
             act: &act,
         };
         evaluate(

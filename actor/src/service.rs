@@ -2,9 +2,12 @@
 //! actor slot of a job: env count, seed, motion shard), builds its envs, follows the job's
 //! policy weights on `vms/<job>/policy` (querying the latest on start), collects one chunk per
 //! policy version (more when the job allows lag) and publishes it on
-//! `vms/<job>/rollout/<actor>`, heartbeats its lease, and stops the unit when the lease is lost
-//! (expired, cancelled, job ended) or the learner sends its last version. It survives a
-//! coordinator restart by retrying with backoff; any number of actors may come and go.
+//! `vms/<job>/rollout/<actor>`: PPO trajectory chunks for `TRAIN_TEACHER`, DAgger chunks
+//! (the student acting, β-mixed with the job's teacher, which labels every state) for
+//! `DISTILL_STUDENT`; evaluation and curation units run `eval_unit`. It heartbeats its lease,
+//! and stops the unit when the lease is lost (expired, cancelled, job ended) or the learner
+//! sends its last version. It survives a coordinator restart by retrying with backoff; any
+//! number of actors may come and go.
 
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -12,8 +15,8 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use prost::Message;
-use vms_config::TrainConfig;
-use vms_policy::{Policy, PolicyKind, PolicyShape};
+use vms_config::{BetaSchedule, DistillJob, TrainConfig};
+use vms_policy::{LoadedPolicy, Policy, PolicyKind, PolicyShape};
 use vms_proto::net::Client;
 use vms_proto::{
     JobKind, LeaseWorkRequest, PolicyWeights, RegisterWorkerRequest, WorkAssignment, WorkerRole,
@@ -24,6 +27,7 @@ use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
 use crate::collect::{ChunkSource, Collector};
+use crate::dagger::DaggerCollector;
 use crate::environment::SimEnv;
 use crate::error::ActorError;
 use crate::metrics::ActorMetrics;
@@ -142,8 +146,8 @@ pub async fn run(
             )
             .await
         } else {
-            match fetch_datasets(&mut client, &a.motions, &worker_id).await {
-                Ok(datasets) => {
+            match prepare(&mut client, &a, &worker_id).await {
+                Ok(prepared) => {
                     let (session2, pool2, stop2, worker2, a2, m2) = (
                         session.clone(),
                         pool.clone(),
@@ -156,20 +160,19 @@ pub async fn run(
                         let unit = Unit {
                             session: &session2,
                             a: &a2,
-                            datasets: &datasets,
                             worker: &worker2,
                             stop: &stop2,
                             lost: &lost,
                             metrics: &m2,
                         };
-                        pool2.install(|| unit.run())
+                        pool2.install(|| unit.run(prepared))
                     })
                     .await
                     .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?
                 }
                 Err(e) => {
                     tokio::time::sleep(Duration::from_secs(1)).await;
-                    Err(ActorError::Motion(format!("the unit's datasets: {e}")))
+                    Err(e)
                 }
             }
         };
@@ -185,25 +188,9 @@ pub async fn run(
     Ok(())
 }
 
-/// The policy shape of a job's config.
+/// The policy shape of a teacher trained with `cfg`.
 pub fn policy_shape(cfg: &TrainConfig) -> PolicyShape {
-    policy_shape_of(cfg, PolicyKind::Teacher)
-}
-
-/// The networks of a `kind` policy trained with `cfg`: the actor (`cfg.actor`) reads the
-/// teacher's or the student's observation; the critic is always on the critic observation.
-pub fn policy_shape_of(cfg: &TrainConfig, kind: PolicyKind) -> PolicyShape {
-    let l = vms_config::g1_layouts(&cfg.env);
-    PolicyShape {
-        actor: cfg.actor.clone(),
-        critic_hidden: cfg.ppo.critic_hidden.clone(),
-        actor_dim: match kind {
-            PolicyKind::Teacher => l.teacher_dim(),
-            PolicyKind::Student => l.student_dim(),
-        },
-        critic_dim: l.critic_dim(),
-        action_dim: vms_config::G1_DOF,
-    }
+    vms_policy::shape_of(cfg, PolicyKind::Teacher)
 }
 
 fn decode_weights(bytes: &[u8]) -> Option<PolicyWeights> {
@@ -216,11 +203,115 @@ fn decode_weights(bytes: &[u8]) -> Option<PolicyWeights> {
     }
 }
 
+/// What a unit needs fetched before it starts: its datasets, and for a student the teacher.
+pub(crate) enum Prepared {
+    Teacher {
+        cfg: Box<TrainConfig>,
+        datasets: Vec<(String, PathBuf)>,
+    },
+    Student {
+        job: Box<DistillJob>,
+        teacher: Box<LoadedPolicy>,
+        datasets: Vec<(String, PathBuf)>,
+    },
+}
+
+/// Reads the unit's job config and fetches what it needs (errors name the job and what).
+async fn prepare(
+    client: &mut Client,
+    a: &WorkAssignment,
+    worker: &str,
+) -> Result<Prepared, ActorError> {
+    let bad = |e: serde_json::Error| ActorError::Config(format!("job {}: {e}", a.job_id));
+    if JobKind::try_from(a.kind) == Ok(JobKind::DistillStudent) {
+        let job: DistillJob = serde_json::from_str(&a.config_json).map_err(bad)?;
+        let base = fetch_checkpoint(client, &job.teacher, worker).await?;
+        let teacher = crate::loaded::load_policy(&base)?;
+        let motions = teacher.motions_or(&job.motions);
+        let datasets = fetch_datasets(client, &motions, worker)
+            .await
+            .map_err(|e| ActorError::Motion(format!("the unit's datasets: {e}")))?;
+        return Ok(Prepared::Student {
+            job: Box::new(job),
+            teacher: Box::new(teacher),
+            datasets,
+        });
+    }
+    let cfg: TrainConfig = serde_json::from_str(&a.config_json).map_err(bad)?;
+    let datasets = fetch_datasets(client, &a.motions, worker)
+        .await
+        .map_err(|e| ActorError::Motion(format!("the unit's datasets: {e}")))?;
+    Ok(Prepared::Teacher {
+        cfg: Box::new(cfg),
+        datasets,
+    })
+}
+
+/// A checkpoint as a job names it, local: fetched into this actor's cache when it is a job's
+/// artifact.
+pub(crate) async fn fetch_checkpoint(
+    client: &mut Client,
+    c: &str,
+    worker: &str,
+) -> Result<PathBuf, ActorError> {
+    let cache = std::env::temp_dir()
+        .join(format!("vms-actor-{worker}"))
+        .join("checkpoints");
+    vms_proto::net::fetch_checkpoint(client, c, &cache)
+        .await
+        .map_err(|e| ActorError::Config(e.to_string()))
+}
+
+/// How a unit acts: it follows the learner's versions and collects chunks with them.
+trait Acting {
+    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError>;
+    /// One chunk acted by the applied version: its encoding, transitions, version and
+    /// sequence.
+    fn collect(&mut self) -> Result<(Vec<u8>, u64, u64, u64), ActorError>;
+}
+
+/// A teacher unit: PPO rollouts with the sampled actions.
+struct TeacherActing {
+    collector: Collector<SimEnv>,
+    steps: usize,
+}
+
+impl Acting for TeacherActing {
+    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError> {
+        self.collector.apply_weights(w)
+    }
+    fn collect(&mut self) -> Result<(Vec<u8>, u64, u64, u64), ActorError> {
+        let c = self.collector.collect(self.steps)?;
+        let n = c.num_envs as u64 * c.steps as u64;
+        Ok((c.encode_to_vec(), n, c.policy_version, c.sequence))
+    }
+}
+
+/// A student unit: DAgger rollouts, β from the version's iteration.
+struct StudentActing {
+    collector: DaggerCollector,
+    steps: usize,
+    schedule: BetaSchedule,
+    beta: f64,
+}
+
+impl Acting for StudentActing {
+    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError> {
+        self.collector.apply_weights(w)?;
+        self.beta = self.schedule.beta(w.iteration as usize);
+        Ok(())
+    }
+    fn collect(&mut self) -> Result<(Vec<u8>, u64, u64, u64), ActorError> {
+        let c = self.collector.collect(self.steps, self.beta)?;
+        let n = c.num_envs as u64 * c.steps as u64;
+        Ok((c.encode_to_vec(), n, c.policy_version, c.sequence))
+    }
+}
+
 /// One leased unit, run on a blocking thread inside the env pool.
 struct Unit<'a> {
     session: &'a zenoh::Session,
     a: &'a WorkAssignment,
-    datasets: &'a [(String, PathBuf)],
     worker: &'a str,
     stop: &'a AtomicBool,
     lost: &'a Mutex<Option<String>>,
@@ -228,40 +319,88 @@ struct Unit<'a> {
 }
 
 impl Unit<'_> {
-    /// Runs the unit until its lease ends; returns why it ended.
-    fn run(&self) -> Result<String, ActorError> {
+    /// Builds the unit's envs and collector; runs it until its lease ends; returns why it
+    /// ended.
+    fn run(&self, prepared: Prepared) -> Result<String, ActorError> {
+        let a = self.a;
+        let robot = Robot::g1();
+        let source = ChunkSource {
+            job_id: a.job_id.clone(),
+            actor_id: self.worker.to_string(),
+            lease_id: a.lease_id.clone(),
+            unit: a.unit,
+        };
+        match prepared {
+            Prepared::Teacher { cfg, datasets } => {
+                let refs = Arc::new(crate::motions::references(
+                    &a.motions,
+                    robot,
+                    &crate::motions::fetched(&datasets),
+                )?);
+                let env = SimEnv(VecEnv::new(
+                    robot,
+                    refs,
+                    cfg.env.clone(),
+                    a.num_envs as usize,
+                    a.seed,
+                ));
+                let policy = Policy::new(policy_shape(&cfg), candle_device())?;
+                let collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A);
+                self.follow(&mut TeacherActing {
+                    collector,
+                    steps: cfg.runner.steps_per_env,
+                })
+            }
+            Prepared::Student {
+                job,
+                teacher,
+                datasets,
+            } => {
+                let tc = job.distill.student_config(&teacher.config, &job.motions);
+                let refs = Arc::new(crate::motions::references(
+                    &tc.motions,
+                    robot,
+                    &crate::motions::fetched(&datasets),
+                )?);
+                let env = SimEnv(VecEnv::new(
+                    robot,
+                    refs,
+                    tc.env.clone(),
+                    a.num_envs as usize,
+                    a.seed,
+                ));
+                let student = Policy::new(
+                    vms_policy::shape_of(&tc, PolicyKind::Student),
+                    candle_device(),
+                )?;
+                let collector = DaggerCollector::new(
+                    env,
+                    teacher.policy,
+                    student,
+                    source,
+                    a.seed ^ 0xA5A5_5A5A,
+                )?;
+                self.follow(&mut StudentActing {
+                    collector,
+                    steps: job.distill.steps_per_env,
+                    schedule: job.distill.beta.clone(),
+                    beta: 1.0,
+                })
+            }
+        }
+    }
+
+    /// Follows the job's weights on `vms/<job>/policy` and publishes a chunk per version
+    /// (more within the lag) until the lease ends or the learner's last version arrives.
+    fn follow(&self, acting: &mut dyn Acting) -> Result<String, ActorError> {
         let Unit {
             session,
             a,
-            datasets,
             worker,
             stop,
             lost,
             metrics,
         } = *self;
-        let cfg: TrainConfig = serde_json::from_str(&a.config_json)
-            .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
-        let robot = Robot::g1();
-        let refs = Arc::new(crate::motions::references(
-            &a.motions,
-            robot,
-            &crate::motions::fetched(datasets),
-        )?);
-        let env = SimEnv(VecEnv::new(
-            robot,
-            refs,
-            cfg.env.clone(),
-            a.num_envs as usize,
-            a.seed,
-        ));
-        let policy = Policy::new(policy_shape(&cfg), candle_device())?;
-        let source = ChunkSource {
-            job_id: a.job_id.clone(),
-            actor_id: worker.to_string(),
-            lease_id: a.lease_id.clone(),
-            unit: a.unit,
-        };
-        let mut collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A);
         let key = vms_proto::policy_key(&a.job_id);
         let sub = session.declare_subscriber(&key).wait().map_err(zerr)?;
         let publisher = session
@@ -312,7 +451,7 @@ impl Unit<'_> {
                 ));
             }
             if applied != Some(w.version) {
-                collector.apply_weights(w)?;
+                acting.apply(w)?;
                 applied = Some(w.version);
                 metrics.policy_version.set(w.version as i64);
                 chunks_at_version = 0;
@@ -327,18 +466,13 @@ impl Unit<'_> {
                 continue;
             }
             let t0 = std::time::Instant::now();
-            let chunk = collector.collect(cfg.runner.steps_per_env)?;
+            let (bytes, transitions, version, seq) = acting.collect()?;
             let seconds = t0.elapsed().as_secs_f64();
             chunks_at_version += 1;
-            let bytes = chunk.encode_to_vec();
             let len = bytes.len() as u64;
             publisher.put(bytes).wait().map_err(zerr)?;
-            metrics.chunk((chunk.num_envs * chunk.steps) as u64, len, seconds);
-            tracing::debug!(
-                version = chunk.policy_version,
-                seq = chunk.sequence,
-                "chunk published"
-            );
+            metrics.chunk(transitions, len, seconds);
+            tracing::debug!(version, seq, "chunk published");
         }
     }
 }

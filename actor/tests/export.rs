@@ -8,9 +8,9 @@ use std::sync::Arc;
 
 use tract_onnx::prelude::*;
 use vms_actor::loaded::load_policy;
-use vms_actor::service::policy_shape_of;
 use vms_config::{ActorKind, TrainConfig};
 use vms_policy::checkpoint::{self, CheckpointMeta};
+use vms_policy::shape_of;
 use vms_policy::{Policy, PolicyKind};
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::Reference;
@@ -67,7 +67,7 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
         (ActorKind::Omoe, PolicyKind::Student),
     ] {
         let cfg = config(kind);
-        let mut policy = Policy::new(policy_shape_of(&cfg, pk), candle_core::Device::Cpu).unwrap();
+        let mut policy = Policy::new(shape_of(&cfg, pk), candle_core::Device::Cpu).unwrap();
         let obs = recorded(&policy, &cfg, pk);
         // Non-trivial normalization: statistics of the recorded rows.
         policy.actor_norm.update(&obs);

@@ -1,4 +1,4 @@
-//! Client commands: `vms submit train-teacher|evaluate|curate`, `vms jobs`, `vms watch`, `vms cancel`,
+//! Client commands: `vms submit train-teacher|distill|evaluate|curate`, `vms jobs`, `vms watch`, `vms cancel`,
 //! `vms fetch`. Each talks to `--coordinator URL` (with `--token-file F` when the coordinator
 //! requires a token).
 
@@ -43,6 +43,37 @@ pub enum SubmitCmd {
     /// A CURATE_DATASET job: static filters, then the oracle on every clip of a dataset
     /// artifact; writes the curated dataset artifact and `curation_report.json`.
     Curate(CurateSubmitArgs),
+    /// A DISTILL_STUDENT job: the DAgger student of a teacher checkpoint, rolled out by the
+    /// actors (the teacher labels every state), regressed by the learner; student
+    /// checkpoints `model_N` of the job.
+    Distill(DistillSubmitArgs),
+}
+
+#[derive(Args)]
+pub struct DistillSubmitArgs {
+    #[command(flatten)]
+    conn: Conn,
+    /// The teacher: `JOB_ID/model_N` (a training job's checkpoint artifact) or a checkpoint
+    /// path every worker reads.
+    #[arg(long)]
+    teacher: String,
+    /// TOML with any of the distillation settings (the `vms distill --config` file; sent as
+    /// text, the coordinator validates it).
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[arg(long, allow_negative_numbers = true)]
+    iterations: Option<i64>,
+    /// Clips: `builtin:NAME`, `artifact:NAME` or a dataset directory (default: the teacher's).
+    #[arg(long, num_args = 1..)]
+    motions: Vec<String>,
+    /// Actor slots the envs are split over (default 2).
+    #[arg(long, allow_negative_numbers = true)]
+    work_units: Option<i64>,
+    /// Largest policy lag of a chunk (0: on-policy).
+    #[arg(long, allow_negative_numbers = true)]
+    max_lag: Option<i64>,
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -156,6 +187,7 @@ pub fn job_json(j: &Job) -> serde_json::Value {
             "iteration": p.iteration, "total_iterations": p.total_iterations,
             "policy_version": p.policy_version, "samples": p.samples,
             "mean_reward": finite(p.mean_reward), "mean_episode_length": finite(p.mean_episode_length),
+            "action_mse": finite(p.action_mse),
             "samples_per_s": finite(p.samples_per_s),
             "chunks_consumed": p.chunks_consumed, "chunks_stale": p.chunks_stale,
             "chunks_duplicate": p.chunks_duplicate, "chunks_rejected": p.chunks_rejected,
@@ -209,6 +241,24 @@ pub fn submit(c: SubmitCmd) -> anyhow::Result<()> {
                 randomize: a.randomize,
                 seed: a.seed,
                 work_units: a.work_units.unwrap_or(0),
+                ..JobSpec::default()
+            };
+            (a.conn, a.json, spec)
+        }
+        SubmitCmd::Distill(a) => {
+            let config_toml = match &a.config {
+                Some(p) => std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?,
+                None => String::new(),
+            };
+            let spec = JobSpec {
+                kind: JobKind::DistillStudent as i32,
+                checkpoint: a.teacher,
+                config_toml,
+                iterations: a.iterations.unwrap_or(0),
+                motions: a.motions,
+                work_units: a.work_units.unwrap_or(0),
+                max_lag: a.max_lag.unwrap_or(0),
                 ..JobSpec::default()
             };
             (a.conn, a.json, spec)
@@ -326,15 +376,20 @@ pub fn watch(a: JobArgs) -> anyhow::Result<()> {
         let mut c = a.conn.client()?;
         follow(&mut c, &a.job, |j| {
             let p = j.progress.unwrap_or_default();
+            // A distillation has no reward; its figure is the student's action error.
+            let figure = if p.mean_reward.is_nan() && p.action_mse != 0.0 {
+                format!("action mse {:.5}", p.action_mse)
+            } else {
+                format!("reward {:.4}", p.mean_reward)
+            };
             println!(
-                "{} {} iteration {}/{} version {} samples {} reward {:.4} episode length {:.1}{}",
+                "{} {} iteration {}/{} version {} samples {} {figure} episode length {:.1}{}",
                 j.id,
                 state_name(j.state),
                 p.iteration,
                 p.total_iterations,
                 p.policy_version,
                 p.samples,
-                p.mean_reward,
                 p.mean_episode_length,
                 if j.reason.is_empty() {
                     String::new()

@@ -9,7 +9,7 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
-use vms_actor::evaluate::{evaluate, Driver, EvalOptions};
+use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use vms_actor::loaded::load_policy;
 use vms_config::curate::{oracle_verdicts, CurationReport, StaticFilters};
 use vms_config::eval::EvalReport;
@@ -75,9 +75,9 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         seed: a.seed,
         batch: 64,
     };
-    let act = |obs: &[f32], n: usize| oracle.act(obs, n);
+    let act = |obs: &[f32], n: usize| oracle.act(obs, n).map_err(vms_actor::ActorError::from);
     let driver = Driver::Policy {
-        observation: oracle.observation(),
+        observation: Observation::of(oracle.kind()),
         act: &act,
     };
     let bar = crate::eval_cmd::rollout_bar(indices.len() * a.rollouts, "oracle rollouts", a.json);
@@ -92,7 +92,7 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
     kept.sort_unstable();
     let curated = ds.write_subset(&a.out, &kept)?;
     let eval = EvalReport::new(
-        oracle.eval_header(&a.oracle.display().to_string(), &opts),
+        opts.header(&oracle, &a.oracle.display().to_string()),
         &clips,
     );
     let report = CurationReport {

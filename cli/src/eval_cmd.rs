@@ -98,6 +98,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             .as_ref()
             .expect("a policy driver has a checkpoint")
             .act(obs, n)
+            .map_err(ActorError::from)
     };
     let driver = if a.replay {
         Driver::Replay {
@@ -107,7 +108,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         Driver::Policy {
             observation: loaded
                 .as_ref()
-                .map_or(Observation::Teacher, |l| l.observation()),
+                .map_or(Observation::Teacher, |l| Observation::of(l.kind())),
             act: &act,
         }
     };
@@ -119,7 +120,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let header = match (&loaded, &a.checkpoint) {
-        (Some(l), Some(c)) if !a.replay => l.eval_header(&c.display().to_string(), &opts),
+        (Some(l), Some(c)) if !a.replay => opts.header(l, &c.display().to_string()),
         _ => EvalHeader {
             checkpoint: format!("replay (shift {})", a.replay_shift),
             policy_version: loaded.as_ref().map_or(0, |l| l.meta.policy_version),

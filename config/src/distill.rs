@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::actor::ActorConfig;
 use crate::error::ConfigError;
+use crate::train::TrainConfig;
 
 /// β per iteration: `start` for the first `hold` iterations, then linear to `end` over
 /// `decay` iterations, then `end`.
@@ -89,7 +90,72 @@ impl Default for DistillConfig {
     }
 }
 
+/// The config of a `DISTILL_STUDENT` job, as the coordinator stores it and every unit reads
+/// it.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct DistillJob {
+    /// The teacher: `JOB_ID/model_N` (a training job's checkpoint artifact) or a checkpoint
+    /// path every worker reads.
+    pub teacher: String,
+    /// The clips (`builtin:NAME`, `artifact:NAME`, a dataset directory); empty: the teacher's.
+    pub motions: Vec<String>,
+    pub distill: DistillConfig,
+}
+
 impl DistillConfig {
+    /// A distillation config from TOML (any subset of the fields; unknown ones are refused,
+    /// named `distill.FIELD`).
+    pub fn from_toml(text: &str) -> Result<DistillConfig, ConfigError> {
+        toml::from_str::<DistillConfig>(text).map_err(|e| {
+            let msg = e.message().trim().to_string();
+            let field = msg
+                .split('`')
+                .nth(1)
+                .filter(|_| msg.starts_with("unknown field"))
+                .map(|f| format!("distill.{f}"))
+                .unwrap_or_else(|| "distill".into());
+            ConfigError::new(field, msg)
+        })
+    }
+
+    /// The config of a job: the TOML text (the defaults where empty), then an iteration
+    /// override, validated.
+    pub fn resolve(
+        toml_text: Option<&str>,
+        iterations: Option<i64>,
+    ) -> Result<DistillConfig, ConfigError> {
+        let mut c = match toml_text {
+            Some(t) => DistillConfig::from_toml(t)?,
+            None => DistillConfig::default(),
+        };
+        if let Some(n) = iterations {
+            if n <= 0 {
+                return Err(ConfigError::new(
+                    "iterations",
+                    format!("must be positive, got {n}"),
+                ));
+            }
+            c.iterations = n as usize;
+        }
+        c.validate()?;
+        Ok(c)
+    }
+
+    /// The training config the student acts under and its checkpoints carry: the teacher's
+    /// env (observations, randomization, termination), this stage's actor (the teacher's
+    /// where absent), `motions` (the teacher's where empty) and env count.
+    pub fn student_config(&self, teacher: &TrainConfig, motions: &[String]) -> TrainConfig {
+        let mut tc = teacher.clone();
+        if let Some(a) = &self.actor {
+            tc.actor = a.clone();
+        }
+        if !motions.is_empty() {
+            tc.motions = motions.to_vec();
+        }
+        tc.num_envs = self.num_envs;
+        tc
+    }
+
     /// Checks every field; the error names it (`distill.FIELD`).
     pub fn validate(&self) -> Result<(), ConfigError> {
         let positive = [

@@ -15,7 +15,7 @@ pub mod runner;
 pub mod train;
 
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
-pub use distill::{BetaSchedule, DistillConfig};
+pub use distill::{BetaSchedule, DistillConfig, DistillJob};
 pub use env::{
     Engine, EnvConfig, GainSet, MotionSampling, Randomization, RewardConfig, RsiNoise, Termination,
     TrackingMode,

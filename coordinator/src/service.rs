@@ -1,7 +1,7 @@
 //! The `vms.v1.Coordinator` service: request validation, the job store behind a lock, lease
 //! expiry, and the broadcast of job changes that `WatchJob` streams. A bad request gets a status
 //! naming what is wrong (INVALID_ARGUMENT with the field, NOT_FOUND, FAILED_PRECONDITION,
-//! UNIMPLEMENTED for job kinds that do not exist yet); it never stops the server.
+//! ALREADY_EXISTS for an output that would overwrite a dataset); it never stops the server.
 
 use std::pin::Pin;
 use std::sync::{Arc, Mutex};
@@ -82,13 +82,10 @@ impl CoordinatorService {
             JobKind::TrainTeacher => self.plan_train(spec),
             JobKind::Evaluate => self.plan_eval(spec, false),
             JobKind::CurateDataset => self.plan_eval(spec, true),
+            JobKind::DistillStudent => self.plan_distill(spec),
             JobKind::Unspecified => Err(Status::invalid_argument(
-                "spec.kind: give a job kind (TRAIN_TEACHER, EVALUATE, CURATE_DATASET)",
+                "spec.kind: give a job kind (TRAIN_TEACHER, DISTILL_STUDENT, EVALUATE, CURATE_DATASET)",
             )),
-            other => Err(Status::unimplemented(format!(
-                "job kind {} is not implemented yet",
-                other.as_str_name()
-            ))),
         }
     }
 
@@ -145,6 +142,92 @@ impl CoordinatorService {
         Ok(())
     }
 
+    /// The actor units that split `num_envs` envs (seeds derived from `seed`) and the learner
+    /// unit of a learning job.
+    fn learning_units(
+        units: usize,
+        num_envs: usize,
+        seed: u64,
+        motions: &[String],
+    ) -> Vec<UnitSpec> {
+        let mut out = Vec::with_capacity(units + 1);
+        let (base, extra) = (num_envs / units, num_envs % units);
+        for u in 0..units {
+            out.push(UnitSpec {
+                unit: u as u32,
+                role: WorkerRole::Actor,
+                num_envs: (base + usize::from(u < extra)) as u32,
+                seed: seed.wrapping_add(1_000_003u64.wrapping_mul(u as u64 + 1)),
+                motions: motions.to_vec(),
+            });
+        }
+        out.push(UnitSpec {
+            unit: 0,
+            role: WorkerRole::Learner,
+            num_envs: num_envs as u32,
+            seed,
+            motions: motions.to_vec(),
+        });
+        out
+    }
+
+    fn check_lag(spec: &JobSpec) -> Result<(), Status> {
+        if spec.max_lag < 0 {
+            return Err(Status::invalid_argument(format!(
+                "spec.max_lag: must not be negative, got {}",
+                spec.max_lag
+            )));
+        }
+        Ok(())
+    }
+
+    /// `DISTILL_STUDENT`: the teacher checkpoint (`spec.checkpoint`), the distillation config
+    /// (`spec.config_toml`, the defaults where empty; `spec.iterations` overrides), the clips
+    /// (`spec.motions`, the teacher's where empty); actor units that split the envs and a
+    /// learner unit, as for training.
+    fn plan_distill(&self, spec: &JobSpec) -> Result<Plan, Status> {
+        if spec.checkpoint.is_empty() {
+            return Err(Status::invalid_argument(
+                "spec.checkpoint: give the teacher (`JOB_ID/model_N` or a checkpoint path)",
+            ));
+        }
+        self.check_checkpoint(&spec.checkpoint)?;
+        if !spec.preset.is_empty() {
+            return Err(Status::invalid_argument(
+                "spec.preset: a distillation takes its settings from spec.config_toml",
+            ));
+        }
+        let toml = (!spec.config_toml.is_empty()).then_some(spec.config_toml.as_str());
+        let iterations = (spec.iterations != 0).then_some(spec.iterations);
+        let distill = vms_config::DistillConfig::resolve(toml, iterations)
+            .map_err(|e| Status::invalid_argument(format!("spec.{}: {}", e.field, e.message)))?;
+        Self::check_lag(spec)?;
+        let units = Self::work_units(spec)?;
+        if units > distill.num_envs {
+            return Err(Status::invalid_argument(format!(
+                "spec.work_units: {units} units for {} envs (each unit needs at least one env)",
+                distill.num_envs
+            )));
+        }
+        self.check_motions(&spec.motions, "spec.motions")?;
+        let job = vms_config::DistillJob {
+            teacher: spec.checkpoint.clone(),
+            motions: spec.motions.clone(),
+            distill,
+        };
+        Ok(Plan {
+            config_json: serde_json::to_string(&job)
+                .map_err(|e| Status::internal(e.to_string()))?,
+            total: job.distill.iterations as u64,
+            units: Self::learning_units(
+                units,
+                job.distill.num_envs,
+                job.distill.seed,
+                &job.motions,
+            ),
+        })
+    }
+
     fn plan_train(&self, spec: &JobSpec) -> Result<Plan, Status> {
         let preset = (!spec.preset.is_empty()).then_some(spec.preset.as_str());
         let toml = (!spec.config_toml.is_empty()).then_some(spec.config_toml.as_str());
@@ -152,12 +235,7 @@ impl CoordinatorService {
         let cfg = TrainConfig::resolve(preset, toml, iterations)
             .map_err(|e| Status::invalid_argument(format!("spec.{}: {}", e.field, e.message)))?;
         let units = Self::work_units(spec)?;
-        if spec.max_lag < 0 {
-            return Err(Status::invalid_argument(format!(
-                "spec.max_lag: must not be negative, got {}",
-                spec.max_lag
-            )));
-        }
+        Self::check_lag(spec)?;
         if units > cfg.num_envs {
             return Err(Status::invalid_argument(format!(
                 "spec.work_units: {units} units for {} envs (each unit needs at least one env)",
@@ -165,27 +243,7 @@ impl CoordinatorService {
             )));
         }
         self.check_motions(&cfg.motions, "spec.motions")?;
-        let mut out = Vec::with_capacity(units + 1);
-        let (base, extra) = (cfg.num_envs / units, cfg.num_envs % units);
-        for u in 0..units {
-            out.push(UnitSpec {
-                unit: u as u32,
-                role: WorkerRole::Actor,
-                num_envs: (base + usize::from(u < extra)) as u32,
-                seed: cfg
-                    .runner
-                    .seed
-                    .wrapping_add(1_000_003u64.wrapping_mul(u as u64 + 1)),
-                motions: cfg.motions.clone(),
-            });
-        }
-        out.push(UnitSpec {
-            unit: 0,
-            role: WorkerRole::Learner,
-            num_envs: cfg.num_envs as u32,
-            seed: cfg.runner.seed,
-            motions: cfg.motions.clone(),
-        });
+        let out = Self::learning_units(units, cfg.num_envs, cfg.runner.seed, &cfg.motions);
         Ok(Plan {
             config_json: serde_json::to_string(&cfg)
                 .map_err(|e| Status::internal(e.to_string()))?,

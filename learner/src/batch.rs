@@ -1,12 +1,165 @@
-//! Batch assembly from trajectory chunks: the learner's gate between the transport and PPO.
-//! A chunk is taken when its observation layout and sizes are the job's, its values are finite,
-//! its (lease, sequence) has not been seen, and its policy version is within the allowed lag of
-//! the current one; the others are dropped and counted. A batch is one chunk per work unit, all
+//! Batch assembly from chunks: the learner's gate between the transport and the update (PPO's
+//! trajectory chunks, DAgger's labelled ones). A chunk is taken when its observation layout
+//! and sizes are the job's, its values are finite, its unit is one of the job's, its (lease,
+//! sequence) has not been seen, and its policy version is within the allowed lag of the
+//! current one; the others are dropped and counted. A batch is one chunk per work unit, all
 //! acted by versions within the lag; it is ready when every unit of the job has contributed.
 
 use std::collections::{BTreeMap, HashSet};
 
-use vms_proto::TrajectoryChunk;
+use vms_proto::{DaggerChunk, TrajectoryChunk};
+
+use crate::distill::DistillSpec;
+
+/// What the assembler needs of a chunk; `Spec` is what every chunk of a job must agree on.
+pub trait Chunk: prost::Message + Default + Send + 'static {
+    type Spec: Clone + std::fmt::Debug + Send;
+    /// The message's name in errors.
+    const NAME: &'static str;
+    /// Layout, sizes and finiteness against the job's spec (the error says what is wrong).
+    fn check(&self, spec: &Self::Spec) -> Result<(), String>;
+    fn lease_id(&self) -> &str;
+    fn sequence(&self) -> u64;
+    fn unit(&self) -> u32;
+    fn num_envs(&self) -> u32;
+    fn policy_version(&self) -> u64;
+    /// Env steps in the chunk.
+    fn transitions(&self) -> u64;
+}
+
+/// The identity, unit, size and version accessors of a chunk message (the fields of the same
+/// names in both messages).
+macro_rules! chunk_identity {
+    () => {
+        fn lease_id(&self) -> &str {
+            &self.lease_id
+        }
+        fn sequence(&self) -> u64 {
+            self.sequence
+        }
+        fn unit(&self) -> u32 {
+            self.unit
+        }
+        fn num_envs(&self) -> u32 {
+            self.num_envs
+        }
+        fn policy_version(&self) -> u64 {
+            self.policy_version
+        }
+        fn transitions(&self) -> u64 {
+            self.num_envs as u64 * self.steps as u64
+        }
+    };
+}
+
+/// The index of the first non-finite value of any of `fields`, named.
+fn non_finite(fields: &[(&str, &[f32])]) -> Result<(), String> {
+    for (name, v) in fields {
+        if let Some(i) = v.iter().position(|x| !x.is_finite()) {
+            return Err(format!("{name}[{i}] is not finite"));
+        }
+    }
+    Ok(())
+}
+
+/// Each field's length against what the spec implies.
+fn lengths(fields: &[(&str, usize, usize)]) -> Result<(), String> {
+    for (name, got, want) in fields {
+        if got != want {
+            return Err(format!("{name} has {got} values, expected {want}"));
+        }
+    }
+    Ok(())
+}
+
+impl Chunk for TrajectoryChunk {
+    type Spec = ChunkSpec;
+    const NAME: &'static str = "TrajectoryChunk";
+
+    fn check(&self, s: &ChunkSpec) -> Result<(), String> {
+        let c = self;
+        if c.layout_hash != s.layout_hash {
+            return Err(format!(
+                "observation layout {} (the job's is {})",
+                c.layout_hash, s.layout_hash
+            ));
+        }
+        let dims = (
+            c.actor_dim as usize,
+            c.critic_dim as usize,
+            c.action_dim as usize,
+        );
+        if dims != (s.actor_dim, s.critic_dim, s.action_dim) || c.steps as usize != s.steps {
+            return Err(format!(
+                "sizes (actor {}, critic {}, action {}, steps {}), expected ({}, {}, {}, {})",
+                dims.0, dims.1, dims.2, c.steps, s.actor_dim, s.critic_dim, s.action_dim, s.steps
+            ));
+        }
+        let (n, t) = (c.num_envs as usize, c.steps as usize);
+        let rows = n * t;
+        lengths(&[
+            ("critic_obs", c.critic_obs.len(), rows * s.critic_dim),
+            ("actions", c.actions.len(), rows * s.action_dim),
+            ("means", c.means.len(), rows * s.action_dim),
+            ("log_probs", c.log_probs.len(), rows),
+            ("rewards", c.rewards.len(), rows),
+            ("terminated", c.terminated.len(), rows),
+            ("truncated", c.truncated.len(), rows),
+            ("stds", c.stds.len(), s.action_dim),
+            ("bootstrap_obs", c.bootstrap_obs.len(), n * s.critic_dim),
+        ])?;
+        non_finite(&[
+            ("critic_obs", &c.critic_obs),
+            ("actions", &c.actions),
+            ("means", &c.means),
+            ("log_probs", &c.log_probs),
+            ("rewards", &c.rewards),
+            ("stds", &c.stds),
+            ("bootstrap_obs", &c.bootstrap_obs),
+        ])
+    }
+    chunk_identity!();
+}
+
+impl Chunk for DaggerChunk {
+    type Spec = DistillSpec;
+    const NAME: &'static str = "DaggerChunk";
+
+    fn check(&self, s: &DistillSpec) -> Result<(), String> {
+        let c = self;
+        if c.layout_hash != s.layout_hash {
+            return Err(format!(
+                "observation layout {} (the student's is {})",
+                c.layout_hash, s.layout_hash
+            ));
+        }
+        if c.student_dim as usize != s.student_dim || c.action_dim as usize != s.action_dim {
+            return Err(format!(
+                "sizes (student {}, action {}), expected ({}, {})",
+                c.student_dim, c.action_dim, s.student_dim, s.action_dim
+            ));
+        }
+        let rows = c.steps as usize * c.num_envs as usize;
+        lengths(&[
+            ("student_obs", c.student_obs.len(), rows * s.student_dim),
+            (
+                "teacher_actions",
+                c.teacher_actions.len(),
+                rows * s.action_dim,
+            ),
+            ("teacher_executed", c.teacher_executed.len(), rows),
+        ])?;
+        non_finite(&[
+            ("student_obs", &c.student_obs),
+            ("teacher_actions", &c.teacher_actions),
+        ])?;
+        if !(0.0..=1.0).contains(&c.beta) {
+            return Err(format!("beta {} is not a probability", c.beta));
+        }
+        Ok(())
+    }
+    chunk_identity!();
+}
 
 /// What every chunk of the job must agree on.
 #[derive(Debug, Clone, PartialEq, Eq)]
@@ -51,8 +204,8 @@ impl std::fmt::Display for Refusal {
     }
 }
 
-pub struct BatchAssembler {
-    pub spec: ChunkSpec,
+pub struct BatchAssembler<C: Chunk = TrajectoryChunk> {
+    pub spec: C::Spec,
     /// Work units that make a batch.
     pub units: usize,
     /// Largest policy lag taken (0 = on-policy).
@@ -61,11 +214,11 @@ pub struct BatchAssembler {
     /// Policy lag (current version − acting version) of each chunk of the last batch taken.
     pub last_lags: Vec<u64>,
     seen: HashSet<(String, u64)>,
-    pending: BTreeMap<u32, TrajectoryChunk>,
+    pending: BTreeMap<u32, C>,
 }
 
-impl BatchAssembler {
-    pub fn new(spec: ChunkSpec, units: usize, max_lag: u64) -> BatchAssembler {
+impl<C: Chunk> BatchAssembler<C> {
+    pub fn new(spec: C::Spec, units: usize, max_lag: u64) -> BatchAssembler<C> {
         BatchAssembler {
             spec,
             units,
@@ -77,86 +230,38 @@ impl BatchAssembler {
         }
     }
 
-    /// Checks a chunk's layout, sizes and values.
-    pub fn check(&self, c: &TrajectoryChunk) -> Result<(), String> {
-        let s = &self.spec;
-        if c.layout_hash != s.layout_hash {
+    /// Checks a chunk's layout, sizes, values and unit.
+    pub fn check(&self, c: &C) -> Result<(), String> {
+        c.check(&self.spec)?;
+        if c.num_envs() == 0 || c.unit() as usize >= self.units {
             return Err(format!(
-                "observation layout {} (the job's is {})",
-                c.layout_hash, s.layout_hash
+                "unit {} with {} envs (the job has {} units)",
+                c.unit(),
+                c.num_envs(),
+                self.units
             ));
-        }
-        let dims = (
-            c.actor_dim as usize,
-            c.critic_dim as usize,
-            c.action_dim as usize,
-        );
-        if dims != (s.actor_dim, s.critic_dim, s.action_dim) || c.steps as usize != s.steps {
-            return Err(format!(
-                "sizes (actor {}, critic {}, action {}, steps {}), expected ({}, {}, {}, {})",
-                dims.0, dims.1, dims.2, c.steps, s.actor_dim, s.critic_dim, s.action_dim, s.steps
-            ));
-        }
-        let (n, t) = (c.num_envs as usize, c.steps as usize);
-        if n == 0 || c.unit as usize >= self.units {
-            return Err(format!(
-                "unit {} with {n} envs (the job has {} units)",
-                c.unit, self.units
-            ));
-        }
-        let rows = n * t;
-        let lens = [
-            ("critic_obs", c.critic_obs.len(), rows * s.critic_dim),
-            ("actions", c.actions.len(), rows * s.action_dim),
-            ("means", c.means.len(), rows * s.action_dim),
-            ("log_probs", c.log_probs.len(), rows),
-            ("rewards", c.rewards.len(), rows),
-            ("terminated", c.terminated.len(), rows),
-            ("truncated", c.truncated.len(), rows),
-            ("stds", c.stds.len(), s.action_dim),
-            ("bootstrap_obs", c.bootstrap_obs.len(), n * s.critic_dim),
-        ];
-        for (name, got, want) in lens {
-            if got != want {
-                return Err(format!("{name} has {got} values, expected {want}"));
-            }
-        }
-        for (name, v) in [
-            ("critic_obs", &c.critic_obs),
-            ("actions", &c.actions),
-            ("means", &c.means),
-            ("log_probs", &c.log_probs),
-            ("rewards", &c.rewards),
-            ("stds", &c.stds),
-            ("bootstrap_obs", &c.bootstrap_obs),
-        ] {
-            if let Some(i) = v.iter().position(|x| !x.is_finite()) {
-                return Err(format!("{name}[{i}] is not finite"));
-            }
         }
         Ok(())
     }
 
     /// Offers a chunk for the batch of policy version `current`.
-    pub fn offer(&mut self, c: TrajectoryChunk, current: u64) -> Result<(), Refusal> {
+    pub fn offer(&mut self, c: C, current: u64) -> Result<(), Refusal> {
         if let Err(why) = self.check(&c) {
             self.counters.rejected += 1;
             return Err(Refusal::Rejected(why));
         }
-        let key = (c.lease_id.clone(), c.sequence);
-        if self.seen.contains(&key) || self.pending.contains_key(&c.unit) {
+        let key = (c.lease_id().to_string(), c.sequence());
+        if self.seen.contains(&key) || self.pending.contains_key(&c.unit()) {
             self.counters.duplicate += 1;
             return Err(Refusal::Duplicate);
         }
-        if c.policy_version > current || current - c.policy_version > self.max_lag {
+        let version = c.policy_version();
+        if version > current || current - version > self.max_lag {
             self.counters.stale += 1;
-            return Err(Refusal::Stale {
-                version: c.policy_version,
-                current,
-            });
+            return Err(Refusal::Stale { version, current });
         }
         self.seen.insert(key);
-        self.pending.insert(c.unit, c);
+        self.pending.insert(c.unit(), c);
         Ok(())
     }
 
@@ -176,14 +281,14 @@ impl BatchAssembler {
     }
 
     /// The batch (by unit) for policy version `current`, when ready.
-    pub fn take(&mut self, current: u64) -> Option<Vec<TrajectoryChunk>> {
+    pub fn take(&mut self, current: u64) -> Option<Vec<C>> {
         if !self.ready() {
             return None;
         }
-        let batch: Vec<TrajectoryChunk> = std::mem::take(&mut self.pending).into_values().collect();
+        let batch: Vec<C> = std::mem::take(&mut self.pending).into_values().collect();
         self.last_lags = batch
             .iter()
-            .map(|c| current.saturating_sub(c.policy_version))
+            .map(|c| current.saturating_sub(c.policy_version()))
             .collect();
         self.counters.consumed += batch.len() as u64;
         Some(batch)
@@ -193,8 +298,10 @@ impl BatchAssembler {
     pub fn advance(&mut self, current: u64) {
         let lag = self.max_lag;
         let before = self.pending.len();
-        self.pending
-            .retain(|_, c| c.policy_version <= current && current - c.policy_version <= lag);
+        self.pending.retain(|_, c| {
+            let v = c.policy_version();
+            v <= current && current - v <= lag
+        });
         self.counters.stale += (before - self.pending.len()) as u64;
     }
 }

@@ -17,11 +17,14 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use vms_config::DistillConfig;
 use vms_policy::checkpoint::{self, CheckpointMeta, PolicyKind};
-use vms_policy::Policy;
-use vms_proto::DaggerChunk;
+use vms_policy::{LoadedPolicy, Policy};
+use vms_proto::{DaggerChunk, PolicyWeights};
 
+use crate::batch::Chunk;
 use crate::error::LearnerError;
+use crate::learn::{broadcast, Broadcast};
 use crate::ppo::clip_grad_norm;
+use crate::train_loop::Stage;
 
 /// What every chunk of a distillation must match.
 #[derive(Debug, Clone, PartialEq)]
@@ -53,6 +56,23 @@ pub struct DistillStats {
 
 impl DistillStats {
     pub const CSV_HEADER: &'static str = "iteration,transitions,beta,teacher_fraction,action_mse,loss,mean_episode_length,samples_per_s,collect_s,learn_s";
+
+    /// TensorBoard scalars.
+    pub fn scalars(&self) -> Vec<(String, f64)> {
+        [
+            ("Distill/action_mse", self.action_mse),
+            ("Distill/loss", self.loss),
+            ("Distill/beta", self.beta),
+            ("Distill/teacher_fraction", self.teacher_fraction),
+            ("Train/mean_episode_length", self.mean_episode_length),
+            ("Perf/samples_per_s", self.samples_per_s),
+            ("Perf/collection_time", self.collect_s),
+            ("Perf/learning_time", self.learn_s),
+        ]
+        .into_iter()
+        .map(|(k, x)| (k.to_string(), x))
+        .collect()
+    }
 
     pub fn csv_row(&self) -> String {
         format!(
@@ -158,50 +178,69 @@ impl Distill {
         })
     }
 
+    /// A fresh student for `teacher` (named `teacher_name` in its checkpoints): the actor
+    /// `config.actor` (the teacher's where absent) on the student observation of the
+    /// teacher's env, and the teacher's critic with its statistics (for a later PPO
+    /// fine-tuning of the student); trained on `motions` (the teacher's where empty).
+    pub fn from_teacher(
+        teacher: &LoadedPolicy,
+        teacher_name: String,
+        config: DistillConfig,
+        motions: &[String],
+    ) -> Result<Distill, LearnerError> {
+        if teacher.kind() != PolicyKind::Teacher {
+            return Err(LearnerError::Checkpoint {
+                path: teacher.base.with_extension("json"),
+                message: format!(
+                    "a {} checkpoint (distil from a teacher)",
+                    teacher.kind().name()
+                ),
+            });
+        }
+        let tc = config.student_config(&teacher.config, motions);
+        let layouts = vms_config::g1_layouts(&tc.env);
+        let spec = DistillSpec {
+            layout_hash: layouts.hash(),
+            student_dim: layouts.student_dim(),
+            action_dim: vms_config::G1_DOF,
+        };
+        let mut student = Policy::new(
+            vms_policy::shape_of(&tc, PolicyKind::Student),
+            candle_core::Device::Cpu,
+        )?;
+        student.copy_params_from(&teacher.policy, "critic.")?;
+        student.critic_norm = teacher.policy.critic_norm.clone();
+        let train_config = serde_json::to_value(&tc).expect("plain data");
+        Distill::new(student, spec, config, train_config, teacher_name)
+    }
+
     pub fn spec(&self) -> &DistillSpec {
         &self.spec
     }
 
+    /// The student as a broadcast (its iteration selects β on the actors).
+    pub fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError> {
+        let at = Broadcast {
+            iteration: self.iteration,
+            max_lag,
+            last,
+        };
+        broadcast(&self.student, job_id, &self.spec.layout_hash, at)
+    }
+
     /// Refuses a chunk of another layout or size, or with non-finite values (naming what).
     pub fn check(&self, c: &DaggerChunk) -> Result<(), LearnerError> {
-        let s = &self.spec;
-        let bad = |m: String| {
-            Err(LearnerError::Batch(format!(
+        Chunk::check(c, &self.spec).map_err(|m| {
+            LearnerError::Batch(format!(
                 "dagger chunk {}/{} of actor `{}`: {m}",
                 c.lease_id, c.sequence, c.actor_id
-            )))
-        };
-        if c.layout_hash != s.layout_hash {
-            return bad(format!(
-                "layout hash {} (the student's: {})",
-                c.layout_hash, s.layout_hash
-            ));
-        }
-        if c.student_dim as usize != s.student_dim || c.action_dim as usize != s.action_dim {
-            return bad(format!(
-                "student_dim {} / action_dim {} (expected {} / {})",
-                c.student_dim, c.action_dim, s.student_dim, s.action_dim
-            ));
-        }
-        let rows = c.steps as usize * c.num_envs as usize;
-        if c.student_obs.len() != rows * s.student_dim
-            || c.teacher_actions.len() != rows * s.action_dim
-            || c.teacher_executed.len() != rows
-        {
-            return bad(format!(
-                "{} observation, {} label and {} flag values for {rows} rows",
-                c.student_obs.len(),
-                c.teacher_actions.len(),
-                c.teacher_executed.len()
-            ));
-        }
-        if let Some(i) = c.student_obs.iter().position(|x| !x.is_finite()) {
-            return bad(format!("non-finite student_obs value at {i}"));
-        }
-        if let Some(i) = c.teacher_actions.iter().position(|x| !x.is_finite()) {
-            return bad(format!("non-finite teacher_actions value at {i}"));
-        }
-        Ok(())
+            ))
+        })
     }
 
     /// mean ‖a_tea − μ_stu(ŝ)‖² / |A| of the current student on raw observations `obs`.
@@ -320,8 +359,9 @@ impl Distill {
         Ok(last)
     }
 
-    /// Writes `dir/model_<iteration>` (a student checkpoint; the JSON last) and returns its base.
-    pub fn save(&self, dir: &Path) -> Result<PathBuf, LearnerError> {
+    /// Writes `dir/model_<iteration>` (a student checkpoint) and returns its base and its files
+    /// (the JSON last, the order in which to copy them).
+    pub fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
         std::fs::create_dir_all(dir).map_err(|source| LearnerError::Io {
             path: dir.to_path_buf(),
             source,
@@ -352,7 +392,11 @@ impl Distill {
             config: self.train_config.clone(),
         };
         checkpoint::save(&base, &p.vars, &meta)?;
-        Ok(base)
+        let files = vec![
+            base.with_extension("safetensors"),
+            base.with_extension("json"),
+        ];
+        Ok((base, files))
     }
 
     /// Continues from a student checkpoint (`base` without extension): weights, normalizers,
@@ -383,5 +427,40 @@ impl Distill {
         self.samples = state.samples;
         self.recent = state.recent.into_iter().collect();
         Ok(())
+    }
+}
+
+impl Stage for Distill {
+    type Chunk = DaggerChunk;
+    type Stats = DistillStats;
+    fn version(&self) -> u64 {
+        self.student.version
+    }
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+    fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError> {
+        Distill::weights(self, job_id, max_lag, last)
+    }
+    fn update(&mut self, batch: &[DaggerChunk]) -> Result<DistillStats, LearnerError> {
+        Distill::update(self, batch)
+    }
+    fn timed(stats: &mut DistillStats, collect_s: f64, samples_per_s: f64) {
+        stats.collect_s = collect_s;
+        stats.samples_per_s = samples_per_s;
+    }
+    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
+        Distill::save(self, dir)
+    }
+    fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+        Distill::resume(self, base)
+    }
+    fn set_version(&mut self, version: u64) {
+        self.student.version = version;
     }
 }

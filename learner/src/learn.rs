@@ -12,7 +12,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use vms_config::{ActorConfig, PpoConfig, RunnerConfig};
 use vms_policy::checkpoint::{self, CheckpointMeta};
-use vms_policy::Normalizer;
+use vms_policy::{Normalizer, Policy};
 use vms_proto::{NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
 
 use crate::batch::ChunkSpec;
@@ -52,6 +52,46 @@ struct TrainerState {
     recent_timeout: Vec<bool>,
     /// `NAME.optim.safetensors` beside the weights (fused backend).
     optimizer: bool,
+}
+
+/// Where a stage is when it broadcasts: iterations done, the lag it allows, whether this is
+/// the last version.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Broadcast {
+    pub iteration: usize,
+    pub max_lag: u32,
+    pub last: bool,
+}
+
+/// A policy's parameters, normalizer statistics and version as a broadcast for `layout_hash`
+/// (penalty scale 1 unless the stage sets it).
+pub(crate) fn broadcast(
+    p: &Policy,
+    job_id: &str,
+    layout_hash: &str,
+    at: Broadcast,
+) -> Result<PolicyWeights, LearnerError> {
+    let tensors = p
+        .named_params()?
+        .into_iter()
+        .map(|(name, shape, data)| Tensor {
+            name,
+            shape: shape.into_iter().map(|d| d as u32).collect(),
+            data,
+        })
+        .collect();
+    Ok(PolicyWeights {
+        job_id: job_id.to_string(),
+        version: p.version,
+        layout_hash: layout_hash.to_string(),
+        tensors,
+        actor_normalizer: Some(state_of(&p.actor_norm)),
+        critic_normalizer: Some(state_of(&p.critic_norm)),
+        penalty_scale: 1.0,
+        max_lag: at.max_lag,
+        iteration: at.iteration as u64,
+        last: at.last,
+    })
 }
 
 fn state_of(n: &Normalizer) -> NormalizerState {
@@ -133,28 +173,14 @@ impl Learn {
         max_lag: u32,
         last: bool,
     ) -> Result<PolicyWeights, LearnerError> {
-        let p = &self.ppo.policy;
-        let tensors = p
-            .named_params()?
-            .into_iter()
-            .map(|(name, shape, data)| Tensor {
-                name,
-                shape: shape.into_iter().map(|d| d as u32).collect(),
-                data,
-            })
-            .collect();
-        Ok(PolicyWeights {
-            job_id: job_id.to_string(),
-            version: p.version,
-            layout_hash: self.spec.layout_hash.clone(),
-            tensors,
-            actor_normalizer: Some(state_of(&p.actor_norm)),
-            critic_normalizer: Some(state_of(&p.critic_norm)),
-            penalty_scale: self.penalty_scale,
+        let at = Broadcast {
+            iteration: self.iteration,
             max_lag,
-            iteration: self.iteration as u64,
             last,
-        })
+        };
+        let mut w = broadcast(&self.ppo.policy, job_id, &self.spec.layout_hash, at)?;
+        w.penalty_scale = self.penalty_scale;
+        Ok(w)
     }
 
     /// The rollout storage of a batch (chunks of equal steps; envs side by side in chunk order),

@@ -11,6 +11,39 @@ use crate::runner::IterationStats;
 
 type ReasonLabel = [(&'static str, &'static str); 1];
 
+/// An iteration's throughput figures, whatever the stage.
+#[derive(Debug, Clone, Copy, Default)]
+pub struct Throughput {
+    pub transitions: u64,
+    pub samples_per_s: f64,
+    /// Wall time waiting for the batch [s].
+    pub collect_s: f64,
+    /// Wall time of the update [s].
+    pub learn_s: f64,
+}
+
+impl From<&IterationStats> for Throughput {
+    fn from(s: &IterationStats) -> Throughput {
+        Throughput {
+            transitions: s.transitions,
+            samples_per_s: s.samples_per_s,
+            collect_s: s.collect_s,
+            learn_s: s.learn_s,
+        }
+    }
+}
+
+impl From<&crate::distill::DistillStats> for Throughput {
+    fn from(s: &crate::distill::DistillStats) -> Throughput {
+        Throughput {
+            transitions: s.transitions,
+            samples_per_s: s.samples_per_s,
+            collect_s: s.collect_s,
+            learn_s: s.learn_s,
+        }
+    }
+}
+
 #[derive(Clone, Debug)]
 pub struct LearnerMetrics {
     /// Transitions trained on.
@@ -130,13 +163,7 @@ impl LearnerMetrics {
 
     /// Records an iteration: its figures, the assembler's counters (the increase since the
     /// last call), the lags of its batch and the version after it.
-    pub fn iteration(
-        &self,
-        s: &IterationStats,
-        counters: ChunkCounters,
-        lags: &[u64],
-        version: u64,
-    ) {
+    pub fn iteration(&self, s: &Throughput, counters: ChunkCounters, lags: &[u64], version: u64) {
         let transitions = s.transitions;
         self.iterations.inc();
         self.samples.inc_by(transitions);

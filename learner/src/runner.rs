@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
+use crate::distill::DistillStats;
 use crate::error::LearnerError;
 use crate::ppo::UpdateStats;
 
@@ -155,5 +156,19 @@ impl MetricsCsv {
         ];
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
         writeln!(self.file, "{}", row.join(",")).map_err(io)
+    }
+
+    /// A distillation's row (`vms distill`'s columns, the header first in a new file).
+    pub fn write_distill(&mut self, s: &DistillStats) -> Result<(), LearnerError> {
+        use std::io::Write;
+        let io = |source| LearnerError::Io {
+            path: self.path.clone(),
+            source,
+        };
+        if !self.wrote_header {
+            writeln!(self.file, "{}", DistillStats::CSV_HEADER).map_err(io)?;
+            self.wrote_header = true;
+        }
+        writeln!(self.file, "{}", s.csv_row()).map_err(io)
     }
 }

@@ -1,9 +1,11 @@
-//! The learner process: it registers with the coordinator, leases a `TRAIN_TEACHER` job's
-//! learner unit, resumes from the job's last checkpoint in the artifact store (with the policy
-//! version still increasing), subscribes to `vms/<job>/rollout/*`, publishes versioned weights
-//! on `vms/<job>/policy` (and answers queries for the latest), runs the same loop as
-//! `vms train` ([`crate::train_loop`]), writes metrics and checkpoints locally and to the
-//! artifact store, reports progress, and completes the job. Garbage on the rollout key, foreign
+//! The learner process: it registers with the coordinator, leases a `TRAIN_TEACHER` or
+//! `DISTILL_STUDENT` job's learner unit (PPO on trajectory chunks, or DAgger's regression on
+//! labelled chunks from the job's teacher checkpoint), resumes from the job's last checkpoint
+//! in the artifact store (with the policy version still increasing), subscribes to
+//! `vms/<job>/rollout/*`, publishes versioned weights on `vms/<job>/policy` (and answers
+//! queries for the latest), runs the same loop as `vms train` / `vms distill`
+//! ([`crate::train_loop`]), writes metrics and checkpoints locally and to the artifact store,
+//! reports progress, and completes the job. Garbage on the rollout key, foreign
 //! layouts, stale and duplicate chunks are dropped and counted.
 
 use std::path::{Path, PathBuf};
@@ -13,22 +15,23 @@ use std::time::{Duration, Instant};
 
 use prost::Message;
 use tokio::runtime::Handle;
-use vms_config::TrainConfig;
+use vms_config::{DistillJob, TrainConfig};
 use vms_proto::net::Client;
 use vms_proto::{
-    CompleteWorkRequest, GetJobRequest, LeaseWorkRequest, PolicyWeights, Progress,
-    RegisterWorkerRequest, ReportProgressRequest, TrajectoryChunk, WorkAssignment, WorkerRole,
+    CompleteWorkRequest, DaggerChunk, GetJobRequest, JobKind, LeaseWorkRequest, PolicyWeights,
+    Progress, RegisterWorkerRequest, ReportProgressRequest, WorkAssignment, WorkerRole,
 };
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use crate::batch::{BatchAssembler, ChunkSpec};
+use crate::batch::{BatchAssembler, Chunk, ChunkCounters, ChunkSpec};
+use crate::distill::{Distill, DistillStats};
 use crate::error::LearnerError;
 use crate::learn::Learn;
 use crate::metrics::LearnerMetrics;
 use crate::runner::{IterationStats, MetricsCsv};
 use crate::tensorboard::SummaryWriter;
-use crate::train_loop::{self, Ended, Hooks, Incoming, Transport};
+use crate::train_loop::{self, Ended, Hooks, Incoming, Stage, Transport};
 
 #[derive(Debug, Clone)]
 pub struct LearnerOptions {
@@ -227,18 +230,28 @@ impl JobRun {
         Ok(())
     }
 
-    fn download(&self, name: &str, to: &Path) -> Result<(), LearnerError> {
+    fn download(&self, job: &str, name: &str, to: &Path) -> Result<(), LearnerError> {
         let mut c = self.client.clone();
         let data = self
             .handle
-            .block_on(vms_proto::net::get_artifact(&mut c, &self.a.job_id, name))
+            .block_on(vms_proto::net::get_artifact(&mut c, job, name))
             .map_err(gerr)?;
         std::fs::write(to, data).map_err(self.io(to))
     }
 
+    /// The local base of a checkpoint named as a job names it: a path this host reads, or a
+    /// `JOB_ID/NAME` artifact (fetched into `DIR/<this job>/checkpoints/JOB_ID/`).
+    fn checkpoint(&self, c: &str) -> Result<PathBuf, LearnerError> {
+        let mut client = self.client.clone();
+        let cache = self.work_dir.join("checkpoints");
+        self.handle
+            .block_on(vms_proto::net::fetch_checkpoint(&mut client, c, &cache))
+            .map_err(|e| LearnerError::Batch(e.to_string()))
+    }
+
     /// Restores the job's newest checkpoint, if it has one; the version continues past the
     /// last one the job reported.
-    fn resume(&self, learn: &mut Learn) -> Result<(), LearnerError> {
+    fn resume<S: Stage>(&self, learn: &mut S) -> Result<(), LearnerError> {
         let mut c = self.client.clone();
         let job = call(
             &self.handle,
@@ -273,7 +286,7 @@ impl JobRun {
                 .collect();
             let fetched: Result<(), LearnerError> = names
                 .iter()
-                .try_for_each(|n| self.download(n, &dir.join(n)));
+                .try_for_each(|n| self.download(&self.a.job_id, n, &dir.join(n)));
             match fetched.and_then(|_| learn.resume(&dir.join(format!("model_{k}")))) {
                 Ok(()) => {
                     restored = Some(k);
@@ -288,16 +301,24 @@ impl JobRun {
         let Some(k) = restored else { return Ok(()) };
         let reported = job.progress.map(|p| p.policy_version).unwrap_or(0);
         if reported >= learn.version() {
-            learn.ppo.policy.version = reported + 1;
+            learn.set_version(reported + 1);
         }
-        tracing::info!(job = %self.a.job_id, "resumed from checkpoint model_{k}: iteration {}, version {}", learn.iteration, learn.version());
+        tracing::info!(job = %self.a.job_id, "resumed from checkpoint model_{k}: iteration {}, version {}", learn.iteration(), learn.version());
         Ok(())
     }
 
     fn run(self) -> Result<Ended, LearnerError> {
+        std::fs::create_dir_all(&self.work_dir).map_err(self.io(&self.work_dir))?;
+        match JobKind::try_from(self.a.kind) {
+            Ok(JobKind::DistillStudent) => self.distill(),
+            _ => self.train(),
+        }
+    }
+
+    /// `TRAIN_TEACHER`: PPO on trajectory chunks.
+    fn train(&self) -> Result<Ended, LearnerError> {
         let cfg: TrainConfig = serde_json::from_str(&self.a.config_json)
             .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
-        std::fs::create_dir_all(&self.work_dir).map_err(self.io(&self.work_dir))?;
         let spec = chunk_spec(&cfg);
         let mut learn = Learn::new(
             spec.clone(),
@@ -308,7 +329,59 @@ impl JobRun {
         )?;
         self.resume(&mut learn)?;
         let resumed = learn.iteration > 0;
-        let mut batches = BatchAssembler::new(spec, self.a.units as usize, self.a.max_lag as u64);
+        let mut hooks = ServiceHooks {
+            run: self,
+            csv: MetricsCsv::create(&self.work_dir.join("metrics.csv"), resumed)?,
+            tb: SummaryWriter::create(&self.work_dir)?,
+            save_every: cfg.runner.save_every.max(1),
+            total: cfg.runner.iterations as u64,
+            counters: ChunkCounters::default(),
+            last: (f64::NAN, f64::NAN, f64::NAN),
+        };
+        let ended = self.stage(&mut learn, spec, &mut hooks, cfg.runner.iterations)?;
+        if ended == Ended::Done {
+            let (reward, length, sps) = hooks.last;
+            hooks.report(&learn, hooks.counters, reward, length, sps, f64::NAN);
+        }
+        Ok(ended)
+    }
+
+    /// `DISTILL_STUDENT`: DAgger regression of the student on labelled chunks, from the job's
+    /// teacher checkpoint.
+    fn distill(&self) -> Result<Ended, LearnerError> {
+        let job: DistillJob = serde_json::from_str(&self.a.config_json)
+            .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
+        let teacher = vms_policy::load(&self.checkpoint(&job.teacher)?)?;
+        let mut distill = Distill::from_teacher(
+            &teacher,
+            job.teacher.clone(),
+            job.distill.clone(),
+            &job.motions,
+        )?;
+        self.resume(&mut distill)?;
+        let resumed = distill.iteration > 0;
+        let mut hooks = DistillHooks::create(self, resumed, job.distill.save_every)?;
+        let spec = distill.spec().clone();
+        let ended = self.stage(&mut distill, spec, &mut hooks, job.distill.iterations)?;
+        if ended == Ended::Done {
+            if let Some(s) = hooks.last.take() {
+                hooks.report(&distill, &s);
+            }
+        }
+        Ok(ended)
+    }
+
+    /// Runs a stage's loop over zenoh; at the end of the budget, saves and uploads the final
+    /// checkpoint with the job's metrics.csv and event files.
+    fn stage<S: Stage>(
+        &self,
+        learn: &mut S,
+        spec: <S::Chunk as Chunk>::Spec,
+        hooks: &mut dyn Hooks<S>,
+        iterations: usize,
+    ) -> Result<Ended, LearnerError> {
+        let mut batches: BatchAssembler<S::Chunk> =
+            BatchAssembler::new(spec, self.a.units as usize, self.a.max_lag as u64);
         let job = self.a.job_id.clone();
         let sub = self
             .session
@@ -344,24 +417,17 @@ impl JobRun {
             latest,
             last_put: Instant::now(),
             metrics: self.metrics.clone(),
+            chunk: std::marker::PhantomData,
         };
         self.metrics.new_job();
         self.metrics.policy_version.set(learn.version() as i64);
-        let mut hooks = ServiceHooks {
-            run: &self,
-            csv: MetricsCsv::create(&self.work_dir.join("metrics.csv"), resumed)?,
-            tb: SummaryWriter::create(&self.work_dir)?,
-            save_every: cfg.runner.save_every.max(1),
-            total: cfg.runner.iterations as u64,
-            last: (f64::NAN, f64::NAN, f64::NAN),
-        };
         let ended = train_loop::run(
-            &mut learn,
+            learn,
             &mut batches,
             &mut transport,
-            &mut hooks,
+            hooks,
             &job,
-            cfg.runner.iterations,
+            iterations,
             &self.stop,
         )?;
         if ended == Ended::Done {
@@ -374,23 +440,42 @@ impl JobRun {
                 }));
             }
             self.upload(&files)?;
-            let (reward, length, sps) = hooks.last;
-            hooks.report(&learn, &batches, reward, length, sps);
         }
         Ok(ended)
     }
+
+    /// Saves a checkpoint and uploads it (a failed upload keeps it locally).
+    fn checkpoint_now<S: Stage>(&self, learn: &S) -> Result<(), LearnerError> {
+        let (_, files) = learn.save(&self.work_dir)?;
+        if let Err(e) = self.upload(&files) {
+            tracing::warn!("checkpoint upload: {e} (kept locally)");
+        }
+        Ok(())
+    }
+
+    fn report_progress(&self, p: Progress) {
+        let mut client = self.client.clone();
+        let req = ReportProgressRequest {
+            lease_id: self.a.lease_id.clone(),
+            progress: Some(p),
+        };
+        if let Err(e) = call(&self.handle, client.report_progress(req)) {
+            tracing::warn!("progress: {}", e.message());
+        }
+    }
 }
 
-/// Weights out and chunks in over zenoh.
-struct Zenoh {
+/// Weights out and chunks (of type `C`) in over zenoh.
+struct Zenoh<C> {
     sub: zenoh::pubsub::Subscriber<zenoh::handlers::FifoChannelHandler<zenoh::sample::Sample>>,
     publisher: zenoh::pubsub::Publisher<'static>,
     latest: Arc<Mutex<Vec<u8>>>,
     last_put: Instant,
     metrics: LearnerMetrics,
+    chunk: std::marker::PhantomData<C>,
 }
 
-impl Transport for Zenoh {
+impl<C: Chunk> Transport<C> for Zenoh<C> {
     fn publish(&mut self, w: &PolicyWeights) -> Result<(), LearnerError> {
         let bytes = w.encode_to_vec();
         *self.latest.lock().expect("latest weights") = bytes.clone();
@@ -400,7 +485,7 @@ impl Transport for Zenoh {
         Ok(())
     }
 
-    fn next(&mut self, timeout: Duration) -> Result<Option<Incoming>, LearnerError> {
+    fn next(&mut self, timeout: Duration) -> Result<Option<Incoming<C>>, LearnerError> {
         // Actors that joined after the last put (or missed it) get the current version again.
         if self.last_put.elapsed() > Duration::from_secs(1) {
             let bytes = self.latest.lock().expect("latest weights").clone();
@@ -413,15 +498,14 @@ impl Transport for Zenoh {
             Ok(Some(s)) => {
                 let key = s.key_expr().as_str().to_string();
                 self.metrics.received(s.payload().len() as u64);
-                Ok(Some(
-                    match TrajectoryChunk::decode(&*s.payload().to_bytes()) {
-                        Ok(c) => Incoming::Chunk(Box::new(c)),
-                        Err(e) => Incoming::Garbage(format!(
-                            "{key}: {} bytes that are no TrajectoryChunk: {e}",
-                            s.payload().len()
-                        )),
-                    },
-                ))
+                Ok(Some(match C::decode(&*s.payload().to_bytes()) {
+                    Ok(c) => Incoming::Chunk(Box::new(c)),
+                    Err(e) => Incoming::Garbage(format!(
+                        "{key}: {} bytes that are no {}: {e}",
+                        s.payload().len(),
+                        C::NAME
+                    )),
+                }))
             }
             Ok(None) => Ok(None),
             Err(e) => Err(zerr(e)),
@@ -429,20 +513,30 @@ impl Transport for Zenoh {
     }
 }
 
+/// The teacher stage's outputs: metrics.csv, TensorBoard, metrics, log, progress, checkpoints.
 struct ServiceHooks<'a> {
     run: &'a JobRun,
     csv: MetricsCsv,
     tb: SummaryWriter,
     save_every: usize,
     total: u64,
+    /// The assembler's counters after the last iteration.
+    counters: ChunkCounters,
     /// The last iteration's mean reward, episode length and samples/s (for the final report).
     last: (f64, f64, f64),
 }
 
 impl ServiceHooks<'_> {
-    fn report(&self, learn: &Learn, b: &BatchAssembler, reward: f64, ep_len: f64, sps: f64) {
-        let c = b.counters;
-        let p = Progress {
+    fn report(
+        &self,
+        learn: &Learn,
+        c: ChunkCounters,
+        reward: f64,
+        ep_len: f64,
+        sps: f64,
+        action_mse: f64,
+    ) {
+        self.run.report_progress(Progress {
             iteration: learn.iteration as u64,
             total_iterations: self.total,
             policy_version: learn.version(),
@@ -454,15 +548,8 @@ impl ServiceHooks<'_> {
             chunks_duplicate: c.duplicate,
             chunks_rejected: c.rejected,
             samples_per_s: sps,
-        };
-        let mut client = self.run.client.clone();
-        let req = ReportProgressRequest {
-            lease_id: self.run.a.lease_id.clone(),
-            progress: Some(p),
-        };
-        if let Err(e) = call(&self.run.handle, client.report_progress(req)) {
-            tracing::warn!("progress: {}", e.message());
-        }
+            action_mse,
+        });
     }
 }
 
@@ -476,7 +563,7 @@ impl Hooks for ServiceHooks<'_> {
         self.csv.write(s)?;
         self.run
             .metrics
-            .iteration(s, b.counters, &b.last_lags, learn.version());
+            .iteration(&s.into(), b.counters, &b.last_lags, learn.version());
         self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
         tracing::info!(
             job = %self.run.a.job_id,
@@ -485,19 +572,18 @@ impl Hooks for ServiceHooks<'_> {
             b.counters.consumed, b.counters.stale, b.counters.duplicate, b.counters.rejected
         );
         self.last = (s.mean_reward, s.mean_episode_length, s.samples_per_s);
+        self.counters = b.counters;
         self.report(
             learn,
-            b,
+            b.counters,
             s.mean_reward,
             s.mean_episode_length,
             s.samples_per_s,
+            f64::NAN,
         );
         if learn.iteration.is_multiple_of(self.save_every) && (learn.iteration as u64) < self.total
         {
-            let (_, files) = learn.save(&self.run.work_dir)?;
-            if let Err(e) = self.run.upload(&files) {
-                tracing::warn!("checkpoint upload: {e} (kept locally)");
-            }
+            self.run.checkpoint_now(learn)?;
         }
         Ok(())
     }
@@ -506,9 +592,102 @@ impl Hooks for ServiceHooks<'_> {
         tracing::warn!(job = %self.run.a.job_id, "chunk dropped: {why}");
     }
 
-    fn idle(&mut self, learn: &Learn, b: &BatchAssembler) -> bool {
-        let _ = learn;
-        self.run.metrics.counters(b.counters);
-        self.run.lost.lock().map(|l| l.is_some()).unwrap_or(true)
+    fn idle(&mut self, _learn: &Learn, b: &BatchAssembler) -> bool {
+        self.run.idle(b.counters)
+    }
+}
+
+/// The student stage's outputs: metrics.csv (the `vms distill` columns), TensorBoard,
+/// metrics, log, progress (with the action error), checkpoints.
+struct DistillHooks<'a> {
+    run: &'a JobRun,
+    csv: MetricsCsv,
+    tb: SummaryWriter,
+    save_every: usize,
+    total: u64,
+    counters: ChunkCounters,
+    last: Option<DistillStats>,
+}
+
+impl<'a> DistillHooks<'a> {
+    fn create(
+        run: &'a JobRun,
+        resumed: bool,
+        save_every: usize,
+    ) -> Result<DistillHooks<'a>, LearnerError> {
+        let job: DistillJob = serde_json::from_str(&run.a.config_json)
+            .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
+        Ok(DistillHooks {
+            run,
+            csv: MetricsCsv::create(&run.work_dir.join("metrics.csv"), resumed)?,
+            tb: SummaryWriter::create(&run.work_dir)?,
+            save_every: save_every.max(1),
+            total: job.distill.iterations as u64,
+            counters: ChunkCounters::default(),
+            last: None,
+        })
+    }
+
+    fn report(&self, d: &Distill, s: &DistillStats) {
+        let c = self.counters;
+        self.run.report_progress(Progress {
+            iteration: d.iteration as u64,
+            total_iterations: self.total,
+            policy_version: d.student.version,
+            samples: d.samples,
+            mean_reward: f64::NAN,
+            mean_episode_length: s.mean_episode_length,
+            chunks_consumed: c.consumed,
+            chunks_stale: c.stale,
+            chunks_duplicate: c.duplicate,
+            chunks_rejected: c.rejected,
+            samples_per_s: s.samples_per_s,
+            action_mse: s.action_mse,
+        });
+    }
+}
+
+impl Hooks<Distill> for DistillHooks<'_> {
+    fn on_iteration(
+        &mut self,
+        s: &DistillStats,
+        d: &Distill,
+        b: &BatchAssembler<DaggerChunk>,
+    ) -> Result<(), LearnerError> {
+        self.csv.write_distill(s)?;
+        self.run
+            .metrics
+            .iteration(&s.into(), b.counters, &b.last_lags, d.student.version);
+        self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
+        tracing::info!(
+            job = %self.run.a.job_id,
+            "it {:>5}  v{}  β {:.2} (teacher acted {:>5.1} %)  action mse {:.5}  loss {:.5}  ep len {:>6.1}  {:>6.0} samples/s  chunks {} (stale {}, dup {}, rejected {})",
+            s.iteration, d.student.version, s.beta, 100.0 * s.teacher_fraction, s.action_mse, s.loss,
+            s.mean_episode_length, s.samples_per_s,
+            b.counters.consumed, b.counters.stale, b.counters.duplicate, b.counters.rejected
+        );
+        self.counters = b.counters;
+        self.report(d, s);
+        self.last = Some(s.clone());
+        if d.iteration.is_multiple_of(self.save_every) && (d.iteration as u64) < self.total {
+            self.run.checkpoint_now(d)?;
+        }
+        Ok(())
+    }
+
+    fn on_refused(&mut self, why: &str) {
+        tracing::warn!(job = %self.run.a.job_id, "chunk dropped: {why}");
+    }
+
+    fn idle(&mut self, _d: &Distill, b: &BatchAssembler<DaggerChunk>) -> bool {
+        self.run.idle(b.counters)
+    }
+}
+
+impl JobRun {
+    /// While waiting for chunks: the metrics follow the counters; true when the lease is lost.
+    fn idle(&self, counters: ChunkCounters) -> bool {
+        self.metrics.counters(counters);
+        self.lost.lock().map(|l| l.is_some()).unwrap_or(true)
     }
 }

@@ -1,47 +1,113 @@
-//! The on-policy loop, once for every transport: publish version v → gather one chunk per
-//! work unit acted by v (within the lag) → update → v + 1, until the iteration budget is spent
-//! or the stop signal is raised. `vms train` runs it with the collector in the same process
-//! ([`Transport`] calls `collect` when asked for a chunk); the learner service runs it over
-//! zenoh. Nothing else differs.
+//! The on-policy loop, once for every stage and transport: publish version v → gather one
+//! chunk per work unit acted by v (within the lag) → update → v + 1, until the iteration budget
+//! is spent or the stop signal is raised. The stage is the PPO teacher ([`Learn`], trajectory
+//! chunks) or the DAgger student ([`crate::Distill`], labelled chunks). `vms train` and
+//! `vms distill` run it with the collector in the same process ([`Transport`] collects when
+//! asked for a chunk); the learner service runs it over zenoh. Nothing else differs.
 
+use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use vms_proto::{PolicyWeights, TrajectoryChunk};
 
-use crate::batch::BatchAssembler;
+use crate::batch::{BatchAssembler, Chunk};
 use crate::error::LearnerError;
 use crate::learn::Learn;
 use crate::runner::IterationStats;
 
+/// What one learning stage does with a batch.
+pub trait Stage {
+    type Chunk: Chunk;
+    type Stats;
+    /// Version of the policy the next batch must be acted by.
+    fn version(&self) -> u64;
+    /// Iterations done.
+    fn iteration(&self) -> usize;
+    /// The acting policy's broadcast (`last`: the final one, actors stop).
+    fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError>;
+    /// One iteration on a batch (version + 1).
+    fn update(&mut self, batch: &[Self::Chunk]) -> Result<Self::Stats, LearnerError>;
+    /// Records the wall time spent waiting for the batch and the samples per second of the
+    /// whole iteration.
+    fn timed(stats: &mut Self::Stats, collect_s: f64, samples_per_s: f64);
+    /// Writes `dir/model_<iteration>`; its base and files (in the order to copy them, the JSON
+    /// last).
+    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError>;
+    /// Continues from the checkpoint at `base` (without extension).
+    fn resume(&mut self, base: &Path) -> Result<(), LearnerError>;
+    /// Moves the version on (a resumed job continues past the last version it reported).
+    fn set_version(&mut self, version: u64);
+}
+
 /// What arrives from the actors.
 #[derive(Debug)]
-pub enum Incoming {
-    Chunk(Box<TrajectoryChunk>),
+pub enum Incoming<C = TrajectoryChunk> {
+    Chunk(Box<C>),
     /// Bytes on a rollout key that are no chunk (counted and dropped).
     Garbage(String),
 }
 
 /// How weights reach the actors and chunks the learner.
-pub trait Transport {
+pub trait Transport<C = TrajectoryChunk> {
     fn publish(&mut self, weights: &PolicyWeights) -> Result<(), LearnerError>;
     /// The next incoming message, or None when nothing came within `timeout`.
-    fn next(&mut self, timeout: Duration) -> Result<Option<Incoming>, LearnerError>;
+    fn next(&mut self, timeout: Duration) -> Result<Option<Incoming<C>>, LearnerError>;
 }
 
 /// What the caller does with each iteration (metrics, checkpoints, progress reports).
-pub trait Hooks {
+pub trait Hooks<S: Stage = Learn> {
     fn on_iteration(
         &mut self,
-        stats: &IterationStats,
-        learn: &Learn,
-        batches: &BatchAssembler,
+        stats: &S::Stats,
+        stage: &S,
+        batches: &BatchAssembler<S::Chunk>,
     ) -> Result<(), LearnerError>;
     /// A chunk was refused (for logging).
     fn on_refused(&mut self, _why: &str) {}
     /// Called while waiting for chunks; true stops the loop.
-    fn idle(&mut self, _learn: &Learn, _batches: &BatchAssembler) -> bool {
+    fn idle(&mut self, _stage: &S, _batches: &BatchAssembler<S::Chunk>) -> bool {
         false
+    }
+}
+
+impl Stage for Learn {
+    type Chunk = TrajectoryChunk;
+    type Stats = IterationStats;
+    fn version(&self) -> u64 {
+        Learn::version(self)
+    }
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+    fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError> {
+        Learn::weights(self, job_id, max_lag, last)
+    }
+    fn update(&mut self, batch: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
+        Learn::update(self, batch)
+    }
+    fn timed(stats: &mut IterationStats, collect_s: f64, samples_per_s: f64) {
+        stats.collect_s = collect_s;
+        stats.samples_per_s = samples_per_s;
+    }
+    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
+        Learn::save(self, dir)
+    }
+    fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+        Learn::resume(self, base)
+    }
+    fn set_version(&mut self, version: u64) {
+        self.ppo.policy.version = version;
     }
 }
 
@@ -54,18 +120,18 @@ pub enum Ended {
     Stopped,
 }
 
-/// Runs iterations until `learn.iteration == iterations` or a stop.
-pub fn run(
-    learn: &mut Learn,
-    batches: &mut BatchAssembler,
-    transport: &mut dyn Transport,
-    hooks: &mut dyn Hooks,
+/// Runs iterations until `learn.iteration() == iterations` or a stop.
+pub fn run<S: Stage>(
+    learn: &mut S,
+    batches: &mut BatchAssembler<S::Chunk>,
+    transport: &mut dyn Transport<S::Chunk>,
+    hooks: &mut dyn Hooks<S>,
     job_id: &str,
     iterations: usize,
     stop: &AtomicBool,
 ) -> Result<Ended, LearnerError> {
     let lag = batches.max_lag as u32;
-    while learn.iteration < iterations {
+    while learn.iteration() < iterations {
         let t0 = Instant::now();
         transport.publish(&learn.weights(job_id, lag, false)?)?;
         let batch = loop {
@@ -91,9 +157,12 @@ pub fn run(
         let collect_s = t0.elapsed().as_secs_f64();
         let mut stats = learn.update(&batch)?;
         batches.advance(learn.version());
-        let transitions: u64 = batch.iter().map(|c| (c.num_envs * c.steps) as u64).sum();
-        stats.collect_s = collect_s;
-        stats.samples_per_s = transitions as f64 / t0.elapsed().as_secs_f64();
+        let transitions: u64 = batch.iter().map(Chunk::transitions).sum();
+        S::timed(
+            &mut stats,
+            collect_s,
+            transitions as f64 / t0.elapsed().as_secs_f64(),
+        );
         hooks.on_iteration(&stats, learn, batches)?;
     }
     transport.publish(&learn.weights(job_id, lag, true)?)?;

@@ -10,10 +10,10 @@ use vms_actor::collect::ChunkSource;
 use vms_actor::dagger::DaggerCollector;
 use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use vms_actor::loaded::load_policy;
-use vms_actor::service::policy_shape_of;
 use vms_actor::SimEnv;
 use vms_config::{BetaSchedule, DistillConfig, TrainConfig};
 use vms_learner::{Distill, DistillSpec};
+use vms_policy::shape_of;
 use vms_policy::{Policy, PolicyKind};
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::vec_env::VecEnv;
@@ -30,11 +30,11 @@ fn setup() -> (TrainConfig, DaggerCollector, Distill) {
     let robot = Robot::g1();
     let refs = Arc::new(vms_actor::motions::references(&cfg.motions, robot, &|_| None).unwrap());
     let teacher = Policy::new(
-        policy_shape_of(&cfg, PolicyKind::Teacher),
+        shape_of(&cfg, PolicyKind::Teacher),
         candle_core::Device::Cpu,
     )
     .unwrap();
-    let shape = policy_shape_of(&cfg, PolicyKind::Student);
+    let shape = shape_of(&cfg, PolicyKind::Student);
     let student = Policy::new(shape.clone(), candle_core::Device::Cpu).unwrap();
     assert_eq!(student.copy_params_from(&teacher, "critic.").unwrap(), 6);
     let layouts = vms_config::g1_layouts(&cfg.env);
@@ -108,10 +108,10 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
 
     // The checkpoint is a student: it reads its own observation and evaluates like a teacher.
     let dir = tempfile::tempdir().unwrap();
-    let base = distill.save(dir.path()).unwrap();
+    let (base, _) = distill.save(dir.path()).unwrap();
     let loaded = load_policy(&base).unwrap();
     assert_eq!(loaded.kind(), PolicyKind::Student);
-    assert_eq!(loaded.observation(), Observation::Student);
+    assert_eq!(Observation::of(loaded.kind()), Observation::Student);
     assert_eq!(loaded.meta.policy_version, 8);
     let robot = Robot::g1();
     let refs = Arc::new(vms_actor::motions::references(&cfg.motions, robot, &|_| None).unwrap());
@@ -122,21 +122,21 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
         seed: 0,
         batch: 2,
     };
-    let act = |obs: &[f32], n: usize| loaded.act(obs, n);
+    let act = |obs: &[f32], n: usize| loaded.act(obs, n).map_err(vms_actor::ActorError::from);
     let results = evaluate(
         robot,
         refs,
         &[0, 1],
         &opts,
         &Driver::Policy {
-            observation: loaded.observation(),
+            observation: Observation::of(loaded.kind()),
             act: &act,
         },
         &mut |_| true,
     )
     .unwrap();
     assert!(results.iter().all(|r| r.rollouts[0].frames > 0));
-    assert_eq!(loaded.eval_header("s", &opts).policy_kind, "student");
+    assert_eq!(opts.header(&loaded, "s").policy_kind, "student");
     let meta = vms_actor::export::metadata(&loaded, robot);
     let get = |k: &str| meta.iter().find(|(n, _)| n == k).unwrap().1.clone();
     assert_eq!(get("vms.policy_kind"), "student");
@@ -158,7 +158,7 @@ fn foreign_and_corrupt_dagger_chunks_are_refused_with_the_field_named() {
     let mut foreign = good.clone();
     foreign.layout_hash = "0000".into();
     let e = distill.update(&[foreign]).unwrap_err().to_string();
-    assert!(e.contains("layout hash 0000"), "{e}");
+    assert!(e.contains("observation layout 0000"), "{e}");
     let mut nan = good.clone();
     nan.teacher_actions[3] = f32::NAN;
     let e = distill.update(&[nan]).unwrap_err().to_string();

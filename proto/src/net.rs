@@ -248,6 +248,56 @@ fn tokio_stream_iter(
     tonic::codegen::tokio_stream::iter(v)
 }
 
+/// Why a checkpoint named by a job could not be made local.
+#[derive(Debug, thiserror::Error)]
+pub enum FetchError {
+    #[error("checkpoint `{0}`: not a file here and not JOB_ID/NAME")]
+    Name(String),
+    #[error("checkpoint `{name}`: {source}")]
+    Coordinator { name: String, source: Status },
+    #[error("{}: {source}", path.display())]
+    Io {
+        path: std::path::PathBuf,
+        source: std::io::Error,
+    },
+}
+
+/// The local base path of a checkpoint as jobs name it: `c` itself when this host has
+/// `c.json` (or `c` is the `.json`), else the artifact `JOB_ID/NAME` (its `.safetensors`, then
+/// its `.json`) downloaded into `cache/JOB_ID/`.
+pub async fn fetch_checkpoint(
+    client: &mut Client,
+    c: &str,
+    cache: &std::path::Path,
+) -> Result<std::path::PathBuf, FetchError> {
+    let local = std::path::Path::new(c);
+    if local.with_extension("json").is_file() {
+        return Ok(local.to_path_buf());
+    }
+    let (job, name) = c
+        .split_once('/')
+        .ok_or_else(|| FetchError::Name(c.to_string()))?;
+    let dir = cache.join(job);
+    let io = |path: &std::path::Path| {
+        let path = path.to_path_buf();
+        move |source| FetchError::Io { path, source }
+    };
+    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
+    for ext in ["safetensors", "json"] {
+        let file = format!("{name}.{ext}");
+        let data =
+            get_artifact(client, job, &file)
+                .await
+                .map_err(|source| FetchError::Coordinator {
+                    name: c.to_string(),
+                    source,
+                })?;
+        let path = dir.join(&file);
+        std::fs::write(&path, data).map_err(io(&path))?;
+    }
+    Ok(dir.join(name))
+}
+
 /// Downloads artifact `name` of `job_id` (an empty job id: the shared dataset space).
 pub async fn get_artifact(
     client: &mut Client,

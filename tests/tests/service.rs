@@ -282,17 +282,38 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
                 e.message()
             );
         }
-        let e = c
-            .submit_job(SubmitJobRequest {
-                spec: Some(JobSpec {
+        // A distillation needs its teacher, and takes a distillation config, not a preset.
+        for (spec, field) in [
+            (
+                JobSpec {
                     kind: JobKind::DistillStudent as i32,
-                    preset: "smoke".into(),
                     ..JobSpec::default()
-                }),
-            })
-            .await
-            .unwrap_err();
-        assert_eq!(e.code(), tonic::Code::Unimplemented);
+                },
+                "spec.checkpoint",
+            ),
+            (
+                JobSpec {
+                    kind: JobKind::DistillStudent as i32,
+                    checkpoint: "job_nope/model_1".into(),
+                    ..JobSpec::default()
+                },
+                "spec.checkpoint",
+            ),
+            (
+                JobSpec {
+                    kind: 99,
+                    ..JobSpec::default()
+                },
+                "spec.kind",
+            ),
+        ] {
+            let e = c
+                .submit_job(SubmitJobRequest { spec: Some(spec) })
+                .await
+                .unwrap_err();
+            assert_eq!(e.code(), tonic::Code::InvalidArgument, "{}", e.message());
+            assert!(e.message().contains(field), "{}", e.message());
+        }
         // The server still serves, and a real job runs while garbage arrives on its rollout key.
         let job = submit(&mut c, spec(TINY, 30, 1)).await;
         cl.wait_iteration(&mut c, &job.id, 1).await;

@@ -1,0 +1,165 @@
+//! The DAgger student as a job of the service, end to end with real processes (a
+//! coordinator, a learner, two actors on 127.0.0.1): TRAIN_TEACHER (tiny), then
+//! DISTILL_STUDENT from its checkpoint over both actors (each rolls out its share of the envs
+//! under the β-mixed student, the job's teacher labelling every state; the learner regresses
+//! the student), then EVALUATE of the student checkpoint. Bad distillation requests are
+//! refused with the field named; a student given as the teacher fails the job with the reason.
+
+use std::time::Duration;
+
+use serde_json::Value;
+use vms_e2e::{progress, state, submit, train_spec, Cluster, TINY};
+use vms_proto::*;
+
+fn rt() -> tokio::runtime::Runtime {
+    tokio::runtime::Builder::new_multi_thread()
+        .enable_all()
+        .build()
+        .unwrap()
+}
+
+/// A distillation small enough for the test machine: 8 envs over 2 units, 4 iterations,
+/// β from 1 to 0 over the first 2.
+const TINY_DISTILL: &str = r#"
+iterations = 4
+num_envs = 8
+steps_per_env = 8
+epochs = 2
+minibatches = 2
+save_every = 2
+[beta]
+start = 1.0
+end = 0.0
+decay = 2
+"#;
+
+async fn artifact_json(c: &mut vms_proto::net::Client, job: &str, name: &str) -> Value {
+    let bytes = vms_proto::net::get_artifact(c, job, name).await.unwrap();
+    serde_json::from_slice(&bytes).unwrap()
+}
+
+fn distill_spec(teacher: &str, config: &str, units: i64) -> JobSpec {
+    JobSpec {
+        kind: JobKind::DistillStudent as i32,
+        checkpoint: teacher.into(),
+        config_toml: config.into(),
+        work_units: units,
+        ..JobSpec::default()
+    }
+}
+
+#[test]
+fn train_then_distill_over_two_actors_then_evaluate_the_student() {
+    let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
+    rt().block_on(async {
+        let mut c = cl.ready(None).await;
+        let train = submit(&mut c, train_spec(TINY, 2, 2)).await;
+        cl.wait_success(&mut c, &train.id, 120).await;
+        let teacher = format!("{}/model_2", train.id);
+
+        // Bad requests are refused with the field named.
+        for (spec, field) in [
+            (distill_spec(&teacher, "epochs = 0", 2), "distill.epochs"),
+            (distill_spec(&teacher, "epoch = 3", 2), "distill.epoch"),
+            (
+                distill_spec(&teacher, "[beta]\nstart = 2.0", 2),
+                "distill.beta.start",
+            ),
+            (distill_spec(&teacher, TINY_DISTILL, 9), "spec.work_units"),
+            (
+                distill_spec(&format!("{}/model_99", train.id), TINY_DISTILL, 2),
+                "spec.checkpoint",
+            ),
+        ] {
+            let e = c
+                .submit_job(SubmitJobRequest { spec: Some(spec) })
+                .await
+                .unwrap_err();
+            assert_eq!(e.code(), tonic::Code::InvalidArgument, "{}", e.message());
+            assert!(e.message().contains(field), "{field}: {}", e.message());
+        }
+
+        let job = submit(&mut c, distill_spec(&teacher, TINY_DISTILL, 2)).await;
+        let done = cl.wait_success(&mut c, &job.id, 240).await;
+        let p = progress(&done);
+        assert_eq!((p.iteration, p.total_iterations), (4, 4));
+        assert_eq!(p.policy_version, 4, "one student version per iteration");
+        assert_eq!(p.chunks_consumed, 8, "one chunk per unit and iteration");
+        assert_eq!(p.samples, 4 * 8 * 8);
+        assert!(p.mean_reward.is_nan(), "DAgger has no reward");
+        assert!(p.action_mse.is_finite() && p.action_mse > 0.0, "{p:?}");
+        let names: Vec<&str> = done.artifacts.iter().map(|a| a.name.as_str()).collect();
+        for n in [
+            "model_2.json",
+            "model_2.safetensors",
+            "model_4.json",
+            "model_4.safetensors",
+            "metrics.csv",
+        ] {
+            assert!(names.contains(&n), "{n} missing from {names:?}");
+        }
+        // Both actors rolled out a unit of the distillation.
+        for a in ["actor-a", "actor-b"] {
+            let log = cl.log_text(a);
+            assert!(
+                log.lines()
+                    .any(|l| l.contains("unit leased") && l.contains(&job.id)),
+                "{a} leased no unit of {}",
+                job.id
+            );
+        }
+        // A student checkpoint that names its teacher; the regression's figures per iteration.
+        let meta = artifact_json(&mut c, &job.id, "model_4.json").await;
+        assert_eq!(meta["kind"], "student");
+        assert_eq!(meta["trainer"]["teacher"], teacher.as_str());
+        let csv = vms_proto::net::get_artifact(&mut c, &job.id, "metrics.csv")
+            .await
+            .unwrap();
+        let csv = String::from_utf8(csv).unwrap();
+        let rows: Vec<&str> = csv.lines().collect();
+        assert!(rows[0].starts_with("iteration,transitions,beta"), "{csv}");
+        assert_eq!(rows.len(), 5, "{csv}");
+        let beta: Vec<f64> = rows[1..]
+            .iter()
+            .map(|r| r.split(',').nth(2).unwrap().parse().unwrap())
+            .collect();
+        assert_eq!(beta, [1.0, 0.5, 0.0, 0.0], "β follows the schedule: {csv}");
+
+        // EVALUATE reads the student's kind and drives it with the student observation.
+        let eval = submit(
+            &mut c,
+            JobSpec {
+                kind: JobKind::Evaluate as i32,
+                checkpoint: format!("{}/model_4", job.id),
+                work_units: 1,
+                ..JobSpec::default()
+            },
+        )
+        .await;
+        cl.wait_success(&mut c, &eval.id, 180).await;
+        let report = artifact_json(&mut c, &eval.id, "eval.json").await;
+        assert_eq!(report["policy_kind"], "student", "{report}");
+        assert!(report["e_mpkpe_mm"].is_number(), "{report}");
+
+        // A student is no teacher: the job fails and says why.
+        let wrong = submit(
+            &mut c,
+            distill_spec(&format!("{}/model_4", job.id), TINY_DISTILL, 1),
+        )
+        .await;
+        let failed = cl
+            .wait_job(
+                &mut c,
+                &wrong.id,
+                Duration::from_secs(120),
+                "failure",
+                |j| state(j) == JobState::Failed,
+            )
+            .await;
+        assert!(
+            failed.reason.contains("distil from a teacher"),
+            "{}",
+            failed.reason
+        );
+    });
+}
