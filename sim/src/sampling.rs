@@ -85,11 +85,16 @@ impl MotionSampler {
     /// fail ← (1 − ema) · fail + ema · terminations.
     pub fn end_step(&mut self) {
         let a = self.config.ema;
+        let any = self.pending.iter().any(|&p| p > 0.0);
         for (f, p) in self.fail.iter_mut().zip(self.pending.iter_mut()) {
             *f = (1.0 - a) * *f + a * *p;
             *p = 0.0;
         }
-        self.refresh();
+        // Without terminations every count decays by the same factor and the normalized law
+        // stays what it was: the CDF needs no rebuild.
+        if any {
+            self.refresh();
+        }
     }
 
     /// The sampling probability of every bin (clips in order, bins in time order).
@@ -224,9 +229,10 @@ mod tests {
         let (c, f) = s.sample(0.999_999, 0.5);
         assert_eq!(c, 1);
         assert!(f < 50);
-        // Without new failures the counts decay but the shape stays.
+        // Without new failures the counts decay but the law stays.
         s.end_step();
         assert!(s.fail[1] < 1.0 && s.fail[1] > 0.0);
+        assert_eq!(s.probabilities(), p);
         // A failure past the last start frame counts in the clip's last bin.
         s.record_failure(1, 51);
         assert_eq!(s.pending[2], 1.0);
