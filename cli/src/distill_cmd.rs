@@ -117,8 +117,8 @@ struct Outputs {
     save_every: usize,
 }
 
-/// The log line of a distillation iteration (`vms distill` and the learner service).
-pub fn log_distill(s: &DistillStats) {
+/// The log line of a distillation iteration.
+fn log_distill(s: &DistillStats) {
     tracing::info!(
         "it {:>5}  β {:.2} (teacher acted {:>5.1} %)  action mse {:.5}  loss {:.5}  ep len {:>6.1}  {:>6.0} samples/s",
         s.iteration,

@@ -15,7 +15,7 @@ use std::time::{Duration, Instant};
 
 use prost::Message;
 use tokio::runtime::Handle;
-use vms_config::{DistillJob, TrainConfig};
+use vms_config::{DistillConfig, DistillJob, TrainConfig};
 use vms_proto::net::Client;
 use vms_proto::{
     CompleteWorkRequest, DaggerChunk, GetJobRequest, JobKind, LeaseWorkRequest, PolicyWeights,
@@ -360,7 +360,7 @@ impl JobRun {
         )?;
         self.resume(&mut distill)?;
         let resumed = distill.iteration > 0;
-        let mut hooks = DistillHooks::create(self, resumed, job.distill.save_every)?;
+        let mut hooks = DistillHooks::create(self, resumed, &job.distill)?;
         let spec = distill.spec().clone();
         let ended = self.stage(&mut distill, spec, &mut hooks, job.distill.iterations)?;
         if ended == Ended::Done {
@@ -613,16 +613,14 @@ impl<'a> DistillHooks<'a> {
     fn create(
         run: &'a JobRun,
         resumed: bool,
-        save_every: usize,
+        cfg: &DistillConfig,
     ) -> Result<DistillHooks<'a>, LearnerError> {
-        let job: DistillJob = serde_json::from_str(&run.a.config_json)
-            .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
         Ok(DistillHooks {
             run,
             csv: MetricsCsv::create(&run.work_dir.join("metrics.csv"), resumed)?,
             tb: SummaryWriter::create(&run.work_dir)?,
-            save_every: save_every.max(1),
-            total: job.distill.iterations as u64,
+            save_every: cfg.save_every.max(1),
+            total: cfg.iterations as u64,
             counters: ChunkCounters::default(),
             last: None,
         })
