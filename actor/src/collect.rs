@@ -2,8 +2,9 @@
 //! [`TrajectoryChunk`] (rsl_rl's `alg.act` + `env.step`, without the learning half). The
 //! chunk holds what PPO needs — raw critic observations (the actor observation is their
 //! prefix), actions, behaviour log-probabilities, μ and σ, rewards, terminated and truncated
-//! flags, the bootstrap observation — and what replays any episode: per env the seed, motion,
-//! start frame and randomized physics of the episode it is in.
+//! flags, the bootstrap observation, and for a policy with a history encoder the K-step
+//! histories it read — and what replays any episode: per env the seed, motion, start frame
+//! and randomized physics of the episode it is in.
 
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
@@ -154,11 +155,41 @@ impl<E: Environment> Collector<E> {
         c.means.reserve(steps * n * a);
         c.episodes = (0..n).map(|e| start(e as u32, 0, env.episode(e))).collect();
         let mut terms: Vec<(String, f64)> = Vec::new();
-        let mut actor_rows = vec![0.0f32; n * ad];
+        // With a history encoder the policy's row is [s_tea, g_tea, h]; the chunk carries the
+        // histories compactly (every window at step 0, then each step's newest features).
+        let hd = self
+            .policy
+            .shape
+            .encoder
+            .as_ref()
+            .map_or(0, |e| e.history_dim());
+        let f = self.policy.shape.encoder.as_ref().map_or(0, |e| e.features);
+        let w = ad + hd;
+        let mut actor_rows = vec![0.0f32; n * w];
         for t in 0..steps {
             let obs = env.critic_obs();
-            for (dst, src) in actor_rows.chunks_exact_mut(ad).zip(obs.chunks_exact(cd)) {
-                dst.copy_from_slice(&src[..ad]);
+            for (dst, src) in actor_rows.chunks_exact_mut(w).zip(obs.chunks_exact(cd)) {
+                dst[..ad].copy_from_slice(&src[..ad]);
+            }
+            if hd > 0 {
+                let h = env.history();
+                if h.len() != n * hd {
+                    return Err(ActorError::Config(format!(
+                        "the policy's encoder reads {hd} history values per env, the envs give {}",
+                        h.len() / n.max(1)
+                    )));
+                }
+                for (e, (dst, src)) in actor_rows
+                    .chunks_exact_mut(w)
+                    .zip(h.chunks_exact(hd))
+                    .enumerate()
+                {
+                    dst[ad..].copy_from_slice(src);
+                    if t == 0 && e == 0 {
+                        c.history_start = h.clone();
+                    }
+                    c.history.extend_from_slice(&src[hd - f..]);
+                }
             }
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
             let b = env.step(&s.actions);

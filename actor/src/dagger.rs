@@ -3,7 +3,9 @@
 //! is executed instead with probability β; the teacher labels every visited state with its
 //! deterministic action μ_tea from its own (privileged) observation of that same state. The
 //! result is a [`DaggerChunk`]: the student's raw observations and the labels, which is all the
-//! regression (`vms_learner::distill`) needs, plus what replays each episode.
+//! regression (`vms_learner::distill`) needs, plus what replays each episode. With a history
+//! encoder the teacher reads its K-step history too, and the student the frozen encoder's
+//! latent of its own (the history is its state, so its raw observation is still all it needs).
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -102,7 +104,11 @@ impl DaggerCollector {
             .collect();
         for t in 0..steps {
             let sobs = self.env.0.student_obs();
-            let labels = self.teacher.mean_action(&self.env.0.teacher_obs(), n)?;
+            let tobs = match self.teacher.encoder {
+                Some(_) => self.env.0.teacher_history_obs(),
+                None => self.env.0.teacher_obs(),
+            };
+            let labels = self.teacher.mean_action(&tobs, n)?;
             let coins: Vec<bool> = (0..n).map(|_| self.rng.random_bool(beta)).collect();
             let exec = if coins.iter().all(|&x| x) {
                 labels.clone()

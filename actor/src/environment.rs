@@ -50,6 +50,12 @@ pub trait Environment {
     fn episode(&self, _env: usize) -> EpisodeRecord {
         EpisodeRecord::default()
     }
+    /// Every env's K-step proprioceptive history, N × K·F (oldest step first; refilled with K
+    /// copies of the first step on reset), for a policy with a history encoder; empty where
+    /// the task has none.
+    fn history(&self) -> Vec<f32> {
+        Vec::new()
+    }
 }
 
 /// The G1 tracking envs.
@@ -99,6 +105,9 @@ impl Environment for SimEnv {
     }
     fn sampling(&self) -> Vec<(String, f64)> {
         self.0.sampling_weights()
+    }
+    fn history(&self) -> Vec<f32> {
+        self.0.history_obs()
     }
     fn episode(&self, env: usize) -> EpisodeRecord {
         let e = &self.0.envs[env];

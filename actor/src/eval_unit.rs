@@ -105,7 +105,7 @@ async fn shard(
         };
         let act = |obs: &[f32], n: usize| loaded.act(obs, n).map_err(ActorError::from);
         let driver = Driver::Policy {
-            observation: Observation::of(loaded.kind()),
+            observation: Observation::of(&loaded),
             act: &act,
         };
         let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |_| {

@@ -24,6 +24,9 @@ use crate::error::ActorError;
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Observation {
     Teacher,
+    /// The teacher's observation with its K-step history behind (a teacher with a history
+    /// encoder).
+    TeacherHistory,
     Student,
 }
 
@@ -140,6 +143,9 @@ pub fn evaluate(
                             let mut row = Vec::new();
                             match observation {
                                 Observation::Teacher => envs[i].teacher_obs(&mut row),
+                                Observation::TeacherHistory => {
+                                    envs[i].teacher_history_obs(&mut row)
+                                }
                                 Observation::Student => envs[i].student_obs(&mut row),
                             }
                             row

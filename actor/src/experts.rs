@@ -73,7 +73,7 @@ pub fn analyze(
             Ok(a.means)
         };
         let driver = Driver::Policy {
-            observation: Observation::of(loaded.kind()),
+            observation: Observation::of(loaded),
             act: &act,
         };
         evaluate(

@@ -6,10 +6,11 @@
 //! |---|---|
 //! | `vms.policy_kind` | `teacher` (the student: `student`) |
 //! | `vms.policy_version`, `vms.training_step` | the checkpoint's |
-//! | `vms.observation` | `teacher` or `student`: which layout the input follows |
+//! | `vms.observation` | `teacher`, `teacher+history` or `student`: which layout the input follows (`teacher+history`: the teacher layout, then the student state's K-step history) |
 //! | `vms.obs_layout` | JSON: the layouts (`teacher_state`, `teacher_goal`, `student_state`, `student_goal`), each a list of `{name, offset, dim}`, with `horizon`, `history`, `keybodies` |
 //! | `vms.obs_layout_hash` | the layout hash checkpoints and chunks carry |
 //! | `vms.obs_dim`, `vms.action_dim` | input and output widths |
+//! | `vms.encoder` | JSON, with a history encoder only: `history_offset`, `history_dim` (where its K·F history is in the input), `steps`, `features`, `latent`, `channels`, `kernel`, `stride` |
 //! | `vms.joint_names` | JSON list, the 23-DoF order of actions and joint observations |
 //! | `vms.default_pos` | JSON list [rad] (q* = default_pos + action_scale · a) |
 //! | `vms.action_scale` | number |
@@ -59,11 +60,12 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
     });
     let physics_hz = (1.0 / vms_sim::PHYSICS_DT).round();
     let kind = loaded.kind().name();
-    let obs_dim = match loaded.kind() {
-        vms_policy::PolicyKind::Teacher => layouts.teacher_dim(),
-        vms_policy::PolicyKind::Student => layouts.student_dim(),
+    let shape = &loaded.policy.shape;
+    let observation = match (loaded.kind(), &shape.encoder) {
+        (vms_policy::PolicyKind::Teacher, Some(_)) => "teacher+history",
+        _ => kind,
     };
-    vec![
+    let mut out: Vec<(String, String)> = vec![
         ("vms.policy_kind".into(), kind.into()),
         (
             "vms.policy_version".into(),
@@ -73,10 +75,10 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
             "vms.training_step".into(),
             loaded.meta.training_step.to_string(),
         ),
-        ("vms.observation".into(), kind.into()),
+        ("vms.observation".into(), observation.into()),
         ("vms.obs_layout".into(), s(obs)),
         ("vms.obs_layout_hash".into(), layouts.hash()),
-        ("vms.obs_dim".into(), obs_dim.to_string()),
+        ("vms.obs_dim".into(), shape.row_dim().to_string()),
         ("vms.action_dim".into(), vms_robot::G1_DOF.to_string()),
         (
             "vms.joint_names".into(),
@@ -108,7 +110,21 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
                 .collect::<Vec<_>>())),
         ),
         ("vms.quaternion".into(), "xyzw".into()),
-    ]
+    ];
+    if let Some(e) = &shape.encoder {
+        let enc = serde_json::json!({
+            "history_offset": e.offset,
+            "history_dim": e.history_dim(),
+            "steps": e.steps,
+            "features": e.features,
+            "latent": e.latent,
+            "channels": e.config.channels,
+            "kernel": e.config.kernel,
+            "stride": e.config.stride,
+        });
+        out.push(("vms.encoder".into(), s(enc)));
+    }
+    out
 }
 
 /// The ONNX file of a loaded checkpoint.

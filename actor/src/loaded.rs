@@ -17,11 +17,12 @@ pub fn load_policy(path: &Path) -> Result<LoadedPolicy, ActorError> {
 }
 
 impl Observation {
-    /// The observation a `kind` policy's actor reads.
-    pub fn of(kind: PolicyKind) -> Observation {
-        match kind {
-            PolicyKind::Teacher => Observation::Teacher,
-            PolicyKind::Student => Observation::Student,
+    /// The observation a checkpoint's actor reads.
+    pub fn of(policy: &LoadedPolicy) -> Observation {
+        match (policy.kind(), policy.policy.shape.encoder.is_some()) {
+            (PolicyKind::Teacher, false) => Observation::Teacher,
+            (PolicyKind::Teacher, true) => Observation::TeacherHistory,
+            (PolicyKind::Student, _) => Observation::Student,
         }
     }
 }

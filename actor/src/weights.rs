@@ -55,9 +55,20 @@ pub fn apply(policy: &mut Policy, w: &PolicyWeights, layout_hash: &str) -> Resul
         policy.shape.critic_dim,
         "critic",
     )?;
+    let history_norm = match &policy.shape.encoder {
+        Some(e) => Some(normalizer(
+            w.history_normalizer.as_ref(),
+            e.history_dim(),
+            "history",
+        )?),
+        None => None,
+    };
     policy.set_params(&params)?;
     policy.actor_norm = actor_norm;
     policy.critic_norm = critic_norm;
+    if let Some(h) = history_norm {
+        policy.history_norm = h;
+    }
     policy.version = w.version;
     Ok(())
 }

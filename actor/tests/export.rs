@@ -1,5 +1,5 @@
-//! ONNX export round trip: a teacher checkpoint of each actor kind (OMoE, soft MoE, MLP) and a
-//! student's (OMoE on the student observation), exported and run
+//! ONNX export round trip: a teacher checkpoint of each actor kind (OMoE, soft MoE, MLP), a
+//! student's (OMoE on the student observation), and both with a history encoder, exported and run
 //! by a pure-Rust ONNX runtime (tract), gives the project's own deterministic actions to 1e-5
 //! on observations recorded from the G1 environment, with normalization inside the graph; the
 //! metadata carries the layout, joint order and gains.
@@ -29,7 +29,8 @@ fn config(kind: ActorKind) -> TrainConfig {
     cfg
 }
 
-/// The policy's observations (teacher or student) of 8 envs over 6 steps of its sampled actions.
+/// The policy's rows (teacher, teacher with history, or student) of 8 envs over 6 steps of its
+/// sampled actions.
 fn recorded(policy: &Policy, cfg: &TrainConfig, kind: PolicyKind) -> Vec<f32> {
     let robot = Robot::g1();
     let refs: Vec<Reference> = ["walk_forward", "squat"]
@@ -46,9 +47,10 @@ fn recorded(policy: &Policy, cfg: &TrainConfig, kind: PolicyKind) -> Vec<f32> {
     let mut rng = rand::rng();
     let mut rows = Vec::new();
     for _ in 0..6 {
-        let obs = match kind {
-            PolicyKind::Teacher => env.teacher_obs(),
-            PolicyKind::Student => env.student_obs(),
+        let obs = match (kind, cfg.encoder.enabled) {
+            (PolicyKind::Teacher, false) => env.teacher_obs(),
+            (PolicyKind::Teacher, true) => env.teacher_history_obs(),
+            (PolicyKind::Student, _) => env.student_obs(),
         };
         rows.extend_from_slice(&obs);
         let a = policy.act(&obs, 8, &mut rng).unwrap();
@@ -60,34 +62,50 @@ fn recorded(policy: &Policy, cfg: &TrainConfig, kind: PolicyKind) -> Vec<f32> {
 #[test]
 fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
     let dir = tempfile::tempdir().unwrap();
-    for (kind, pk) in [
-        (ActorKind::Omoe, PolicyKind::Teacher),
-        (ActorKind::Moe, PolicyKind::Teacher),
-        (ActorKind::Mlp, PolicyKind::Teacher),
-        (ActorKind::Omoe, PolicyKind::Student),
+    for (kind, pk, encoder) in [
+        (ActorKind::Omoe, PolicyKind::Teacher, false),
+        (ActorKind::Moe, PolicyKind::Teacher, false),
+        (ActorKind::Mlp, PolicyKind::Teacher, false),
+        (ActorKind::Omoe, PolicyKind::Student, false),
+        (ActorKind::Omoe, PolicyKind::Teacher, true),
+        (ActorKind::Mlp, PolicyKind::Student, true),
     ] {
-        let cfg = config(kind);
+        let mut cfg = config(kind);
+        cfg.encoder.enabled = encoder;
         let mut policy = Policy::new(shape_of(&cfg, pk), candle_core::Device::Cpu).unwrap();
         let obs = recorded(&policy, &cfg, pk);
-        // Non-trivial normalization: statistics of the recorded rows.
-        policy.actor_norm.update(&obs);
-        policy.version = 42;
         let layouts = vms_config::g1_layouts(&cfg.env);
-        let d = match pk {
-            PolicyKind::Teacher => layouts.teacher_dim(),
-            PolicyKind::Student => layouts.student_dim(),
-        };
-        let base = dir.path().join(format!("{kind:?}-{}", pk.name()));
+        let d = policy.shape.row_dim();
+        let ad = policy.shape.actor_dim;
+        // Non-trivial normalization: statistics of the recorded rows (and of their histories).
+        let rows: Vec<f32> = obs
+            .chunks_exact(d)
+            .flat_map(|r| r[..ad].iter().copied())
+            .collect();
+        policy.actor_norm.update(&rows);
+        let history = policy.shape.encoder.clone().map(|e| {
+            let h: Vec<f32> = obs
+                .chunks_exact(d)
+                .flat_map(|r| r[e.offset..e.offset + e.history_dim()].iter().copied())
+                .collect();
+            policy.history_norm.update(&h);
+            policy.history_norm.clone()
+        });
+        assert_eq!(history.is_some(), encoder);
+        policy.version = 42;
+        let tag = if encoder { "-encoder" } else { "" };
+        let base = dir.path().join(format!("{kind:?}-{}{tag}", pk.name()));
         let meta = CheckpointMeta {
             kind: pk,
             actor: cfg.actor.clone(),
             critic_hidden: cfg.ppo.critic_hidden.clone(),
-            actor_input: d,
+            actor_input: ad,
             critic_input: layouts.critic_dim(),
             action_dim: G1_DOF,
             layout_hash: layouts.hash(),
             actor_normalizer: policy.actor_norm.clone(),
             critic_normalizer: policy.critic_norm.clone(),
+            history_normalizer: history,
             policy_version: 42,
             training_step: 7,
             learning_rate: None,
@@ -145,7 +163,17 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
         assert_eq!(props["vms.policy_version"], "42");
         assert_eq!(props["vms.obs_dim"], d.to_string());
         assert_eq!(props["vms.policy_kind"], pk.name());
-        assert_eq!(props["vms.observation"], pk.name());
+        let observation = match (pk, encoder) {
+            (PolicyKind::Teacher, true) => "teacher+history",
+            _ => pk.name(),
+        };
+        assert_eq!(props["vms.observation"], observation);
+        assert_eq!(props.contains_key("vms.encoder"), encoder);
+        if encoder {
+            let e: serde_json::Value = serde_json::from_str(&props["vms.encoder"]).unwrap();
+            assert_eq!(e["history_dim"], layouts.student_state.dim());
+            assert_eq!(e["latent"], layouts.physics_dim());
+        }
         assert_eq!(props["vms.control_hz"], "50");
         let joints: Vec<String> = serde_json::from_str(&props["vms.joint_names"]).unwrap();
         assert_eq!(joints.len(), G1_DOF);

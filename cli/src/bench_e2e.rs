@@ -103,14 +103,7 @@ pub fn run(b: E2eBench) -> anyhow::Result<()> {
         per_actor,
         1,
     ));
-    let spec = crate::train_cmd::chunk_spec(&cfg);
-    let learn = vms_learner::Learn::new(
-        spec,
-        cfg.actor.clone(),
-        cfg.ppo.clone(),
-        cfg.runner.clone(),
-        serde_json::Value::Null,
-    )?;
+    let learn = vms_learner::Learn::from_config(&cfg)?;
     let policy = vms_policy::Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu)?;
     let mut collector = vms_actor::Collector::new(env, policy, Default::default(), 1);
     let weights = learn.weights("bench", 0, false)?;

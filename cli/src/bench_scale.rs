@@ -74,14 +74,7 @@ fn measure(b: &ScaleBench) -> anyhow::Result<Measured> {
         &|_: &str| None,
     )?);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let spec = crate::train_cmd::chunk_spec(&cfg);
-    let mut learn = Learn::new(
-        spec,
-        cfg.actor.clone(),
-        cfg.ppo.clone(),
-        cfg.runner.clone(),
-        serde_json::to_value(&cfg)?,
-    )?;
+    let mut learn = Learn::from_config(&cfg)?;
     let weights = learn.weights("scale", 0, false)?;
     let weights_b = weights.encode_to_vec().len() as f64;
     let env = SimEnv(VecEnv::new(robot, refs, cfg.env.clone(), b.measure_envs, 1));

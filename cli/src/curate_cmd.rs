@@ -77,7 +77,7 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
     };
     let act = |obs: &[f32], n: usize| oracle.act(obs, n).map_err(vms_actor::ActorError::from);
     let driver = Driver::Policy {
-        observation: Observation::of(oracle.kind()),
+        observation: Observation::of(&oracle),
         act: &act,
     };
     let bar = crate::eval_cmd::rollout_bar(indices.len() * a.rollouts, "oracle rollouts", a.json);

@@ -108,7 +108,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         Driver::Policy {
             observation: loaded
                 .as_ref()
-                .map_or(Observation::Teacher, |l| Observation::of(l.kind())),
+                .map_or(Observation::Teacher, Observation::of),
             act: &act,
         }
     };

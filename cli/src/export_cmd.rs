@@ -30,7 +30,7 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         a.onnx.display(),
         bytes.len(),
         vms_policy::onnx::INPUT,
-        loaded.policy.shape.actor_dim,
+        loaded.policy.shape.row_dim(),
         vms_policy::onnx::OUTPUT,
         loaded.policy.shape.action_dim,
         loaded.meta.policy_version

@@ -15,10 +15,10 @@ use vms_config::TrainConfig;
 use vms_learner::runner::{IterationStats, MetricsCsv};
 use vms_learner::tensorboard::SummaryWriter;
 use vms_learner::train_loop::{self, Hooks, Incoming, Transport};
-use vms_learner::{BatchAssembler, ChunkSpec, Learn, LearnerError};
+use vms_learner::{BatchAssembler, Learn, LearnerError};
 use vms_policy::Policy;
 use vms_proto::PolicyWeights;
-use vms_robot::{Robot, G1_DOF};
+use vms_robot::Robot;
 use vms_sim::vec_env::VecEnv;
 
 #[derive(Args)]
@@ -118,6 +118,19 @@ pub fn log_iteration(s: &IterationStats) {
         s.penalty_scale,
         s.terms.iter().take(6).map(|(n, v)| format!("{n} {v:.3}")).collect::<Vec<_>>().join(" ")
     );
+    if let Some(e) = &s.encoder {
+        // mse(ẑ) / mse(constant) per physics field: below 1 where the encoder beats the mean.
+        tracing::info!(
+            "it {:>5}  encoder loss {:.4}  relative mse {}",
+            s.iteration,
+            e.loss,
+            e.fields
+                .iter()
+                .map(|f| format!("{} {:.3}", f.name, f.relative()))
+                .collect::<Vec<_>>()
+                .join(" ")
+        );
+    }
 }
 
 impl Hooks for LocalOutputs {
@@ -160,18 +173,6 @@ pub fn load_config(
     })
 }
 
-/// The chunk spec (layout and sizes) every chunk of a run with `cfg` has.
-pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
-    let layouts = vms_sim::env::layouts(&cfg.env, Robot::g1());
-    ChunkSpec {
-        layout_hash: layouts.hash(),
-        actor_dim: layouts.teacher_dim(),
-        critic_dim: layouts.critic_dim(),
-        action_dim: G1_DOF,
-        steps: cfg.runner.steps_per_env,
-    }
-}
-
 /// Draws `DIR/curve.png` from `DIR/metrics.csv` (the training columns).
 pub fn draw_curve(out: &Path) {
     draw_columns(out, &crate::plot_cmd::DEFAULT_COLUMNS);
@@ -208,7 +209,6 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
     pool.install(|| -> anyhow::Result<()> {
-        let spec = chunk_spec(&cfg);
         let env = SimEnv(VecEnv::new(
             robot,
             refs,
@@ -216,13 +216,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             cfg.num_envs,
             cfg.runner.seed,
         ));
-        let mut learn = Learn::new(
-            spec.clone(),
-            cfg.actor.clone(),
-            cfg.ppo.clone(),
-            cfg.runner.clone(),
-            serde_json::to_value(&cfg)?,
-        )?;
+        let mut learn = Learn::from_config(&cfg)?;
+        let spec = learn.spec().clone();
         if let Some(r) = &args.resume {
             learn.resume(r)?;
             tracing::info!(

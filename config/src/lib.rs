@@ -6,6 +6,7 @@
 pub mod actor;
 pub mod curate;
 pub mod distill;
+pub mod encoder;
 pub mod env;
 pub mod error;
 pub mod eval;
@@ -16,6 +17,7 @@ pub mod train;
 
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
 pub use distill::{BetaSchedule, DistillConfig, DistillJob};
+pub use encoder::EncoderConfig;
 pub use env::{
     Engine, EnvConfig, GainSet, MotionSampling, Randomization, RewardConfig, RsiNoise, Termination,
     TrackingMode,

@@ -73,6 +73,16 @@ pub struct ObsLayouts {
     pub student_goal: Layout,
 }
 
+/// The randomized-physics fields that lead the critic's privileged block, in order: what the
+/// history encoder's latent ẑ estimates (friction μ, base-mass offset Δm, motor strength k_τ,
+/// default-joint offsets Δq₀).
+pub const PHYSICS_FIELDS: [&str; 4] = [
+    "friction",
+    "base_mass_offset",
+    "motor_strength",
+    "default_pos_offset",
+];
+
 /// Dimension of the 6-D rotation representation (first two columns of R, Zhou et al. 2019).
 pub const ROT6D: usize = 6;
 
@@ -152,6 +162,20 @@ impl ObsLayouts {
         self.student_state.dim() + self.student_goal.dim()
     }
 
+    /// Proprioceptive features F of one history step ([q, q̇, ω, Δr(6D), a]); the student state
+    /// is K of them, oldest first.
+    pub fn history_features(&self) -> usize {
+        self.student_state.dim() / self.params.history.max(1)
+    }
+    /// Dimension of the randomized physics [μ, Δm, k_τ, Δq₀] (the first values of the
+    /// privileged block, [`PHYSICS_FIELDS`]).
+    pub fn physics_dim(&self) -> usize {
+        PHYSICS_FIELDS
+            .iter()
+            .map(|n| self.critic_privileged.field(n).map_or(0, |f| f.dim))
+            .sum()
+    }
+
     /// SHA-256 (first 16 hex digits) over every layout's field names, offsets and dims.
     pub fn hash(&self) -> String {
         let mut h = Sha256::new();
@@ -173,5 +197,29 @@ impl ObsLayouts {
             .take(8)
             .map(|b| format!("{b:02x}"))
             .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_physics_lead_the_privileged_block_and_history_steps_are_whole() {
+        let l = ObsLayouts::new(LayoutParams {
+            horizon: 5,
+            history: 10,
+            keybodies: 9,
+        });
+        // [μ, Δm, k_τ (23), Δq₀ (23)], contiguous from offset 0.
+        assert_eq!(l.physics_dim(), 48);
+        let mut offset = 0;
+        for n in PHYSICS_FIELDS {
+            let f = l.critic_privileged.field(n).unwrap();
+            assert_eq!(f.offset, offset, "{n}");
+            offset += f.dim;
+        }
+        assert_eq!(l.history_features(), 3 * G1_DOF + 3 + ROT6D);
+        assert_eq!(l.history_features() * 10, l.student_state.dim());
     }
 }

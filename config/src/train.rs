@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::actor::{ActorConfig, ActorKind};
+use crate::encoder::EncoderConfig;
 use crate::env::{EnvConfig, Randomization, RsiNoise};
 use crate::error::ConfigError;
 use crate::ppo::PpoConfig;
@@ -40,6 +41,8 @@ pub struct TrainConfig {
     pub env: EnvConfig,
     pub actor: ActorConfig,
     pub ppo: PpoConfig,
+    /// The history encoder (off by default).
+    pub encoder: EncoderConfig,
 }
 
 impl Default for TrainConfig {
@@ -54,6 +57,7 @@ impl Default for TrainConfig {
             env: EnvConfig::default(),
             actor: ActorConfig::default(),
             ppo: PpoConfig::default(),
+            encoder: EncoderConfig::default(),
         }
     }
 }
@@ -125,6 +129,7 @@ impl TrainConfig {
                     rsi: RsiNoise::off(),
                     ..EnvConfig::default()
                 },
+                encoder: EncoderConfig::default(),
             }),
             o => Err(ConfigError::new(
                 "preset",
@@ -193,6 +198,8 @@ impl TrainConfig {
         positive("ppo.epochs", self.ppo.epochs)?;
         positive("ppo.minibatches", self.ppo.minibatches)?;
         positive("env.horizon", self.env.horizon)?;
+        positive("env.history", self.env.history)?;
+        self.encoder.validate(self.env.history)?;
         if self.env.decimation != 4 {
             return Err(ConfigError::new(
                 "env.decimation",

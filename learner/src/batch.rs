@@ -10,6 +10,7 @@ use std::collections::{BTreeMap, HashSet};
 use vms_proto::{DaggerChunk, TrajectoryChunk};
 
 use crate::distill::DistillSpec;
+use crate::history::HistorySpec;
 
 /// What the assembler needs of a chunk; `Spec` is what every chunk of a job must agree on.
 pub trait Chunk: prost::Message + Default + Send + 'static {
@@ -108,7 +109,12 @@ impl Chunk for TrajectoryChunk {
             ("stds", c.stds.len(), s.action_dim),
             ("bootstrap_obs", c.bootstrap_obs.len(), n * s.critic_dim),
         ])?;
+        if let Some(h) = s.history {
+            crate::history::check(c, h)?;
+        }
         non_finite(&[
+            ("history", &c.history),
+            ("history_start", &c.history_start),
             ("critic_obs", &c.critic_obs),
             ("actions", &c.actions),
             ("means", &c.means),
@@ -169,6 +175,8 @@ pub struct ChunkSpec {
     pub critic_dim: usize,
     pub action_dim: usize,
     pub steps: usize,
+    /// The K-step histories every chunk carries (policies with a history encoder).
+    pub history: Option<HistorySpec>,
 }
 
 /// Counters of every chunk offered (what the learner reports as progress).

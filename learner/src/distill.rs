@@ -210,6 +210,12 @@ impl Distill {
         )?;
         student.copy_params_from(&teacher.policy, "critic.")?;
         student.critic_norm = teacher.policy.critic_norm.clone();
+        // The teacher's history encoder, frozen: the student reads its latent ẑ = E(ĥ).
+        if student.encoder.is_some() {
+            student.copy_params_from(&teacher.policy, "encoder.")?;
+            student.history_norm = teacher.policy.history_norm.clone();
+            student.history_norm.frozen = true;
+        }
         let train_config = serde_json::to_value(&tc).expect("plain data");
         Distill::new(student, spec, config, train_config, teacher_name)
     }
@@ -317,13 +323,12 @@ impl Distill {
 
     /// Epochs × minibatches of Adam steps on the buffer; the mean loss of the last epoch.
     fn regress(&mut self) -> Result<f64, LearnerError> {
-        let (sd, a) = (self.spec.student_dim, self.spec.action_dim);
+        let (sd, a) = (self.student.shape.input_dim(), self.spec.action_dim);
         let mut x: Vec<f32> = Vec::new();
         let mut y: Vec<f32> = Vec::new();
         for (o, l) in &self.buffer {
-            let mut n = o.clone();
-            self.student.actor_norm.normalize(&mut n);
-            x.extend(n);
+            // x = [ŝ_stu, ẑ] under this version's statistics (ẑ from the frozen encoder).
+            x.extend(self.student.actor_inputs(o, l.len() / a)?);
             y.extend_from_slice(l);
         }
         let rows = y.len() / a;
@@ -384,6 +389,7 @@ impl Distill {
             layout_hash: self.spec.layout_hash.clone(),
             actor_normalizer: p.actor_norm.clone(),
             critic_normalizer: p.critic_norm.clone(),
+            history_normalizer: p.encoder.is_some().then(|| p.history_norm.clone()),
             policy_version: p.version,
             training_step: self.iteration as u64,
             learning_rate: Some(self.config.learning_rate),
@@ -410,7 +416,15 @@ impl Distill {
                 message: "a teacher checkpoint: --resume takes a student's".into(),
             });
         }
+        let history = vms_policy::loaded::history_norm_of(
+            &self.student.shape,
+            &meta,
+            &base.with_extension("json"),
+        )?;
         checkpoint::load_weights(base, &mut self.student.vars)?;
+        if let Some(h) = history {
+            self.student.history_norm = h;
+        }
         let state: DistillState = meta
             .trainer
             .clone()

@@ -10,14 +10,16 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
-use vms_config::{ActorConfig, PpoConfig, RunnerConfig};
+use vms_config::{ActorConfig, PpoConfig, RunnerConfig, TrainConfig};
 use vms_policy::checkpoint::{self, CheckpointMeta};
-use vms_policy::{Normalizer, Policy};
+use vms_policy::{Normalizer, Policy, PolicyKind, PolicyShape};
 use vms_proto::{NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
 
 use crate::batch::ChunkSpec;
+use crate::encoder::{EncoderBatch, EncoderTrainer};
 use crate::error::LearnerError;
 use crate::fused::OptimizerState;
+use crate::history::{HistoryReplay, HistorySpec};
 use crate::ppo::Ppo;
 use crate::runner::IterationStats;
 use crate::storage::RolloutStorage;
@@ -37,6 +39,8 @@ pub struct Learn {
     spec: ChunkSpec,
     /// The whole training config, stored in checkpoints.
     pub full_config: serde_json::Value,
+    /// The history encoder's optimizer, where the policy has one.
+    pub encoder: Option<EncoderTrainer>,
 }
 
 /// What a checkpoint adds to `CheckpointMeta` for an exact resume.
@@ -87,6 +91,7 @@ pub(crate) fn broadcast(
         tensors,
         actor_normalizer: Some(state_of(&p.actor_norm)),
         critic_normalizer: Some(state_of(&p.critic_norm)),
+        history_normalizer: p.encoder.is_some().then(|| state_of(&p.history_norm)),
         penalty_scale: 1.0,
         max_lag: at.max_lag,
         iteration: at.iteration as u64,
@@ -127,7 +132,24 @@ fn optim_path(base: &Path) -> PathBuf {
     base.with_extension("optim.safetensors")
 }
 
+/// The chunk spec (layout, sizes, history) every chunk of a teacher run with `cfg` has.
+pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
+    let l = vms_config::g1_layouts(&cfg.env);
+    ChunkSpec {
+        layout_hash: l.hash(),
+        actor_dim: l.teacher_dim(),
+        critic_dim: l.critic_dim(),
+        action_dim: vms_config::G1_DOF,
+        steps: cfg.runner.steps_per_env,
+        history: cfg.encoder.enabled.then(|| HistorySpec {
+            steps: l.params.history,
+            features: l.history_features(),
+        }),
+    }
+}
+
 impl Learn {
+    /// PPO on an actor of `actor_cfg` over the chunks of `spec`, without a history encoder.
     pub fn new(
         spec: ChunkSpec,
         actor_cfg: ActorConfig,
@@ -135,15 +157,57 @@ impl Learn {
         config: RunnerConfig,
         full_config: serde_json::Value,
     ) -> Result<Learn, LearnerError> {
-        let ppo = Ppo::new_on(
-            &actor_cfg,
-            spec.actor_dim,
-            spec.critic_dim,
-            spec.action_dim,
+        let shape = PolicyShape {
+            actor: actor_cfg,
+            critic_hidden: ppo_cfg.critic_hidden.clone(),
+            actor_dim: spec.actor_dim,
+            critic_dim: spec.critic_dim,
+            action_dim: spec.action_dim,
+            encoder: None,
+        };
+        Self::build(spec, shape, ppo_cfg, config, full_config)
+    }
+
+    /// The teacher of a training config: its networks (the history encoder where
+    /// `cfg.encoder` is on), PPO, runner and chunk spec; checkpoints carry `cfg`.
+    pub fn from_config(cfg: &TrainConfig) -> Result<Learn, LearnerError> {
+        let full = serde_json::to_value(cfg).expect("plain data");
+        let shape = vms_policy::shape_of(cfg, PolicyKind::Teacher);
+        Self::build(
+            chunk_spec(cfg),
+            shape,
+            cfg.ppo.clone(),
+            cfg.runner.clone(),
+            full,
+        )
+    }
+
+    fn build(
+        spec: ChunkSpec,
+        shape: PolicyShape,
+        ppo_cfg: PpoConfig,
+        config: RunnerConfig,
+        full_config: serde_json::Value,
+    ) -> Result<Learn, LearnerError> {
+        if shape.encoder.as_ref().map(|e| (e.steps, e.features))
+            != spec.history.map(|h| (h.steps, h.features))
+        {
+            return Err(LearnerError::Batch(
+                "the chunks' history does not match the policy's encoder".into(),
+            ));
+        }
+        let actor_cfg = shape.actor.clone();
+        let encoder_cfg = shape.encoder.as_ref().map(|e| e.config.clone());
+        let ppo = Ppo::with_shape(
+            shape,
             ppo_cfg,
             config.seed,
             vms_policy::parse_device(&config.device)?,
         )?;
+        let encoder = match encoder_cfg {
+            Some(c) => Some(EncoderTrainer::new(&ppo.policy, c, config.seed)?),
+            None => None,
+        };
         Ok(Learn {
             ppo,
             penalty_scale: config.penalty_curriculum.initial,
@@ -154,6 +218,7 @@ impl Learn {
             recent: VecDeque::new(),
             spec,
             full_config,
+            encoder,
         })
     }
 
@@ -184,23 +249,37 @@ impl Learn {
     }
 
     /// The rollout storage of a batch (chunks of equal steps; envs side by side in chunk order),
-    /// normalized with the current statistics, with V(s), bootstrapped rewards and GAE; and the
-    /// batch's mean reward before bootstrapping.
+    /// normalized with the current statistics, with V(s), bootstrapped rewards and GAE; the
+    /// batch's mean reward before bootstrapping; and with a history encoder, the actor rows
+    /// x = [ŝ, ẑ] (ẑ = E(ĥ) of the chunks' histories) and the encoder's batch.
     pub fn storage(
         &self,
         chunks: &[TrajectoryChunk],
-    ) -> Result<(RolloutStorage, f64), LearnerError> {
+    ) -> Result<(RolloutStorage, f64, Option<EncoderBatch>), LearnerError> {
         let s = &self.spec;
         let (ad, cd, a, t_len) = (s.actor_dim, s.critic_dim, s.action_dim, s.steps);
+        let input_dim = self.ppo.policy.shape.input_dim();
         let n: usize = chunks.iter().map(|c| c.num_envs as usize).sum();
         if n == 0 {
             return Err(LearnerError::Batch("empty batch".into()));
         }
         let gamma = self.ppo.config.gamma;
         let policy = &self.ppo.policy;
-        let mut st = RolloutStorage::new(t_len, n, ad, cd, a);
+        let mut st = RolloutStorage::new(t_len, n, input_dim, cd, a);
         let mut reward_sum = 0.0f64;
         let mut c_rows = Vec::with_capacity(n * cd);
+        let mut replays: Vec<HistoryReplay> = match s.history {
+            Some(h) => chunks.iter().map(|c| HistoryReplay::new(c, h)).collect(),
+            None => Vec::new(),
+        };
+        let mut enc = s.history.map(|_| EncoderBatch::default());
+        let physics = self
+            .ppo
+            .policy
+            .shape
+            .encoder
+            .as_ref()
+            .map_or(0, |e| e.latent);
         for t in 0..t_len {
             c_rows.clear();
             let mut rewards = Vec::with_capacity(n);
@@ -232,6 +311,24 @@ impl Learn {
             policy.actor_norm.normalize(&mut a_rows);
             let mut cn = c_rows.clone();
             policy.critic_norm.normalize(&mut cn);
+            if let Some(b) = enc.as_mut() {
+                // x = [ŝ, ẑ]: the latents of the windows the actors read, by the encoder of
+                // this version; z = the normalized physics at the head of the privileged block.
+                let h0 = b.histories.len();
+                for r in replays.iter_mut() {
+                    b.histories.extend_from_slice(r.step(t));
+                }
+                let z = policy.latents(&b.histories[h0..], n)?;
+                a_rows = a_rows
+                    .chunks_exact(ad)
+                    .zip(z.chunks_exact(physics))
+                    .flat_map(|(o, zr)| o.iter().chain(zr).copied())
+                    .collect();
+                b.latents.extend(z);
+                for row in cn.chunks_exact(cd) {
+                    b.targets.extend_from_slice(&row[ad..ad + physics]);
+                }
+            }
             let values = policy.values_normalized(&cn, n)?;
             for (e, r) in rewards.iter_mut().enumerate() {
                 reward_sum += *r as f64;
@@ -252,17 +349,21 @@ impl Learn {
         policy.critic_norm.normalize(&mut last);
         let last_values = policy.values_normalized(&last, n)?;
         st.compute_returns(&last_values, gamma, self.ppo.config.lambda);
-        Ok((st, reward_sum / (n * t_len) as f64))
+        Ok((st, reward_sum / (n * t_len) as f64, enc))
     }
 
     /// One update from a batch acted by the current version; returns the iteration's figures
     /// (`collect_s` and `samples_per_s` are the caller's to fill: it knows the collection time).
     pub fn update(&mut self, chunks: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
         let start = Instant::now();
-        let (st, mean_reward) = self.storage(chunks)?;
+        let (st, mean_reward, enc) = self.storage(chunks)?;
         let t_storage = start.elapsed();
         let update = self.ppo.update(&st)?;
         let t_update = start.elapsed();
+        let encoder = match (self.encoder.as_mut(), &enc) {
+            (Some(e), Some(b)) => Some(e.update(&self.ppo.policy, b, self.spec.actor_dim)?),
+            _ => None,
+        };
         // The statistics of this batch's raw observations go into the next version's normalizer.
         let (ad, cd) = (self.spec.actor_dim, self.spec.critic_dim);
         let policy = &mut self.ppo.policy;
@@ -274,6 +375,9 @@ impl Learn {
                 .collect();
             policy.actor_norm.update(&actor_rows);
             policy.critic_norm.update(&c.critic_obs);
+        }
+        if let Some(b) = &enc {
+            policy.history_norm.update(&b.histories);
         }
         policy.version += 1;
         self.iteration += 1;
@@ -326,6 +430,7 @@ impl Learn {
             learn_s: start.elapsed().as_secs_f64(),
             terms,
             sampling,
+            encoder,
         })
     }
 
@@ -367,6 +472,7 @@ impl Learn {
             layout_hash: self.spec.layout_hash.clone(),
             actor_normalizer: p.actor_norm.clone(),
             critic_normalizer: p.critic_norm.clone(),
+            history_normalizer: p.encoder.is_some().then(|| p.history_norm.clone()),
             policy_version: p.version,
             training_step: self.iteration as u64,
             learning_rate: Some(self.ppo.learning_rate),
@@ -385,6 +491,11 @@ impl Learn {
         // Every file is read and parsed before anything changes, so a checkpoint that lacks a
         // file (a learner killed while uploading it) leaves this learner as it was.
         let meta = checkpoint::read_meta(base, &self.spec.layout_hash)?;
+        let history = vms_policy::loaded::history_norm_of(
+            &self.ppo.policy.shape,
+            &meta,
+            &base.with_extension("json"),
+        )?;
         let trainer = match meta.trainer {
             None => None,
             Some(t) => {
@@ -407,6 +518,9 @@ impl Learn {
         };
         let p = &mut self.ppo.policy;
         checkpoint::load_weights(base, &mut p.vars)?;
+        if let Some(h) = history {
+            p.history_norm = h;
+        }
         p.actor_norm = meta.actor_normalizer;
         p.critic_norm = meta.critic_normalizer;
         p.version = meta.policy_version;

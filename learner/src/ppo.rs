@@ -160,25 +160,41 @@ impl Ppo {
         seed: u64,
         device: Device,
     ) -> Result<Ppo> {
-        let policy = Policy::new(
-            PolicyShape {
-                actor: actor_cfg.clone(),
-                critic_hidden: config.critic_hidden.clone(),
-                actor_dim,
-                critic_dim,
-                action_dim,
-            },
-            device.clone(),
-        )
-        .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        let shape = PolicyShape {
+            actor: actor_cfg.clone(),
+            critic_hidden: config.critic_hidden.clone(),
+            actor_dim,
+            critic_dim,
+            action_dim,
+            encoder: None,
+        };
+        Self::with_shape(shape, config, seed, device)
+    }
+
+    /// PPO on the networks of `shape` (its `critic_hidden` replaced by the config's). A history
+    /// encoder in the shape is left to its own optimizer (`crate::encoder`): PPO trains
+    /// `actor.*` and `critic.*`, with the actor reading x = [ŝ, ẑ] from the rollout storage.
+    pub fn with_shape(
+        mut shape: PolicyShape,
+        config: PpoConfig,
+        seed: u64,
+        device: Device,
+    ) -> Result<Ppo> {
+        shape.critic_hidden = config.critic_hidden.clone();
+        let actor_cfg = shape.actor.clone();
+        let (input_dim, critic_dim, action_dim) =
+            (shape.input_dim(), shape.critic_dim, shape.action_dim);
+        let policy = Policy::new(shape, device.clone())
+            .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
         let vars = &policy.vars;
         let (actor_vars, critic_vars) = split_vars(vars);
-        // Every parameter belongs to one of the two optimizers.
+        // Every parameter belongs to one of the two optimizers, or to the encoder's.
+        let encoder = vars_under(vars, "encoder.");
         let total = vars.all_vars().len();
-        if actor_vars.len() + critic_vars.len() != total {
+        if actor_vars.len() + critic_vars.len() + encoder.len() != total {
             candle_core::bail!(
-                "{} of {total} parameters are neither `actor.*` nor `critic.*`",
-                total - actor_vars.len() - critic_vars.len()
+                "{} of {total} parameters are neither `actor.*`, `critic.*` nor `encoder.*`",
+                total - actor_vars.len() - critic_vars.len() - encoder.len()
             );
         }
         let adam = |vars: Vec<Var>, lr: f64| {
@@ -195,15 +211,19 @@ impl Ppo {
         let critic_opt = adam(critic_vars.clone(), config.critic_learning_rate)?;
         let fused = (device.is_cpu() && config.backend == Backend::Fused).then(|| {
             FusedUpdate::new(
-                actor_cfg,
-                actor_dim,
+                &actor_cfg,
+                input_dim,
                 critic_dim,
                 &config.critic_hidden,
                 action_dim,
             )
         });
         if let Some(f) = &fused {
-            let n: usize = vars.all_vars().iter().map(|v| v.elem_count()).sum();
+            let n: usize = actor_vars
+                .iter()
+                .chain(&critic_vars)
+                .map(|v| v.elem_count())
+                .sum();
             if f.n_params() != n {
                 candle_core::bail!(
                     "the fused update lays out {} parameters, the networks have {n}",
@@ -212,7 +232,7 @@ impl Ppo {
             }
         }
         Ok(Ppo {
-            actor_config: actor_cfg.clone(),
+            actor_config: actor_cfg,
             fused,
             learning_rate: config.learning_rate,
             policy,
@@ -508,17 +528,16 @@ impl Ppo {
 /// The actor's (`actor.*`) and the critic's (`critic.*`) variables, each sorted by name so that
 /// optimizer order is deterministic.
 fn split_vars(vars: &VarMap) -> (Vec<Var>, Vec<Var>) {
+    (vars_under(vars, "actor."), vars_under(vars, "critic."))
+}
+
+/// The variables whose names start with `prefix`, sorted by name.
+pub fn vars_under(vars: &VarMap, prefix: &str) -> Vec<Var> {
     let data = vars.data().lock().expect("var map lock");
-    let mut named: Vec<(&String, &Var)> = data.iter().collect();
+    let mut named: Vec<(&String, &Var)> =
+        data.iter().filter(|(n, _)| n.starts_with(prefix)).collect();
     named.sort_by(|a, b| a.0.cmp(b.0));
-    let pick = |p: &str| {
-        named
-            .iter()
-            .filter(|(n, _)| n.starts_with(p))
-            .map(|(_, v)| (*v).clone())
-            .collect()
-    };
-    (pick("actor."), pick("critic."))
+    named.into_iter().map(|(_, v)| v.clone()).collect()
 }
 
 /// Scales the gradients so that their global L2 norm is at most `max_norm`; returns the norm

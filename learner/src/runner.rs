@@ -7,6 +7,7 @@ use std::path::{Path, PathBuf};
 use serde::Serialize;
 
 use crate::distill::DistillStats;
+use crate::encoder::EncoderStats;
 use crate::error::LearnerError;
 use crate::ppo::UpdateStats;
 
@@ -38,6 +39,8 @@ pub struct IterationStats {
     /// Per clip, the probability that an episode starts in it (the actors' mean; adaptive
     /// motion sampling).
     pub sampling: Vec<(String, f64)>,
+    /// The history encoder's loss and per-field errors (policies with an encoder).
+    pub encoder: Option<EncoderStats>,
 }
 
 impl IterationStats {
@@ -75,6 +78,9 @@ impl IterationStats {
                 .iter()
                 .map(|(n, x)| (format!("Sampling/{n}"), *x)),
         );
+        if let Some(e) = &self.encoder {
+            v.extend(e.scalars());
+        }
         v
     }
 }
@@ -134,6 +140,13 @@ impl MetricsCsv {
             .map(String::from)
             .collect::<Vec<_>>();
             h.extend(s.terms.iter().map(|(n, _)| format!("term_{n}")));
+            if let Some(e) = &s.encoder {
+                h.push("encoder_loss".into());
+                for f in &e.fields {
+                    h.push(format!("encoder_{}_relative_mse", f.name));
+                    h.push(format!("encoder_{}_rmse", f.name));
+                }
+            }
             writeln!(self.file, "{}", h.join(",")).map_err(io)?;
             self.wrote_header = true;
         }
@@ -155,6 +168,13 @@ impl MetricsCsv {
             format!("{:.4}", s.timeout_fraction),
         ];
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
+        if let Some(e) = &s.encoder {
+            row.push(format!("{:.6}", e.loss));
+            for f in &e.fields {
+                row.push(format!("{:.5}", f.relative()));
+                row.push(format!("{:.6}", f.rmse));
+            }
+        }
         writeln!(self.file, "{}", row.join(",")).map_err(io)
     }
 

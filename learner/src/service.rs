@@ -24,7 +24,7 @@ use vms_proto::{
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use crate::batch::{BatchAssembler, Chunk, ChunkCounters, ChunkSpec};
+use crate::batch::{BatchAssembler, Chunk, ChunkCounters};
 use crate::distill::{Distill, DistillStats};
 use crate::error::LearnerError;
 use crate::learn::Learn;
@@ -51,18 +51,6 @@ fn zerr(e: impl std::fmt::Display) -> LearnerError {
 }
 fn gerr(e: tonic::Status) -> LearnerError {
     LearnerError::Batch(format!("coordinator: {}", e.message()))
-}
-
-/// The chunk spec of a job's config.
-pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
-    let l = vms_config::g1_layouts(&cfg.env);
-    ChunkSpec {
-        layout_hash: l.hash(),
-        actor_dim: l.teacher_dim(),
-        critic_dim: l.critic_dim(),
-        action_dim: vms_config::G1_DOF,
-        steps: cfg.runner.steps_per_env,
-    }
 }
 
 /// Runs the learner until `stop` is raised, keeping `metrics` current.
@@ -319,14 +307,8 @@ impl JobRun {
     fn train(&self) -> Result<Ended, LearnerError> {
         let cfg: TrainConfig = serde_json::from_str(&self.a.config_json)
             .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
-        let spec = chunk_spec(&cfg);
-        let mut learn = Learn::new(
-            spec.clone(),
-            cfg.actor.clone(),
-            cfg.ppo.clone(),
-            cfg.runner.clone(),
-            serde_json::to_value(&cfg).expect("plain data"),
-        )?;
+        let mut learn = Learn::from_config(&cfg)?;
+        let spec = learn.spec().clone();
         self.resume(&mut learn)?;
         let resumed = learn.iteration > 0;
         let mut hooks = ServiceHooks {

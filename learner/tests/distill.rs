@@ -111,7 +111,7 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
     let (base, _) = distill.save(dir.path()).unwrap();
     let loaded = load_policy(&base).unwrap();
     assert_eq!(loaded.kind(), PolicyKind::Student);
-    assert_eq!(Observation::of(loaded.kind()), Observation::Student);
+    assert_eq!(Observation::of(&loaded), Observation::Student);
     assert_eq!(loaded.meta.policy_version, 8);
     let robot = Robot::g1();
     let refs = Arc::new(vms_actor::motions::references(&cfg.motions, robot, &|_| None).unwrap());
@@ -129,7 +129,7 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
         &[0, 1],
         &opts,
         &Driver::Policy {
-            observation: Observation::of(loaded.kind()),
+            observation: Observation::of(&loaded),
             act: &act,
         },
         &mut |_| true,

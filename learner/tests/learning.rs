@@ -127,6 +127,7 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
         critic_dim: 4,
         action_dim: 2,
         steps: cfg.steps_per_env,
+        history: None,
     };
     let mut learn = Learn::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
     let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
@@ -194,6 +195,7 @@ fn resume_from_a_checkpoint_is_exact() {
         critic_dim: 4,
         action_dim: 2,
         steps: 8,
+        history: None,
     };
     let new_learn = || {
         Learn::new(
@@ -321,6 +323,7 @@ fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
             critic_dim: 4,
             action_dim: 2,
             steps: cfg.steps_per_env,
+            history: None,
         };
         let mut learn = Learn::new(
             spec.clone(),

@@ -1,5 +1,5 @@
 //! Checkpoints: `NAME.safetensors` (every parameter by its VarMap name, e.g.
-//! `actor.experts.0.0.weight`, `actor.log_std`, `critic.2.bias`) and `NAME.json` (architecture,
+//! `actor.experts.0.0.weight`, `actor.log_std`, `critic.2.bias`, `encoder.conv.weight`) and `NAME.json` (architecture,
 //! observation-layout hash, normalizer statistics, policy version, training step, free-form
 //! config). Loading into an environment with another layout hash is an error naming both.
 
@@ -45,6 +45,10 @@ pub struct CheckpointMeta {
     pub layout_hash: String,
     pub actor_normalizer: Normalizer,
     pub critic_normalizer: Normalizer,
+    /// Statistics of the raw K-step histories the history encoder reads (policies with an
+    /// encoder only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub history_normalizer: Option<Normalizer>,
     /// Monotonically increasing policy version.
     pub policy_version: u64,
     pub training_step: u64,

@@ -1,10 +1,11 @@
 //! Policy networks for VMS (candle, CPU): the Orthogonal Mixture-of-Experts actor of the paper
 //! (§III-C), its soft-MoE and MLP ablations at equal size, the critic, the Gaussian action head,
-//! the empirical observation normalizer and checkpoints.
+//! the history encoder, the empirical observation normalizer and checkpoints.
 
 pub mod actor;
 pub mod checkpoint;
 pub mod device;
+pub mod encoder;
 pub mod error;
 pub mod gram_schmidt;
 pub mod loaded;
@@ -17,6 +18,7 @@ pub mod policy;
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};
 pub use checkpoint::PolicyKind;
 pub use device::parse_device;
+pub use encoder::{EncoderShape, HistoryEncoder};
 pub use error::PolicyError;
 pub use gram_schmidt::{gram_schmidt, gram_schmidt_list};
 pub use loaded::{load, shape_of, LoadedPolicy};

@@ -9,14 +9,28 @@ use std::path::{Path, PathBuf};
 use vms_config::TrainConfig;
 
 use crate::checkpoint::{self, CheckpointMeta, PolicyKind};
+use crate::encoder::EncoderShape;
 use crate::error::PolicyError;
+use crate::normalizer::Normalizer;
 use crate::policy::{Policy, PolicyShape};
 
 /// The networks of a `kind` policy trained with `cfg`: the actor (`cfg.actor`) reads the
-/// teacher's or the student's observation; the critic is always on the critic observation.
+/// teacher's or the student's observation (and, with `cfg.encoder` on, the latent of the
+/// history encoder); the critic is always on the critic observation.
 pub fn shape_of(cfg: &TrainConfig, kind: PolicyKind) -> PolicyShape {
     let l = vms_config::g1_layouts(&cfg.env);
+    let encoder = cfg.encoder.enabled.then(|| EncoderShape {
+        config: cfg.encoder.clone(),
+        steps: l.params.history,
+        features: l.history_features(),
+        latent: l.physics_dim(),
+        offset: match kind {
+            PolicyKind::Teacher => l.teacher_dim(),
+            PolicyKind::Student => 0,
+        },
+    });
     PolicyShape {
+        encoder,
         actor: cfg.actor.clone(),
         critic_hidden: cfg.ppo.critic_hidden.clone(),
         actor_dim: match kind {
@@ -65,6 +79,9 @@ pub fn load(path: &Path) -> Result<LoadedPolicy, PolicyError> {
     checkpoint::load_weights(&base, &mut policy.vars)?;
     policy.actor_norm = meta.actor_normalizer.clone();
     policy.critic_norm = meta.critic_normalizer.clone();
+    if let Some(h) = history_norm_of(&policy.shape, &meta, &json)? {
+        policy.history_norm = h;
+    }
     policy.version = meta.policy_version;
     Ok(LoadedPolicy {
         policy,
@@ -72,6 +89,29 @@ pub fn load(path: &Path) -> Result<LoadedPolicy, PolicyError> {
         meta,
         base,
     })
+}
+
+/// The history statistics a checkpoint holds for a policy of `shape`: required, of the
+/// encoder's size, where the shape has an encoder (None otherwise).
+pub fn history_norm_of(
+    shape: &PolicyShape,
+    meta: &CheckpointMeta,
+    json: &Path,
+) -> Result<Option<Normalizer>, PolicyError> {
+    let Some(e) = &shape.encoder else {
+        return Ok(None);
+    };
+    match &meta.history_normalizer {
+        Some(h) if h.dim() == e.history_dim() => Ok(Some(h.clone())),
+        other => Err(PolicyError::Checkpoint {
+            path: json.to_path_buf(),
+            message: format!(
+                "history_normalizer: {} values, the encoder reads {}",
+                other.as_ref().map_or(0, |h| h.dim()),
+                e.history_dim()
+            ),
+        }),
+    }
 }
 
 impl LoadedPolicy {

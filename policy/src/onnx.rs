@@ -2,7 +2,10 @@
 //! the action mean, with the observation normalization inside it (x̂ = clip((x − μ) / (σ + ε),
 //! ±c)), the MLP layers as MatMul + Add + Elu, and for the mixtures the M experts, the
 //! Gram–Schmidt of eq. 6 (OMoE; v̂_i = v_i / √(‖v_i‖² + ε)), the softmax router and Σ α_i v̂_i
-//! before the shared head. Opset 17, IR version 8; the caller's key/value pairs go into
+//! before the shared head. With a history encoder the K-step history is sliced out of the same
+//! input row, normalized with its own statistics, embedded per step (MatMul + Add + Elu),
+//! transposed to channels × time, convolved (Conv + Elu), flattened and mapped to ẑ, which is
+//! concatenated behind x̂ before the actor. Opset 17, IR version 8; the caller's key/value pairs go into
 //! `metadata_props` (the observation layout, joint order, gains… so that a robot runtime needs
 //! nothing else).
 
@@ -10,6 +13,7 @@ use candle_nn::Linear;
 use prost::Message;
 
 use crate::actor::Actor;
+use crate::encoder::HistoryEncoder;
 use crate::error::PolicyError;
 use crate::gram_schmidt::GS_EPS;
 use crate::mlp::Mlp;
@@ -121,6 +125,43 @@ impl Graph {
         Ok(h)
     }
 
+    /// Columns [from, to) of a (B × w) value.
+    fn columns(&mut self, x: &str, from: usize, to: usize) -> String {
+        let starts = self.int64s("starts", &[from as i64]);
+        let ends = self.int64s("ends", &[to as i64]);
+        let axes = self.int64s("axes", &[1]);
+        self.op("Slice", &[x, &starts, &ends, &axes], vec![])
+    }
+
+    /// ẑ = E(ĥ) for normalized histories ĥ (B × K·F).
+    fn encoder(&mut self, h: &str, e: &HistoryEncoder) -> Result<String, PolicyError> {
+        let s = &e.shape;
+        let shape = self.int64s("shape", &[-1, s.steps as i64, s.features as i64]);
+        let x = self.op("Reshape", &[h, &shape], vec![]);
+        let x = self.linear(&x, &e.embed)?; // B × K × C
+        let x = self.op("Elu", &[&x], vec![attr_f("alpha", 1.0)]);
+        let x = self.op("Transpose", &[&x], vec![attr_ints("perm", &[0, 2, 1])]);
+        let w = e.conv.weight();
+        let dims: Vec<i64> = w.dims().iter().map(|&d| d as i64).collect();
+        let w = self.constant("conv_weight", &dims, &to_f32(w)?);
+        let b = match e.conv.bias() {
+            Some(b) => to_f32(b)?,
+            None => vec![0.0; dims[0] as usize],
+        };
+        let b = self.constant("conv_bias", &[dims[0]], &b);
+        let x = self.op(
+            "Conv",
+            &[&x, &w, &b],
+            vec![
+                attr_ints("kernel_shape", &[s.config.kernel as i64]),
+                attr_ints("strides", &[s.config.stride as i64]),
+            ],
+        );
+        let x = self.op("Elu", &[&x], vec![attr_f("alpha", 1.0)]);
+        let x = self.op("Flatten", &[&x], vec![attr_i("axis", 1)]);
+        self.linear(&x, &e.out)
+    }
+
     fn actor(&mut self, x: &str, a: &Actor) -> Result<String, PolicyError> {
         match a {
             Actor::Mlp(m) => self.mlp(x, m),
@@ -179,6 +220,15 @@ fn attr_f(name: &str, f: f32) -> AttributeProto {
     }
 }
 
+fn attr_ints(name: &str, ints: &[i64]) -> AttributeProto {
+    AttributeProto {
+        name: name.into(),
+        ints: ints.to_vec(),
+        r#type: ATTR_INTS,
+        ..Default::default()
+    }
+}
+
 fn attr_i(name: &str, i: i64) -> AttributeProto {
     AttributeProto {
         name: name.into(),
@@ -211,14 +261,27 @@ fn value_info(name: &str, dim: usize) -> ValueInfoProto {
     }
 }
 
-/// The ONNX model of `policy`'s action mean, with `metadata` as its `metadata_props`.
+/// The ONNX model of `policy`'s action mean, with `metadata` as its `metadata_props`. Its
+/// input is the row `Policy::act` reads (`PolicyShape::row_dim` wide).
 pub fn export(policy: &Policy, metadata: &[(String, String)]) -> Result<Vec<u8>, PolicyError> {
     let mut g = Graph {
         nodes: Vec::new(),
         inits: Vec::new(),
         next: 0,
     };
-    let x = g.normalize(INPUT, &policy.actor_norm);
+    let (ad, w) = (policy.shape.actor_dim, policy.shape.row_dim());
+    let obs = match w > ad {
+        true => g.columns(INPUT, 0, ad),
+        false => INPUT.to_string(),
+    };
+    let mut x = g.normalize(&obs, &policy.actor_norm);
+    if let Some(e) = &policy.encoder {
+        let s = &e.shape;
+        let h = g.columns(INPUT, s.offset, s.offset + s.history_dim());
+        let h = g.normalize(&h, &policy.history_norm);
+        let z = g.encoder(&h, e)?;
+        x = g.op("Concat", &[&x, &z], vec![attr_i("axis", 1)]);
+    }
     let y = g.actor(&x, &policy.actor.actor)?;
     // The graph's output under its public name.
     g.nodes.push(NodeProto {
@@ -243,7 +306,7 @@ pub fn export(policy: &Policy, metadata: &[(String, String)]) -> Result<Vec<u8>,
             name: "vms_policy".into(),
             initializer: g.inits,
             doc_string: String::new(),
-            input: vec![value_info(INPUT, policy.shape.actor_dim)],
+            input: vec![value_info(INPUT, w)],
             output: vec![value_info(OUTPUT, policy.shape.action_dim)],
         }),
         opset_import: vec![OperatorSetIdProto {

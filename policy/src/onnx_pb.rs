@@ -6,9 +6,10 @@
 pub const FLOAT: i32 = 1;
 /// `TensorProto.DataType.INT64`.
 pub const INT64: i32 = 7;
-/// `AttributeProto.AttributeType`: FLOAT, INT.
+/// `AttributeProto.AttributeType`: FLOAT, INT, INTS.
 pub const ATTR_FLOAT: i32 = 1;
 pub const ATTR_INT: i32 = 2;
+pub const ATTR_INTS: i32 = 7;
 
 #[derive(Clone, PartialEq, prost::Message)]
 pub struct ModelProto {
@@ -88,6 +89,8 @@ pub struct AttributeProto {
     pub f: f32,
     #[prost(int64, tag = "3")]
     pub i: i64,
+    #[prost(int64, repeated, tag = "8")]
+    pub ints: Vec<i64>,
     #[prost(int32, tag = "20")]
     pub r#type: i32,
 }

@@ -1,8 +1,10 @@
-//! `Policy`: what acting needs, apart from any learning — the Gaussian actor, the critic and the
-//! two observation normalizers, with `act` (a ~ N(μ(ŝ), σ), ŝ the normalized observation) and
-//! `value` (V(ŝ_critic)). An actor process links this without the learner; the learner's PPO
-//! owns one and trains its parameters. Parameters travel by name (`actor.*`, `critic.*`), with
-//! the normalizer statistics, as one versioned policy.
+//! `Policy`: what acting needs, apart from any learning — the Gaussian actor, the critic, the
+//! observation normalizers and, where configured, the history encoder E, with `act`
+//! (a ~ N(μ(x), σ), x = [ŝ, ẑ]: ŝ the normalized observation, ẑ = E(ĥ) the latent of the
+//! normalized K-step history) and `value` (V(ŝ_critic)). An actor process links this without
+//! the learner; the learner's PPO owns one and trains its parameters. Parameters travel by name
+//! (`actor.*`, `critic.*`, `encoder.*`), with the normalizer statistics, as one versioned
+//! policy.
 
 use candle_core::{DType, Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
@@ -10,6 +12,7 @@ use rand::Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::actor::{ActorConfig, GaussianActor};
+use crate::encoder::{EncoderShape, HistoryEncoder};
 use crate::error::PolicyError;
 use crate::mlp::Mlp;
 use crate::normalizer::Normalizer;
@@ -42,6 +45,23 @@ pub struct PolicyShape {
     pub actor_dim: usize,
     pub critic_dim: usize,
     pub action_dim: usize,
+    /// The history encoder, where the policy has one.
+    pub encoder: Option<EncoderShape>,
+}
+
+impl PolicyShape {
+    /// Width of the raw rows the policy acts on: the actor observation (`actor_dim`), with the
+    /// encoder's K-step history behind it where it lies outside (the teacher's).
+    pub fn row_dim(&self) -> usize {
+        match &self.encoder {
+            Some(e) => self.actor_dim.max(e.offset + e.history_dim()),
+            None => self.actor_dim,
+        }
+    }
+    /// Width of the actor network's input x = [ŝ, ẑ].
+    pub fn input_dim(&self) -> usize {
+        self.actor_dim + self.encoder.as_ref().map_or(0, |e| e.latent)
+    }
 }
 
 /// One named parameter: (name, shape, row-major values).
@@ -55,6 +75,10 @@ pub struct Policy {
     pub critic: Mlp,
     pub actor_norm: Normalizer,
     pub critic_norm: Normalizer,
+    /// The history encoder E, where the shape has one.
+    pub encoder: Option<HistoryEncoder>,
+    /// Statistics of the raw K-step histories E reads (dimension 0 without an encoder).
+    pub history_norm: Normalizer,
     /// The policy version these parameters are (0 before the first update).
     pub version: u64,
     device: Device,
@@ -64,6 +88,14 @@ fn tensor(data: &[f32], rows: usize, cols: usize, dev: &Device) -> candle_core::
     Tensor::from_slice(data, (rows, cols), dev)
 }
 
+/// The K·F history values of every raw row (rows `w` wide).
+fn history_rows(raw: &[f32], w: usize, e: &EncoderShape) -> Vec<f32> {
+    let hd = e.history_dim();
+    raw.chunks_exact(w.max(1))
+        .flat_map(|r| r[e.offset..e.offset + hd].iter().copied())
+        .collect()
+}
+
 impl Policy {
     /// Fresh networks (PyTorch-style initialization, drawn by candle).
     pub fn new(shape: PolicyShape, device: Device) -> Result<Policy, PolicyError> {
@@ -71,15 +103,21 @@ impl Policy {
         let vb = VarBuilder::from_varmap(&vars, DType::F32, &device);
         let actor = GaussianActor::new(
             &shape.actor,
-            shape.actor_dim,
+            shape.input_dim(),
             shape.action_dim,
             vb.pp("actor"),
         )?;
+        let encoder = match &shape.encoder {
+            Some(e) => Some(HistoryEncoder::new(e, vb.pp("encoder"))?),
+            None => None,
+        };
         let critic_dims = [vec![shape.critic_dim], shape.critic_hidden.clone(), vec![1]].concat();
         let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
         Ok(Policy {
             actor_norm: Normalizer::new(shape.actor_dim),
             critic_norm: Normalizer::new(shape.critic_dim),
+            history_norm: Normalizer::new(shape.encoder.as_ref().map_or(0, |e| e.history_dim())),
+            encoder,
             shape,
             vars,
             actor,
@@ -93,7 +131,50 @@ impl Policy {
         &self.device
     }
 
-    /// Samples a ~ N(μ(ŝ), σ) for n envs from normalized observations ŝ (n × actor_dim).
+    /// The actor network's inputs x = [ŝ, ẑ] (n × `input_dim`) of n raw rows (n × `row_dim`):
+    /// ŝ the observation under the actor normalizer, ẑ = E(ĥ) of the row's history under the
+    /// history normalizer (frozen statistics of this version; the learner alone updates them).
+    pub fn actor_inputs(&self, raw: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        let w = self.shape.row_dim();
+        if raw.len() != n * w {
+            return Err(PolicyError::Config(format!(
+                "{} observation values for {n} rows of {w}",
+                raw.len()
+            )));
+        }
+        let ad = self.shape.actor_dim;
+        let Some(enc) = &self.encoder else {
+            let mut obs = raw.to_vec();
+            self.actor_norm.normalize(&mut obs);
+            return Ok(obs);
+        };
+        let z = self.latents(&history_rows(raw, w, &enc.shape), n)?;
+        let l = enc.shape.latent;
+        let mut x = Vec::with_capacity(n * (ad + l));
+        for (row, zr) in raw.chunks_exact(w.max(1)).zip(z.chunks_exact(l.max(1))) {
+            let at = x.len();
+            x.extend_from_slice(&row[..ad]);
+            self.actor_norm.normalize(&mut x[at..]);
+            x.extend_from_slice(zr);
+        }
+        Ok(x)
+    }
+
+    /// ẑ = E(ĥ) (n × |ẑ|) of n raw K-step histories (n × K·F), normalized with this version's
+    /// history statistics.
+    pub fn latents(&self, raw_history: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        let enc = self
+            .encoder
+            .as_ref()
+            .ok_or_else(|| PolicyError::Config("the policy has no history encoder".into()))?;
+        let mut h = raw_history.to_vec();
+        self.history_norm.normalize(&mut h);
+        let x = tensor(&h, n, enc.shape.history_dim(), &self.device)?;
+        Ok(enc.forward(&x)?.flatten_all()?.to_vec1()?)
+    }
+
+    /// Samples a ~ N(μ(x), σ) for n envs from actor-network inputs x (n × `input_dim`; see
+    /// [`Policy::actor_inputs`]).
     pub fn act_normalized(
         &self,
         obs: &[f32],
@@ -120,15 +201,13 @@ impl Policy {
     /// Samples actions for n envs from raw observations (normalized with the frozen statistics
     /// of this version; the learner alone updates them).
     pub fn act(&self, raw: &[f32], n: usize, rng: &mut impl Rng) -> Result<Sampled, PolicyError> {
-        let mut obs = raw.to_vec();
-        self.actor_norm.normalize(&mut obs);
-        self.act_normalized(&obs, n, rng)
+        let x = self.actor_inputs(raw, n)?;
+        self.act_normalized(&x, n, rng)
     }
 
     /// The deterministic action μ(ŝ) for raw observations (evaluation, export).
     pub fn mean_action(&self, raw: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
-        let mut obs = raw.to_vec();
-        self.actor_norm.normalize(&mut obs);
+        let obs = self.actor_inputs(raw, n)?;
         let x = tensor(&obs, n, obs.len() / n.max(1), &self.device)?;
         Ok(self.actor.mean(&x)?.flatten_all()?.to_vec1()?)
     }
@@ -144,8 +223,7 @@ impl Policy {
         let crate::actor::Actor::Mixture { head, .. } = &self.actor.actor else {
             return Ok(None);
         };
-        let mut obs = raw.to_vec();
-        self.actor_norm.normalize(&mut obs);
+        let obs = self.actor_inputs(raw, n)?;
         let x = tensor(&obs, n, obs.len() / n.max(1), &self.device)?;
         let actor = &self.actor.actor;
         let (Some(alpha), Some(v)) = (actor.expert_weights(&x)?, actor.expert_features(&x)?) else {

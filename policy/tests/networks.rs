@@ -191,6 +191,7 @@ fn meta(hash: &str, cfg: &ActorConfig) -> CheckpointMeta {
         layout_hash: hash.into(),
         actor_normalizer: Normalizer::new(10),
         critic_normalizer: Normalizer::new(12),
+        history_normalizer: None,
         policy_version: 7,
         training_step: 1234,
         trainer: None,

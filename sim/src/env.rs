@@ -593,13 +593,28 @@ impl TrackingEnv {
         w.done();
     }
 
-    /// Writes the student observation [s_stu (K steps, oldest first), g_stu] into `out`.
-    pub fn student_obs(&self, out: &mut Vec<f32>) {
+    /// Writes the K-step proprioceptive history [s_{t−K+1} … s_t] (oldest first; the student
+    /// state, what the history encoder reads) into `out` (cleared first).
+    pub fn history_obs(&self, out: &mut Vec<f32>) {
         out.clear();
         for h in &self.history {
             out.extend_from_slice(h);
         }
         debug_assert_eq!(out.len(), self.layouts.student_state.dim());
+    }
+
+    /// Writes the teacher observation with the K-step history behind it, [s_tea, g_tea, h]
+    /// (the row of a teacher with a history encoder), into `out`.
+    pub fn teacher_history_obs(&self, out: &mut Vec<f32>) {
+        self.teacher_obs(out);
+        for h in &self.history {
+            out.extend_from_slice(h);
+        }
+    }
+
+    /// Writes the student observation [s_stu (K steps, oldest first), g_stu] into `out`.
+    pub fn student_obs(&self, out: &mut Vec<f32>) {
+        self.history_obs(out);
         let rf = self.reference();
         let mut w = Writer {
             out,

@@ -224,6 +224,14 @@ impl VecEnv {
     pub fn student_obs(&self) -> Vec<f32> {
         self.gather(|e, o| e.student_obs(o))
     }
+    /// K-step proprioceptive histories, N × K·F (the student state block).
+    pub fn history_obs(&self) -> Vec<f32> {
+        self.gather(|e, o| e.history_obs(o))
+    }
+    /// Teacher observations with their histories behind, N × (teacher_dim + K·F).
+    pub fn teacher_history_obs(&self) -> Vec<f32> {
+        self.gather(|e, o| e.teacher_history_obs(o))
+    }
 
     /// Each env writes its row straight into the batch (one scratch buffer per rayon job, no
     /// per-env allocation or concatenation).

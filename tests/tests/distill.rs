@@ -1,5 +1,6 @@
 //! The DAgger student as a job of the service, end to end with real processes (a
-//! coordinator, a learner, two actors on 127.0.0.1): TRAIN_TEACHER (tiny), then
+//! coordinator, a learner, two actors on 127.0.0.1): TRAIN_TEACHER (tiny, with the history
+//! encoder: the chunks carry the histories, the broadcasts the encoder), then
 //! DISTILL_STUDENT from its checkpoint over both actors (each rolls out its share of the envs
 //! under the β-mixed student, the job's teacher labelling every state; the learner regresses
 //! the student), then EVALUATE of the student checkpoint. Bad distillation requests are
@@ -53,9 +54,25 @@ fn train_then_distill_over_two_actors_then_evaluate_the_student() {
     let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
-        let train = submit(&mut c, train_spec(TINY, 2, 2)).await;
+        let teacher_config = format!("{TINY}[encoder]\nenabled = true\n");
+        let train = submit(&mut c, train_spec(&teacher_config, 2, 2)).await;
         cl.wait_success(&mut c, &train.id, 120).await;
         let teacher = format!("{}/model_2", train.id);
+        // The teacher's checkpoint carries its encoder's history statistics; its metrics the
+        // encoder's loss and per-field errors.
+        let tmeta = artifact_json(&mut c, &train.id, "model_2.json").await;
+        assert!(tmeta["history_normalizer"]["mean"].is_array(), "{tmeta}");
+        let tcsv = vms_proto::net::get_artifact(&mut c, &train.id, "metrics.csv")
+            .await
+            .unwrap();
+        let tcsv = String::from_utf8(tcsv).unwrap();
+        assert!(
+            tcsv.lines()
+                .next()
+                .unwrap()
+                .contains("encoder_friction_relative_mse"),
+            "{tcsv}"
+        );
 
         // Bad requests are refused with the field named.
         for (spec, field) in [
@@ -111,6 +128,13 @@ fn train_then_distill_over_two_actors_then_evaluate_the_student() {
         // A student checkpoint that names its teacher; the regression's figures per iteration.
         let meta = artifact_json(&mut c, &job.id, "model_4.json").await;
         assert_eq!(meta["kind"], "student");
+        // The student reads the teacher's frozen encoder, statistics included.
+        for k in ["mean", "var", "count"] {
+            assert_eq!(
+                meta["history_normalizer"][k], tmeta["history_normalizer"][k],
+                "history_normalizer.{k}"
+            );
+        }
         assert_eq!(meta["trainer"]["teacher"], teacher.as_str());
         let csv = vms_proto::net::get_artifact(&mut c, &job.id, "metrics.csv")
             .await

@@ -273,6 +273,10 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
             (bad("[ppo]\nlearnin_rate = 1.0", 0), "learnin_rate"),
             (bad("num_envs = 0", 0), "num_envs"),
             (bad("motions = [\"artifact:nope\"]", 0), "motions[0]"),
+            (
+                bad("[encoder]\nenabled = true\nkernel = 20", 0),
+                "encoder.kernel",
+            ),
         ] {
             let e = c.submit_job(req).await.unwrap_err();
             assert_eq!(e.code(), tonic::Code::InvalidArgument, "{}", e.message());
