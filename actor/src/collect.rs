@@ -179,16 +179,12 @@ impl<E: Environment> Collector<E> {
                         h.len() / n.max(1)
                     )));
                 }
-                for (e, (dst, src)) in actor_rows
-                    .chunks_exact_mut(w)
-                    .zip(h.chunks_exact(hd))
-                    .enumerate()
-                {
+                for (dst, src) in actor_rows.chunks_exact_mut(w).zip(h.chunks_exact(hd)) {
                     dst[ad..].copy_from_slice(src);
-                    if t == 0 && e == 0 {
-                        c.history_start = h.clone();
-                    }
                     c.history.extend_from_slice(&src[hd - f..]);
+                }
+                if t == 0 {
+                    c.history_start = h;
                 }
             }
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
