@@ -88,7 +88,16 @@ impl TrainConfig {
     /// A built-in configuration by name (see [`PRESETS`]).
     pub fn preset(name: &str) -> Result<TrainConfig, ConfigError> {
         match name {
-            "default" => Ok(TrainConfig::default()),
+            // The paper's teacher: full networks, all built-in motions, RSI noise, domain
+            // randomization with linear and angular pushes, and the history encoder (a TOML
+            // config starts from the same values with the encoder off).
+            "default" => Ok(TrainConfig {
+                encoder: EncoderConfig {
+                    enabled: true,
+                    ..EncoderConfig::default()
+                },
+                ..TrainConfig::default()
+            }),
             // Minutes on 2 cores: a small OMoE teacher on three built-in motions, with the
             // paper's gains, rewards and observations, but without RSI noise and domain
             // randomization (the robustness machinery costs samples that a smoke run does not
@@ -294,6 +303,27 @@ mod tests {
         }
         let e = TrainConfig::preset("huge").unwrap_err();
         assert_eq!(e.field, "preset");
+    }
+
+    #[test]
+    fn the_default_preset_is_the_papers_teacher() {
+        let c = TrainConfig::preset("default").unwrap();
+        assert!(c.encoder.enabled, "history encoder on");
+        let dr = &c.env.randomization;
+        assert!(dr.enabled, "domain randomization on");
+        assert!(
+            dr.push_vel > 0.0 && dr.push_ang_vel > 0.0,
+            "linear and angular pushes"
+        );
+        assert!(
+            c.env.rsi.joint_pos > 0.0 && c.env.rsi.root_ang_vel > 0.0,
+            "noised RSI"
+        );
+        assert_eq!(c.motions.len(), BUILTIN_MOTIONS.len());
+        assert_eq!(c.actor.kind, ActorKind::Omoe);
+        assert_eq!(c.env.reward.mode, crate::env::TrackingMode::Segment);
+        // A TOML config starts from the same values with the encoder off.
+        assert!(!TrainConfig::from_toml("").unwrap().encoder.enabled);
     }
 
     #[test]
