@@ -83,6 +83,23 @@ pub const PHYSICS_FIELDS: [&str; 4] = [
     "default_pos_offset",
 ];
 
+/// The dimension of each of [`PHYSICS_FIELDS`]: one friction, one mass offset, a strength and an
+/// offset per joint.
+pub const PHYSICS_DIMS: [usize; 4] = [1, 1, G1_DOF, G1_DOF];
+
+/// (name, offset within ẑ, dim) of each physics field, in order.
+pub fn physics_fields() -> Vec<(&'static str, usize, usize)> {
+    let mut at = 0;
+    PHYSICS_FIELDS
+        .iter()
+        .zip(PHYSICS_DIMS)
+        .map(|(n, d)| {
+            at += d;
+            (*n, at - d, d)
+        })
+        .collect()
+}
+
 /// Dimension of the 6-D rotation representation (first two columns of R, Zhou et al. 2019).
 pub const ROT6D: usize = 6;
 
@@ -115,17 +132,13 @@ impl ObsLayouts {
             sgoal.push((format!("t+{h}/q_vel_ref"), n));
             sgoal.push((format!("t+{h}/keybody_rot6d_ref"), ROT6D * k));
         }
-        let critic_privileged = Layout::new(
-            "critic_privileged",
-            &[
-                ("friction".into(), 1),
-                ("base_mass_offset".into(), 1),
-                ("motor_strength".into(), n),
-                ("default_pos_offset".into(), n),
-                ("root_height".into(), 1),
-                ("foot_contact".into(), 2),
-            ],
-        );
+        let mut privileged: Vec<(String, usize)> = PHYSICS_FIELDS
+            .iter()
+            .zip(PHYSICS_DIMS)
+            .map(|(f, d)| (f.to_string(), d))
+            .collect();
+        privileged.extend([("root_height".into(), 1), ("foot_contact".into(), 2)]);
+        let critic_privileged = Layout::new("critic_privileged", &privileged);
         let mut hist = Vec::new();
         for s in (0..params.history).rev() {
             let tag = if s == 0 {
@@ -214,9 +227,10 @@ mod tests {
         // [μ, Δm, k_τ (23), Δq₀ (23)], contiguous from offset 0.
         assert_eq!(l.physics_dim(), 48);
         let mut offset = 0;
-        for n in PHYSICS_FIELDS {
+        for (n, at, dim) in physics_fields() {
             let f = l.critic_privileged.field(n).unwrap();
-            assert_eq!(f.offset, offset, "{n}");
+            assert_eq!((f.offset, f.dim), (offset, dim), "{n}");
+            assert_eq!(at, offset, "{n}");
             offset += f.dim;
         }
         assert_eq!(l.history_features(), 3 * G1_DOF + 3 + ROT6D);

@@ -11,7 +11,7 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
-use vms_config::obs::PHYSICS_FIELDS;
+use vms_config::obs::physics_fields;
 use vms_config::EncoderConfig;
 use vms_policy::Policy;
 
@@ -214,21 +214,11 @@ pub fn field_errors(
 /// (name, offset, dim) of each physics field in z ([μ, Δm, k_τ, Δq₀], the privileged layout's
 /// first fields; all of z as one field where `p` is not the G1's 2 + 2 · 23).
 fn physics_layout(p: usize) -> Vec<(&'static str, usize, usize)> {
-    let n = vms_config::G1_DOF;
-    if p != 2 + 2 * n {
+    let fields = physics_fields();
+    if fields.last().map(|(_, at, d)| at + d) != Some(p) {
         return vec![("physics", 0, p)];
     }
-    let dims = [1, 1, n, n];
-    let mut at = 0;
-    PHYSICS_FIELDS
-        .iter()
-        .zip(dims)
-        .map(|(n, d)| {
-            let f = (*n, at, d);
-            at += d;
-            f
-        })
-        .collect()
+    fields
 }
 
 #[cfg(test)]
@@ -317,7 +307,7 @@ mod tests {
         let latents = vec![0.5f32; 2 * p];
         let f = field_errors(&norm, 0, &latents, &targets, p);
         let names: Vec<&str> = f.iter().map(|x| x.name.as_str()).collect();
-        assert_eq!(names, PHYSICS_FIELDS);
+        assert_eq!(names, vms_config::obs::PHYSICS_FIELDS);
         for x in &f {
             // Errors 0.5 and 1.5 → mse 1.25; the mean 0 is off by 1 → 1.
             assert!((x.mse - 1.25).abs() < 1e-9, "{x:?}");
