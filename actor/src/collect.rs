@@ -154,7 +154,7 @@ impl<E: Environment> Collector<E> {
         c.actions.reserve(steps * n * a);
         c.means.reserve(steps * n * a);
         c.episodes = (0..n).map(|e| start(e as u32, 0, env.episode(e))).collect();
-        let mut terms: Vec<(String, f64)> = Vec::new();
+        let (mut terms, mut errors) = (Vec::new(), Vec::new());
         // With a history encoder the policy's row is [s_tea, g_tea, h]; the chunk carries the
         // histories compactly (every window at step 0, then each step's newest features).
         let hd = self
@@ -189,12 +189,8 @@ impl<E: Environment> Collector<E> {
             }
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
             let b = env.step(&s.actions);
-            for (k, (name, v)) in b.terms.iter().enumerate() {
-                match terms.get_mut(k) {
-                    Some(e) => e.1 += v / steps as f64,
-                    None => terms.push((name.clone(), v / steps as f64)),
-                }
-            }
+            accumulate(&mut terms, &b.terms, steps);
+            accumulate(&mut errors, &b.errors, steps);
             c.critic_obs.extend_from_slice(&obs);
             c.actions.extend_from_slice(&s.actions);
             c.log_probs.extend_from_slice(&s.log_probs);
@@ -212,11 +208,25 @@ impl<E: Environment> Collector<E> {
             .collect();
         c.stds = self.policy.std()?;
         c.bootstrap_obs = env.critic_obs();
-        c.terms = terms
-            .into_iter()
-            .map(|(name, mean)| RewardTerm { name, mean })
-            .collect();
+        let named = |v: Vec<(String, f64)>| {
+            v.into_iter()
+                .map(|(name, mean)| RewardTerm { name, mean })
+                .collect()
+        };
+        c.terms = named(terms);
+        c.errors = named(errors);
         self.sequence += 1;
         Ok(c)
+    }
+}
+
+/// Adds 1/steps of each named figure of one step to the chunk's means (by position; the names
+/// from the first step).
+fn accumulate(means: &mut Vec<(String, f64)>, step: &[(String, f64)], steps: usize) {
+    for (k, (name, v)) in step.iter().enumerate() {
+        match means.get_mut(k) {
+            Some(e) => e.1 += v / steps as f64,
+            None => means.push((name.clone(), v / steps as f64)),
+        }
     }
 }

@@ -3,6 +3,7 @@
 //! their own.
 
 use vms_robot::G1_DOF;
+use vms_sim::env::TrackingErrors;
 use vms_sim::reward::RewardTerms;
 use vms_sim::vec_env::VecEnv;
 
@@ -26,6 +27,9 @@ pub struct StepBatch {
     pub truncated: Vec<bool>,
     /// The mean of each named reward term over the envs.
     pub terms: Vec<(String, f64)>,
+    /// The mean of each named tracking error over the envs (E_mpkpe, … of the step; empty for
+    /// tasks without a reference).
+    pub errors: Vec<(String, f64)>,
 }
 
 pub trait Environment {
@@ -96,11 +100,17 @@ impl Environment for SimEnv {
             "tracking_reward".into(),
             m.tracking_total(&self.0.envs[0].config.reward),
         ));
+        let errors = TrackingErrors::NAMES
+            .iter()
+            .zip(self.0.mean_errors().values())
+            .map(|(n, v)| (n.to_string(), v))
+            .collect();
         StepBatch {
             rewards: self.0.rewards(),
             terminated: self.0.terminated(),
             truncated: self.0.truncated(),
             terms,
+            errors,
         }
     }
     fn sampling(&self) -> Vec<(String, f64)> {

@@ -8,10 +8,11 @@ use anyhow::{bail, Context};
 use clap::Args;
 use plotters::prelude::*;
 
-/// Columns drawn when none are named.
-pub const DEFAULT_COLUMNS: [&str; 4] = [
+/// Columns drawn when none are named (those of them that the CSV has).
+pub const DEFAULT_COLUMNS: [&str; 5] = [
     "mean_episode_length",
     "term_tracking_reward",
+    "error_mpkpe_mm",
     "mean_reward",
     "value_loss",
 ];
@@ -32,20 +33,32 @@ pub struct PlotArgs {
     /// The PNG to write.
     #[arg(long)]
     out: PathBuf,
-    /// Comma-separated columns (default: episode length, tracking reward, reward, value loss).
+    /// Comma-separated columns (default: episode length, tracking reward, E_mpkpe of the
+    /// training rollouts, reward, value loss).
     #[arg(long, value_delimiter = ',')]
     columns: Vec<String>,
 }
 
 pub fn run(a: PlotArgs) -> anyhow::Result<()> {
     let cols: Vec<String> = if a.columns.is_empty() {
-        DEFAULT_COLUMNS.iter().map(|s| s.to_string()).collect()
+        default_columns(&a.csv)?
     } else {
         a.columns
     };
     plot_csv(&a.csv, &a.out, &cols)?;
     println!("wrote {}", a.out.display());
     Ok(())
+}
+
+/// The [`DEFAULT_COLUMNS`] that `csv`'s header has (older runs' CSVs lack some).
+pub fn default_columns(csv: &Path) -> anyhow::Result<Vec<String>> {
+    let text = std::fs::read_to_string(csv).with_context(|| format!("{}", csv.display()))?;
+    let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').collect();
+    Ok(DEFAULT_COLUMNS
+        .iter()
+        .filter(|c| header.contains(c))
+        .map(|c| c.to_string())
+        .collect())
 }
 
 /// Registers a TrueType font as plotters' "sans-serif" (once per process).

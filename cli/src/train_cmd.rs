@@ -105,13 +105,14 @@ impl LocalOutputs {
 
 pub fn log_iteration(s: &IterationStats) {
     tracing::info!(
-        "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}  | {}",
+        "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  E_mpkpe {:>5.1} mm  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}  | {}",
         s.iteration,
         s.samples_per_s,
         s.collect_s,
         s.learn_s,
         s.mean_reward,
         s.mean_episode_length,
+        s.errors.first().map_or(f64::NAN, |e| e.1),
         s.update.kl,
         s.update.learning_rate,
         s.mean_std,
@@ -175,7 +176,10 @@ pub fn load_config(
 
 /// Draws `DIR/curve.png` from `DIR/metrics.csv` (the training columns).
 pub fn draw_curve(out: &Path) {
-    draw_columns(out, &crate::plot_cmd::DEFAULT_COLUMNS);
+    match crate::plot_cmd::default_columns(&out.join("metrics.csv")) {
+        Ok(cols) => draw_columns(out, &cols.iter().map(String::as_str).collect::<Vec<_>>()),
+        Err(e) => tracing::warn!("no curve.png: {e:#}"),
+    }
 }
 
 /// Draws `columns` of `DIR/metrics.csv` as `DIR/curve.png` (a warning where it cannot).

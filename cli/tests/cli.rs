@@ -487,6 +487,20 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
         "{row3} vs {saved}"
     );
     assert!(meta["learning_rate"].as_f64().unwrap() > 0.0);
+    // the tracking errors of the training rollouts, every iteration: an untrained policy is off
+    // its reference by centimetres (not 0, not a fall's metres)
+    for (name, lo, hi) in [
+        ("error_mpkpe_mm", 1.0, 500.0),
+        ("error_mpjpe_rad", 1e-3, 1.0),
+        ("error_pos_mm", 1.0, 1000.0),
+        ("error_vel_mps", 1e-3, 3.0),
+    ] {
+        let col = header.iter().position(|h| *h == name).expect(name);
+        for row in csv.lines().skip(1) {
+            let v: f64 = row.split(',').nth(col).unwrap().parse().unwrap();
+            assert!(v > lo && v < hi, "{name} = {v}");
+        }
+    }
     // TensorBoard: one event file per run, the scalars of every iteration, CRCs valid
     let mut events: Vec<_> = std::fs::read_dir(&out)
         .unwrap()
@@ -508,6 +522,12 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
         .collect();
     steps.sort();
     assert_eq!(steps, vec![1, 2, 3]);
+    let mpkpe = events
+        .iter()
+        .flat_map(|p| vms_learner::tensorboard::read_scalars(p).unwrap())
+        .filter(|(tag, _, _)| tag == "Metrics/error_mpkpe_mm")
+        .count();
+    assert_eq!(mpkpe, 3);
     // the curve, where a TrueType font exists to label it
     if std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists() {
         let png = std::fs::read(out.join("curve.png")).unwrap();

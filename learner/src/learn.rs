@@ -408,6 +408,7 @@ impl Learn {
         };
         // Reward terms and start probabilities: the env-weighted means over the chunks.
         let terms = weighted_mean(chunks, |c| &c.terms);
+        let errors = weighted_mean(chunks, |c| &c.errors);
         let sampling = weighted_mean(chunks, |c| &c.sampling);
         let std = self.ppo.policy.std()?;
         let penalty_scale = self.penalty_scale;
@@ -429,6 +430,7 @@ impl Learn {
             collect_s: 0.0,
             learn_s: start.elapsed().as_secs_f64(),
             terms,
+            errors,
             sampling,
             encoder,
         })

@@ -36,6 +36,9 @@ pub struct IterationStats {
     pub collect_s: f64,
     pub learn_s: f64,
     pub terms: Vec<(String, f64)>,
+    /// The tracking errors of the batch's steps (E_mpkpe [mm], E_mpjpe [rad], E_pos [mm],
+    /// E_vel [m/s]; the acting policy with its exploration noise, from the sampled starts).
+    pub errors: Vec<(String, f64)>,
     /// Per clip, the probability that an episode starts in it (the actors' mean; adaptive
     /// motion sampling).
     pub sampling: Vec<(String, f64)>,
@@ -72,6 +75,11 @@ impl IterationStats {
             self.terms
                 .iter()
                 .map(|(n, x)| (format!("Episode/rew_{n}"), *x)),
+        );
+        v.extend(
+            self.errors
+                .iter()
+                .map(|(n, x)| (format!("Metrics/error_{n}"), *x)),
         );
         v.extend(
             self.sampling
@@ -140,6 +148,7 @@ impl MetricsCsv {
             .map(String::from)
             .collect::<Vec<_>>();
             h.extend(s.terms.iter().map(|(n, _)| format!("term_{n}")));
+            h.extend(s.errors.iter().map(|(n, _)| format!("error_{n}")));
             if let Some(e) = &s.encoder {
                 h.push("encoder_loss".into());
                 for f in &e.fields {
@@ -168,6 +177,7 @@ impl MetricsCsv {
             format!("{:.4}", s.timeout_fraction),
         ];
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
+        row.extend(s.errors.iter().map(|(_, v)| format!("{v:.5}")));
         if let Some(e) = &s.encoder {
             row.push(format!("{:.6}", e.loss));
             for f in &e.fields {

@@ -82,6 +82,14 @@ pub struct TrackingErrors {
 }
 
 impl TrackingErrors {
+    /// Names of [`TrackingErrors::values`], as metrics.csv and TensorBoard name them.
+    pub const NAMES: [&'static str; 4] = ["mpkpe_mm", "mpjpe_rad", "pos_mm", "vel_mps"];
+
+    /// [E_mpkpe, E_mpjpe, E_pos, E_vel] in [`TrackingErrors::NAMES`] order.
+    pub fn values(&self) -> [f64; 4] {
+        [self.mpkpe_mm, self.mpjpe_rad, self.pos_mm, self.vel]
+    }
+
     pub fn between(robot: &KinState, reference: &KinState) -> TrackingErrors {
         let k = robot.keybody_pos_local.len().max(1) as f64;
         TrackingErrors {
