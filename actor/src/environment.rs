@@ -102,7 +102,7 @@ impl Environment for SimEnv {
         ));
         let errors = TrackingErrors::NAMES
             .iter()
-            .zip(self.0.mean_errors().values())
+            .zip(self.0.mean_errors())
             .map(|(n, v)| (n.to_string(), v))
             .collect();
         StepBatch {

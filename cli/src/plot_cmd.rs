@@ -52,8 +52,13 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
 
 /// The [`DEFAULT_COLUMNS`] that `csv`'s header has (older runs' CSVs lack some).
 pub fn default_columns(csv: &Path) -> anyhow::Result<Vec<String>> {
-    let text = std::fs::read_to_string(csv).with_context(|| format!("{}", csv.display()))?;
-    let header: Vec<&str> = text.lines().next().unwrap_or("").split(',').collect();
+    use std::io::BufRead;
+    let file = std::fs::File::open(csv).with_context(|| format!("{}", csv.display()))?;
+    let mut line = String::new();
+    std::io::BufReader::new(file)
+        .read_line(&mut line)
+        .with_context(|| format!("{}", csv.display()))?;
+    let header: Vec<&str> = line.trim_end().split(',').collect();
     Ok(DEFAULT_COLUMNS
         .iter()
         .filter(|c| header.contains(c))

@@ -112,7 +112,10 @@ pub fn log_iteration(s: &IterationStats) {
         s.learn_s,
         s.mean_reward,
         s.mean_episode_length,
-        s.errors.first().map_or(f64::NAN, |e| e.1),
+        s.errors
+            .iter()
+            .find(|(n, _)| n == "mpkpe_mm")
+            .map_or(f64::NAN, |e| e.1),
         s.update.kl,
         s.update.learning_rate,
         s.mean_std,

@@ -12,7 +12,7 @@ use std::time::{Duration, Instant};
 use rayon::prelude::*;
 use vms_robot::{Robot, G1_DOF};
 
-use crate::env::{EnvConfig, Reference, StepResult, TrackingEnv, TrackingErrors};
+use crate::env::{EnvConfig, Reference, StepResult, TrackingEnv};
 use crate::reward::RewardTerms;
 use crate::sampling::MotionSampler;
 
@@ -273,17 +273,17 @@ impl VecEnv {
             .flat_map(|r| r.terms.values().map(|v| v as f32))
             .collect()
     }
-    /// The tracking errors of the last step, averaged over the envs.
-    pub fn mean_errors(&self) -> TrackingErrors {
+    /// The tracking errors of the last step averaged over the envs, in
+    /// [`crate::env::TrackingErrors::NAMES`] order.
+    pub fn mean_errors(&self) -> [f64; 4] {
         let n = self.last.len().max(1) as f64;
-        let mut e = TrackingErrors::default();
+        let mut m = [0.0; 4];
         for r in &self.last {
-            e.mpkpe_mm += r.errors.mpkpe_mm / n;
-            e.mpjpe_rad += r.errors.mpjpe_rad / n;
-            e.pos_mm += r.errors.pos_mm / n;
-            e.vel += r.errors.vel / n;
+            for (a, v) in m.iter_mut().zip(r.errors.values()) {
+                *a += v / n;
+            }
         }
-        e
+        m
     }
 
     pub fn mean_terms(&self) -> RewardTerms {
