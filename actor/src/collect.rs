@@ -188,6 +188,7 @@ impl<E: Environment> Collector<E> {
                 }
             }
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
+            c.reference_actions.extend(env.reference_actions());
             let b = env.step(&s.actions);
             accumulate(&mut terms, &b.terms, steps);
             accumulate(&mut errors, &b.errors, steps);

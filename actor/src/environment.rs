@@ -60,6 +60,12 @@ pub trait Environment {
     fn history(&self) -> Vec<f32> {
         Vec::new()
     }
+    /// Every env's reference action a_ref (the action whose PD targets are the next reference
+    /// frame's joints), N × action_dim, the label of the imitation term; empty where the task
+    /// has none.
+    fn reference_actions(&self) -> Vec<f32> {
+        Vec::new()
+    }
 }
 
 /// The G1 tracking envs.
@@ -118,6 +124,9 @@ impl Environment for SimEnv {
     }
     fn history(&self) -> Vec<f32> {
         self.0.history_obs()
+    }
+    fn reference_actions(&self) -> Vec<f32> {
+        self.0.reference_actions()
     }
     fn episode(&self, env: usize) -> EpisodeRecord {
         let e = &self.0.envs[env];

@@ -43,6 +43,9 @@ pub enum Driver<'a> {
     /// Kinematic replay of the reference shifted by `shift` frames (`TrackingEnv::step_replay`):
     /// 0 must score zero errors and full success, 1 the errors between consecutive frames.
     Replay { shift: isize },
+    /// PD tracking of the reference joints, no policy (`TrackingEnv::reference_action`): the
+    /// baseline that shows what a policy adds (balance, root tracking).
+    PdBaseline,
 }
 
 /// How to evaluate.
@@ -133,9 +136,9 @@ pub fn evaluate(
         while active.iter().any(|&a| a) {
             let idx: Vec<usize> = (0..group.len()).filter(|&i| active[i]).collect();
             // The policy's actions for the active rollouts, row j for env idx[j] (none for a
-            // replay).
+            // replay or the PD baseline).
             let actions: Vec<f32> = match driver {
-                Driver::Replay { .. } => Vec::new(),
+                Driver::Replay { .. } | Driver::PdBaseline => Vec::new(),
                 Driver::Policy { observation, act } => {
                     let rows: Vec<Vec<f32>> = idx
                         .par_iter()
@@ -169,6 +172,10 @@ pub fn evaluate(
                 .map(|(i, env)| {
                     let r = match driver {
                         Driver::Replay { shift } => env.step_replay(*shift),
+                        Driver::PdBaseline => {
+                            let a = env.reference_action();
+                            env.step(&a)
+                        }
                         Driver::Policy { .. } => {
                             let j = idx.binary_search(&i).expect("an active env");
                             let a: [f64; G1_DOF] =

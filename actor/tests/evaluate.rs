@@ -174,6 +174,44 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
 }
 
 #[test]
+fn the_pd_baseline_tracks_the_reference_joints_better_than_holding_the_default_pose() {
+    let refs = refs(&["arm_wave"]);
+    let zero =
+        |_obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> { Ok(vec![0.0; n * G1_DOF]) };
+    let run = |driver: &Driver| {
+        let r = evaluate(
+            Robot::g1(),
+            refs.clone(),
+            &[0],
+            &opts(false, 1, 1),
+            driver,
+            &mut |_| true,
+        )
+        .unwrap();
+        Metrics::of(&r[0].rollouts)
+    };
+    let pd = run(&Driver::PdBaseline);
+    let hold = run(&Driver::Policy {
+        observation: Observation::Teacher,
+        act: &zero,
+    });
+    assert!(pd.scored_frames > 0 && hold.scored_frames > 0);
+    // Waving arms: the PD targets follow the joints, a zero action holds the default pose.
+    assert!(
+        pd.e_mpjpe_rad < 0.5 * hold.e_mpjpe_rad,
+        "pd {} vs hold {}",
+        pd.e_mpjpe_rad,
+        hold.e_mpjpe_rad
+    );
+    assert!(
+        pd.e_mpkpe_mm < hold.e_mpkpe_mm,
+        "pd {} vs hold {}",
+        pd.e_mpkpe_mm,
+        hold.e_mpkpe_mm
+    );
+}
+
+#[test]
 fn bad_requests_are_errors() {
     let refs = refs(&["stand"]);
     let replay = Driver::Replay { shift: 0 };

@@ -2,7 +2,8 @@
 //! E_mpkpe, E_mpjpe, E_pos, E_vel), in one process; `--json` prints the report, `--out DIR`
 //! writes `eval.json`, `clips.csv`, `table.md` (Table I's shape) and two PNG plots (errors
 //! against clip duration as the paper's Fig. 6; success per clip). `--replay` scores the
-//! reference itself (zero errors: the frame-alignment check) instead of a policy.
+//! reference itself (zero errors: the frame-alignment check) instead of a policy; `--pd-baseline`
+//! scores PD tracking of the reference joints with no policy (what a policy has to improve on).
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -52,6 +53,11 @@ pub struct EvalArgs {
     replay: bool,
     #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
     replay_shift: isize,
+    /// Drives the robot by PD tracking of the reference joints (q* = q_ref(t + 1), no policy)
+    /// instead of a policy: the baseline without balance feedback. With a CHECKPOINT, under that
+    /// checkpoint's env config; without one, the smoke preset's.
+    #[arg(long, conflicts_with = "replay")]
+    pd_baseline: bool,
     /// Rollouts stepped together.
     #[arg(long, default_value_t = 64)]
     batch: usize,
@@ -67,10 +73,13 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             .build_global()
             .context("--threads")?;
     }
-    let loaded = match (&a.checkpoint, a.replay) {
+    let loaded = match (&a.checkpoint, a.replay || a.pd_baseline) {
         (Some(c), _) => Some(load_policy(c)?),
         (None, true) => None,
-        (None, false) => bail!("give a CHECKPOINT (or --replay to score the reference itself)"),
+        (None, false) => bail!(
+            "give a CHECKPOINT (or --replay to score the reference itself, --pd-baseline to \
+             score PD tracking of its joints)"
+        ),
     };
     let (config, motions) = match &loaded {
         Some(l) => (l.config.clone(), l.motions_or(&a.motions)),
@@ -104,6 +113,8 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         Driver::Replay {
             shift: a.replay_shift,
         }
+    } else if a.pd_baseline {
+        Driver::PdBaseline
     } else {
         Driver::Policy {
             observation: loaded
@@ -120,7 +131,20 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let header = match (&loaded, &a.checkpoint) {
-        (Some(l), Some(c)) if !a.replay => opts.header(l, &c.display().to_string()),
+        (Some(l), Some(c)) if !a.replay && !a.pd_baseline => {
+            opts.header(l, &c.display().to_string())
+        }
+        _ if a.pd_baseline => EvalHeader {
+            checkpoint: match &a.checkpoint {
+                Some(c) => format!("pd baseline (env of {})", c.display()),
+                None => "pd baseline".into(),
+            },
+            policy_version: 0,
+            policy_kind: "pd-baseline".into(),
+            rollouts_per_clip: a.rollouts,
+            randomize: opts.randomize,
+            seed: a.seed,
+        },
         _ => EvalHeader {
             checkpoint: format!("replay (shift {})", a.replay_shift),
             policy_version: loaded.as_ref().map_or(0, |l| l.meta.policy_version),

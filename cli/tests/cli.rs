@@ -655,6 +655,23 @@ fn eval_reports_the_paper_metrics_of_a_checkpoint() {
         "--json",
     ]);
     assert!(stdout_json(&o)["e_pos_mm"].as_f64().unwrap() > 2.0);
+    // The PD baseline under the checkpoint's env config: a report of its own kind.
+    let o = vms(&[
+        "eval",
+        ckpt.to_str().unwrap(),
+        "--pd-baseline",
+        "--motions",
+        "builtin:arm_wave",
+        "--json",
+    ]);
+    let b = stdout_json(&o);
+    assert_eq!(b["policy_kind"], "pd-baseline");
+    assert!(b["checkpoint"]
+        .as_str()
+        .unwrap()
+        .starts_with("pd baseline (env of"));
+    assert!(b["scored_frames"].as_u64().unwrap() >= 1);
+    assert!(b["e_mpjpe_rad"].as_f64().unwrap() > 0.0);
     // Export: an ONNX file with the runtime's metadata.
     let props = export_props(&ckpt, &dir.path().join("policy.onnx"));
     assert_eq!(props["vms.policy_version"], "1");

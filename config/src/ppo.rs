@@ -34,6 +34,15 @@ pub struct PpoConfig {
     /// How the minibatch gradients are computed: `fused` (hand-written backward on the CPU,
     /// `crate::fused`) or `autodiff` (candle's graph; always used on a GPU).
     pub backend: Backend,
+    /// c_im: weight of the reference-action imitation term (kickstarting; not in the paper),
+    /// L_im = c_im(k) · mean_b ‖μ(s_b) − a_ref,b‖² / A, where a_ref = (q_ref(t+1) − q_default − δ)
+    /// / scale is the action whose PD targets are the next reference frame's joints (the PD
+    /// baseline of `vms eval --pd-baseline`). 0 (default) turns it off. While c_im(k) > 0 the
+    /// adaptive rule is suspended and the actor learns at `learning_rate`.
+    pub imitation_coef: f64,
+    /// K_im: c_im(k) = c_im · max(0, 1 − k / K_im) at iteration k (linear anneal to 0; 0 keeps
+    /// the term at c_im for the whole run).
+    pub imitation_iterations: usize,
 }
 
 impl Default for PpoConfig {
@@ -54,6 +63,19 @@ impl Default for PpoConfig {
             max_grad_norm: 1.0,
             critic_hidden: vec![512, 256, 128],
             backend: Backend::Fused,
+            imitation_coef: 0.0,
+            imitation_iterations: 0,
+        }
+    }
+}
+
+impl PpoConfig {
+    /// c_im(k): the imitation weight at iteration `k` (0-based).
+    pub fn imitation_weight(&self, k: usize) -> f64 {
+        if self.imitation_iterations == 0 {
+            self.imitation_coef
+        } else {
+            self.imitation_coef * (1.0 - k as f64 / self.imitation_iterations as f64).max(0.0)
         }
     }
 }

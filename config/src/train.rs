@@ -276,6 +276,13 @@ impl TrainConfig {
                 format!("{} is above timeout_up {}", pc.timeout_down, pc.timeout_up),
             ));
         }
+        let c = self.ppo.imitation_coef;
+        if !(c.is_finite() && c >= 0.0) {
+            return Err(ConfigError::new(
+                "ppo.imitation_coef",
+                format!("must be zero or positive and finite, got {c}"),
+            ));
+        }
         for (field, x) in [
             ("ppo.learning_rate", self.ppo.learning_rate),
             ("ppo.critic_learning_rate", self.ppo.critic_learning_rate),
@@ -303,6 +310,23 @@ mod tests {
         }
         let e = TrainConfig::preset("huge").unwrap_err();
         assert_eq!(e.field, "preset");
+    }
+
+    #[test]
+    fn the_imitation_weight_anneals_to_zero_and_a_negative_one_is_refused() {
+        let mut c = TrainConfig::preset("smoke").unwrap();
+        assert_eq!(c.ppo.imitation_weight(0), 0.0, "off by default");
+        c.ppo.imitation_coef = 2.0;
+        c.ppo.imitation_iterations = 100;
+        assert_eq!(c.ppo.imitation_weight(0), 2.0);
+        assert!((c.ppo.imitation_weight(25) - 1.5).abs() < 1e-12);
+        assert_eq!(c.ppo.imitation_weight(100), 0.0);
+        assert_eq!(c.ppo.imitation_weight(500), 0.0);
+        c.ppo.imitation_iterations = 0;
+        assert_eq!(c.ppo.imitation_weight(500), 2.0, "K_im = 0: constant");
+        c.validate().unwrap();
+        c.ppo.imitation_coef = -1.0;
+        assert_eq!(c.validate().unwrap_err().field, "ppo.imitation_coef");
     }
 
     #[test]

@@ -109,10 +109,19 @@ impl Chunk for TrajectoryChunk {
             ("stds", c.stds.len(), s.action_dim),
             ("bootstrap_obs", c.bootstrap_obs.len(), n * s.critic_dim),
         ])?;
+        // Required when the job's imitation term reads them; otherwise ignored unless sent.
+        if s.reference_actions || !c.reference_actions.is_empty() {
+            lengths(&[(
+                "reference_actions",
+                c.reference_actions.len(),
+                rows * s.action_dim,
+            )])?;
+        }
         if let Some(h) = s.history {
             crate::history::check(c, h)?;
         }
         non_finite(&[
+            ("reference_actions", &c.reference_actions),
             ("history", &c.history),
             ("history_start", &c.history_start),
             ("critic_obs", &c.critic_obs),
@@ -177,6 +186,8 @@ pub struct ChunkSpec {
     pub steps: usize,
     /// The K-step histories every chunk carries (policies with a history encoder).
     pub history: Option<HistorySpec>,
+    /// Every chunk carries its steps' reference actions (the imitation term is on).
+    pub reference_actions: bool,
 }
 
 /// Counters of every chunk offered (what the learner reports as progress).

@@ -145,6 +145,7 @@ pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
             steps: l.params.history,
             features: l.history_features(),
         }),
+        reference_actions: cfg.ppo.imitation_coef > 0.0,
     }
 }
 
@@ -291,6 +292,10 @@ impl Learn {
                 st.actions
                     .extend_from_slice(&c.actions[r.start * a..r.end * a]);
                 st.means.extend_from_slice(&c.means[r.start * a..r.end * a]);
+                if s.reference_actions {
+                    st.reference_actions
+                        .extend_from_slice(&c.reference_actions[r.start * a..r.end * a]);
+                }
                 st.log_probs.extend_from_slice(&c.log_probs[r.clone()]);
                 for _ in 0..ne {
                     st.stds.extend_from_slice(&c.stds);
@@ -358,6 +363,7 @@ impl Learn {
         let start = Instant::now();
         let (st, mean_reward, enc) = self.storage(chunks)?;
         let t_storage = start.elapsed();
+        self.ppo.imitation_coef = self.ppo.config.imitation_weight(self.iteration);
         let update = self.ppo.update(&st)?;
         let t_update = start.elapsed();
         let encoder = match (self.encoder.as_mut(), &enc) {

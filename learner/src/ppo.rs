@@ -86,6 +86,10 @@ pub struct UpdateStats {
     pub clip_fraction: f64,
     /// Norm of the actor's gradient before clipping.
     pub grad_norm: f64,
+    /// c_im of this update and mean(‖μ − a_ref‖² / A) over its minibatches (both 0 without
+    /// the imitation term).
+    pub imitation_coef: f64,
+    pub imitation_loss: f64,
 }
 
 pub struct Ppo {
@@ -94,6 +98,9 @@ pub struct Ppo {
     pub config: PpoConfig,
     /// Current learning rate of the actor.
     pub learning_rate: f64,
+    /// c_im of the next update (`PpoConfig::imitation_weight` of the iteration; the caller
+    /// sets it).
+    pub imitation_coef: f64,
     actor_vars: Vec<Var>,
     critic_vars: Vec<Var>,
     actor_opt: AdamW,
@@ -114,6 +121,7 @@ struct StepStats {
     kl: f64,
     clip_fraction: f64,
     grad_norm: f64,
+    imitation: f64,
 }
 
 /// The candle graph of one minibatch's loss.
@@ -124,6 +132,8 @@ struct AutodiffLoss {
     l_v: Tensor,
     entropy: Tensor,
     kl: f64,
+    /// mean(‖μ − a_ref‖² / A) (None without the imitation term).
+    imitation: Option<Tensor>,
 }
 
 fn tensor(data: &[f32], rows: usize, cols: usize, dev: &Device) -> Result<Tensor> {
@@ -235,6 +245,7 @@ impl Ppo {
             actor_config: actor_cfg,
             fused,
             learning_rate: config.learning_rate,
+            imitation_coef: config.imitation_weight(0),
             policy,
             config,
             actor_vars,
@@ -343,6 +354,7 @@ impl Ppo {
                 stats.kl += st.kl;
                 stats.clip_fraction += st.clip_fraction;
                 stats.grad_norm += st.grad_norm;
+                stats.imitation_loss += st.imitation;
                 count += 1.0;
             }
         }
@@ -356,12 +368,14 @@ impl Ppo {
             &mut stats.kl,
             &mut stats.clip_fraction,
             &mut stats.grad_norm,
+            &mut stats.imitation_loss,
         ] {
             *v /= count;
         }
         stats.value_loss_first_epoch = first / per_epoch.max(1.0);
         stats.value_loss_last_epoch = last / per_epoch.max(1.0);
         stats.learning_rate = self.learning_rate;
+        stats.imitation_coef = self.imitation_coef;
         Ok(stats)
     }
 
@@ -371,13 +385,18 @@ impl Ppo {
             value_coef: self.config.value_coef as f32,
             entropy_coef: self.config.entropy_coef as f32,
             clip_value_loss: self.config.clip_value_loss,
+            imitation_coef: self.imitation_coef as f32,
         }
     }
 
     /// The adaptive rule, applied with the KL of the behaviour policy to the current one before
-    /// the step (rsl_rl).
+    /// the step (rsl_rl). Suspended while the imitation term is on: the term moves the mean
+    /// away from the behaviour policy by design, and the rule would answer with its 1e-5 floor;
+    /// the rate is the configured `learning_rate` then, and adapts from there afterwards.
     fn adapt_learning_rate(&mut self, kl: f64) {
-        if self.config.schedule == Schedule::Adaptive {
+        if self.imitation_coef > 0.0 {
+            self.set_learning_rate(self.config.learning_rate);
+        } else if self.config.schedule == Schedule::Adaptive {
             let lr = adaptive_learning_rate(self.learning_rate, kl, self.config.desired_kl);
             self.set_learning_rate(lr);
         }
@@ -403,6 +422,7 @@ impl Ppo {
             kl: ls.kl,
             clip_fraction: ls.clip_fraction,
             grad_norm,
+            imitation: ls.imitation,
         }
     }
 
@@ -447,8 +467,16 @@ impl Ppo {
             self.config.clip_value_loss.then_some(self.config.clip),
         )?;
         let entropy = self.policy.actor.entropy()?;
-        let loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
+        let mut loss = ((l_clip.clone() + (l_v.clone() * self.config.value_coef)?)?
             - (entropy.clone() * self.config.entropy_coef)?)?;
+        let imitation = if self.imitation_coef > 0.0 {
+            let reference = rows(&s.reference_actions, s.action_dim)?;
+            let l_im = (&mean - reference)?.sqr()?.mean_all()?;
+            loss = (loss + (l_im.clone() * self.imitation_coef)?)?;
+            Some(l_im)
+        } else {
+            None
+        };
         Ok(AutodiffLoss {
             loss,
             ratio,
@@ -456,6 +484,7 @@ impl Ppo {
             l_v,
             entropy,
             kl,
+            imitation,
         })
     }
 
@@ -482,6 +511,10 @@ impl Ppo {
             kl: l.kl,
             clip_fraction,
             grad_norm,
+            imitation: match &l.imitation {
+                Some(t) => t.to_scalar::<f32>()? as f64,
+                None => 0.0,
+            },
         })
     }
 

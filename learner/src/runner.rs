@@ -62,6 +62,8 @@ impl IterationStats {
             ("Loss/clip_fraction", u.clip_fraction),
             ("Loss/grad_norm", u.grad_norm),
             ("Loss/learning_rate", u.learning_rate),
+            ("Loss/imitation", u.imitation_loss),
+            ("Loss/imitation_coef", u.imitation_coef),
             ("Policy/mean_noise_std", self.mean_std),
             ("Train/penalty_scale", self.penalty_scale),
             ("Perf/samples_per_s", self.samples_per_s),
@@ -147,6 +149,7 @@ impl MetricsCsv {
             .into_iter()
             .map(String::from)
             .collect::<Vec<_>>();
+            h.extend(["imitation_coef", "imitation_loss"].map(String::from));
             h.extend(s.terms.iter().map(|(n, _)| format!("term_{n}")));
             h.extend(s.errors.iter().map(|(n, _)| format!("error_{n}")));
             if let Some(e) = &s.encoder {
@@ -176,6 +179,8 @@ impl MetricsCsv {
             format!("{:.3}", s.learn_s),
             format!("{:.4}", s.timeout_fraction),
         ];
+        row.push(format!("{:.5}", s.update.imitation_coef));
+        row.push(format!("{:.6}", s.update.imitation_loss));
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
         row.extend(s.errors.iter().map(|(_, v)| format!("{v:.5}")));
         if let Some(e) = &s.encoder {

@@ -58,6 +58,8 @@ pub struct RolloutStorage {
     pub dones: Vec<bool>,
     pub advantages: Vec<f32>,
     pub returns: Vec<f32>,
+    /// a_ref, the imitation term's labels (rows × action_dim; empty without the term).
+    pub reference_actions: Vec<f32>,
 }
 
 impl RolloutStorage {
@@ -90,6 +92,7 @@ impl RolloutStorage {
             &mut self.rewards,
             &mut self.advantages,
             &mut self.returns,
+            &mut self.reference_actions,
         ] {
             v.clear();
         }

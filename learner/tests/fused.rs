@@ -29,6 +29,7 @@ fn storage(rows: usize, seed: u64) -> RolloutStorage {
     s.rewards = r(rows, 1.0);
     s.dones = (0..rows).map(|i| i % 7 == 0).collect();
     s.compute_returns(&[0.0], 0.9, 0.9);
+    s.reference_actions = r(rows * ACTIONS, 2.0);
     s
 }
 
@@ -37,13 +38,20 @@ fn norm(v: &[f32]) -> f64 {
 }
 
 fn check(actor: ActorConfig, clip_value_loss: bool) {
+    check_with(actor, clip_value_loss, 0.0);
+}
+
+/// Fused against autodiff gradients with the imitation weight c_im.
+fn check_with(actor: ActorConfig, clip_value_loss: bool, imitation_coef: f64) {
     let config = PpoConfig {
         critic_hidden: vec![16, 8],
         clip_value_loss,
         backend: Backend::Autodiff,
+        imitation_coef,
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(&actor, ACTOR_IN, CRITIC_IN, ACTIONS, config, 3).unwrap();
+    assert_eq!(ppo.imitation_coef, imitation_coef);
     let s = storage(64, 11);
     let chunk: Vec<usize> = (0..64).rev().step_by(2).collect();
     let want = ppo
@@ -84,6 +92,111 @@ fn fused_gradients_equal_autodiff_for_omoe_moe_and_mlp() {
         check(small(kind), true);
         check(small(kind), false);
     }
+}
+
+#[test]
+fn fused_gradients_equal_autodiff_with_the_imitation_term() {
+    for kind in [ActorKind::Omoe, ActorKind::Moe, ActorKind::Mlp] {
+        check_with(small(kind), true, 1.5);
+    }
+    // The term changes the actor's gradient (and only the actor's); one instance, as the
+    // initial weights are random.
+    let config = PpoConfig {
+        critic_hidden: vec![16, 8],
+        imitation_coef: 1.0,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(
+        &small(ActorKind::Omoe),
+        ACTOR_IN,
+        CRITIC_IN,
+        ACTIONS,
+        config,
+        3,
+    )
+    .unwrap();
+    let s = storage(32, 2);
+    let chunk: Vec<usize> = (0..32).collect();
+    let mut grads = |c: f64| {
+        ppo.imitation_coef = c;
+        ppo.minibatch_gradients(&s, &chunk, Backend::Fused).unwrap()
+    };
+    let (off, on) = (grads(0.0), grads(1.0));
+    let changed = |prefix: &str| {
+        off.iter().zip(&on).any(|((n, a), (_, b))| {
+            n.starts_with(prefix) && a.iter().zip(b).any(|(x, y)| (x - y).abs() > 1e-6)
+        })
+    };
+    assert!(changed("actor."));
+    assert!(!changed("critic."));
+}
+
+/// With zero advantages the surrogate has no gradient: the imitation term alone moves the
+/// actor's mean, and it moves it toward a_ref.
+#[test]
+fn the_imitation_term_pulls_the_mean_toward_the_reference_action() {
+    let mut s = storage(64, 8);
+    s.advantages = vec![0.0; 64];
+    for backend in [Backend::Fused, Backend::Autodiff] {
+        let config = PpoConfig {
+            critic_hidden: vec![16, 8],
+            epochs: 4,
+            minibatches: 2,
+            learning_rate: 1e-2,
+            schedule: vms_learner::Schedule::Fixed,
+            imitation_coef: 1.0,
+            backend,
+            ..PpoConfig::default()
+        };
+        let mut ppo = Ppo::new(
+            &small(ActorKind::Mlp),
+            ACTOR_IN,
+            CRITIC_IN,
+            ACTIONS,
+            config,
+            3,
+        )
+        .unwrap();
+        let first = ppo.update(&s).unwrap();
+        assert_eq!(first.imitation_coef, 1.0);
+        let mut last = first;
+        for _ in 0..10 {
+            last = ppo.update(&s).unwrap();
+        }
+        assert!(
+            last.imitation_loss < 0.5 * first.imitation_loss,
+            "{backend:?}: {} → {}",
+            first.imitation_loss,
+            last.imitation_loss
+        );
+        // Without the term the update reports none.
+        ppo.imitation_coef = 0.0;
+        let off = ppo.update(&s).unwrap();
+        assert_eq!(off.imitation_loss, 0.0);
+    }
+    // The adaptive rule is suspended while the term is on: the mean moves far (KL ≫ 2 KL*)
+    // and the rate stays the configured one; without the term the same KL cuts it.
+    let config = PpoConfig {
+        critic_hidden: vec![16, 8],
+        learning_rate: 1e-2,
+        desired_kl: 1e-4,
+        imitation_coef: 1.0,
+        ..PpoConfig::default()
+    };
+    let mut ppo = Ppo::new(
+        &small(ActorKind::Mlp),
+        ACTOR_IN,
+        CRITIC_IN,
+        ACTIONS,
+        config,
+        3,
+    )
+    .unwrap();
+    let on = ppo.update(&s).unwrap();
+    assert!(on.kl > 2e-4, "{}", on.kl);
+    assert_eq!(on.learning_rate, 1e-2);
+    ppo.imitation_coef = 0.0;
+    assert!(ppo.update(&s).unwrap().learning_rate < 1e-2);
 }
 
 #[test]

@@ -18,6 +18,8 @@ struct Reach {
     goal: Vec<[f32; 2]>,
     t: Vec<usize>,
     rng: ChaCha8Rng,
+    /// Serves reference actions (the direction to the goal) for the imitation term.
+    reference: bool,
 }
 
 impl Reach {
@@ -27,6 +29,7 @@ impl Reach {
             goal: vec![[0.0; 2]; n],
             t: vec![0; n],
             rng: ChaCha8Rng::seed_from_u64(seed),
+            reference: false,
         };
         for e in 0..n {
             r.reset(e);
@@ -70,6 +73,16 @@ impl Environment for Reach {
         self.obs()
     }
     fn set_penalty_scale(&mut self, _: f64) {}
+    fn reference_actions(&self) -> Vec<f32> {
+        if !self.reference {
+            return Vec::new();
+        }
+        self.x
+            .iter()
+            .zip(&self.goal)
+            .flat_map(|(x, g)| [g[0] - x[0], g[1] - x[1]])
+            .collect()
+    }
     fn step(&mut self, actions: &[f32]) -> StepBatch {
         let n = self.num_envs();
         let mut b = StepBatch::default();
@@ -128,6 +141,7 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
         action_dim: 2,
         steps: cfg.steps_per_env,
         history: None,
+        reference_actions: false,
     };
     let mut learn = Learn::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
     let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
@@ -166,6 +180,83 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
     assert!(v1 < 0.9 * v0, "value loss did not fall: {v0:.4} -> {v1:.4}");
 }
 
+/// The imitation term end to end: the collector sends every step's reference action, the
+/// learner stores it with its row and fits the mean to it (its loss falls); a job whose term is
+/// on refuses a chunk without reference actions, naming the field.
+#[test]
+fn the_imitation_term_fits_the_mean_to_the_chunks_reference_actions() {
+    let actor = ActorConfig {
+        kind: ActorKind::Mlp,
+        experts: 2,
+        expert_hidden: vec![32],
+        feature_dim: 16,
+        router_hidden: vec![16],
+        head_hidden: vec![16],
+        init_std: 0.5,
+        output_init_scale: 0.01,
+    };
+    let ppo = PpoConfig {
+        critic_hidden: vec![16],
+        learning_rate: 3e-3,
+        schedule: vms_learner::Schedule::Fixed,
+        imitation_coef: 5.0,
+        ..PpoConfig::default()
+    };
+    let cfg = RunnerConfig {
+        steps_per_env: 16,
+        iterations: 15,
+        penalty_curriculum: PenaltyCurriculum {
+            enabled: false,
+            ..PenaltyCurriculum::default()
+        },
+        ..RunnerConfig::default()
+    };
+    let spec = ChunkSpec {
+        layout_hash: "reach".into(),
+        actor_dim: 4,
+        critic_dim: 4,
+        action_dim: 2,
+        steps: cfg.steps_per_env,
+        history: None,
+        reference_actions: true,
+    };
+    let mut env = Reach::new(16, 3);
+    env.reference = true;
+    let mut learn = Learn::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let mut collector = Collector::new(env, policy, ChunkSource::default(), 5);
+    let mut batches = BatchAssembler::new(spec.clone(), 1, 0);
+    let losses: Vec<f64> = (0..15)
+        .map(|_| {
+            collector
+                .apply_weights(&learn.weights("reach", 0, false).unwrap())
+                .unwrap();
+            let chunk = collector.collect(16).unwrap();
+            assert_eq!(chunk.reference_actions.len(), 16 * 16 * 2);
+            batches.offer(chunk, learn.version()).unwrap();
+            let s = learn
+                .update(&batches.take(learn.version()).unwrap())
+                .unwrap();
+            assert_eq!(s.update.imitation_coef, 5.0);
+            s.update.imitation_loss
+        })
+        .collect();
+    eprintln!("imitation loss {:.4} -> {:.4}", losses[0], losses[14]);
+    assert!(losses[0] > 0.05, "{losses:?}");
+    assert!(losses[14] < 0.3 * losses[0], "{losses:?}");
+    // A chunk without reference actions is refused by a job that needs them.
+    let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let mut plain = Collector::new(Reach::new(16, 4), policy, ChunkSource::default(), 6);
+    plain
+        .apply_weights(&learn.weights("reach", 0, false).unwrap())
+        .unwrap();
+    let mut batches = BatchAssembler::new(spec, 1, 0);
+    let e = batches
+        .offer(plain.collect(16).unwrap(), learn.version())
+        .unwrap_err();
+    assert!(e.to_string().contains("reference_actions"), "{e}");
+}
+
 /// A checkpoint holds what an exact resume needs: a learner resumed from iteration 2 makes the
 /// same third update, bit for bit, as the one that never stopped (the Adam moments and the
 /// minibatch-shuffling stream are restored; without either the parameters differ).
@@ -196,6 +287,7 @@ fn resume_from_a_checkpoint_is_exact() {
         action_dim: 2,
         steps: 8,
         history: None,
+        reference_actions: false,
     };
     let new_learn = || {
         Learn::new(
@@ -324,6 +416,7 @@ fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
             action_dim: 2,
             steps: cfg.steps_per_env,
             history: None,
+            reference_actions: false,
         };
         let mut learn = Learn::new(
             spec.clone(),

@@ -397,6 +397,15 @@ impl TrackingEnv {
         self.finish_step(&[0.0; G1_DOF])
     }
 
+    /// The action whose PD targets are the next reference frame's joint positions,
+    /// a = (q_ref(t + 1) − q_default − δ) / scale: PD tracking of the reference joints with no
+    /// feedback on the root or balance, the baseline a tracking policy has to improve on.
+    pub fn reference_action(&self) -> [f64; G1_DOF] {
+        let next = self.reference().frame(self.frame() + 1);
+        let scale = self.robot.config.action_scale;
+        std::array::from_fn(|i| (next.q[i] - self.default_pos[i]) / scale)
+    }
+
     /// One policy step with action a (23 values).
     pub fn step(&mut self, action: &[f64; G1_DOF]) -> StepResult {
         if self.step_count == self.next_push {

@@ -257,6 +257,14 @@ impl VecEnv {
         out
     }
 
+    /// Every env's [`TrackingEnv::reference_action`], N × 23.
+    pub fn reference_actions(&self) -> Vec<f32> {
+        self.envs
+            .iter()
+            .flat_map(|e| e.reference_action().map(|x| x as f32))
+            .collect()
+    }
+
     pub fn rewards(&self) -> Vec<f32> {
         self.last.iter().map(|r| r.reward as f32).collect()
     }

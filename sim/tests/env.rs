@@ -403,3 +403,29 @@ fn adaptive_sampling_favours_where_episodes_fail_and_stays_deterministic() {
     assert_eq!(u.iter().map(|x| x.1).collect::<Vec<_>>(), vec![0.5, 0.5]);
     eprintln!("start law after {fails} terminations: {w:?}");
 }
+
+/// The PD baseline's action puts the joint targets q_default + δ + scale · a on the next
+/// reference frame's joints, also with a randomized default pose δ.
+#[test]
+fn the_reference_action_targets_the_next_frames_joints() {
+    let robot = Robot::g1();
+    let mut cfg = EnvConfig::default();
+    cfg.randomization.enabled = true;
+    cfg.randomization.default_pos = [-0.05, 0.05];
+    let r = reference("arm_wave");
+    let mut e = TrackingEnv::new(robot, Arc::new(vec![r.clone()]), cfg, 3);
+    e.reset_at(3, 0, 10).unwrap();
+    let delta = e.episode.default_pos_offset;
+    assert!(delta.iter().any(|d| d.abs() > 1e-3), "{delta:?}");
+    let a = e.reference_action();
+    let next = r.frame(11);
+    let nominal = robot.default_pose();
+    for i in 0..G1_DOF {
+        let target = nominal[i] + delta[i] + robot.config.action_scale * a[i];
+        assert!(
+            (target - next.q[i]).abs() < 1e-9,
+            "joint {i}: {target} vs {}",
+            next.q[i]
+        );
+    }
+}

@@ -4,7 +4,8 @@
 //!
 //! log π = −½ Σ_a ((a − μ)/σ)² − Σ_a log σ − ½ A log 2π,  ρ = exp(log π − log π_old),
 //! L = −mean(min(ρ Â, clip(ρ) Â)) + c_V mean(max((V − R)², (V_old + clip(V − V_old) − R)²))
-//!     − c_H Σ_a (log σ + ½ log 2πe),  with log σ clamped to [LOG_STD_MIN, LOG_STD_MAX].
+//!     − c_H Σ_a (log σ + ½ log 2πe) + c_im mean(‖μ − a_ref‖² / A),
+//! with log σ clamped to [LOG_STD_MIN, LOG_STD_MAX] (the last, imitation term only with c_im > 0).
 
 use vms_policy::actor::{LOG_STD_MAX, LOG_STD_MIN};
 
@@ -18,6 +19,8 @@ pub struct Targets {
     pub advantages: Vec<f32>,
     pub returns: Vec<f32>,
     pub values_old: Vec<f32>,
+    /// a_ref, the imitation term's labels (rows × A; read only with c_im > 0).
+    pub reference_actions: Vec<f32>,
 }
 
 /// Coefficients of the loss.
@@ -27,6 +30,8 @@ pub struct LossConfig {
     pub value_coef: f32,
     pub entropy_coef: f32,
     pub clip_value_loss: bool,
+    /// c_im (0: no imitation term).
+    pub imitation_coef: f32,
 }
 
 /// Loss terms of one minibatch (before the step).
@@ -37,6 +42,8 @@ pub struct LossStats {
     pub entropy: f64,
     pub kl: f64,
     pub clip_fraction: f64,
+    /// mean(‖μ − a_ref‖² / A) (0 without the imitation term).
+    pub imitation: f64,
 }
 
 /// Computes the loss terms and writes dL/dμ (rows × A), dL/dlog σ (A) and dL/dV (rows).
@@ -100,6 +107,17 @@ pub fn ppo_loss(
             d_mu[r * a_dim + a] = d_log_prob * diff / var;
             d_ls[a] += (d_log_prob * (diff * diff / var - 1.0)) as f64;
         }
+        if cfg.imitation_coef > 0.0 {
+            let reference = &t.reference_actions[row.clone()];
+            let w = cfg.imitation_coef * inv_b / a_dim as f32;
+            let mut sq = 0.0f32;
+            for a in 0..a_dim {
+                let e = mu_r[a] - reference[a];
+                sq += e * e;
+                d_mu[r * a_dim + a] += 2.0 * w * e;
+            }
+            st.imitation += (sq / a_dim as f32) as f64;
+        }
         // Value loss.
         let (v, ret, v_old) = (values[r], t.returns[r], t.values_old[r]);
         let plain = (v - ret) * (v - ret);
@@ -135,6 +153,7 @@ pub fn ppo_loss(
     st.value /= rows as f64;
     st.kl /= rows as f64;
     st.clip_fraction /= rows as f64;
+    st.imitation /= rows as f64;
     st.entropy = entropy as f64;
     st
 }

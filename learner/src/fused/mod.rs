@@ -222,6 +222,9 @@ impl FusedUpdate {
         gather(&mut t.advantages, &s.advantages, 1, idx);
         gather(&mut t.returns, &s.returns, 1, idx);
         gather(&mut t.values_old, &s.values, 1, idx);
+        if cfg.imitation_coef > 0.0 {
+            gather(&mut t.reference_actions, &s.reference_actions, a, idx);
+        }
         self.actor
             .prog
             .forward(&self.actor.theta, &mut self.actor.ex);
