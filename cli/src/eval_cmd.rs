@@ -134,25 +134,31 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         (Some(l), Some(c)) if !a.replay && !a.pd_baseline => {
             opts.header(l, &c.display().to_string())
         }
-        _ if a.pd_baseline => EvalHeader {
-            checkpoint: match &a.checkpoint {
-                Some(c) => format!("pd baseline (env of {})", c.display()),
-                None => "pd baseline".into(),
-            },
-            policy_version: 0,
-            policy_kind: "pd-baseline".into(),
-            rollouts_per_clip: a.rollouts,
-            randomize: opts.randomize,
-            seed: a.seed,
-        },
-        _ => EvalHeader {
-            checkpoint: format!("replay (shift {})", a.replay_shift),
-            policy_version: loaded.as_ref().map_or(0, |l| l.meta.policy_version),
-            policy_kind: "replay".into(),
-            rollouts_per_clip: a.rollouts,
-            randomize: opts.randomize,
-            seed: a.seed,
-        },
+        // No policy drove the robot: the header names the driver instead.
+        _ => {
+            let (checkpoint, policy_kind, policy_version) = if a.pd_baseline {
+                let label = match &a.checkpoint {
+                    Some(c) => format!("pd baseline (env of {})", c.display()),
+                    None => "pd baseline".into(),
+                };
+                (label, "pd-baseline", 0)
+            } else {
+                let version = loaded.as_ref().map_or(0, |l| l.meta.policy_version);
+                (
+                    format!("replay (shift {})", a.replay_shift),
+                    "replay",
+                    version,
+                )
+            };
+            EvalHeader {
+                checkpoint,
+                policy_version,
+                policy_kind: policy_kind.into(),
+                rollouts_per_clip: a.rollouts,
+                randomize: opts.randomize,
+                seed: a.seed,
+            }
+        }
     };
     let report = EvalReport::new(header, &results);
     if let Some(dir) = &a.out {

@@ -401,9 +401,12 @@ impl TrackingEnv {
     /// a = (q_ref(t + 1) − q_default − δ) / scale: PD tracking of the reference joints with no
     /// feedback on the root or balance, the baseline a tracking policy has to improve on.
     pub fn reference_action(&self) -> [f64; G1_DOF] {
-        let next = self.reference().frame(self.frame() + 1);
+        // Only the joints of the frame (clamped to the clip, as `Reference::frame` clamps): this
+        // runs for every env at every collected step.
+        let clip = &self.reference().clip;
+        let q = &clip.q[(self.frame() + 1).min(clip.frames() - 1)];
         let scale = self.robot.config.action_scale;
-        std::array::from_fn(|i| (next.q[i] - self.default_pos[i]) / scale)
+        std::array::from_fn(|i| (q[i] - self.default_pos[i]) / scale)
     }
 
     /// One policy step with action a (23 values).
