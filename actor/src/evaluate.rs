@@ -202,6 +202,7 @@ pub fn evaluate(
                 if r.terminated || r.truncated {
                     active[i] = false;
                     o.success = r.truncated;
+                    o.terminated_by = r.fall;
                 }
             }
         }

@@ -6,7 +6,7 @@ use std::sync::Arc;
 
 use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use vms_actor::ActorError;
-use vms_config::eval::Metrics;
+use vms_config::eval::{Metrics, TerminationCounts};
 use vms_config::TrainConfig;
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::{Reference, TrackingErrors};
@@ -61,6 +61,8 @@ fn replaying_the_reference_scores_zero_error_and_full_success() {
         assert_eq!(c.rollouts.len(), 2);
         let m = Metrics::of(&c.rollouts);
         assert_eq!(m.success_rate, 1.0, "{}", c.name);
+        // A completed rollout names no termination threshold.
+        assert_eq!(m.terminations, TerminationCounts::default(), "{}", c.name);
         // Every frame 1 … F−1 is scored.
         assert_eq!(m.scored_frames, 2 * (c.frames - 1));
         assert!(m.e_mpkpe_mm < 1e-6, "{}: {}", c.name, m.e_mpkpe_mm);
@@ -196,6 +198,18 @@ fn the_pd_baseline_tracks_the_reference_joints_better_than_holding_the_default_p
         act: &zero,
     });
     assert!(pd.scored_frames > 0 && hold.scored_frames > 0);
+    // Neither balances under the training gains: each rollout ends by a fall, and the report
+    // says which threshold its last step exceeded (the root dropping or tipping over).
+    for m in [&pd, &hold] {
+        assert_eq!(m.success_rate, 0.0);
+        assert_eq!(m.terminations.failed, m.rollouts);
+        assert!(
+            m.terminations.root_height + m.terminations.tilt + m.terminations.keybody >= 1,
+            "{:?}",
+            m.terminations
+        );
+        assert_eq!(m.terminations.non_finite, 0);
+    }
     // Waving arms: the PD targets follow the joints, a zero action holds the default pose.
     assert!(
         pd.e_mpjpe_rad < 0.5 * hold.e_mpjpe_rad,

@@ -53,6 +53,54 @@ impl ErrorSums {
     }
 }
 
+/// Which termination thresholds (`EnvConfig::termination`) a step exceeded; the step that ends
+/// a failed rollout exceeds at least one, and can exceed several at once.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct FallCauses {
+    /// |z − z_ref| of the root beyond `root_height_dev`.
+    pub root_height: bool,
+    /// The z of the projected gravity farther than `tilt_dev` from the reference's.
+    pub tilt: bool,
+    /// A keybody farther than `keybody_dev` from its world reference position.
+    pub keybody: bool,
+    /// A non-finite root position: the simulation diverged.
+    pub non_finite: bool,
+}
+
+impl FallCauses {
+    /// Whether any threshold was exceeded (the episode terminates).
+    pub fn any(&self) -> bool {
+        self.root_height || self.tilt || self.keybody || self.non_finite
+    }
+}
+
+/// How many failed rollouts exceeded each termination threshold at the step that ended them
+/// (a rollout can count under several).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+pub struct TerminationCounts {
+    /// Rollouts that did not complete their clip.
+    pub failed: usize,
+    pub root_height: usize,
+    pub tilt: usize,
+    pub keybody: usize,
+    pub non_finite: usize,
+}
+
+impl TerminationCounts {
+    /// Counts one rollout (nothing for a successful one).
+    pub fn add(&mut self, r: &RolloutStats) {
+        if r.success {
+            return;
+        }
+        let c = &r.terminated_by;
+        self.failed += 1;
+        self.root_height += usize::from(c.root_height);
+        self.tilt += usize::from(c.tilt);
+        self.keybody += usize::from(c.keybody);
+        self.non_finite += usize::from(c.non_finite);
+    }
+}
+
 /// One rollout of one clip.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct RolloutStats {
@@ -62,6 +110,9 @@ pub struct RolloutStats {
     /// The episode seed (the rollout replays exactly from it).
     pub seed: u64,
     pub errors: ErrorSums,
+    /// The thresholds the terminating step exceeded (none for a successful rollout).
+    #[serde(default)]
+    pub terminated_by: FallCauses,
 }
 
 /// Every rollout of one clip (what an evaluation shard returns per clip).
@@ -96,6 +147,9 @@ pub struct Metrics {
     pub rollouts: usize,
     /// Scored frames over every rollout.
     pub scored_frames: usize,
+    /// What ended the failed rollouts.
+    #[serde(default)]
+    pub terminations: TerminationCounts,
 }
 
 impl Metrics {
@@ -106,12 +160,14 @@ impl Metrics {
         let mut total = ErrorSums::default();
         let mut frames = 0usize;
         let mut successes = 0usize;
+        let mut terminations = TerminationCounts::default();
         // Per-rollout means (rollouts without a scored frame have none).
         let mut means: Vec<[f64; 4]> = Vec::with_capacity(n);
         for r in &rollouts {
             total.add(&r.errors);
             frames += r.frames;
             successes += usize::from(r.success);
+            terminations.add(r);
             if r.frames > 0 {
                 means.push(r.errors.scaled(1.0 / r.frames as f64));
             }
@@ -146,6 +202,7 @@ impl Metrics {
             e_vel_mps_std: std[3],
             rollouts: n,
             scored_frames: frames,
+            terminations,
         }
     }
 }
@@ -238,19 +295,27 @@ impl EvalReport {
         for c in &self.clips {
             s += &row(&c.name, c.frames, &c.metrics);
         }
+        let m = &self.metrics;
+        let t = &m.terminations;
+        s += &format!(
+            "\nThresholds exceeded by the step that ended each of the {} failed rollout(s) \
+             (one can exceed several): root height {}, tilt {}, keybody {}, non-finite state {}.\n",
+            t.failed, t.root_height, t.tilt, t.keybody, t.non_finite
+        );
         s
     }
 
     /// One CSV row per clip (header first).
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "clip,frames,duration_s,rollouts,success_rate,e_mpkpe_mm,e_mpkpe_mm_std,e_mpjpe_rad,e_mpjpe_rad_std,e_pos_mm,e_pos_mm_std,e_vel_mps,e_vel_mps_std\n",
+            "clip,frames,duration_s,rollouts,success_rate,e_mpkpe_mm,e_mpkpe_mm_std,e_mpjpe_rad,e_mpjpe_rad_std,e_pos_mm,e_pos_mm_std,e_vel_mps,e_vel_mps_std,\
+             terminated_root_height,terminated_tilt,terminated_keybody,terminated_non_finite\n",
         );
         for c in &self.clips {
             let m = &c.metrics;
             // Names come from files: quote them for CSV.
             s += &format!(
-                "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 c.name.replace('"', "\"\""),
                 c.frames,
                 c.duration_s,
@@ -263,7 +328,11 @@ impl EvalReport {
                 m.e_pos_mm,
                 m.e_pos_mm_std,
                 m.e_vel_mps,
-                m.e_vel_mps_std
+                m.e_vel_mps_std,
+                m.terminations.root_height,
+                m.terminations.tilt,
+                m.terminations.keybody,
+                m.terminations.non_finite
             );
         }
         s
@@ -363,7 +432,88 @@ mod tests {
                 pos_mm: per_frame[2] * f,
                 vel_mps: per_frame[3] * f,
             },
+            // A failed rollout here fell by its root height.
+            terminated_by: FallCauses {
+                root_height: !success,
+                ..FallCauses::default()
+            },
         }
+    }
+
+    #[test]
+    fn terminations_count_failed_rollouts_under_every_threshold_they_exceeded() {
+        let fell = |c: FallCauses| RolloutStats {
+            frames: 3,
+            terminated_by: c,
+            ..Default::default()
+        };
+        let rs = [
+            r(10, true, [0.0; 4]),
+            fell(FallCauses {
+                root_height: true,
+                tilt: true,
+                ..FallCauses::default()
+            }),
+            fell(FallCauses {
+                keybody: true,
+                ..FallCauses::default()
+            }),
+            fell(FallCauses {
+                non_finite: true,
+                ..FallCauses::default()
+            }),
+        ];
+        let t = Metrics::of(&rs).terminations;
+        assert_eq!(
+            t,
+            TerminationCounts {
+                failed: 3,
+                root_height: 1,
+                tilt: 1,
+                keybody: 1,
+                non_finite: 1
+            }
+        );
+        // The report carries them in JSON, the CSV and the Markdown summary.
+        let clips = [ClipResult {
+            name: "c".into(),
+            frames: 11,
+            rollouts: rs.to_vec(),
+        }];
+        let rep = EvalReport::new(EvalHeader::default(), &clips);
+        let j = serde_json::to_value(&rep).unwrap();
+        assert_eq!(j["terminations"]["failed"], 3);
+        assert_eq!(j["clips"][0]["terminations"]["tilt"], 1);
+        let csv = rep.csv();
+        let (head, row) = csv.trim_end().split_once('\n').unwrap();
+        assert!(head.ends_with(
+            "terminated_root_height,terminated_tilt,terminated_keybody,terminated_non_finite"
+        ));
+        assert!(row.ends_with(",1,1,1,1"), "{row}");
+        assert!(rep
+            .markdown()
+            .contains("3 failed rollout(s) (one can exceed several): root height 1, tilt 1, keybody 1, non-finite state 1"));
+        // Reports and shards written before the counts existed still read (as zero).
+        let mut old = j.clone();
+        old.as_object_mut().unwrap().remove("terminations");
+        old["clips"][0]
+            .as_object_mut()
+            .unwrap()
+            .remove("terminations");
+        let back: EvalReport = serde_json::from_value(old).unwrap();
+        assert_eq!(back.metrics.terminations, TerminationCounts::default());
+        let shard = serde_json::json!({
+            "header": EvalHeader::default(),
+            "indices": [0],
+            "clips": [{"name": "c", "frames": 3, "rollouts": [
+                {"frames": 2, "success": false, "seed": 1, "errors": ErrorSums::default()}
+            ]}]
+        });
+        let shard: EvalShard = serde_json::from_value(shard).unwrap();
+        assert_eq!(
+            shard.clips[0].rollouts[0].terminated_by,
+            FallCauses::default()
+        );
     }
 
     #[test]

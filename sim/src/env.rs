@@ -43,6 +43,7 @@ impl Reference {
     }
 }
 
+pub use vms_config::eval::FallCauses;
 pub use vms_config::{EnvConfig, GainSet, Randomization, RsiNoise, Termination};
 
 /// The observation layouts of an env config for a robot.
@@ -120,8 +121,10 @@ pub struct StepResult {
     pub reward: f64,
     pub terms: RewardTerms,
     pub errors: TrackingErrors,
-    /// Ended by a fall (no bootstrapping).
+    /// Ended by a fall (no bootstrapping): `fall.any()`.
     pub terminated: bool,
+    /// Which termination thresholds this step exceeded.
+    pub fall: FallCauses,
     /// Ended by the motion's end (bootstrap from the value).
     pub truncated: bool,
 }
@@ -489,7 +492,8 @@ impl TrackingEnv {
         let feat = self.student_step_features();
         self.history.pop_front();
         self.history.push_back(feat);
-        let terminated = self.fell(&refs[0]);
+        let fall = self.fall_causes(&refs[0]);
+        let terminated = fall.any();
         let truncated = !terminated && self.frame() + 1 >= self.reference().clip.frames();
         self.timing.reward += t1.elapsed();
         StepResult {
@@ -497,6 +501,7 @@ impl TrackingEnv {
             terms,
             errors,
             terminated,
+            fall,
             truncated,
         }
     }
@@ -513,17 +518,21 @@ impl TrackingEnv {
         })
     }
 
-    fn fell(&self, r: &KinState) -> bool {
+    /// The termination thresholds the current state exceeds against reference state `r`.
+    fn fall_causes(&self, r: &KinState) -> FallCauses {
         let t = &self.config.termination;
         let s = &self.state;
         let up = |q: &UnitQuaternion<f64>| (q.inverse() * Vector3::z()).z;
-        (s.root_pos.z - r.root_pos.z).abs() > t.root_height_dev
-            || s.keybody_pos
+        FallCauses {
+            root_height: (s.root_pos.z - r.root_pos.z).abs() > t.root_height_dev,
+            tilt: (up(&s.root_rot) - up(&r.root_rot)).abs() > t.tilt_dev,
+            keybody: s
+                .keybody_pos
                 .iter()
                 .zip(&r.keybody_pos)
-                .any(|(a, b)| (a - b).norm() > t.keybody_dev)
-            || (up(&s.root_rot) - up(&r.root_rot)).abs() > t.tilt_dev
-            || !s.root_pos.iter().all(|x| x.is_finite())
+                .any(|(a, b)| (a - b).norm() > t.keybody_dev),
+            non_finite: !s.root_pos.iter().all(|x| x.is_finite()),
+        }
     }
 
     fn student_step_features(&self) -> Vec<f32> {

@@ -429,3 +429,75 @@ fn the_reference_action_targets_the_next_frames_joints() {
         );
     }
 }
+
+/// A fall reports which termination threshold ended it: with only one threshold within reach,
+/// the terminating step names that one and no other; a completed episode names none.
+#[test]
+fn a_termination_names_the_thresholds_its_step_exceeded() {
+    use vms_sim::env::{FallCauses, RsiNoise, Termination};
+    let robot = Robot::g1();
+    let refs = Arc::new(vec![reference("stand")]);
+    // Zero actions under the training gains: the robot falls (see the test above).
+    let end = |termination: Termination| {
+        let mut cfg = EnvConfig {
+            rsi: RsiNoise::off(),
+            termination,
+            ..EnvConfig::default()
+        };
+        cfg.randomization.enabled = false;
+        let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 5);
+        e.reset(3);
+        loop {
+            let r = e.step(&[0.0; G1_DOF]);
+            assert_eq!(r.terminated, r.fall.any());
+            if r.terminated || r.truncated {
+                return r;
+            }
+        }
+    };
+    let far = 1e3;
+    let height = end(Termination {
+        root_height_dev: 0.1,
+        keybody_dev: far,
+        tilt_dev: far,
+    });
+    assert_eq!(
+        height.fall,
+        FallCauses {
+            root_height: true,
+            ..FallCauses::default()
+        }
+    );
+    let tilt = end(Termination {
+        root_height_dev: far,
+        keybody_dev: far,
+        tilt_dev: 0.2,
+    });
+    assert_eq!(
+        tilt.fall,
+        FallCauses {
+            tilt: true,
+            ..FallCauses::default()
+        }
+    );
+    let keybody = end(Termination {
+        root_height_dev: far,
+        keybody_dev: 0.2,
+        tilt_dev: far,
+    });
+    assert_eq!(
+        keybody.fall,
+        FallCauses {
+            keybody: true,
+            ..FallCauses::default()
+        }
+    );
+    // Nothing within reach: the episode runs to the clip's end and names no threshold.
+    let none = end(Termination {
+        root_height_dev: far,
+        keybody_dev: far,
+        tilt_dev: far,
+    });
+    assert!(none.truncated && !none.terminated);
+    assert_eq!(none.fall, FallCauses::default());
+}
