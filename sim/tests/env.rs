@@ -456,42 +456,26 @@ fn a_termination_names_the_thresholds_its_step_exceeded() {
         }
     };
     let far = 1e3;
-    let height = end(Termination {
-        root_height_dev: 0.1,
-        keybody_dev: far,
-        tilt_dev: far,
-    });
-    assert_eq!(
-        height.fall,
-        FallCauses {
-            root_height: true,
-            ..FallCauses::default()
-        }
-    );
-    let tilt = end(Termination {
-        root_height_dev: far,
-        keybody_dev: far,
-        tilt_dev: 0.2,
-    });
-    assert_eq!(
-        tilt.fall,
-        FallCauses {
-            tilt: true,
-            ..FallCauses::default()
-        }
-    );
-    let keybody = end(Termination {
-        root_height_dev: far,
-        keybody_dev: 0.2,
-        tilt_dev: far,
-    });
-    assert_eq!(
-        keybody.fall,
-        FallCauses {
-            keybody: true,
-            ..FallCauses::default()
-        }
-    );
+    // (root_height_dev, keybody_dev, tilt_dev) → the one cause expected: (height, tilt, keybody).
+    for (thresholds, (root_height, tilt, keybody)) in [
+        ((0.1, far, far), (true, false, false)),
+        ((far, far, 0.2), (false, true, false)),
+        ((far, 0.2, far), (false, false, true)),
+    ] {
+        let r = end(Termination {
+            root_height_dev: thresholds.0,
+            keybody_dev: thresholds.1,
+            tilt_dev: thresholds.2,
+        });
+        let expected = FallCauses {
+            root_height,
+            tilt,
+            keybody,
+            non_finite: false,
+        };
+        assert!(r.terminated, "{expected:?}");
+        assert_eq!(r.fall, expected);
+    }
     // Nothing within reach: the episode runs to the clip's end and names no threshold.
     let none = end(Termination {
         root_height_dev: far,
