@@ -295,8 +295,7 @@ impl EvalReport {
         for c in &self.clips {
             s += &row(&c.name, c.frames, &c.metrics);
         }
-        let m = &self.metrics;
-        let t = &m.terminations;
+        let t = &self.metrics.terminations;
         s += &format!(
             "\nThresholds exceeded by the step that ended each of the {} failed rollout(s) \
              (one can exceed several): root height {}, tilt {}, keybody {}, non-finite state {}.\n",

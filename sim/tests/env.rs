@@ -279,20 +279,24 @@ fn penalty_scale_scales_only_the_penalties_and_dt_scales_the_sum() {
     assert!((plain - total).abs() < 1e-12);
 }
 
+/// An env on the `stand` clip under `cfg` with nominal physics (no randomization, no RSI noise),
+/// reset at a fixed seed.
+fn nominal_stand(mut cfg: EnvConfig) -> TrackingEnv {
+    cfg.rsi = vms_sim::env::RsiNoise::off();
+    cfg.randomization.enabled = false;
+    let mut e = TrackingEnv::new(Robot::g1(), Arc::new(vec![reference("stand")]), cfg, 5);
+    e.reset(3);
+    e
+}
+
 #[test]
 fn stand_gains_keep_zero_actions_up_where_the_training_gains_fall() {
-    use vms_sim::env::{GainSet, RsiNoise};
-    let robot = Robot::g1();
-    let refs = Arc::new(vec![reference("stand")]);
+    use vms_sim::env::GainSet;
     let steps_up = |gains: GainSet| {
-        let mut cfg = EnvConfig {
+        let mut e = nominal_stand(EnvConfig {
             gains,
-            rsi: RsiNoise::off(),
             ..EnvConfig::default()
-        };
-        cfg.randomization.enabled = false;
-        let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 5);
-        e.reset(3);
+        });
         let mut n = 0;
         loop {
             let r = e.step(&[0.0; G1_DOF]);
@@ -434,19 +438,13 @@ fn the_reference_action_targets_the_next_frames_joints() {
 /// the terminating step names that one and no other; a completed episode names none.
 #[test]
 fn a_termination_names_the_thresholds_its_step_exceeded() {
-    use vms_sim::env::{FallCauses, RsiNoise, Termination};
-    let robot = Robot::g1();
-    let refs = Arc::new(vec![reference("stand")]);
+    use vms_sim::env::{FallCauses, Termination};
     // Zero actions under the training gains: the robot falls (see the test above).
     let end = |termination: Termination| {
-        let mut cfg = EnvConfig {
-            rsi: RsiNoise::off(),
+        let mut e = nominal_stand(EnvConfig {
             termination,
             ..EnvConfig::default()
-        };
-        cfg.randomization.enabled = false;
-        let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 5);
-        e.reset(3);
+        });
         loop {
             let r = e.step(&[0.0; G1_DOF]);
             assert_eq!(r.terminated, r.fall.any());
