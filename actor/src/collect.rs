@@ -35,6 +35,9 @@ pub struct Collector<E: Environment> {
     rng: ChaCha8Rng,
     layout_hash: String,
     tally: EpisodeTally,
+    /// Whether chunks carry a_ref (`reference_actions`): only a job whose imitation term is on
+    /// reads them.
+    reference_actions: bool,
 }
 
 /// The running return and length of every env's episode, closed into an [`EpisodeEnd`] when it
@@ -110,7 +113,15 @@ impl<E: Environment> Collector<E> {
             penalty_scale: 1.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             tally: EpisodeTally::new(n),
+            reference_actions: true,
         }
+    }
+
+    /// Whether the chunks carry the envs' reference actions a_ref (on by default; a job whose
+    /// imitation term is off, `ppo.imitation_coef = 0`, turns it off and its chunks are smaller).
+    pub fn with_reference_actions(mut self, on: bool) -> Collector<E> {
+        self.reference_actions = on;
+        self
     }
 
     pub fn layout_hash(&self) -> &str {
@@ -188,7 +199,9 @@ impl<E: Environment> Collector<E> {
                 }
             }
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
-            c.reference_actions.extend(env.reference_actions());
+            if self.reference_actions {
+                c.reference_actions.extend(env.reference_actions());
+            }
             let b = env.step(&s.actions);
             accumulate(&mut terms, &b.terms, steps);
             accumulate(&mut errors, &b.errors, steps);

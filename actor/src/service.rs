@@ -345,7 +345,8 @@ impl Unit<'_> {
                     a.seed,
                 ));
                 let policy = Policy::new(policy_shape(&cfg), candle_device())?;
-                let collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A);
+                let collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A)
+                    .with_reference_actions(cfg.ppo.imitation_coef > 0.0);
                 self.follow(&mut TeacherActing {
                     collector,
                     steps: cfg.runner.steps_per_env,

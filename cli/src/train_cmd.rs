@@ -245,7 +245,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             policy,
             source,
             vms_sim::vec_env::episode_seed(cfg.runner.seed, usize::MAX, learn.iteration as u64),
-        );
+        )
+        .with_reference_actions(spec.reference_actions);
         let mut transport = InProcess {
             collector,
             steps: cfg.runner.steps_per_env,

@@ -182,7 +182,8 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
 
 /// The imitation term end to end: the collector sends every step's reference action, the
 /// learner stores it with its row and fits the mean to it (its loss falls); a job whose term is
-/// on refuses a chunk without reference actions, naming the field.
+/// on refuses a chunk without reference actions, naming the field; one whose term is off gets
+/// chunks without them.
 #[test]
 fn the_imitation_term_fits_the_mean_to_the_chunks_reference_actions() {
     let actor = ActorConfig {
@@ -250,11 +251,32 @@ fn the_imitation_term_fits_the_mean_to_the_chunks_reference_actions() {
     plain
         .apply_weights(&learn.weights("reach", 0, false).unwrap())
         .unwrap();
-    let mut batches = BatchAssembler::new(spec, 1, 0);
+    let mut batches = BatchAssembler::new(spec.clone(), 1, 0);
     let e = batches
         .offer(plain.collect(16).unwrap(), learn.version())
         .unwrap_err();
     assert!(e.to_string().contains("reference_actions"), "{e}");
+    // A job whose term is off does not ask for them: a collector told so sends none even from
+    // envs that have them, and such a job takes its chunks.
+    let mut env = Reach::new(16, 4);
+    env.reference = true;
+    let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let mut off =
+        Collector::new(env, policy, ChunkSource::default(), 7).with_reference_actions(false);
+    off.apply_weights(&learn.weights("reach", 0, false).unwrap())
+        .unwrap();
+    let chunk = off.collect(16).unwrap();
+    assert!(chunk.reference_actions.is_empty());
+    assert_eq!(chunk.actions.len(), 16 * 16 * 2);
+    let mut batches = BatchAssembler::new(
+        ChunkSpec {
+            reference_actions: false,
+            ..spec
+        },
+        1,
+        0,
+    );
+    batches.offer(chunk, learn.version()).unwrap();
 }
 
 /// A checkpoint holds what an exact resume needs: a learner resumed from iteration 2 makes the
