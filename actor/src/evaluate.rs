@@ -199,7 +199,7 @@ pub fn evaluate(
                     o.frames += 1;
                     o.errors.add(&e);
                 }
-                if r.terminated || r.truncated {
+                if r.terminated() || r.truncated {
                     active[i] = false;
                     o.success = r.truncated;
                     o.terminated_by = r.fall;

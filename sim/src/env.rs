@@ -121,12 +121,17 @@ pub struct StepResult {
     pub reward: f64,
     pub terms: RewardTerms,
     pub errors: TrackingErrors,
-    /// Ended by a fall (no bootstrapping): `fall.any()`.
-    pub terminated: bool,
     /// Which termination thresholds this step exceeded.
     pub fall: FallCauses,
     /// Ended by the motion's end (bootstrap from the value).
     pub truncated: bool,
+}
+
+impl StepResult {
+    /// Ended by a fall (no bootstrapping): some termination threshold was exceeded.
+    pub fn terminated(&self) -> bool {
+        self.fall.any()
+    }
 }
 
 /// Time spent in this env since it was made.
@@ -500,7 +505,6 @@ impl TrackingEnv {
             reward,
             terms,
             errors,
-            terminated,
             fall,
             truncated,
         }

@@ -130,7 +130,7 @@ impl VecEnv {
                 let a: [f64; G1_DOF] = std::array::from_fn(|j| actions[i * G1_DOF + j] as f64);
                 let r = env.step(&a);
                 let mut ended = None;
-                if r.terminated || r.truncated {
+                if r.terminated() || r.truncated {
                     ended = Some((env.episode.motion, env.frame()));
                     if !adaptive {
                         *ep += 1;
@@ -151,7 +151,7 @@ impl VecEnv {
             // from the updated law.
             let mut starts: Vec<Option<(u64, usize, usize)>> = vec![None; results.len()];
             for (r, _, _, ended) in &results {
-                if let (true, Some((m, f))) = (r.terminated, ended) {
+                if let (true, Some((m, f))) = (r.terminated(), ended) {
                     sampler.record_failure(*m, *f);
                 }
             }
@@ -269,7 +269,7 @@ impl VecEnv {
         self.last.iter().map(|r| r.reward as f32).collect()
     }
     pub fn terminated(&self) -> Vec<bool> {
-        self.last.iter().map(|r| r.terminated).collect()
+        self.last.iter().map(|r| r.terminated()).collect()
     }
     pub fn truncated(&self) -> Vec<bool> {
         self.last.iter().map(|r| r.truncated).collect()

@@ -154,8 +154,8 @@ fn a_seed_reproduces_an_episode_exactly() {
         for k in 0..40 {
             let a: [f64; G1_DOF] = std::array::from_fn(|i| 0.1 * ((k * 7 + i) as f64).sin());
             let s = e.step(&a);
-            log.push((s.reward, e.robot_state().root_pos, s.terminated));
-            if s.terminated || s.truncated {
+            log.push((s.reward, e.robot_state().root_pos, s.terminated()));
+            if s.terminated() || s.truncated {
                 break;
             }
         }
@@ -301,8 +301,8 @@ fn stand_gains_keep_zero_actions_up_where_the_training_gains_fall() {
         loop {
             let r = e.step(&[0.0; G1_DOF]);
             n += 1;
-            if r.terminated || r.truncated || n == 150 {
-                return (n, r.terminated);
+            if r.terminated() || r.truncated || n == 150 {
+                return (n, r.terminated());
             }
         }
     };
@@ -447,8 +447,7 @@ fn a_termination_names_the_thresholds_its_step_exceeded() {
         });
         loop {
             let r = e.step(&[0.0; G1_DOF]);
-            assert_eq!(r.terminated, r.fall.any());
-            if r.terminated || r.truncated {
+            if r.terminated() || r.truncated {
                 return r;
             }
         }
@@ -471,7 +470,7 @@ fn a_termination_names_the_thresholds_its_step_exceeded() {
             keybody,
             non_finite: false,
         };
-        assert!(r.terminated, "{expected:?}");
+        assert!(r.terminated(), "{expected:?}");
         assert_eq!(r.fall, expected);
     }
     // Nothing within reach: the episode runs to the clip's end and names no threshold.
@@ -480,6 +479,6 @@ fn a_termination_names_the_thresholds_its_step_exceeded() {
         keybody_dev: far,
         tilt_dev: far,
     });
-    assert!(none.truncated && !none.terminated);
+    assert!(none.truncated && !none.terminated());
     assert_eq!(none.fall, FallCauses::default());
 }
