@@ -13,6 +13,7 @@ mod export_cmd;
 mod local_cmd;
 mod motion_cmd;
 mod plot_cmd;
+mod process_tuning;
 mod robot_cmd;
 mod role_cmd;
 mod router_cmd;
@@ -86,20 +87,9 @@ enum Command {
     Bench(bench_cmd::BenchCmd),
 }
 
-/// glibc serves allocations above its mmap threshold (at most 32 MiB by default) with fresh
-/// mmaps that are unmapped on free; candle allocates a new buffer per tensor op, and a PPO update
-/// on 4096-sample minibatches makes many such buffers: keep them in the heap for reuse.
-fn tune_allocator() {
-    #[cfg(all(target_os = "linux", target_env = "gnu"))]
-    // SAFETY: mallopt only sets allocator parameters; called before any thread starts.
-    unsafe {
-        libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 30);
-        libc::mallopt(libc::M_TRIM_THRESHOLD, 1 << 30);
-    }
-}
-
 fn main() -> std::process::ExitCode {
-    tune_allocator();
+    process_tuning::tune_allocator();
+    process_tuning::flush_subnormals();
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("VMS_LOG")
