@@ -346,7 +346,7 @@ impl Unit<'_> {
                 ));
                 let policy = Policy::new(policy_shape(&cfg), candle_device())?;
                 let collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A)
-                    .with_reference_actions(cfg.ppo.imitation_coef > 0.0);
+                    .with_reference_actions(cfg.ppo.reference_actions());
                 self.follow(&mut TeacherActing {
                     collector,
                     steps: cfg.runner.steps_per_env,

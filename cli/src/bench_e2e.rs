@@ -105,7 +105,8 @@ pub fn run(b: E2eBench) -> anyhow::Result<()> {
     ));
     let learn = vms_learner::Learn::from_config(&cfg)?;
     let policy = vms_policy::Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu)?;
-    let mut collector = vms_actor::Collector::new(env, policy, Default::default(), 1);
+    let mut collector = vms_actor::Collector::new(env, policy, Default::default(), 1)
+        .with_reference_actions(cfg.ppo.reference_actions());
     let weights = learn.weights("bench", 0, false)?;
     collector.apply_weights(&weights)?;
     let chunk = collector.collect(cfg.runner.steps_per_env)?;

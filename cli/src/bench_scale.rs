@@ -88,7 +88,8 @@ fn measure(b: &ScaleBench) -> anyhow::Result<Measured> {
         lease_id: "scale".into(),
         unit: 0,
     };
-    let mut collector = Collector::new(env, policy, source, 7);
+    let mut collector =
+        Collector::new(env, policy, source, 7).with_reference_actions(cfg.ppo.reference_actions());
     collector.apply_weights(&weights)?;
     let (warm, chunk, collect_s) = pool.install(|| -> anyhow::Result<_> {
         let warm = collector.collect(b.steps)?;

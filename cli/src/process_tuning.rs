@@ -15,8 +15,9 @@ pub fn tune_allocator() {
 
 /// Subnormal floats (|x| < 1.2e-38) take a slow microcode path on x86: once a network's
 /// activations or gradients hold them, every operation on them costs ~100 cycles (measured: a
-/// PPO update of the stance teacher's checkpoint took 1.8 s instead of 0.52 s). Flush-to-zero and denormals-are-zero (MXCSR bits 15 and 6) treat them as 0,
-/// as PyTorch's `set_flush_denormal(True)` does; threads started later inherit the setting.
+/// PPO update of the stance teacher's checkpoint took 1.8 s instead of 0.52 s). Flush-to-zero
+/// and denormals-are-zero (MXCSR bits 15 and 6) treat them as 0, as PyTorch's
+/// `set_flush_denormal(True)` does; threads started later inherit the setting.
 pub fn flush_subnormals() {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: stmxcsr/ldmxcsr read and write this thread's SSE control register; setting FTZ and

@@ -78,6 +78,12 @@ impl PpoConfig {
             self.imitation_coef * (1.0 - k as f64 / self.imitation_iterations as f64).max(0.0)
         }
     }
+
+    /// Whether the job's chunks carry the reference actions a_ref: the imitation term is on
+    /// (c_im > 0). The learner requires them then and the actors send them only then.
+    pub fn reference_actions(&self) -> bool {
+        self.imitation_coef > 0.0
+    }
 }
 
 /// How the actor's learning rate evolves.

@@ -145,7 +145,7 @@ pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
             steps: l.params.history,
             features: l.history_features(),
         }),
-        reference_actions: cfg.ppo.imitation_coef > 0.0,
+        reference_actions: cfg.ppo.reference_actions(),
     }
 }
 
