@@ -21,6 +21,9 @@ pub enum MotionCmd {
         /// One JSON object with the metadata and the resampled series.
         #[arg(long)]
         json: bool,
+        /// Shift the root height so that the clip's lowest body point touches the floor.
+        #[arg(long)]
+        ground: bool,
     },
     /// Import files and directories (recursively) into a content-hashed dataset.
     Import {
@@ -33,6 +36,10 @@ pub enum MotionCmd {
         /// Import the valid files and report the invalid ones instead of failing.
         #[arg(long)]
         skip_invalid: bool,
+        /// Shift each clip's root height so that its lowest body point over all frames touches
+        /// the floor (the PBHC / ASAP height fix; reported as a `Grounded` warning).
+        #[arg(long)]
+        ground: bool,
     },
     /// List the clips of a dataset.
     List {
@@ -53,21 +60,23 @@ pub fn run(cmd: MotionCmd) -> anyhow::Result<()> {
             file,
             quat_order,
             json,
-        } => inspect(file, quat_order, json),
+            ground,
+        } => inspect(file, ReadOptions { quat_order, ground }, json),
         MotionCmd::Import {
             paths,
             out,
             quat_order,
             skip_invalid,
-        } => import(paths, out, quat_order, skip_invalid),
+            ground,
+        } => import(paths, out, ReadOptions { quat_order, ground }, skip_invalid),
         MotionCmd::List { dir, json } => list(dir, json),
         MotionCmd::Builtin { out } => builtin(out),
     }
 }
 
-fn inspect(file: PathBuf, quat_order: QuatOrder, as_json: bool) -> anyhow::Result<()> {
+fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result<()> {
     let robot = Robot::g1();
-    let motions = load_file(&file, &ReadOptions { quat_order }, robot)?;
+    let motions = load_file(&file, &options, robot)?;
     if motions.len() > 1 {
         tracing::warn!(
             "{} holds {} clips; showing the first ({})",
@@ -93,6 +102,7 @@ fn inspect(file: PathBuf, quat_order: QuatOrder, as_json: bool) -> anyhow::Resul
             "root_pos": c.root_pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
             "root_quat_xyzw": c.root_rot.iter().map(|q| [q.i, q.j, q.k, q.w]).collect::<Vec<_>>(),
             "q": c.q,
+            "lowest_z": m.track.lowest_z,
         });
         println!("{}", serde_json::to_string(&v)?);
     } else {
@@ -121,7 +131,7 @@ fn print_warnings(name: &str, warnings: &[vms_motion::Warning]) {
 fn import(
     paths: Vec<PathBuf>,
     out: PathBuf,
-    quat_order: QuatOrder,
+    options: ReadOptions,
     skip_invalid: bool,
 ) -> anyhow::Result<()> {
     let robot = Robot::g1();
@@ -130,21 +140,14 @@ fn import(
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} {msg}").expect("valid template"),
     );
-    let report = import_paths(
-        &paths,
-        &out,
-        &ReadOptions { quat_order },
-        skip_invalid,
-        robot,
-        |f| {
-            bar.set_message(
-                f.file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-                    .unwrap_or_default(),
-            );
-            bar.inc(1);
-        },
-    );
+    let report = import_paths(&paths, &out, &options, skip_invalid, robot, |f| {
+        bar.set_message(
+            f.file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+                .unwrap_or_default(),
+        );
+        bar.inc(1);
+    });
     bar.finish_and_clear();
     let report = report?;
     for e in &report.skipped {

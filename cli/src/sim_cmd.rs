@@ -60,7 +60,10 @@ fn load_reference(
     }
     let mut m = vms_motion::load_file(
         std::path::Path::new(motion),
-        &vms_motion::ReadOptions { quat_order },
+        &vms_motion::ReadOptions {
+            quat_order,
+            ground: false,
+        },
         robot,
     )?;
     Ok(m.remove(0).clip)

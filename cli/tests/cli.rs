@@ -110,6 +110,34 @@ fn motion_inspect_json_contract() {
         .unwrap()
         .iter()
         .any(|w| w["kind"] == "quat_renormalized"));
+    let lowest = |v: &serde_json::Value| {
+        v["lowest_z"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|z| z.as_f64().unwrap())
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert_eq!(v["lowest_z"].as_array().unwrap().len(), 253);
+    assert!(lowest(&v) < -0.02, "this clip's feet go under the floor");
+    let g = stdout_json(&vms(&[
+        "motion",
+        "inspect",
+        p.to_str().unwrap(),
+        "--json",
+        "--ground",
+    ]));
+    assert!(lowest(&g).abs() < 1e-6, "grounded: {}", lowest(&g));
+    let kinds: Vec<&str> = g["warnings"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|w| w["kind"].as_str().unwrap())
+        .collect();
+    assert!(
+        kinds.contains(&"grounded") && !kinds.contains(&"ground_penetration"),
+        "{kinds:?}"
+    );
     let Some(k) =
         vms_testutil::reference("motions/NVlabs_ProtoMotions/g1_kimodo_generated/output_high5.csv")
     else {

@@ -51,6 +51,9 @@ pub enum WarningKind {
     VelocitySpike,
     /// The lowest body point goes below the ground.
     GroundPenetration,
+    /// The import shifted the root height to ground the clip (`ReadOptions::ground`); `count` is
+    /// the frames shifted.
+    Grounded,
     /// A clip with the same content was already in the dataset.
     Duplicate,
 }

@@ -6,7 +6,8 @@ use std::path::{Path, PathBuf};
 use vms_robot::Robot;
 
 use crate::clip::{MotionClip, MotionFormat, SourceMotion};
-use crate::error::{MotionError, Warning};
+use crate::error::{MotionError, Warning, WarningKind};
+use crate::ground::{ground_offset, shift_root_height};
 use crate::readers::{read_file, ReadOptions};
 use crate::resample::to_policy_rate;
 use crate::track::MotionTrack;
@@ -34,19 +35,34 @@ pub fn load_file(
     let (sources, reader_warnings) = read_file(path, options)?;
     sources
         .into_iter()
-        .map(|s| from_source(path, s, reader_warnings.clone(), robot))
+        .map(|s| from_source(path, s, reader_warnings.clone(), options.ground, robot))
         .collect()
 }
 
-/// Checks, resamples and derives one source clip.
+/// Checks, resamples, grounds (with `ground`: [`crate::ground`]) and derives one source clip.
 pub fn from_source(
     path: &Path,
     mut source: SourceMotion,
     mut warnings: Vec<Warning>,
+    ground: bool,
     robot: &Robot,
 ) -> Result<LoadedMotion, MotionError> {
     warnings.extend(check_source(path, &mut source)?);
-    let clip = to_policy_rate(&source);
+    let mut clip = to_policy_rate(&source);
+    if ground {
+        let lowest = MotionTrack::new(&clip, robot).lowest_z;
+        if let Some(dz) = ground_offset(&lowest).filter(|dz| dz.abs() >= 1e-4) {
+            shift_root_height(&mut clip, dz);
+            warnings.push(Warning {
+                kind: WarningKind::Grounded,
+                count: clip.frames(),
+                message: format!(
+                    "root height shifted by {:+.1} mm so that the lowest body point touches the ground",
+                    dz * 1000.0
+                ),
+            });
+        }
+    }
     Ok(from_clip(
         path,
         source.format,

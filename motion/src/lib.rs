@@ -8,6 +8,7 @@ pub mod clip;
 pub mod curate;
 pub mod dataset;
 pub mod error;
+pub mod ground;
 pub mod import;
 pub mod readers;
 pub mod resample;

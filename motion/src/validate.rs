@@ -211,7 +211,7 @@ pub fn physical_warnings(clip: &MotionClip, track: &MotionTrack, robot: &Robot) 
         out.push(Warning {
             kind: WarningKind::GroundPenetration,
             count: below.len(),
-            message: format!("{} frames with the lowest body point below the ground (deepest {:.1} mm at frame {t})", below.len(), z * 1000.0),
+            message: format!("{} frames with the lowest body point below the ground (deepest {:.1} mm at frame {t}; grounding on import lifts the clip: `vms motion import --ground`)", below.len(), z * 1000.0),
         });
     }
     out

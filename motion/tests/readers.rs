@@ -11,7 +11,14 @@ use vms_robot::Robot;
 use vms_testutil::require_reference;
 
 fn read_one(path: &Path, order: QuatOrder) -> (SourceMotion, Vec<vms_motion::Warning>) {
-    let (mut m, w) = read_file(path, &ReadOptions { quat_order: order }).unwrap();
+    let (mut m, w) = read_file(
+        path,
+        &ReadOptions {
+            quat_order: order,
+            ..Default::default()
+        },
+    )
+    .unwrap();
     assert_eq!(m.len(), 1, "{}", path.display());
     (m.remove(0), w)
 }
@@ -254,8 +261,15 @@ fn every_reference_clip_imports() {
         } else {
             QuatOrder::Xyzw
         };
-        let m = load_file(f, &ReadOptions { quat_order: order }, robot)
-            .unwrap_or_else(|e| panic!("{e}"));
+        let m = load_file(
+            f,
+            &ReadOptions {
+                quat_order: order,
+                ..Default::default()
+            },
+            robot,
+        )
+        .unwrap_or_else(|e| panic!("{e}"));
         for l in &m {
             assert!(l.clip.frames() >= 2 && (l.clip.fps - 50.0).abs() < 1e-12);
             assert!(

@@ -212,3 +212,108 @@ fn physical_problems_are_counted_warnings() {
     .remove(0);
     assert!(clean.warnings.is_empty(), "{:?}", clean.warnings);
 }
+
+#[test]
+fn grounding_lifts_a_sunken_clip_by_one_constant_and_says_so() {
+    let dir = tempfile::tempdir().unwrap();
+    let robot = Robot::g1();
+    let d = robot.default_pose();
+    // 6 cm too low in every frame, and a 10 cm hop in the middle (it must stay a hop).
+    let z = |i: usize| 0.8 - 0.06 + if (10..15).contains(&i) { 0.1 } else { 0.0 };
+    let rows: Vec<String> = (0..30)
+        .map(|i| row(0.0, z(i), [0.0, 0.0, 0.0, 1.0], &d))
+        .collect();
+    let path = write(dir.path(), "sunken.csv", &rows.join("\n"));
+    let load = |ground| {
+        load_file(
+            &path,
+            &ReadOptions {
+                ground,
+                ..Default::default()
+            },
+            robot,
+        )
+        .unwrap()
+        .remove(0)
+    };
+    let kinds =
+        |m: &vms_motion::LoadedMotion| m.warnings.iter().map(|w| w.kind).collect::<Vec<_>>();
+    let raw = load(false);
+    assert!(
+        kinds(&raw).contains(&WarningKind::GroundPenetration),
+        "{:?}",
+        raw.warnings
+    );
+    assert!(!kinds(&raw).contains(&WarningKind::Grounded));
+    let low = |m: &vms_motion::LoadedMotion| {
+        m.track
+            .lowest_z
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    };
+    assert!(
+        low(&raw) < -0.03,
+        "6 cm too low puts the feet under the floor: {}",
+        low(&raw)
+    );
+
+    let g = load(true);
+    assert!(
+        low(&g).abs() < 1e-9,
+        "lowest point after grounding {}",
+        low(&g)
+    );
+    let dz: Vec<f64> = (0..raw.clip.frames())
+        .map(|t| g.clip.root_pos[t].z - raw.clip.root_pos[t].z)
+        .collect();
+    assert!(
+        dz.iter().all(|x| (x - dz[0]).abs() < 1e-12),
+        "one constant shift: {dz:?}"
+    );
+    assert!((dz[0] + low(&raw)).abs() < 1e-12);
+    assert_eq!(
+        g.clip
+            .root_pos
+            .iter()
+            .map(|p| (p.x, p.y))
+            .collect::<Vec<_>>(),
+        raw.clip
+            .root_pos
+            .iter()
+            .map(|p| (p.x, p.y))
+            .collect::<Vec<_>>()
+    );
+    assert_eq!(g.clip.q, raw.clip.q);
+    let k = kinds(&g);
+    assert!(
+        !k.contains(&WarningKind::GroundPenetration),
+        "{:?}",
+        g.warnings
+    );
+    let w = g
+        .warnings
+        .iter()
+        .find(|w| w.kind == WarningKind::Grounded)
+        .expect("a Grounded warning");
+    let said = format!("{:+.1} mm", -low(&raw) * 1000.0);
+    assert!(w.message.contains(&said), "{} should say {said}", w.message);
+    assert_eq!(w.count, g.clip.frames());
+
+    // A clip already on the floor is left alone.
+    let on_floor = 0.8 - 0.06 - low(&raw);
+    let rows: Vec<String> = (0..30)
+        .map(|_| row(0.0, on_floor, [0.0, 0.0, 0.0, 1.0], &d))
+        .collect();
+    let flat = load_file(
+        &write(dir.path(), "flat.csv", &rows.join("\n")),
+        &ReadOptions {
+            ground: true,
+            ..Default::default()
+        },
+        robot,
+    )
+    .unwrap()
+    .remove(0);
+    assert!(flat.warnings.is_empty(), "{:?}", flat.warnings);
+}

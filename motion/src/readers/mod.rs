@@ -11,11 +11,14 @@ use std::path::Path;
 use crate::clip::{QuatOrder, SourceMotion};
 use crate::error::{MotionError, Warning};
 
-/// Options for reading source files.
+/// Options for reading and loading source files.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct ReadOptions {
     /// Quaternion order of CSV files (pickles and npz files have a fixed order).
     pub quat_order: QuatOrder,
+    /// After resampling, shift each clip's root height so that its lowest body point over all
+    /// frames touches the floor ([`crate::ground`]); off keeps the heights as the file has them.
+    pub ground: bool,
 }
 
 /// Reads every clip in a file (a PBHC pickle may hold several), with reader warnings.
