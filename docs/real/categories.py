@@ -33,4 +33,5 @@ def main():
         print(f"| {label} | {cat} ({n}) | {100 * mean('success_rate'):.1f} | {mean('e_mpkpe_mm'):.1f} | "
               f"{mean('e_mpjpe_rad'):.3f} | {mean('e_pos_mm'):.1f} | {mean('e_vel_mps'):.3f} | {frames:.0f} / {length:.0f} |")
 
-main()
+if __name__ == "__main__":
+    main()

@@ -14,6 +14,7 @@ VMS=${1:-target/release/vms}
 OUT=${2:-data}
 SHARED=${VMS_SHARED:-../shared}
 M="$SHARED/reference/motions"
+mkdir -p "$OUT"
 rm -rf "$OUT/real-train" "$OUT/real-unseen"
 tail -n +2 "$M/MANIFEST.tsv" | awk -F'\t' '$11 != "acrobatic flip" && $11 != "fall and get up" {print $1}' |
   while read -r p; do n=$(basename "$p"); echo "${n%.*}	$p"; done | LC_ALL=C sort > "$OUT/.real-clips.tsv"
