@@ -218,7 +218,8 @@ fn grounding_lifts_a_sunken_clip_by_one_constant_and_says_so() {
     let dir = tempfile::tempdir().unwrap();
     let robot = Robot::g1();
     let d = robot.default_pose();
-    // 6 cm too low in every frame, and a 10 cm hop in the middle (it must stay a hop).
+    // 6 cm below 0.8 m (where the default pose stands 1.6 cm above the floor) in every frame, so
+    // 4.4 cm under it, and a 10 cm hop in the middle (it must stay a hop).
     let z = |i: usize| 0.8 - 0.06 + if (10..15).contains(&i) { 0.1 } else { 0.0 };
     let rows: Vec<String> = (0..30)
         .map(|i| row(0.0, z(i), [0.0, 0.0, 0.0, 1.0], &d))
@@ -254,7 +255,7 @@ fn grounding_lifts_a_sunken_clip_by_one_constant_and_says_so() {
     };
     assert!(
         low(&raw) < -0.03,
-        "6 cm too low puts the feet under the floor: {}",
+        "the feet are under the floor: {}",
         low(&raw)
     );
 
