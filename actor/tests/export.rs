@@ -1,12 +1,17 @@
 //! ONNX export round trip: a teacher checkpoint of each actor kind (OMoE, soft MoE, MLP), a
 //! student's (OMoE on the student observation), and both with a history encoder, exported and run
-//! by a pure-Rust ONNX runtime (tract), gives the project's own deterministic actions to 1e-5
-//! on observations recorded from the G1 environment, with normalization inside the graph; the
-//! metadata carries the layout, joint order and gains.
+//! by ONNX Runtime (the reference implementation robot runtimes use; `onnx_run.py` beside this
+//! file, `pip install -r tests/python-requirements.txt`), gives the project's own deterministic
+//! actions to 1e-5 on observations recorded from the G1 environment, with normalization inside
+//! the graph; the metadata carries the layout, joint order and gains, read back both by the
+//! project's reader and by ONNX Runtime. Where onnxruntime is not installed the comparison is
+//! skipped with a printed reason, except under CI (`CI` set), where that is a failure.
 
+use std::collections::HashMap;
+use std::path::Path;
+use std::process::Command;
 use std::sync::Arc;
 
-use tract_onnx::prelude::*;
 use vms_actor::loaded::load_policy;
 use vms_config::{ActorKind, TrainConfig};
 use vms_policy::checkpoint::{self, CheckpointMeta};
@@ -57,6 +62,64 @@ fn recorded(policy: &Policy, cfg: &TrainConfig, kind: PolicyKind) -> Vec<f32> {
         env.step(&a.actions);
     }
     rows
+}
+
+/// `model` run by ONNX Runtime on `obs` (`n` rows of `d`): its first output and the metadata it
+/// reads, or `None` (after saying why) where onnxruntime cannot be imported outside CI.
+fn onnx_runtime(
+    dir: &Path,
+    model: &[u8],
+    obs: &[f32],
+    n: usize,
+    d: usize,
+) -> Option<(Vec<f32>, HashMap<String, String>)> {
+    let (m, i, o, j) = (
+        dir.join("model.onnx"),
+        dir.join("obs.f32"),
+        dir.join("action.f32"),
+        dir.join("meta.json"),
+    );
+    std::fs::write(&m, model).unwrap();
+    let raw: Vec<u8> = obs.iter().flat_map(|x| x.to_le_bytes()).collect();
+    std::fs::write(&i, raw).unwrap();
+    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/onnx_run.py");
+    let run = Command::new("python3")
+        .arg(&script)
+        .args([&m, &i])
+        .args([n.to_string(), d.to_string()])
+        .args([&o, &j])
+        .output();
+    let missing = match &run {
+        Err(e) => Some(format!("python3 cannot be started: {e}")),
+        Ok(r) if r.status.code() == Some(3) => {
+            Some(String::from_utf8_lossy(&r.stderr).trim().to_string())
+        }
+        Ok(_) => None,
+    };
+    if let Some(why) = missing {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the ONNX Runtime check: {why} (pip install -r tests/python-requirements.txt)"
+        );
+        println!(
+            "SKIP: ONNX Runtime comparison ({why}; pip install -r tests/python-requirements.txt)"
+        );
+        return None;
+    }
+    let r = run.unwrap();
+    assert!(
+        r.status.success(),
+        "{} failed: {}",
+        script.display(),
+        String::from_utf8_lossy(&r.stderr)
+    );
+    let action = std::fs::read(&o)
+        .unwrap()
+        .chunks_exact(4)
+        .map(|b| f32::from_le_bytes([b[0], b[1], b[2], b[3]]))
+        .collect();
+    let meta = serde_json::from_str(&std::fs::read_to_string(&j).unwrap()).unwrap();
+    Some((action, meta))
 }
 
 #[test]
@@ -118,47 +181,38 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
         let bytes = vms_actor::export::onnx(&loaded, Robot::g1()).unwrap();
 
         let n = obs.len() / d;
-        let model = tract_onnx::onnx()
-            .model_for_read(&mut std::io::Cursor::new(&bytes))
-            .unwrap()
-            .with_input_fact(0, f32::fact([n, d]).into())
-            .unwrap()
-            .into_optimized()
-            .unwrap()
-            .into_runnable()
-            .unwrap();
-        let input: Tensor = tract_ndarray::Array2::from_shape_vec((n, d), obs.clone())
-            .unwrap()
-            .into();
-        let out = model.run(tvec!(input.into())).unwrap();
-        let onnx: Vec<f32> = out[0]
-            .to_array_view::<f32>()
-            .unwrap()
-            .iter()
-            .copied()
-            .collect();
         let ours = loaded.policy.mean_action(&obs, n).unwrap();
-        assert_eq!(onnx.len(), n * G1_DOF);
-        let worst = onnx
-            .iter()
-            .zip(&ours)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0f32, f32::max);
         let scale = ours.iter().map(|x| x.abs()).fold(0.0f32, f32::max);
-        assert!(
-            worst <= 1e-5,
-            "{kind:?}: max |onnx − vms| = {worst} (actions up to {scale})"
-        );
         assert!(
             scale > 1e-3,
             "{kind:?}: actions should not be trivially zero"
         );
+        let ort = onnx_runtime(dir.path(), &bytes, &obs, n, d);
+        if let Some((onnx, ort_meta)) = &ort {
+            assert_eq!(onnx.len(), n * G1_DOF);
+            let worst = onnx
+                .iter()
+                .zip(&ours)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst <= 1e-5,
+                "{kind:?}: max |onnx − vms| = {worst} (actions up to {scale})"
+            );
+            assert_eq!(
+                ort_meta,
+                &vms_policy::onnx::read_metadata(&bytes)
+                    .unwrap()
+                    .into_iter()
+                    .collect::<HashMap<_, _>>(),
+                "{kind:?}: ONNX Runtime reads other metadata than the project's reader"
+            );
+        }
 
-        let props: std::collections::HashMap<String, String> =
-            vms_policy::onnx::read_metadata(&bytes)
-                .unwrap()
-                .into_iter()
-                .collect();
+        let props: HashMap<String, String> = vms_policy::onnx::read_metadata(&bytes)
+            .unwrap()
+            .into_iter()
+            .collect();
         assert_eq!(props["vms.obs_layout_hash"], layouts.hash());
         assert_eq!(props["vms.policy_version"], "42");
         assert_eq!(props["vms.obs_dim"], d.to_string());

@@ -202,12 +202,16 @@ fn npz_matches_the_csv_it_was_made_from() {
         .flat_map(|r| [r[6], r[3], r[4], r[5], 1.0, 0.0, 0.0, 0.0].map(|v| v as f32))
         .collect();
     {
-        let mut npz = npyz::npz::NpzWriter::create(&npz_path).unwrap();
-        let mut w = npz
-            .array::<i64>("fps", Default::default())
-            .unwrap()
+        // What `numpy.savez_compressed` writes: a zip of deflated `NAME.npy` members.
+        let mut npz = zip::ZipWriter::new(std::fs::File::create(&npz_path).unwrap());
+        let opts = zip::write::SimpleFileOptions::default()
+            .compression_method(zip::CompressionMethod::Deflated);
+        npz.start_file(npyz::npz::file_name_from_array_name("fps"), opts)
+            .unwrap();
+        let mut w = npyz::WriteOptions::<i64>::new()
             .default_dtype()
             .shape(&[1])
+            .writer(&mut npz)
             .begin_nd()
             .unwrap();
         w.push(&30).unwrap();
@@ -217,16 +221,18 @@ fn npz_matches_the_csv_it_was_made_from() {
             ("body_pos_w", vec![t as u64, 2, 3], &body_pos),
             ("body_quat_w", vec![t as u64, 2, 4], &body_quat),
         ] {
-            let mut w = npz
-                .array::<f32>(name, Default::default())
-                .unwrap()
+            npz.start_file(npyz::npz::file_name_from_array_name(name), opts)
+                .unwrap();
+            let mut w = npyz::WriteOptions::<f32>::new()
                 .default_dtype()
                 .shape(&shape)
+                .writer(&mut npz)
                 .begin_nd()
                 .unwrap();
             w.extend(data.iter().copied()).unwrap();
             w.finish().unwrap();
         }
+        npz.finish().unwrap();
     }
     let robot = Robot::g1();
     let a = load_file(&npz_path, &ReadOptions::default(), robot)

@@ -15,6 +15,15 @@ use vms_proto::{
     GetJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest, SubmitJobRequest,
 };
 
+/// Held by every end-to-end test for its whole run: the tests share one test binary, and each
+/// starts a cluster of processes that should have the machine's cores to itself (as when every
+/// file was its own binary, run one after the other). A test that failed while holding it does
+/// not stop the others.
+pub fn one_at_a_time() -> std::sync::MutexGuard<'static, ()> {
+    static LOCK: std::sync::Mutex<()> = std::sync::Mutex::new(());
+    LOCK.lock().unwrap_or_else(|e| e.into_inner())
+}
+
 /// The `vms` binary built beside this test (`target/<profile>/vms`).
 pub fn vms_bin() -> PathBuf {
     let exe = std::env::current_exe().expect("test executable");

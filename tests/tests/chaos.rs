@@ -4,7 +4,7 @@
 //! past every version it had published, one per iteration, without a gap.
 //!
 //! The short version runs with the tests; the long one is
-//! `VMS_CHAOS_SEED=7 cargo test -p vms-e2e --test chaos -- --ignored --nocapture`.
+//! `VMS_CHAOS_SEED=7 cargo test -p vms-e2e --test e2e chaos:: -- --ignored --nocapture`.
 
 use std::time::{Duration, Instant};
 
@@ -171,12 +171,14 @@ fn chaos(seed: u64, iterations: i64, actors: usize) {
 
 #[test]
 fn chaos_short_actors_and_the_learner_killed_on_a_seeded_schedule() {
+    let _serial = vms_e2e::one_at_a_time();
     chaos(11, 150, 3);
 }
 
 #[test]
 #[ignore = "long: minutes; see the module docs for the command"]
 fn chaos_long() {
+    let _serial = vms_e2e::one_at_a_time();
     let seed = std::env::var("VMS_CHAOS_SEED")
         .ok()
         .and_then(|s| s.parse().ok())

@@ -43,6 +43,7 @@ async fn artifact_json(c: &mut vms_proto::net::Client, job: &str, name: &str) ->
 
 #[test]
 fn train_curate_with_broken_clips_then_evaluate_the_curated_set() {
+    let _serial = vms_e2e::one_at_a_time();
     let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
     let dir = cl.path().to_path_buf();
     let ds = dir.join("source");

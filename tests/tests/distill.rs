@@ -51,6 +51,7 @@ fn distill_spec(teacher: &str, config: &str, units: i64) -> JobSpec {
 
 #[test]
 fn train_then_distill_over_two_actors_then_evaluate_the_student() {
+    let _serial = vms_e2e::one_at_a_time();
     let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;

@@ -8,6 +8,7 @@ use vms_proto::*;
 
 #[test]
 fn every_role_serves_prometheus_metrics_with_live_values_during_a_job() {
+    let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::new(3000);
     cl.start_router();
     cl.start_coordinator();

@@ -4,7 +4,7 @@
 //! second job, host A's link is cut mid-job and the job still succeeds once A's lease has
 //! expired and a spare actor on host B has taken the unit. Skipped, with the reason, where
 //! namespaces cannot be made (not root). Run alone:
-//! `cargo test -p vms-e2e --test multihost -- --nocapture` (as root).
+//! `cargo test -p vms-e2e --test e2e multihost:: -- --nocapture` (as root).
 
 use std::path::Path;
 use std::process::Command;
@@ -105,6 +105,7 @@ fn succeeded(j: &serde_json::Value) -> bool {
 
 #[test]
 fn a_job_spans_four_hosts_and_survives_a_cut_actor_link() {
+    let _serial = vms_e2e::one_at_a_time();
     let hosts = match Hosts::create(&["hub", "learner", "host-a", "host-b"]) {
         Ok(h) => h,
         Err(why) => {

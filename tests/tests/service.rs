@@ -2,15 +2,12 @@
 //! temporary directory, every process killed when the test ends. Tests run one at a time (a
 //! lock) so that each gets the machine's two cores.
 
-use std::sync::Mutex;
 use std::time::Duration;
 
 use prost::Message;
 use vms_e2e::{progress, state, Cluster, TINY};
 use vms_proto::*;
 use zenoh::Wait;
-
-static ONE_AT_A_TIME: Mutex<()> = Mutex::new(());
 
 fn rt() -> tokio::runtime::Runtime {
     tokio::runtime::Builder::new_multi_thread()
@@ -23,7 +20,7 @@ use vms_e2e::{submit, train_spec as spec};
 
 #[test]
 fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chunks() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
@@ -81,7 +78,7 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
 
 #[test]
 fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
@@ -119,7 +116,7 @@ fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
 
 #[test]
 fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::started(5000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
@@ -148,7 +145,7 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
 
 #[test]
 fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
@@ -182,7 +179,7 @@ fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
 
 #[test]
 fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let cl = Cluster::started(2000, &["actor-a", "actor-b"]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
@@ -226,7 +223,7 @@ fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
 
 #[test]
 fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::new(3000);
     let token = cl.path().join("token");
     std::fs::write(&token, "s3cret\n").unwrap();
@@ -361,7 +358,7 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
 
 #[test]
 fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
-    let _g = ONE_AT_A_TIME.lock().unwrap_or_else(|e| e.into_inner());
+    let _serial = vms_e2e::one_at_a_time();
     let cl = Cluster::started(3000, &["actor-a"]);
     let data = cl.path().join("builtin");
     let run = |args: &[&str]| {

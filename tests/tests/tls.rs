@@ -64,6 +64,7 @@ async fn zenoh_sees(endpoint: &str, tls: &TlsFiles, key: &str, wait: Duration) -
 
 #[test]
 fn tls_with_tokens_works_and_wrong_ca_plain_http_or_no_token_are_refused() {
+    let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::new(3000);
     let dir = cl.path().to_path_buf();
     let good = certs::make(&dir, "good", HOSTS);

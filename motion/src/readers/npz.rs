@@ -3,24 +3,33 @@
 //! **wxyz**) whose body 0 is the pelvis. Joint velocities and the other bodies are re-derived by
 //! VMS from the resampled clip, so they are not read.
 
+use std::fs::File;
+use std::io::BufReader;
 use std::path::Path;
 
-use npyz::npz::NpzArchive;
+use npyz::NpyFile;
 use vms_robot::g1::G1_ISAACLAB29_TO_23;
 
 use crate::clip::{Locator, MotionFormat, SourceMotion};
 use crate::error::MotionError;
 
+/// An `.npz` is a zip archive of `.npy` files, one per array (stored or deflated, as
+/// `numpy.savez` / `savez_compressed` write them): the archive is read with `zip` (deflate only)
+/// and each member with `npyz`.
+type Archive = zip::ZipArchive<BufReader<File>>;
+
 fn read_array(
     path: &Path,
-    npz: &mut NpzArchive<std::io::BufReader<std::fs::File>>,
+    npz: &mut Archive,
     name: &str,
 ) -> Result<(Vec<usize>, Vec<f64>), MotionError> {
     let bad = |m: String| MotionError::invalid(path, format!("field {name}"), m);
-    let file = npz
-        .by_name(name)
-        .map_err(|e| bad(e.to_string()))?
-        .ok_or_else(|| bad("missing".into()))?;
+    let member = match npz.by_name(&npyz::npz::file_name_from_array_name(name)) {
+        Ok(m) => m,
+        Err(zip::result::ZipError::FileNotFound) => return Err(bad("missing".into())),
+        Err(e) => return Err(bad(e.to_string())),
+    };
+    let file = NpyFile::new(member).map_err(|e| bad(e.to_string()))?;
     let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
     let dtype = file
         .dtype()
@@ -53,12 +62,12 @@ fn read_array(
 }
 
 pub fn read(path: &Path) -> Result<SourceMotion, MotionError> {
-    let mut npz = NpzArchive::open(path).map_err(|e| match e.kind() {
-        std::io::ErrorKind::NotFound | std::io::ErrorKind::PermissionDenied => MotionError::Io {
-            path: path.to_path_buf(),
-            source: e,
-        },
-        _ => MotionError::invalid(path, "file", format!("not a readable npz archive: {e}")),
+    let file = File::open(path).map_err(|source| MotionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut npz = Archive::new(BufReader::new(file)).map_err(|e| {
+        MotionError::invalid(path, "file", format!("not a readable npz archive: {e}"))
     })?;
     let (_, fps) = read_array(path, &mut npz, "fps")?;
     let fps = *fps

@@ -1,0 +1,11 @@
+//! The integration tests of `motion/` as one test binary (one link step instead of one per file):
+//! each file beside this one is a module. Run one file's tests with
+//! `cargo test -p vms-motion --test motion MODULE::`.
+
+mod builtin;
+mod curate;
+mod dataset;
+mod pickle_fixtures;
+mod readers;
+mod resample;
+mod validation;
