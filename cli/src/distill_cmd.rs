@@ -164,10 +164,11 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
         None
     })?);
     if let Some(r) = &a.resume {
-        distill.resume(&vms_actor::loaded::checkpoint_base(r))?;
+        let base = vms_policy::checkpoint::resolve(r)?;
+        distill.resume(&base)?;
         tracing::info!(
             "resumed from {} at iteration {}",
-            r.display(),
+            base.display(),
             distill.iteration
         );
     }

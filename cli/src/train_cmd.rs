@@ -33,7 +33,8 @@ pub struct TrainArgs {
     pub iterations: Option<usize>,
     #[arg(long)]
     pub out: PathBuf,
-    /// Resume from a checkpoint (path without extension, e.g. runs/x/model_100).
+    /// Resume from a checkpoint (path without extension, e.g. runs/x/model_100), or from the
+    /// latest checkpoint in a directory (a run's --out, a model in models/).
     #[arg(long)]
     pub resume: Option<PathBuf>,
     /// Where the networks run: cpu, or cuda:N in a build with `--features cuda`.
@@ -226,10 +227,11 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         let mut learn = Learn::from_config(&cfg)?;
         let spec = learn.spec().clone();
         if let Some(r) = &args.resume {
-            learn.resume(r)?;
+            let base = vms_policy::checkpoint::resolve(r)?;
+            learn.resume(&base)?;
             tracing::info!(
                 "resumed from {} at iteration {}",
-                r.display(),
+                base.display(),
                 learn.iteration
             );
         }

@@ -488,8 +488,9 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
         "3",
         "--out",
         out.to_str().unwrap(),
+        // the run's folder: its latest checkpoint, model_2
         "--resume",
-        out.join("model_2").to_str().unwrap(),
+        out.to_str().unwrap(),
         "--threads",
         "1",
     ]);

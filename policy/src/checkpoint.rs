@@ -116,3 +116,80 @@ pub fn load_weights(base: &Path, vars: &mut VarMap) -> Result<(), PolicyError> {
         message: e.to_string(),
     })
 }
+
+/// The checkpoint that `path` names: a checkpoint's base path as it is (`runs/x/model_100`; a
+/// trailing `.json` or `.safetensors` is dropped), or, for a directory (a run's output folder,
+/// a model of `models/`), its latest whole checkpoint: the `model_N` with the largest N whose
+/// `.json` and `.safetensors` are both there.
+pub fn resolve(path: &Path) -> Result<PathBuf, PolicyError> {
+    if !path.is_dir() {
+        return Ok(crate::loaded::checkpoint_base(path));
+    }
+    let entries = std::fs::read_dir(path).map_err(|source| PolicyError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
+    let mut latest: Option<(u64, PathBuf)> = None;
+    for entry in entries {
+        let entry = entry.map_err(|source| PolicyError::Io {
+            path: path.to_path_buf(),
+            source,
+        })?;
+        let name = entry.file_name();
+        let Some(n) = name
+            .to_str()
+            .and_then(|s| s.strip_prefix("model_"))
+            .and_then(|s| s.strip_suffix(".json"))
+            .and_then(|s| s.parse::<u64>().ok())
+        else {
+            continue;
+        };
+        let base = path.join(format!("model_{n}"));
+        if base.with_extension("safetensors").is_file() && latest.as_ref().is_none_or(|l| n > l.0) {
+            latest = Some((n, base));
+        }
+    }
+    latest.map(|l| l.1).ok_or_else(|| PolicyError::Checkpoint {
+        path: path.to_path_buf(),
+        message: "no checkpoint in this directory (model_N.json with model_N.safetensors)".into(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_directory_resolves_to_its_latest_whole_checkpoint() {
+        let dir = tempfile::tempdir().unwrap();
+        let d = dir.path();
+        let err = resolve(d).unwrap_err().to_string();
+        assert!(
+            err.contains(&d.display().to_string()) && err.contains("no checkpoint"),
+            "{err}"
+        );
+        for f in [
+            "model_5.json",
+            "model_5.safetensors",
+            "model_40.json",
+            "model_40.safetensors",
+            "model_40.optim.safetensors",
+            // a checkpoint still being written: its weights are not there yet
+            "model_100.json",
+            "model_x.json",
+            "notes.json",
+        ] {
+            std::fs::write(d.join(f), b"").unwrap();
+        }
+        assert_eq!(resolve(d).unwrap(), d.join("model_40"));
+        std::fs::write(d.join("model_100.safetensors"), b"").unwrap();
+        assert_eq!(resolve(d).unwrap(), d.join("model_100"));
+        // A base path, or a file of one, names that checkpoint.
+        assert_eq!(resolve(&d.join("model_5")).unwrap(), d.join("model_5"));
+        assert_eq!(resolve(&d.join("model_5.json")).unwrap(), d.join("model_5"));
+        assert_eq!(
+            resolve(&d.join("model_5.safetensors")).unwrap(),
+            d.join("model_5")
+        );
+    }
+}

@@ -60,9 +60,10 @@ pub fn checkpoint_base(path: &Path) -> PathBuf {
     }
 }
 
-/// Loads the checkpoint at `path` onto the CPU.
+/// Loads the checkpoint at `path` (a base path, one of its files, or a directory: its latest
+/// checkpoint, see [`checkpoint::resolve`]) onto the CPU.
 pub fn load(path: &Path) -> Result<LoadedPolicy, PolicyError> {
-    let base = checkpoint_base(path);
+    let base = checkpoint::resolve(path)?;
     let json = base.with_extension("json");
     let bad = |message: String| PolicyError::Checkpoint {
         path: json.clone(),
