@@ -79,10 +79,10 @@ async fn shard(
 ) -> Result<Option<EvalShard>, ActorError> {
     let job: EvalJob = serde_json::from_str(&a.config_json)
         .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
-    let base = crate::service::fetch_checkpoint(client, &job.checkpoint, worker).await?;
+    let base = crate::fetch::fetch_checkpoint(client, &job.checkpoint, worker).await?;
     let loaded = load_policy(&base)?;
     let motions = loaded.motions_or(&job.motions);
-    let datasets = crate::service::fetch_datasets(client, &motions, worker).await?;
+    let datasets = crate::fetch::fetch_datasets(client, &motions, worker).await?;
     let (unit, units) = (a.unit as usize, a.units.max(1) as usize);
     let work = move || -> Result<Option<EvalShard>, ActorError> {
         let robot = Robot::g1();

@@ -13,6 +13,7 @@ pub mod eval_unit;
 pub mod evaluate;
 pub mod experts;
 pub mod export;
+pub mod fetch;
 pub mod loaded;
 pub mod metrics;
 pub mod motions;

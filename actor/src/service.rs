@@ -30,6 +30,7 @@ use crate::collect::{ChunkSource, Collector};
 use crate::dagger::DaggerCollector;
 use crate::environment::SimEnv;
 use crate::error::ActorError;
+use crate::fetch::{fetch_checkpoint, fetch_datasets};
 use crate::metrics::ActorMetrics;
 
 #[derive(Debug, Clone)]
@@ -247,21 +248,6 @@ async fn prepare(
     })
 }
 
-/// A checkpoint as a job names it, local: fetched into this actor's cache when it is a job's
-/// artifact.
-pub(crate) async fn fetch_checkpoint(
-    client: &mut Client,
-    c: &str,
-    worker: &str,
-) -> Result<PathBuf, ActorError> {
-    let cache = std::env::temp_dir()
-        .join(format!("vms-actor-{worker}"))
-        .join("checkpoints");
-    vms_proto::net::fetch_checkpoint(client, c, &cache)
-        .await
-        .map_err(|e| ActorError::Config(e.to_string()))
-}
-
 /// How a unit acts: it follows the learner's versions and collects chunks with them.
 trait Acting {
     fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError>;
@@ -476,41 +462,6 @@ impl Unit<'_> {
             tracing::debug!(version, seq, "chunk published");
         }
     }
-}
-
-/// Downloads every `artifact:NAME` dataset of `motions` (manifest, then its clip files) into a
-/// cache directory of this actor; returns (NAME, directory) pairs.
-pub(crate) async fn fetch_datasets(
-    client: &mut Client,
-    motions: &[String],
-    worker: &str,
-) -> Result<Vec<(String, PathBuf)>, ActorError> {
-    let mut out = Vec::new();
-    for m in motions {
-        let vms_config::MotionSource::Artifact(name) = vms_config::MotionSource::parse(m) else {
-            continue;
-        };
-        let dir = std::env::temp_dir()
-            .join(format!("vms-actor-{worker}"))
-            .join(&name);
-        std::fs::create_dir_all(dir.join("clips"))
-            .map_err(|e| ActorError::Motion(format!("{}: {e}", dir.display())))?;
-        let manifest =
-            vms_proto::net::get_artifact(client, "", &format!("{name}/manifest.json")).await?;
-        let parsed: vms_motion::dataset::Manifest = serde_json::from_slice(&manifest)
-            .map_err(|e| ActorError::Motion(format!("artifact:{name}: manifest.json: {e}")))?;
-        for clip in &parsed.clips {
-            let data =
-                vms_proto::net::get_artifact(client, "", &format!("{name}/{}", clip.file)).await?;
-            let path = dir.join(&clip.file);
-            std::fs::write(&path, data)
-                .map_err(|e| ActorError::Motion(format!("{}: {e}", path.display())))?;
-        }
-        std::fs::write(dir.join("manifest.json"), manifest)
-            .map_err(|e| ActorError::Motion(format!("{}: {e}", dir.display())))?;
-        out.push((name, dir));
-    }
-    Ok(out)
 }
 
 fn candle_device() -> candle_core::Device {

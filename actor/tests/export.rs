@@ -187,6 +187,10 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
             scale > 1e-3,
             "{kind:?}: actions should not be trivially zero"
         );
+        let props: HashMap<String, String> = vms_policy::onnx::read_metadata(&bytes)
+            .unwrap()
+            .into_iter()
+            .collect();
         let ort = onnx_runtime(dir.path(), &bytes, &obs, n, d);
         if let Some((onnx, ort_meta)) = &ort {
             assert_eq!(onnx.len(), n * G1_DOF);
@@ -200,19 +204,11 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
                 "{kind:?}: max |onnx − vms| = {worst} (actions up to {scale})"
             );
             assert_eq!(
-                ort_meta,
-                &vms_policy::onnx::read_metadata(&bytes)
-                    .unwrap()
-                    .into_iter()
-                    .collect::<HashMap<_, _>>(),
+                ort_meta, &props,
                 "{kind:?}: ONNX Runtime reads other metadata than the project's reader"
             );
         }
 
-        let props: HashMap<String, String> = vms_policy::onnx::read_metadata(&bytes)
-            .unwrap()
-            .into_iter()
-            .collect();
         assert_eq!(props["vms.obs_layout_hash"], layouts.hash());
         assert_eq!(props["vms.policy_version"], "42");
         assert_eq!(props["vms.obs_dim"], d.to_string());

@@ -4,3 +4,4 @@
 
 mod evaluate;
 mod export;
+mod screen;

@@ -273,7 +273,7 @@ fn motion(paths: Vec<PathBuf>, seconds: f64, as_json: bool) -> anyhow::Result<()
                 f,
                 &ReadOptions {
                     quat_order: order_for(f),
-                    ground: false,
+                    ..ReadOptions::default()
                 },
                 robot,
             )

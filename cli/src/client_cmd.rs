@@ -480,23 +480,15 @@ pub struct PushArgs {
     name: String,
 }
 
-/// Uploads a dataset (its manifest and clip files) to the coordinator's shared dataset space, so
-/// that actors on hosts without the directory can train on it.
+/// Uploads a dataset (its clip files, then its manifest) to the coordinator's shared dataset
+/// space, so that actors on hosts without the directory can train on it.
 pub fn push_dataset(a: PushArgs) -> anyhow::Result<()> {
-    let ds = vms_motion::Dataset::open(&a.dir)
-        .with_context(|| format!("dataset {}", a.dir.display()))?;
-    let mut files = vec!["manifest.json".to_string()];
-    files.extend(ds.manifest.clips.iter().map(|c| c.file.clone()));
+    // Validated here, so that a broken dataset is refused before anything is uploaded.
+    vms_motion::Dataset::open(&a.dir).with_context(|| format!("dataset {}", a.dir.display()))?;
     crate::role_cmd::runtime()?.block_on(async move {
         let mut c = a.conn.client()?;
-        for f in &files {
-            let data = std::fs::read(a.dir.join(f))
-                .with_context(|| format!("reading {}", a.dir.join(f).display()))?;
-            vms_proto::net::put_artifact(&mut c, "", &format!("{}/{f}", a.name), &data)
-                .await
-                .map_err(status)?;
-        }
-        println!("artifact:{} ({} clips)", a.name, files.len() - 1);
+        let n = vms_proto::dataset_transfer::push_dataset(&mut c, &a.dir, &a.name).await?;
+        println!("artifact:{} ({n} clips)", a.name);
         Ok(())
     })
 }

@@ -11,8 +11,9 @@ use anyhow::Context;
 use clap::Args;
 use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
 use vms_actor::loaded::load_policy;
-use vms_config::curate::{oracle_verdicts, CurationReport, StaticFilters};
+use vms_config::curate::{CurationReport, StaticFilters};
 use vms_config::eval::EvalReport;
+use vms_config::oracle::oracle_verdicts;
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 
@@ -55,7 +56,8 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            toml::from_str(&text).with_context(|| format!("{}", p.display()))?
+            vms_config::toml_text::parse(&text, "")
+                .map_err(|e| anyhow::anyhow!("{}: invalid filters: {e}", p.display()))?
         }
         None => StaticFilters::default(),
     };

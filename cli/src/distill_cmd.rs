@@ -17,7 +17,7 @@ use vms_actor::dagger::DaggerCollector;
 use vms_actor::loaded::load_policy;
 use vms_actor::SimEnv;
 use vms_config::{BetaSchedule, DistillConfig};
-use vms_learner::runner::MetricsCsv;
+use vms_learner::stats::MetricsCsv;
 use vms_learner::train_loop::{self, Hooks, Incoming, Transport};
 use vms_learner::{BatchAssembler, Distill, DistillStats, LearnerError};
 use vms_policy::{shape_of, Policy, PolicyKind};
@@ -58,13 +58,8 @@ fn load_config(a: &DistillArgs) -> anyhow::Result<DistillConfig> {
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            toml::from_str::<DistillConfig>(&text).map_err(|e| {
-                anyhow::anyhow!(
-                    "{}: invalid distillation config: {}",
-                    p.display(),
-                    e.message()
-                )
-            })?
+            vms_config::toml_text::parse::<DistillConfig>(&text, "")
+                .map_err(|e| anyhow::anyhow!("{}: invalid distillation config: {e}", p.display()))?
         }
         None => DistillConfig::default(),
     };

@@ -41,7 +41,7 @@ enum Command {
     /// Motion clips and datasets: inspect, import, list, built-in set.
     #[command(subcommand)]
     Motion(motion_cmd::MotionCmd),
-    /// The G1 in the rapier simulator.
+    /// The G1 in the simulator (the articulated engine, or rapier): kinematic playback, hold.
     #[command(subcommand)]
     Sim(sim_cmd::SimCmd),
     /// Train the PPO teacher in one process (`--preset smoke|default` or `--config FILE`).

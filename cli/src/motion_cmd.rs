@@ -40,6 +40,11 @@ pub enum MotionCmd {
         /// the floor (the PBHC / ASAP height fix; reported as a `Grounded` warning).
         #[arg(long)]
         ground: bool,
+        /// Keep clips that nearly repeat one already in the dataset or imported with them (the
+        /// same motion in two formats: joints within 0.05 rad and root within 5 cm RMS); by
+        /// default they are skipped and listed.
+        #[arg(long)]
+        keep_near_duplicates: bool,
     },
     /// List the clips of a dataset.
     List {
@@ -61,14 +66,32 @@ pub fn run(cmd: MotionCmd) -> anyhow::Result<()> {
             quat_order,
             json,
             ground,
-        } => inspect(file, ReadOptions { quat_order, ground }, json),
+        } => inspect(
+            file,
+            ReadOptions {
+                quat_order,
+                ground,
+                ..ReadOptions::default()
+            },
+            json,
+        ),
         MotionCmd::Import {
             paths,
             out,
             quat_order,
             skip_invalid,
             ground,
-        } => import(paths, out, ReadOptions { quat_order, ground }, skip_invalid),
+            keep_near_duplicates,
+        } => import(
+            paths,
+            out,
+            ReadOptions {
+                quat_order,
+                ground,
+                keep_near_duplicates,
+            },
+            skip_invalid,
+        ),
         MotionCmd::List { dir, json } => list(dir, json),
         MotionCmd::Builtin { out } => builtin(out),
     }
@@ -161,14 +184,18 @@ fn import(
     for d in &report.summary.duplicates {
         eprintln!("duplicate: {d}");
     }
+    for d in &report.summary.near_duplicates {
+        eprintln!("near-duplicate, skipped (--keep-near-duplicates keeps it): {d}");
+    }
     let ds = Dataset::open(&out)?;
     println!(
-        "imported {} clips from {} files into {} ({} skipped as invalid, {} duplicates, {} warnings); dataset now has {} clips, {} frames, {:.1} s",
+        "imported {} clips from {} files into {} ({} skipped as invalid, {} duplicates, {} near-duplicates, {} warnings); dataset now has {} clips, {} frames, {:.1} s",
         report.summary.added.len(),
         report.files,
         out.display(),
         report.skipped.len(),
         report.summary.duplicates.len(),
+        report.summary.near_duplicates.len(),
         n_warn,
         ds.manifest.clips.len(),
         ds.manifest.total_frames(),
@@ -244,7 +271,8 @@ fn builtin(out: PathBuf) -> anyhow::Result<()> {
         bail!("built-in clips raised warnings");
     }
     let mut ds = Dataset::open_or_new(&out, robot)?;
-    let s = ds.add(&motions)?;
+    // The procedural set is designed clip by clip: keep every one (some stand still alike).
+    let s = ds.add(&motions, true)?;
     println!(
         "wrote {} built-in clips to {} ({} already present); dataset has {} clips, {:.1} s",
         s.added.len(),

@@ -27,7 +27,7 @@ pub fn read_token(path: Option<&Path>) -> anyhow::Result<Option<String>> {
     }
 }
 
-pub(crate) fn read_toml<T: for<'de> Deserialize<'de> + Default>(
+pub(crate) fn read_toml<T: serde::de::DeserializeOwned + Default>(
     path: Option<&Path>,
 ) -> anyhow::Result<T> {
     match path {
@@ -35,7 +35,8 @@ pub(crate) fn read_toml<T: for<'de> Deserialize<'de> + Default>(
         Some(p) => {
             let text =
                 std::fs::read_to_string(p).with_context(|| format!("reading {}", p.display()))?;
-            toml::from_str(&text).with_context(|| format!("{}: invalid config", p.display()))
+            vms_config::toml_text::parse(&text, "")
+                .map_err(|e| anyhow::anyhow!("{}: invalid config: {e}", p.display()))
         }
     }
 }

@@ -62,7 +62,7 @@ fn load_reference(
         std::path::Path::new(motion),
         &vms_motion::ReadOptions {
             quat_order,
-            ground: false,
+            ..Default::default()
         },
         robot,
     )?;

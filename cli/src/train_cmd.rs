@@ -12,7 +12,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use vms_actor::collect::ChunkSource;
 use vms_actor::{Collector, SimEnv};
 use vms_config::TrainConfig;
-use vms_learner::runner::{IterationStats, MetricsCsv};
+use vms_learner::stats::{IterationStats, MetricsCsv};
 use vms_learner::tensorboard::SummaryWriter;
 use vms_learner::train_loop::{self, Hooks, Incoming, Transport};
 use vms_learner::{BatchAssembler, Learn, LearnerError};

@@ -205,8 +205,24 @@ fn builtin_import_and_list() {
         out.to_str().unwrap(),
     ]);
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // 4 pickles and the 4 CSVs derived from them: one clip per motion, the twins listed
     let clips = stdout_json(&vms(&["motion", "list", out.to_str().unwrap(), "--json"]));
-    assert_eq!(clips.as_array().unwrap().len(), 8); // 4 pickles + their 4 CSV twins
+    assert_eq!(clips.as_array().unwrap().len(), 4);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("near-duplicate, skipped").count(), 4, "{err}");
+    assert!(String::from_utf8_lossy(&o.stdout).contains("4 near-duplicates"));
+    let kept = dir.path().join("pbhc-all");
+    let o = vms(&[
+        "motion",
+        "import",
+        src.to_str().unwrap(),
+        "--out",
+        kept.to_str().unwrap(),
+        "--keep-near-duplicates",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let clips = stdout_json(&vms(&["motion", "list", kept.to_str().unwrap(), "--json"]));
+    assert_eq!(clips.as_array().unwrap().len(), 8);
     let bad = dir.path().join("bad.csv");
     std::fs::write(&bad, "oops\n").unwrap();
     let out2 = dir.path().join("mixed");
@@ -564,17 +580,26 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
     } else {
         eprintln!("SKIP: curve.png check, no DejaVuSans.ttf on this machine");
     }
-    // a config with an unknown field is refused, naming the file
-    std::fs::write(&cfg, "num_envz = 3\n").unwrap();
-    let o = vms(&[
-        "train",
-        "--config",
-        cfg.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert!(!o.status.success());
-    assert!(String::from_utf8_lossy(&o.stderr).contains("tiny.toml"));
+    // a config with an unknown field is refused, naming the file; a wrongly typed value names
+    // the file, the dotted field and the line
+    let refused = |text: &str| {
+        std::fs::write(&cfg, text).unwrap();
+        let o = vms(&[
+            "train",
+            "--config",
+            cfg.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(!o.status.success());
+        String::from_utf8_lossy(&o.stderr).into_owned()
+    };
+    assert!(refused("num_envz = 3\n").contains("tiny.toml"));
+    let err = refused("num_envs = 4\n[runner]\niterations = -5\n");
+    assert!(
+        err.contains("tiny.toml") && err.contains("runner.iterations: line 3, column 14"),
+        "{err}"
+    );
     // `vms plot` names a missing column and the columns it has
     let o = vms(&[
         "plot",

@@ -22,6 +22,11 @@ pub struct StaticFilters {
     pub ground_penetration_m: f64,
     /// Shortest clip [frames at 50 Hz]: a clip needs steps to be evaluated.
     pub min_frames: usize,
+    /// Near-duplicates (`vms_motion::similarity`): a clip whose joint angles and root
+    /// positions are within these RMS distances of an earlier clip's that passed the other
+    /// filters is excluded as a repeat of it [rad, m]; a negative value turns the filter off.
+    pub near_duplicate_q_rad: f64,
+    pub near_duplicate_root_m: f64,
 }
 
 impl Default for StaticFilters {
@@ -33,6 +38,8 @@ impl Default for StaticFilters {
             velocity_spike_frames: 5,
             ground_penetration_m: 0.05,
             min_frames: 10,
+            near_duplicate_q_rad: 0.05,
+            near_duplicate_root_m: 0.05,
         }
     }
 }
@@ -45,7 +52,7 @@ pub struct Exclusion {
     #[serde(default)]
     pub index: usize,
     /// `joint_limit`, `root_jump`, `joint_jump`, `velocity_spike`, `ground_penetration`,
-    /// `too_short` or `oracle`.
+    /// `too_short`, `near_duplicate` or `oracle`.
     pub reason: String,
     /// The measured figure and the threshold it broke (oracle: success rate and min_success).
     pub value: f64,
@@ -67,73 +74,13 @@ pub struct CurationReport {
     pub excluded: Vec<Exclusion>,
 }
 
-/// The oracle's verdict on evaluated clips: the indices of those it completed in at least
-/// `min_success` of their rollouts, and an exclusion for each of the others.
-pub fn oracle_verdicts(
-    indices: &[usize],
-    clips: &[crate::eval::ClipResult],
-    min_success: f64,
-) -> (Vec<usize>, Vec<Exclusion>) {
-    let mut kept = Vec::new();
-    let mut excluded = Vec::new();
-    for (&i, clip) in indices.iter().zip(clips) {
-        let m = crate::eval::Metrics::of(&clip.rollouts);
-        if m.success_rate + 1e-12 >= min_success {
-            kept.push(i);
-        } else {
-            excluded.push(Exclusion {
-                clip: clip.name.clone(),
-                index: i,
-                reason: "oracle".into(),
-                value: m.success_rate,
-                threshold: min_success,
-                message: format!(
-                    "the oracle completed {:.0} % of {} rollout(s) (E_mpkpe {:.1} mm), below {:.0} %",
-                    100.0 * m.success_rate,
-                    m.rollouts,
-                    m.e_mpkpe_mm,
-                    100.0 * min_success
-                ),
-            });
-        }
-    }
-    (kept, excluded)
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use crate::eval::{ClipResult, RolloutStats};
-
-    #[test]
-    fn the_oracle_keeps_clips_at_or_above_min_success() {
-        let clip = |name: &str, ok: &[bool]| ClipResult {
-            name: name.into(),
-            frames: 3,
-            rollouts: ok
-                .iter()
-                .map(|&s| RolloutStats {
-                    frames: 2,
-                    success: s,
-                    ..Default::default()
-                })
-                .collect(),
-        };
-        let clips = [
-            clip("all", &[true, true]),
-            clip("half", &[true, false]),
-            clip("none", &[false, false]),
-        ];
-        let (kept, ex) = oracle_verdicts(&[4, 7, 9], &clips, 0.5);
-        assert_eq!(kept, [4, 7]);
-        assert_eq!(ex.len(), 1);
-        assert_eq!(
-            (ex[0].clip.as_str(), ex[0].reason.as_str()),
-            ("none", "oracle")
-        );
-        assert_eq!((ex[0].value, ex[0].threshold), (0.0, 0.5));
-        let (kept, ex) = oracle_verdicts(&[4, 7, 9], &clips, 1.0);
-        assert_eq!(kept, [4]);
-        assert_eq!(ex.len(), 2);
-    }
+/// What curation adds to an evaluation.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CurateJob {
+    /// The source dataset artifact (`NAME` of `artifact:NAME`).
+    pub source: String,
+    /// The curated dataset artifact to write.
+    pub output: String,
+    pub min_success: f64,
+    pub filters: StaticFilters,
 }

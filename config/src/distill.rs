@@ -106,16 +106,7 @@ impl DistillConfig {
     /// A distillation config from TOML (any subset of the fields; unknown ones are refused,
     /// named `distill.FIELD`).
     pub fn from_toml(text: &str) -> Result<DistillConfig, ConfigError> {
-        toml::from_str::<DistillConfig>(text).map_err(|e| {
-            let msg = e.message().trim().to_string();
-            let field = msg
-                .split('`')
-                .nth(1)
-                .filter(|_| msg.starts_with("unknown field"))
-                .map(|f| format!("distill.{f}"))
-                .unwrap_or_else(|| "distill".into());
-            ConfigError::new(field, msg)
-        })
+        crate::toml_text::parse(text, "distill")
     }
 
     /// The config of a job: the TOML text (the defaults where empty), then an iteration

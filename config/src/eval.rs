@@ -376,18 +376,7 @@ pub struct EvalJob {
     pub randomize: bool,
     pub seed: u64,
     /// Set for `CURATE_DATASET`.
-    pub curate: Option<CurateJob>,
-}
-
-/// What curation adds to an evaluation.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct CurateJob {
-    /// The source dataset artifact (`NAME` of `artifact:NAME`).
-    pub source: String,
-    /// The curated dataset artifact to write.
-    pub output: String,
-    pub min_success: f64,
-    pub filters: crate::curate::StaticFilters,
+    pub curate: Option<crate::curate::CurateJob>,
 }
 
 /// The result of one shard of an `EVALUATE` (or `CURATE_DATASET`) job, as an actor uploads it.

@@ -11,8 +11,10 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod obs;
+pub mod oracle;
 pub mod ppo;
 pub mod runner;
+pub mod toml_text;
 pub mod train;
 
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};

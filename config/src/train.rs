@@ -147,19 +147,10 @@ impl TrainConfig {
         }
     }
 
-    /// Parses a TOML config (any subset of the fields; unknown fields are errors naming them).
+    /// Parses a TOML config (any subset of the fields); an error names the dotted field and the
+    /// line (`runner.iterations: line 4, column 14: …`), unknown fields included.
     pub fn from_toml(text: &str) -> Result<TrainConfig, ConfigError> {
-        toml::from_str::<TrainConfig>(text).map_err(|e| {
-            // toml names the table and the key in its message ("unknown field `x`, expected …").
-            let msg = e.message().to_string();
-            let field = msg
-                .split('`')
-                .nth(1)
-                .filter(|_| msg.starts_with("unknown field"))
-                .unwrap_or("config")
-                .to_string();
-            ConfigError::new(field, msg.trim().to_string())
-        })
+        crate::toml_text::parse(text, "")
     }
 
     /// The config of a job: a preset or a TOML text (exactly one), then an iteration override.
@@ -357,7 +348,7 @@ mod tests {
         let e = TrainConfig::resolve(None, Some("num_envs = 0"), None).unwrap_err();
         assert_eq!(e.field, "num_envs");
         let e = TrainConfig::resolve(None, Some("[ppo]\nlearnin_rate = 1.0"), None).unwrap_err();
-        assert_eq!(e.field, "learnin_rate", "{e}");
+        assert_eq!(e.field, "ppo.learnin_rate", "{e}");
         let e = TrainConfig::resolve(None, Some("motions = []"), None).unwrap_err();
         assert_eq!(e.field, "motions");
         let e =

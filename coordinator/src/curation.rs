@@ -7,8 +7,9 @@
 
 use bytes::Bytes;
 use tonic::Status;
-use vms_config::curate::{oracle_verdicts, CurationReport, Exclusion};
-use vms_config::eval::{CurateJob, EvalShard};
+use vms_config::curate::{CurateJob, CurationReport, Exclusion};
+use vms_config::eval::EvalShard;
+use vms_config::oracle::oracle_verdicts;
 
 use crate::artifacts::Artifacts;
 

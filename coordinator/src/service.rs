@@ -10,7 +10,8 @@ use bytes::{Bytes, BytesMut};
 use futures::{Stream, StreamExt};
 use tokio::sync::broadcast;
 use tonic::{Request, Response, Status, Streaming};
-use vms_config::eval::{merge_shards, CurateJob, EvalJob, EvalShard};
+use vms_config::curate::CurateJob;
+use vms_config::eval::{merge_shards, EvalJob, EvalShard};
 use vms_config::{MotionSource, TrainConfig};
 use vms_proto::coordinator_server::Coordinator;
 use vms_proto::*;
@@ -110,6 +111,35 @@ impl CoordinatorService {
             .with_store(|s| s.artifacts(""))?
             .iter()
             .any(|a| a.name == manifest))
+    }
+
+    /// A dataset manifest (`NAME/manifest.json` in the shared space) is taken only after every
+    /// clip file it lists: a present manifest is a complete dataset, so a job never starts on a
+    /// half-uploaded one (`vms_proto::dataset_transfer` uploads the manifest last).
+    fn check_dataset_manifest(&self, name: &str, data: &[u8]) -> Result<(), Status> {
+        let Some(dataset) = name.strip_suffix("/manifest.json") else {
+            return Ok(());
+        };
+        let files = vms_proto::dataset_transfer::manifest_files(data, name)
+            .map_err(|e| Status::invalid_argument(e.to_string()))?;
+        let stored: std::collections::HashSet<String> = self
+            .with_store(|s| s.artifacts(""))?
+            .into_iter()
+            .map(|a| a.name)
+            .collect();
+        let missing: Vec<String> = files
+            .iter()
+            .map(|f| format!("{dataset}/{f}"))
+            .filter(|f| !stored.contains(f))
+            .collect();
+        if let Some(first) = missing.first() {
+            return Err(Status::failed_precondition(format!(
+                "`{name}` lists {} clip file(s) not uploaded yet, first `{first}`: upload a \
+                 dataset's clips before its manifest (`vms push-dataset`)",
+                missing.len()
+            )));
+        }
+        Ok(())
     }
 
     /// Every `motions` entry names something that exists (`field` names the list in errors).
@@ -699,6 +729,9 @@ impl Coordinator for CoordinatorService {
                 )));
             }
             data.extend_from_slice(&c.data);
+        }
+        if job_id.is_empty() {
+            self.check_dataset_manifest(&name, &data)?;
         }
         let size = self.artifacts.put(&job_id, &name, data.freeze()).await?;
         self.with_store(|s| s.put_artifact(&job_id, &name, size))?;

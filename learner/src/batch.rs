@@ -9,7 +9,6 @@ use std::collections::{BTreeMap, HashSet};
 
 use vms_proto::{DaggerChunk, TrajectoryChunk};
 
-use crate::distill::DistillSpec;
 use crate::history::HistorySpec;
 
 /// What the assembler needs of a chunk; `Spec` is what every chunk of a job must agree on.
@@ -188,6 +187,14 @@ pub struct ChunkSpec {
     pub history: Option<HistorySpec>,
     /// Every chunk carries its steps' reference actions (the imitation term is on).
     pub reference_actions: bool,
+}
+
+/// What every chunk of a distillation must match.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DistillSpec {
+    pub layout_hash: String,
+    pub student_dim: usize,
+    pub action_dim: usize,
 }
 
 /// Counters of every chunk offered (what the learner reports as progress).

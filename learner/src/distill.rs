@@ -20,76 +20,12 @@ use vms_policy::checkpoint::{self, CheckpointMeta, PolicyKind};
 use vms_policy::{LoadedPolicy, Policy};
 use vms_proto::{DaggerChunk, PolicyWeights};
 
-use crate::batch::Chunk;
+use crate::batch::{Chunk, DistillSpec};
 use crate::error::LearnerError;
 use crate::learn::{broadcast, Broadcast};
 use crate::ppo::clip_grad_norm;
+use crate::stats::DistillStats;
 use crate::train_loop::Stage;
-
-/// What every chunk of a distillation must match.
-#[derive(Debug, Clone, PartialEq)]
-pub struct DistillSpec {
-    pub layout_hash: String,
-    pub student_dim: usize,
-    pub action_dim: usize,
-}
-
-/// One iteration's figures (a row of the distillation's metrics.csv).
-#[derive(Debug, Clone, Default, PartialEq, Serialize)]
-pub struct DistillStats {
-    pub iteration: usize,
-    pub transitions: u64,
-    /// β the batch was acted with.
-    pub beta: f64,
-    /// Share of the executed actions that were the teacher's.
-    pub teacher_fraction: f64,
-    /// mean ‖a_tea − μ_stu‖² / |A| on the batch, with the student that acted (before the update).
-    pub action_mse: f64,
-    /// The regression loss over the last epoch's minibatches (after the update's steps).
-    pub loss: f64,
-    /// Mean length of the last 100 episodes that ended [policy steps].
-    pub mean_episode_length: f64,
-    pub samples_per_s: f64,
-    pub collect_s: f64,
-    pub learn_s: f64,
-}
-
-impl DistillStats {
-    pub const CSV_HEADER: &'static str = "iteration,transitions,beta,teacher_fraction,action_mse,loss,mean_episode_length,samples_per_s,collect_s,learn_s";
-
-    /// TensorBoard scalars.
-    pub fn scalars(&self) -> Vec<(String, f64)> {
-        [
-            ("Distill/action_mse", self.action_mse),
-            ("Distill/loss", self.loss),
-            ("Distill/beta", self.beta),
-            ("Distill/teacher_fraction", self.teacher_fraction),
-            ("Train/mean_episode_length", self.mean_episode_length),
-            ("Perf/samples_per_s", self.samples_per_s),
-            ("Perf/collection_time", self.collect_s),
-            ("Perf/learning_time", self.learn_s),
-        ]
-        .into_iter()
-        .map(|(k, x)| (k.to_string(), x))
-        .collect()
-    }
-
-    pub fn csv_row(&self) -> String {
-        format!(
-            "{},{},{:.4},{:.4},{:.6},{:.6},{:.2},{:.1},{:.3},{:.3}",
-            self.iteration,
-            self.transitions,
-            self.beta,
-            self.teacher_fraction,
-            self.action_mse,
-            self.loss,
-            self.mean_episode_length,
-            self.samples_per_s,
-            self.collect_s,
-            self.learn_s
-        )
-    }
-}
 
 /// What a student checkpoint adds to `CheckpointMeta`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]

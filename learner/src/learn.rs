@@ -21,7 +21,7 @@ use crate::error::LearnerError;
 use crate::fused::OptimizerState;
 use crate::history::{HistoryReplay, HistorySpec};
 use crate::ppo::Ppo;
-use crate::runner::IterationStats;
+use crate::stats::IterationStats;
 use crate::storage::RolloutStorage;
 
 pub struct Learn {

@@ -7,7 +7,7 @@ use vms_proto::metrics::{
 };
 
 use crate::batch::ChunkCounters;
-use crate::runner::IterationStats;
+use crate::stats::IterationStats;
 
 type ReasonLabel = [(&'static str, &'static str); 1];
 
@@ -33,8 +33,8 @@ impl From<&IterationStats> for Throughput {
     }
 }
 
-impl From<&crate::distill::DistillStats> for Throughput {
-    fn from(s: &crate::distill::DistillStats) -> Throughput {
+impl From<&crate::stats::DistillStats> for Throughput {
+    fn from(s: &crate::stats::DistillStats) -> Throughput {
         Throughput {
             transitions: s.transitions,
             samples_per_s: s.samples_per_s,

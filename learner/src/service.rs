@@ -25,11 +25,12 @@ use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
 use crate::batch::{BatchAssembler, Chunk, ChunkCounters};
-use crate::distill::{Distill, DistillStats};
+use crate::distill::Distill;
 use crate::error::LearnerError;
 use crate::learn::Learn;
 use crate::metrics::LearnerMetrics;
-use crate::runner::{IterationStats, MetricsCsv};
+use crate::stats::DistillStats;
+use crate::stats::{IterationStats, MetricsCsv};
 use crate::tensorboard::SummaryWriter;
 use crate::train_loop::{self, Ended, Hooks, Incoming, Stage, Transport};
 

@@ -1,17 +1,14 @@
-//! What the on-policy loop reports: one iteration's figures ([`IterationStats`], as TensorBoard
-//! scalars with rsl_rl's tags) and `metrics.csv` ([`MetricsCsv`]). The loop itself is
-//! `vms_actor::collect` + [`crate::learn::Learn::update`], in one process or over the service.
+//! What the on-policy loop reports: one iteration's figures ([`IterationStats`] for the PPO
+//! teacher, [`DistillStats`] for the DAgger student; CSV rows and TensorBoard scalars with
+//! rsl_rl's tags) and `metrics.csv` ([`MetricsCsv`]). The loop itself is `crate::train_loop`.
 
 use std::path::{Path, PathBuf};
 
 use serde::Serialize;
 
-use crate::distill::DistillStats;
 use crate::encoder::EncoderStats;
 use crate::error::LearnerError;
 use crate::ppo::UpdateStats;
-
-pub use vms_config::RunnerConfig;
 
 /// One iteration's figures (one row of metrics.csv).
 #[derive(Debug, Clone, Default, PartialEq, Serialize)]
@@ -205,5 +202,62 @@ impl MetricsCsv {
             self.wrote_header = true;
         }
         writeln!(self.file, "{}", s.csv_row()).map_err(io)
+    }
+}
+
+/// One iteration's figures (a row of the distillation's metrics.csv).
+#[derive(Debug, Clone, Default, PartialEq, Serialize)]
+pub struct DistillStats {
+    pub iteration: usize,
+    pub transitions: u64,
+    /// β the batch was acted with.
+    pub beta: f64,
+    /// Share of the executed actions that were the teacher's.
+    pub teacher_fraction: f64,
+    /// mean ‖a_tea − μ_stu‖² / |A| on the batch, with the student that acted (before the update).
+    pub action_mse: f64,
+    /// The regression loss over the last epoch's minibatches (after the update's steps).
+    pub loss: f64,
+    /// Mean length of the last 100 episodes that ended [policy steps].
+    pub mean_episode_length: f64,
+    pub samples_per_s: f64,
+    pub collect_s: f64,
+    pub learn_s: f64,
+}
+
+impl DistillStats {
+    pub const CSV_HEADER: &'static str = "iteration,transitions,beta,teacher_fraction,action_mse,loss,mean_episode_length,samples_per_s,collect_s,learn_s";
+
+    /// TensorBoard scalars.
+    pub fn scalars(&self) -> Vec<(String, f64)> {
+        [
+            ("Distill/action_mse", self.action_mse),
+            ("Distill/loss", self.loss),
+            ("Distill/beta", self.beta),
+            ("Distill/teacher_fraction", self.teacher_fraction),
+            ("Train/mean_episode_length", self.mean_episode_length),
+            ("Perf/samples_per_s", self.samples_per_s),
+            ("Perf/collection_time", self.collect_s),
+            ("Perf/learning_time", self.learn_s),
+        ]
+        .into_iter()
+        .map(|(k, x)| (k.to_string(), x))
+        .collect()
+    }
+
+    pub fn csv_row(&self) -> String {
+        format!(
+            "{},{},{:.4},{:.4},{:.6},{:.6},{:.2},{:.1},{:.3},{:.3}",
+            self.iteration,
+            self.transitions,
+            self.beta,
+            self.teacher_fraction,
+            self.action_mse,
+            self.loss,
+            self.mean_episode_length,
+            self.samples_per_s,
+            self.collect_s,
+            self.learn_s
+        )
     }
 }

@@ -14,7 +14,7 @@ use vms_proto::{PolicyWeights, TrajectoryChunk};
 use crate::batch::{BatchAssembler, Chunk};
 use crate::error::LearnerError;
 use crate::learn::Learn;
-use crate::runner::IterationStats;
+use crate::stats::IterationStats;
 
 /// What one learning stage does with a batch.
 pub trait Stage {

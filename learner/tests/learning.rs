@@ -7,7 +7,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use vms_actor::collect::ChunkSource;
 use vms_actor::{Collector, Environment, StepBatch};
-use vms_learner::runner::RunnerConfig;
+use vms_config::RunnerConfig;
 use vms_learner::{BatchAssembler, ChunkSpec, Learn, PenaltyCurriculum, PpoConfig};
 use vms_policy::{ActorConfig, ActorKind, Policy};
 
@@ -161,8 +161,8 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
         .collect();
     assert_eq!(learn.version(), 40);
     assert_eq!(batches.counters.consumed, 40);
-    let mean = |r: &[vms_learner::runner::IterationStats],
-                f: fn(&vms_learner::runner::IterationStats) -> f64| {
+    let mean = |r: &[vms_learner::stats::IterationStats],
+                f: fn(&vms_learner::stats::IterationStats) -> f64| {
         r.iter().map(f).sum::<f64>() / r.len() as f64
     };
     let (first, last) = (&stats[..5], &stats[35..]);

@@ -12,7 +12,8 @@ use vms_robot::ik::{self, IkOptions, IkTarget};
 use vms_robot::{forward_kinematics, Robot, RobotError, G1_DOF};
 
 use crate::clip::{MotionClip, MotionFormat, POLICY_FPS};
-use crate::import::{from_clip, LoadedMotion};
+use crate::import::from_clip;
+use crate::loaded::LoadedMotion;
 
 /// What a built-in clip does.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -21,7 +21,7 @@ use vms_robot::{Robot, G1_DOF, G1_JOINT_NAMES};
 
 use crate::clip::{MotionClip, MotionFormat};
 use crate::error::{Warning, WarningKind};
-use crate::import::LoadedMotion;
+use crate::loaded::LoadedMotion;
 
 pub const MANIFEST: &str = "manifest.json";
 pub const MANIFEST_VERSION: u32 = 1;
@@ -121,6 +121,9 @@ impl Manifest {
 pub struct WriteSummary {
     pub added: Vec<String>,
     pub duplicates: Vec<String>,
+    /// Clips skipped as near-duplicates of one already there (`crate::similarity`), each with
+    /// the clip it repeats and how far apart they are.
+    pub near_duplicates: Vec<String>,
     pub total_clips: usize,
 }
 
@@ -314,12 +317,26 @@ impl Dataset {
         }
     }
 
-    /// Adds clips (skipping content already present), writing clip files then the manifest.
-    pub fn add(&mut self, motions: &[LoadedMotion]) -> Result<WriteSummary, DatasetError> {
+    /// Adds clips, writing clip files then the manifest. Content already present is skipped,
+    /// and so, unless `keep_near_duplicates`, is a clip whose trajectories repeat one already
+    /// there or added before it (`crate::similarity::near_duplicate`, at the default
+    /// tolerances).
+    pub fn add(
+        &mut self,
+        motions: &[LoadedMotion],
+        keep_near_duplicates: bool,
+    ) -> Result<WriteSummary, DatasetError> {
         let clips_dir = self.dir.join("clips");
         std::fs::create_dir_all(&clips_dir).map_err(io(&clips_dir))?;
         let mut summary = WriteSummary::default();
         let mut manifest = self.manifest.clone();
+        // The clips to compare with: those stored (read back once) and those added here.
+        let mut known: Vec<(String, MotionClip)> = Vec::new();
+        if !keep_near_duplicates {
+            for e in &manifest.clips {
+                known.push((e.name.clone(), self.load_clip(e)?));
+            }
+        }
         for m in motions {
             let hash = content_hash(&m.clip);
             let id = hash[..16].to_string();
@@ -329,6 +346,26 @@ impl Dataset {
                     m.clip.name, existing.name
                 ));
                 continue;
+            }
+            if !keep_near_duplicates {
+                let near = known.iter().find_map(|(name, c)| {
+                    crate::similarity::near_duplicate(
+                        &m.clip,
+                        c,
+                        crate::similarity::NEAR_DUPLICATE_Q_RAD,
+                        crate::similarity::NEAR_DUPLICATE_ROOT_M,
+                    )
+                    .map(|s| (name, s))
+                });
+                if let Some((name, s)) = near {
+                    summary.near_duplicates.push(format!(
+                        "{} from {} (near-duplicate of {name}: {s})",
+                        m.clip.name,
+                        m.source_path.display()
+                    ));
+                    continue;
+                }
+                known.push((m.clip.name.clone(), m.clip.clone()));
             }
             let file = format!("clips/{id}.safetensors");
             let bytes = clip_bytes(m).map_err(|message| DatasetError::Corrupt {

@@ -8,23 +8,11 @@ use vms_robot::Robot;
 use crate::clip::{MotionClip, MotionFormat, SourceMotion};
 use crate::error::{MotionError, Warning, WarningKind};
 use crate::ground::{ground_offset, shift_root_height};
+use crate::loaded::LoadedMotion;
 use crate::readers::{read_file, ReadOptions};
 use crate::resample::to_policy_rate;
 use crate::track::MotionTrack;
 use crate::validate::{check_source, physical_warnings};
-
-/// A clip ready for a dataset: the resampled clip, its derived tracks and what was found.
-#[derive(Debug, Clone)]
-pub struct LoadedMotion {
-    pub source_path: PathBuf,
-    pub format: MotionFormat,
-    pub source_fps: f64,
-    pub source_frames: usize,
-    pub source_dof: usize,
-    pub clip: MotionClip,
-    pub track: MotionTrack,
-    pub warnings: Vec<Warning>,
-}
 
 /// Imports every clip of one file.
 pub fn load_file(
@@ -195,7 +183,7 @@ pub fn import_paths(
         });
     }
     let mut dataset = crate::dataset::Dataset::open_or_new(out, robot)?;
-    let summary = dataset.add(&motions)?;
+    let summary = dataset.add(&motions, options.keep_near_duplicates)?;
     Ok(ImportReport {
         files: files.len(),
         skipped: errors,

@@ -10,14 +10,17 @@ pub mod dataset;
 pub mod error;
 pub mod ground;
 pub mod import;
+pub mod loaded;
 pub mod readers;
 pub mod resample;
+pub mod similarity;
 pub mod track;
 pub mod validate;
 
 pub use clip::{MotionClip, MotionFormat, QuatOrder, SourceMotion, POLICY_FPS};
 pub use dataset::{Dataset, DatasetError, Manifest};
 pub use error::{MotionError, Warning, WarningKind};
-pub use import::{load_file, LoadedMotion};
+pub use import::load_file;
+pub use loaded::LoadedMotion;
 pub use readers::ReadOptions;
 pub use track::MotionTrack;

@@ -157,7 +157,7 @@ fn a_corrupted_clip_file_is_detected() {
     let robot = Robot::g1();
     let clip = builtin::generate(&builtin::catalog()[0], robot).unwrap();
     let mut ds = Dataset::open_or_new(out_dir.path(), robot).unwrap();
-    ds.add(&[builtin::to_loaded(clip, robot)]).unwrap();
+    ds.add(&[builtin::to_loaded(clip, robot)], true).unwrap();
     let e = ds.manifest.clips[0].clone();
     let path = out_dir.path().join(&e.file);
     let mut bytes = std::fs::read(&path).unwrap();
@@ -169,4 +169,80 @@ fn a_corrupted_clip_file_is_detected() {
         .expect_err("corruption must be detected")
         .to_string();
     assert!(err.contains(&e.file) || err.contains("hash"), "{err}");
+}
+
+#[test]
+fn a_motion_imported_twice_in_two_shapes_is_skipped_as_a_near_duplicate_unless_kept() {
+    let src = tempfile::tempdir().unwrap();
+    let files = write_csvs(src.path(), 1);
+    // The same motion a row shorter, joints off by 1 mrad: another file, other bytes.
+    let text = std::fs::read_to_string(&files[0]).unwrap();
+    let n = text.lines().count();
+    let rows: Vec<String> = text
+        .lines()
+        .take(n - 1)
+        .map(|l| {
+            let v: Vec<f64> = l.split(',').map(|x| x.parse().unwrap()).collect();
+            let v: Vec<String> = v
+                .iter()
+                .enumerate()
+                .map(|(i, x)| (if i >= 7 { x + 1e-3 } else { *x }).to_string())
+                .collect();
+            v.join(",")
+        })
+        .collect();
+    std::fs::write(src.path().join("copy.csv"), rows.join("\n") + "\n").unwrap();
+    let robot = Robot::g1();
+    let out = tempfile::tempdir().unwrap();
+    let import = |dir: &Path, keep: bool| {
+        import_paths(
+            &[src.path().to_path_buf()],
+            dir,
+            &ReadOptions {
+                keep_near_duplicates: keep,
+                ..Default::default()
+            },
+            false,
+            robot,
+            |_| {},
+        )
+        .unwrap()
+    };
+    let rep = import(&out.path().join("skip"), false);
+    assert_eq!(rep.summary.added.len(), 1, "{:?}", rep.summary);
+    assert_eq!(rep.summary.near_duplicates.len(), 1, "{:?}", rep.summary);
+    let d = &rep.summary.near_duplicates[0];
+    assert!(d.contains("near-duplicate of") && d.contains("rad"), "{d}");
+    // Importing it again into the same dataset compares with the stored clips too.
+    let again = import(&out.path().join("skip"), false);
+    assert_eq!(again.summary.added.len(), 0, "{:?}", again.summary);
+    assert_eq!(
+        again.summary.duplicates.len() + again.summary.near_duplicates.len(),
+        2
+    );
+    let kept = import(&out.path().join("keep"), true);
+    assert_eq!(kept.summary.added.len(), 2, "{:?}", kept.summary);
+    assert!(kept.summary.near_duplicates.is_empty());
+}
+
+#[test]
+fn a_real_pickle_and_the_csv_derived_from_it_are_one_motion() {
+    let (Some(pkl), Some(csv)) = (
+        vms_testutil::reference("motions/TeleHuman_PBHC/Horse-stance_pose.pkl"),
+        vms_testutil::reference("motions/TeleHuman_PBHC/Horse-stance_pose.csv"),
+    ) else {
+        return;
+    };
+    let out = tempfile::tempdir().unwrap();
+    let rep = import_paths(
+        &[pkl, csv],
+        &out.path().join("ds"),
+        &ReadOptions::default(),
+        false,
+        Robot::g1(),
+        |_| {},
+    )
+    .unwrap();
+    assert_eq!(rep.summary.added.len(), 1, "{:?}", rep.summary);
+    assert_eq!(rep.summary.near_duplicates.len(), 1, "{:?}", rep.summary);
 }

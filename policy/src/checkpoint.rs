@@ -12,6 +12,15 @@ use crate::actor::ActorConfig;
 use crate::error::PolicyError;
 use crate::normalizer::Normalizer;
 
+/// `runs/x/model_100`, `runs/x/model_100.json` and `runs/x/model_100.safetensors` all name the
+/// checkpoint `runs/x/model_100`.
+pub fn checkpoint_base(path: &Path) -> PathBuf {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("json" | "safetensors") => path.with_extension(""),
+        _ => path.to_path_buf(),
+    }
+}
+
 /// Which policy a checkpoint holds: the PPO teacher (actor on [s_tea, g_tea]) or the DAgger
 /// student (actor on [s_stu, g_stu]; its critic is the teacher's, on the critic observation).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
@@ -123,7 +132,7 @@ pub fn load_weights(base: &Path, vars: &mut VarMap) -> Result<(), PolicyError> {
 /// `.json` and `.safetensors` are both there.
 pub fn resolve(path: &Path) -> Result<PathBuf, PolicyError> {
     if !path.is_dir() {
-        return Ok(crate::loaded::checkpoint_base(path));
+        return Ok(checkpoint_base(path));
     }
     let entries = std::fs::read_dir(path).map_err(|source| PolicyError::Io {
         path: path.to_path_buf(),

@@ -51,14 +51,7 @@ pub struct LoadedPolicy {
     pub base: PathBuf,
 }
 
-/// `runs/x/model_100`, `runs/x/model_100.json` and `runs/x/model_100.safetensors` all name the
-/// checkpoint `runs/x/model_100`.
-pub fn checkpoint_base(path: &Path) -> PathBuf {
-    match path.extension().and_then(|e| e.to_str()) {
-        Some("json" | "safetensors") => path.with_extension(""),
-        _ => path.to_path_buf(),
-    }
-}
+pub use crate::checkpoint::checkpoint_base;
 
 /// Loads the checkpoint at `path` (a base path, one of its files, or a directory: its latest
 /// checkpoint, see [`checkpoint::resolve`]) onto the CPU.

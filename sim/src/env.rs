@@ -41,7 +41,34 @@ impl Reference {
     pub fn frame(&self, t: usize) -> KinState {
         KinState::from_reference(&self.clip, &self.track, t)
     }
+
+    /// The clip's own floor: the lowest body point over all its frames [m] (≠ 0 where a
+    /// retargeted clip floats above the ground or dips under it).
+    pub fn floor_z(&self) -> f64 {
+        self.track
+            .lowest_z
+            .iter()
+            .copied()
+            .fold(f64::INFINITY, f64::min)
+    }
+
+    /// Where frame `t`'s lowest body point belongs at an episode start [m above the ground]: 0
+    /// when it is within `START_CONTACT_Z` of the clip's floor (its feet are meant to be on
+    /// the ground), else its height above that floor (a hop stays a hop).
+    pub fn clearance(&self, t: usize) -> f64 {
+        let floor = self.floor_z();
+        let above = self.track.lowest_z.get(t).map_or(0.0, |z| z - floor);
+        if above.is_finite() && above > START_CONTACT_Z {
+            above
+        } else {
+            0.0
+        }
+    }
 }
+
+/// A reference frame whose lowest point is within this height of its clip's floor [m] is a
+/// contact frame: an episode that starts there starts on the ground.
+pub const START_CONTACT_Z: f64 = 0.05;
 
 pub use vms_config::eval::FallCauses;
 pub use vms_config::{EnvConfig, GainSet, Randomization, RsiNoise, Termination};
@@ -335,13 +362,14 @@ impl TrackingEnv {
         let w =
             r.root_ang_vel + Vector3::new(g(n.root_ang_vel), g(n.root_ang_vel), g(n.root_ang_vel));
         let mut root = Isometry3::from_parts(Translation3::from(pos), rot);
-        // Keep the noised body above the ground.
+        // The noised body's lowest point goes where the reference means it to be: on the floor
+        // in contact frames (a clip that floats or sinks starts standing, not dropping or
+        // buried), at the frame's clearance above the clip's own floor in flight.
         vms_robot::forward_kinematics_into(&self.robot.model, &root, &q, &mut self.fk_buf)
             .expect("23 joints");
         let lowest = vms_robot::lowest_point_z(&self.robot.model, &self.fk_buf);
-        if lowest < 0.0 {
-            root.translation.vector.z -= lowest;
-        }
+        let clearance = self.refs[motion].clearance(start_frame);
+        root.translation.vector.z += clearance - lowest;
         self.world
             .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &r.q_vel);
         self.last_action = [0.0; G1_DOF];

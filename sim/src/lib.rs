@@ -20,6 +20,7 @@ pub mod sampling;
 pub mod state;
 pub mod vec_env;
 pub mod world;
+pub mod world_config;
 
 pub use actuation::{Gains, PdController};
 pub use error::SimError;

@@ -482,3 +482,44 @@ fn a_termination_names_the_thresholds_its_step_exceeded() {
     assert!(none.truncated && !none.terminated());
     assert_eq!(none.fall, FallCauses::default());
 }
+
+/// The robot's lowest body point at its current state [m].
+fn robot_lowest_z(e: &TrackingEnv) -> f64 {
+    let s = e.robot_state();
+    let root = nalgebra::Isometry3::from_parts(s.root_pos.into(), s.root_rot);
+    let poses = vms_robot::forward_kinematics(&Robot::g1().model, &root, &s.q).unwrap();
+    vms_robot::lowest_point_z(&Robot::g1().model, &poses)
+}
+
+#[test]
+fn an_episode_starts_on_the_floor_whatever_height_the_clip_has_and_a_hop_stays_a_hop() {
+    let robot = Robot::g1();
+    let stand = reference("stand");
+    for dz in [0.12, 0.0, -0.06] {
+        // A floating, a grounded and a sunken clip, with a 20 cm hop in frames 10–14.
+        let mut clip = stand.clip.clone();
+        for (i, p) in clip.root_pos.iter_mut().enumerate() {
+            p.z += dz + if (10..15).contains(&i) { 0.2 } else { 0.0 };
+        }
+        let r = Reference::new(clip, robot);
+        assert!((r.floor_z() - (stand.floor_z() + dz)).abs() < 1e-9);
+        assert_eq!(r.clearance(0), 0.0);
+        assert!((r.clearance(12) - 0.2).abs() < 1e-9, "{}", r.clearance(12));
+        // Default RSI noise (root height and joint angles noised), several seeds.
+        let mut e = TrackingEnv::new(robot, Arc::new(vec![r]), EnvConfig::default(), 1);
+        for seed in 0..4 {
+            e.reset_at(seed, 0, 0).unwrap();
+            let low = robot_lowest_z(&e);
+            assert!(
+                low.abs() < 1e-6,
+                "clip at {dz:+} m: frame-0 start {low:.4} m off the floor"
+            );
+            e.reset_at(seed, 0, 12).unwrap();
+            let low = robot_lowest_z(&e);
+            assert!(
+                (low - 0.2).abs() < 1e-6,
+                "clip at {dz:+} m: the hop starts at {low:.4} m, not 0.2 m"
+            );
+        }
+    }
+}

@@ -6,6 +6,7 @@ mod chaos;
 mod curate;
 mod distill;
 mod metrics;
+mod module_cycles;
 mod multihost;
 mod service;
 mod tls;

@@ -267,7 +267,14 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
         for (req, field) in [
             (bad(TINY, -3), "iterations"),
             (bad("motions = [\"/no/such/dataset\"]", 0), "motions[0]"),
-            (bad("[ppo]\nlearnin_rate = 1.0", 0), "learnin_rate"),
+            (
+                bad("[ppo]\nlearnin_rate = 1.0", 0),
+                "spec.ppo.learnin_rate: line 2",
+            ),
+            (
+                bad("[runner]\niterations = -5", 0),
+                "spec.runner.iterations: line 2, column 14",
+            ),
             (bad("num_envs = 0", 0), "num_envs"),
             (bad("motions = [\"artifact:nope\"]", 0), "motions[0]"),
             (
@@ -376,6 +383,40 @@ fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
     run(&["motion", "builtin", "--out", data.to_str().unwrap()]);
     rt().block_on(async {
         let mut c = cl.ready(None).await;
+        // A manifest before its clips is refused, and clips without their manifest are no
+        // dataset: a half-pushed dataset never reaches a job.
+        let manifest = std::fs::read(data.join("manifest.json")).unwrap();
+        let e = vms_proto::net::put_artifact(&mut c, "", "half/manifest.json", &manifest)
+            .await
+            .unwrap_err();
+        assert_eq!(e.code(), tonic::Code::FailedPrecondition, "{}", e.message());
+        assert!(
+            e.message()
+                .contains("10 clip file(s) not uploaded yet, first `half/clips/"),
+            "{}",
+            e.message()
+        );
+        let files = vms_proto::dataset_transfer::manifest_files(&manifest, "manifest").unwrap();
+        let clip = std::fs::read(data.join(&files[0])).unwrap();
+        vms_proto::net::put_artifact(&mut c, "", &format!("half/{}", files[0]), &clip)
+            .await
+            .unwrap();
+        let half = TINY.replace(
+            "motions = [\"builtin:stand\"]",
+            "motions = [\"artifact:half\"]",
+        );
+        let e = c
+            .submit_job(SubmitJobRequest {
+                spec: Some(spec(&half, 3, 1)),
+            })
+            .await
+            .unwrap_err();
+        assert_eq!(e.code(), tonic::Code::InvalidArgument, "{}", e.message());
+        assert!(
+            e.message().contains("no dataset artifact `half`"),
+            "{}",
+            e.message()
+        );
         let url = cl.url();
         let printed = run(&[
             "push-dataset",

@@ -19,6 +19,9 @@ pub struct ReadOptions {
     /// After resampling, shift each clip's root height so that its lowest body point over all
     /// frames touches the floor ([`crate::ground`]); off keeps the heights as the file has them.
     pub ground: bool,
+    /// On import into a dataset, keep a clip that nearly repeats one already there or imported
+    /// with it ([`crate::similarity`]); off (the default) skips it and reports it.
+    pub keep_near_duplicates: bool,
 }
 
 /// Reads every clip in a file (a PBHC pickle may hold several), with reader warnings.

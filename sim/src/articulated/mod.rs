@@ -32,7 +32,7 @@ use nalgebra::{Isometry3, Matrix3, Unit, UnitQuaternion, Vector3};
 use vms_robot::{Robot, G1_DOF};
 
 use crate::bodies::BodyTree;
-use crate::world::{WorldConfig, PHYSICS_DT};
+use crate::world_config::{WorldConfig, PHYSICS_DT};
 use contact::{ground_contacts, GroundContact};
 use factor::{TreeFactor, NV, ROOT};
 use pgs::Problem;
