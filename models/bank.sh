@@ -3,7 +3,8 @@
 # model's target clips (nominal physics, deterministic), replaces the model's state in
 # models/NAME with that checkpoint (weights, normalizers, Adam moments, trainer state: what
 # `vms train --resume models/NAME` continues from), appends a row to models/NAME/history.csv and
-# keeps the continuation's report and metrics under docs/models/NAME/. Commit both folders after.
+# keeps the continuation's report and metrics under docs/models/NAME/ with the curve of the
+# history (history.png). Commit both folders after.
 #
 # Usage: models/bank.sh NAME RUN_DIR WALL_SECONDS [VMS_BINARY]
 #   RUN_DIR: the continuation's `vms train --out` (its latest model_N is banked)
@@ -73,4 +74,7 @@ print(f'{k},{date},{commit},{start},{meta["training_step"]},{samples},{wall},{ma
       f'{ev["success_rate"]:.4f},{ev["e_mpkpe_mm"]:.1f},{ev["e_mpjpe_rad"]:.4f},{frames:.1f},{clip_frames:.1f}')
 PY
 tail -n 1 "$M/history.csv"
+# The campaign's curve: success, E_mpkpe and frames per rollout against cumulative samples.
+"$VMS" plot --csv "$M/history.csv" --x samples --columns success_rate,e_mpkpe_mm,mean_frames \
+  --out "$D/history.png" > /dev/null || echo "bank.sh: no history.png (see the error above)" >&2
 du -sh "$M"

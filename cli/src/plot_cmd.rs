@@ -1,5 +1,6 @@
 //! `vms plot`: draws columns of a metrics CSV (e.g. `DIR/metrics.csv` of `vms train`) against
-//! `iteration` as a PNG, one panel per column, with plotters. Text needs a TrueType font: the
+//! `iteration` (or another column, `--x`: a campaign's `history.csv` against `samples`) as a
+//! PNG, one panel per column, with plotters. Text needs a TrueType font: the
 //! file named by `VMS_FONT`, else the first of the usual system fonts that exists.
 
 use std::path::{Path, PathBuf};
@@ -27,9 +28,12 @@ const FONTS: [&str; 5] = [
 
 #[derive(Args)]
 pub struct PlotArgs {
-    /// The CSV (header row; an `iteration` column).
+    /// The CSV (header row; an `iteration` column, or the `--x` column).
     #[arg(long)]
     csv: PathBuf,
+    /// The column on the x axis.
+    #[arg(long, default_value = "iteration")]
+    x: String,
     /// The PNG to write.
     #[arg(long)]
     out: PathBuf,
@@ -45,7 +49,7 @@ pub fn run(a: PlotArgs) -> anyhow::Result<()> {
     } else {
         a.columns
     };
-    plot_csv(&a.csv, &a.out, &cols)?;
+    plot_csv(&a.csv, &a.out, &a.x, &cols)?;
     println!("wrote {}", a.out.display());
     Ok(())
 }
@@ -92,9 +96,9 @@ pub fn register_font() -> anyhow::Result<()> {
     .map_err(anyhow::Error::msg)
 }
 
-/// Reads `iteration` and each of `cols` from a CSV; rows with a non-numeric cell are skipped
+/// Reads column `x` and each of `cols` from a CSV; rows with a non-numeric cell are skipped
 /// for that column.
-fn read_columns(csv: &Path, cols: &[String]) -> anyhow::Result<Vec<Vec<(f64, f64)>>> {
+fn read_columns(csv: &Path, x: &str, cols: &[String]) -> anyhow::Result<Vec<Vec<(f64, f64)>>> {
     let text =
         std::fs::read_to_string(csv).with_context(|| format!("reading {}", csv.display()))?;
     let mut lines = text.lines();
@@ -112,7 +116,7 @@ fn read_columns(csv: &Path, cols: &[String]) -> anyhow::Result<Vec<Vec<(f64, f64
             )
         })
     };
-    let it = find("iteration")?;
+    let it = find(x)?;
     let idx: Vec<usize> = cols
         .iter()
         .map(|c| find(c))
@@ -134,12 +138,13 @@ fn read_columns(csv: &Path, cols: &[String]) -> anyhow::Result<Vec<Vec<(f64, f64
     Ok(series)
 }
 
-/// Plots `cols` of `csv` against `iteration` into `png` (one panel per column, stacked).
-pub fn plot_csv(csv: &Path, png: &Path, cols: &[String]) -> anyhow::Result<()> {
+/// Plots `cols` of `csv` against column `x` into `png` (one panel per column, stacked; points
+/// marked where there are few).
+pub fn plot_csv(csv: &Path, png: &Path, x: &str, cols: &[String]) -> anyhow::Result<()> {
     if cols.is_empty() {
         bail!("no column to plot");
     }
-    let series = read_columns(csv, cols)?;
+    let series = read_columns(csv, x, cols)?;
     register_font()?;
     let height = 260 * cols.len() as u32;
     let root = BitMapBackend::new(png, (900, height)).into_drawing_area();
@@ -176,13 +181,18 @@ pub fn plot_csv(csv: &Path, png: &Path, cols: &[String]) -> anyhow::Result<()> {
             .map_err(|e| draw(&e))?;
         chart
             .configure_mesh()
-            .x_desc("iteration")
+            .x_desc(x)
             .label_style(("sans-serif", 13))
             .draw()
             .map_err(|e| draw(&e))?;
         chart
             .draw_series(LineSeries::new(pts.iter().copied(), &BLUE))
             .map_err(|e| draw(&e))?;
+        if pts.len() <= 50 {
+            chart
+                .draw_series(pts.iter().map(|&p| Circle::new(p, 4, BLUE.filled())))
+                .map_err(|e| draw(&e))?;
+        }
     }
     root.present().map_err(|e| draw(&e))?;
     Ok(())

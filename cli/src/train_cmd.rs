@@ -189,7 +189,12 @@ pub fn draw_curve(out: &Path) {
 /// Draws `columns` of `DIR/metrics.csv` as `DIR/curve.png` (a warning where it cannot).
 pub fn draw_columns(out: &Path, columns: &[&str]) {
     let cols: Vec<String> = columns.iter().map(|s| s.to_string()).collect();
-    match crate::plot_cmd::plot_csv(&out.join("metrics.csv"), &out.join("curve.png"), &cols) {
+    match crate::plot_cmd::plot_csv(
+        &out.join("metrics.csv"),
+        &out.join("curve.png"),
+        "iteration",
+        &cols,
+    ) {
         Ok(()) => tracing::info!("curve: {}", out.join("curve.png").display()),
         Err(e) => tracing::warn!("no curve.png: {e:#}"),
     }

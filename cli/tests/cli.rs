@@ -616,6 +616,35 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
         e.contains("no_such_column") && e.contains("mean_episode_length"),
         "{e}"
     );
+    // another x axis: a campaign's history against its cumulative samples
+    let history = dir.path().join("history.csv");
+    std::fs::write(
+        &history,
+        "continuation,samples,success_rate,e_mpkpe_mm\n1,7185408,0.0,64.5\n2,9793536,0.1,61.0\n",
+    )
+    .unwrap();
+    let png = dir.path().join("history.png");
+    let plot = |x: &str| {
+        vms(&[
+            "plot",
+            "--csv",
+            history.to_str().unwrap(),
+            "--out",
+            png.to_str().unwrap(),
+            "--x",
+            x,
+            "--columns",
+            "success_rate,e_mpkpe_mm",
+        ])
+    };
+    let o = plot("iteration");
+    assert!(!o.status.success());
+    assert!(String::from_utf8_lossy(&o.stderr).contains("no column `iteration`"));
+    if std::path::Path::new("/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf").exists() {
+        let o = plot("samples");
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        assert_eq!(&std::fs::read(&png).unwrap()[..4], b"\x89PNG");
+    }
 }
 
 #[test]
