@@ -647,6 +647,104 @@ fn train_writes_metrics_and_checkpoints_and_resumes() {
     }
 }
 
+/// A campaign model as `models/` holds it (models/bank.sh): the config and one whole
+/// checkpoint with its Adam moments, in a folder of its own.
+fn bank_tiny(dir: &std::path::Path) -> std::path::PathBuf {
+    let run = train_tiny(dir);
+    let m = dir.join("models").join("tiny");
+    std::fs::create_dir_all(&m).unwrap();
+    std::fs::copy(run.join("config.toml"), m.join("config.toml")).unwrap();
+    for ext in ["safetensors", "optim.safetensors", "json"] {
+        std::fs::copy(
+            run.join(format!("model_1.{ext}")),
+            m.join(format!("model_1.{ext}")),
+        )
+        .unwrap();
+    }
+    m
+}
+
+#[test]
+fn a_banked_model_continues_the_same_on_every_clone_and_evaluates() {
+    let dir = tempfile::tempdir().unwrap();
+    let m = bank_tiny(dir.path());
+    // Two continuations from the same banked state (as two fresh clones run them).
+    let cont = |name: &str| {
+        let out = dir.path().join(name);
+        let o = vms(&[
+            "train",
+            "--config",
+            m.join("config.toml").to_str().unwrap(),
+            "--resume",
+            m.to_str().unwrap(),
+            "--iterations",
+            "3",
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            "1",
+        ]);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        out
+    };
+    let (a, b) = (cont("a"), cont("b"));
+    for f in ["model_3.safetensors", "model_3.optim.safetensors"] {
+        assert!(
+            std::fs::read(a.join(f)).unwrap() == std::fs::read(b.join(f)).unwrap(),
+            "{f} differs between two continuations of the same state"
+        );
+    }
+    let meta = |d: &std::path::Path| -> Value {
+        serde_json::from_str(&std::fs::read_to_string(d.join("model_3.json")).unwrap()).unwrap()
+    };
+    assert_eq!(meta(&a)["training_step"], 3);
+    assert_eq!(meta(&a)["trainer"], meta(&b)["trainer"]);
+    // The learning columns of metrics.csv agree too (the timing columns may not).
+    let rows = |d: &std::path::Path| -> Vec<Vec<String>> {
+        let text = std::fs::read_to_string(d.join("metrics.csv")).unwrap();
+        let header: Vec<String> = text
+            .lines()
+            .next()
+            .unwrap()
+            .split(',')
+            .map(String::from)
+            .collect();
+        let keep: Vec<usize> = [
+            "iteration",
+            "mean_reward",
+            "value_loss",
+            "surrogate_loss",
+            "learning_rate",
+        ]
+        .iter()
+        .filter_map(|c| header.iter().position(|h| h == c))
+        .collect();
+        assert!(keep.len() >= 3, "{header:?}");
+        text.lines()
+            .skip(1)
+            .map(|l| {
+                let cells: Vec<&str> = l.split(',').collect();
+                keep.iter().map(|&i| cells[i].to_string()).collect()
+            })
+            .collect()
+    };
+    assert_eq!(rows(&a), rows(&b));
+    assert_eq!(rows(&a).len(), 2);
+    // The folder is a checkpoint to `vms eval` and `vms export` as any other.
+    let o = vms(&[
+        "eval",
+        m.to_str().unwrap(),
+        "--rollouts",
+        "1",
+        "--out",
+        dir.path().join("eval").to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(dir.path().join("eval").join("eval.json").is_file());
+    let props = export_props(&m, &dir.path().join("tiny.onnx"));
+    assert_eq!(props["vms.policy_version"], "1");
+}
+
 #[test]
 fn eval_reports_the_paper_metrics_of_a_checkpoint() {
     let dir = tempfile::tempdir().unwrap();
