@@ -6,6 +6,7 @@
 
 pub mod collect;
 pub mod curate;
+pub mod curation;
 pub mod dagger;
 pub mod environment;
 pub mod error;

@@ -1,21 +1,13 @@
-//! `vms curate`: dataset curation in one process (paper §III-A) — the static filters on every
-//! clip of a dataset, then the oracle policy on the clips that pass; writes the curated dataset
-//! (the kept entries verbatim, content hashes included, and copies of their files) with
-//! `curation_report.json` (every excluded clip with its reason and figures) and `oracle_eval.json`.
-//! The `CURATE_DATASET` job does the same over actors.
+//! `vms curate`: dataset curation in one process (paper §III-A, `vms_actor::curation`): the
+//! arguments, a progress bar, `curation_report.json` (every excluded clip with its reason and
+//! figures) and `oracle_eval.json` beside the curated dataset, and the summary.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
-use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
-use vms_actor::loaded::load_policy;
-use vms_config::curate::{CurationReport, StaticFilters};
-use vms_config::eval::EvalReport;
-use vms_config::oracle::oracle_verdicts;
-use vms_robot::Robot;
-use vms_sim::env::Reference;
+use vms_actor::curation::CurationOptions;
+use vms_config::curate::StaticFilters;
 
 use crate::eval_cmd::OnOff;
 
@@ -61,58 +53,24 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         }
         None => StaticFilters::default(),
     };
-    let ds = vms_motion::Dataset::open(&a.dataset)?;
-    let oracle = load_policy(&a.oracle)?;
-    let robot = Robot::g1();
-    let mut refs = Vec::with_capacity(ds.manifest.clips.len());
-    for e in &ds.manifest.clips {
-        refs.push(Reference::new(ds.load_clip(e)?, robot));
-    }
-    let (indices, mut excluded) = vms_actor::curate::screen(&refs, 0..refs.len(), robot, &filters);
-    let refs = Arc::new(refs);
-    let opts = EvalOptions {
-        env: oracle.config.env.clone(),
-        rollouts: a.rollouts,
-        randomize: a.randomize == OnOff::On,
-        seed: a.seed,
-        batch: 64,
-    };
-    let act = |obs: &[f32], n: usize| oracle.act(obs, n).map_err(vms_actor::ActorError::from);
-    let driver = Driver::Policy {
-        observation: Observation::of(&oracle),
-        act: &act,
-    };
-    let bar = crate::eval_cmd::rollout_bar(indices.len() * a.rollouts, "oracle rollouts", a.json);
-    let clips = evaluate(robot, refs, &indices, &opts, &driver, &mut |n| {
-        bar.set_position(n as u64);
-        true
-    })?;
+    let bar = crate::eval_cmd::rollout_bar(0, "oracle rollouts", a.json);
+    let (report, eval) = vms_actor::curation::curate_dataset(
+        &a.dataset,
+        &a.oracle,
+        &a.out,
+        &CurationOptions {
+            min_success: a.min_success,
+            rollouts: a.rollouts,
+            randomize: a.randomize == OnOff::On,
+            seed: a.seed,
+            filters,
+        },
+        &mut |n, total| {
+            bar.set_length(total as u64);
+            bar.set_position(n as u64);
+        },
+    )?;
     bar.finish_and_clear();
-    let (mut kept, oracle_out) = oracle_verdicts(&indices, &clips, a.min_success);
-    excluded.extend(oracle_out);
-    excluded.sort_by_key(|e| e.index);
-    kept.sort_unstable();
-    let curated = ds.write_subset(&a.out, &kept)?;
-    let eval = EvalReport::new(
-        opts.header(&oracle, &a.oracle.display().to_string()),
-        &clips,
-    );
-    let report = CurationReport {
-        source: a.dataset.display().to_string(),
-        output: a.out.display().to_string(),
-        checkpoint: a.oracle.display().to_string(),
-        min_success: a.min_success,
-        filters,
-        clips_in: ds.manifest.clips.len(),
-        clips_kept: kept.len(),
-        kept: curated
-            .manifest
-            .clips
-            .iter()
-            .map(|c| c.name.clone())
-            .collect(),
-        excluded,
-    };
     let write = |name: &str, text: String| {
         let p = a.out.join(name);
         std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))
