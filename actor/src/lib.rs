@@ -10,6 +10,7 @@ pub mod curation;
 pub mod dagger;
 pub mod environment;
 pub mod error;
+pub mod eval_run;
 pub mod eval_unit;
 pub mod evaluate;
 pub mod experts;

@@ -12,10 +12,10 @@ use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
-use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use vms_actor::eval_run::{run_eval, DriverKind};
+use vms_actor::evaluate::EvalOptions;
 use vms_actor::loaded::load_policy;
-use vms_actor::ActorError;
-use vms_config::eval::{EvalHeader, EvalReport, Metrics};
+use vms_config::eval::{EvalReport, Metrics};
 use vms_config::TrainConfig;
 use vms_robot::Robot;
 
@@ -102,65 +102,27 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         seed: a.seed,
         batch: a.batch,
     };
-    let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
-        loaded
-            .as_ref()
-            .expect("a policy driver has a checkpoint")
-            .act(obs, n)
-            .map_err(ActorError::from)
-    };
-    let driver = if a.replay {
-        Driver::Replay {
+    let kind = if a.replay {
+        DriverKind::Replay {
             shift: a.replay_shift,
         }
     } else if a.pd_baseline {
-        Driver::PdBaseline
+        DriverKind::PdBaseline
     } else {
-        Driver::Policy {
-            observation: loaded
-                .as_ref()
-                .map_or(Observation::Teacher, Observation::of),
-            act: &act,
-        }
+        DriverKind::Policy
     };
-    let clips: Vec<usize> = (0..refs.len()).collect();
-    let bar = rollout_bar(clips.len() * a.rollouts, "rollouts", a.json);
-    let results = evaluate(robot, refs, &clips, &opts, &driver, &mut |n| {
-        bar.set_position(n as u64);
-        true
-    })?;
+    let checkpoint = a.checkpoint.as_ref().map(|c| c.display().to_string());
+    let bar = rollout_bar(refs.len() * a.rollouts, "rollouts", a.json);
+    let report = run_eval(
+        robot,
+        refs,
+        loaded.as_ref(),
+        checkpoint.as_deref(),
+        kind,
+        &opts,
+        &mut |n| bar.set_position(n as u64),
+    )?;
     bar.finish_and_clear();
-    let header = match (&loaded, &a.checkpoint) {
-        (Some(l), Some(c)) if !a.replay && !a.pd_baseline => {
-            opts.header(l, &c.display().to_string())
-        }
-        // No policy drove the robot: the header names the driver instead.
-        _ => {
-            let (checkpoint, policy_kind, policy_version) = if a.pd_baseline {
-                let label = match &a.checkpoint {
-                    Some(c) => format!("pd baseline (env of {})", c.display()),
-                    None => "pd baseline".into(),
-                };
-                (label, "pd-baseline", 0)
-            } else {
-                let version = loaded.as_ref().map_or(0, |l| l.meta.policy_version);
-                (
-                    format!("replay (shift {})", a.replay_shift),
-                    "replay",
-                    version,
-                )
-            };
-            EvalHeader {
-                checkpoint,
-                policy_version,
-                policy_kind: policy_kind.into(),
-                rollouts_per_clip: a.rollouts,
-                randomize: opts.randomize,
-                seed: a.seed,
-            }
-        }
-    };
-    let report = EvalReport::new(header, &results);
     if let Some(dir) = &a.out {
         write_outputs(&report, dir)?;
     }

@@ -1,0 +1,92 @@
+//! An evaluation run as `vms eval` makes it: what drives the robot (a checkpoint's policy, the
+//! reference replayed kinematically, or PD tracking of the reference joints), the rollouts over
+//! every clip, and the report with a header that names the driver.
+
+use std::sync::Arc;
+
+use vms_config::eval::{EvalHeader, EvalReport};
+use vms_robot::Robot;
+use vms_sim::env::Reference;
+
+use crate::error::ActorError;
+use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::loaded::LoadedPolicy;
+
+/// What drives the robot.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum DriverKind {
+    /// The checkpoint's policy (deterministic actions).
+    Policy,
+    /// The reference replayed, shifted by this many frames (zero errors when aligned).
+    Replay { shift: isize },
+    /// PD targets on the reference joints, no policy: the baseline without balance feedback.
+    PdBaseline,
+}
+
+/// Evaluates every clip of `refs` driven by `kind` (`policy` is needed for `Policy`; for the
+/// others it only names the env config's source in the header). `checkpoint` is the name the
+/// header gives the policy; `progress` gets the rollouts done.
+pub fn run_eval(
+    robot: &'static Robot,
+    refs: Arc<Vec<Reference>>,
+    policy: Option<&LoadedPolicy>,
+    checkpoint: Option<&str>,
+    kind: DriverKind,
+    opts: &EvalOptions,
+    progress: &mut dyn FnMut(usize),
+) -> Result<EvalReport, ActorError> {
+    let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
+        policy
+            .ok_or_else(|| ActorError::Config("a policy driver needs a checkpoint".into()))?
+            .act(obs, n)
+            .map_err(ActorError::from)
+    };
+    let driver = match kind {
+        DriverKind::Replay { shift } => Driver::Replay { shift },
+        DriverKind::PdBaseline => Driver::PdBaseline,
+        DriverKind::Policy => Driver::Policy {
+            observation: policy.map_or(Observation::Teacher, Observation::of),
+            act: &act,
+        },
+    };
+    let clips: Vec<usize> = (0..refs.len()).collect();
+    let results = evaluate(robot, refs, &clips, opts, &driver, &mut |n| {
+        progress(n);
+        true
+    })?;
+    let header = match (kind, policy, checkpoint) {
+        (DriverKind::Policy, Some(l), Some(c)) => opts.header(l, c),
+        // No policy drove the robot: the header names the driver instead.
+        _ => {
+            let (checkpoint, policy_kind, policy_version) = match kind {
+                DriverKind::PdBaseline => (
+                    match checkpoint {
+                        Some(c) => format!("pd baseline (env of {c})"),
+                        None => "pd baseline".into(),
+                    },
+                    "pd-baseline",
+                    0,
+                ),
+                DriverKind::Replay { shift } => (
+                    format!("replay (shift {shift})"),
+                    "replay",
+                    policy.map_or(0, |l| l.meta.policy_version),
+                ),
+                DriverKind::Policy => (
+                    checkpoint.unwrap_or("policy").to_string(),
+                    "teacher",
+                    policy.map_or(0, |l| l.meta.policy_version),
+                ),
+            };
+            EvalHeader {
+                checkpoint,
+                policy_version,
+                policy_kind: policy_kind.into(),
+                rollouts_per_clip: opts.rollouts,
+                randomize: opts.randomize,
+                seed: opts.seed,
+            }
+        }
+    };
+    Ok(EvalReport::new(header, &results))
+}
