@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Imports the train clips of the target categories (standing, walking, arm: the rule of
-# categories.py on the clip names) into OUT/real-targets, a 19-clip subset of OUT/real-train, by
+# categories.py on the clip names) into OUT/real-targets, an 18-clip subset of OUT/real-train (19
+# before the import skipped near-duplicates), by
 # importing again the source files that OUT/real-train's manifest records (run split.sh first).
 # Usage: docs/real/targets.sh [VMS_BINARY] [OUT_DIR]   (default: target/release/vms, data)
 set -euo pipefail

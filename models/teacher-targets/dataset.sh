@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # The clips this model trains on, rebuilt from ../shared/reference/motions (or $VMS_SHARED): the
-# real-clip split (docs/real/split.sh: 37 train / 10 unseen) and its 19 train clips of the target
-# categories standing, walking and arm (docs/real/targets.sh) into data/real-targets.
+# real-clip split (docs/real/split.sh: 36 train / 10 unseen) and its 18 train clips of the target
+# categories standing, walking and arm (docs/real/targets.sh) into data/real-targets. (Before the
+# import skipped near-duplicates, continuations 1-3, they were 37 and 19: one CR7 clip twice.)
 # Usage: models/teacher-targets/dataset.sh [VMS_BINARY]   (default: target/release/vms)
 set -euo pipefail
 VMS=${1:-target/release/vms}
