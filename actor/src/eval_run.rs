@@ -35,17 +35,26 @@ pub fn run_eval(
     opts: &EvalOptions,
     progress: &mut dyn FnMut(usize),
 ) -> Result<EvalReport, ActorError> {
+    let driven = match (kind, policy) {
+        (DriverKind::Policy, None) => {
+            return Err(ActorError::Config(
+                "a policy driver needs a checkpoint".into(),
+            ))
+        }
+        (DriverKind::Policy, Some(l)) => Some(l),
+        _ => None,
+    };
     let act = |obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> {
-        policy
-            .ok_or_else(|| ActorError::Config("a policy driver needs a checkpoint".into()))?
+        driven
+            .expect("only the policy driver acts")
             .act(obs, n)
             .map_err(ActorError::from)
     };
-    let driver = match kind {
-        DriverKind::Replay { shift } => Driver::Replay { shift },
-        DriverKind::PdBaseline => Driver::PdBaseline,
-        DriverKind::Policy => Driver::Policy {
-            observation: policy.map_or(Observation::Teacher, Observation::of),
+    let driver = match (kind, driven) {
+        (DriverKind::Replay { shift }, _) => Driver::Replay { shift },
+        (DriverKind::PdBaseline, _) => Driver::PdBaseline,
+        (DriverKind::Policy, _) => Driver::Policy {
+            observation: driven.map_or(Observation::Teacher, Observation::of),
             act: &act,
         },
     };
@@ -54,28 +63,23 @@ pub fn run_eval(
         progress(n);
         true
     })?;
-    let header = match (kind, policy, checkpoint) {
-        (DriverKind::Policy, Some(l), Some(c)) => opts.header(l, c),
+    let header = match (driven, kind) {
+        (Some(l), _) => opts.header(l, checkpoint.unwrap_or("policy")),
         // No policy drove the robot: the header names the driver instead.
-        _ => {
+        (None, kind) => {
             let (checkpoint, policy_kind, policy_version) = match kind {
-                DriverKind::PdBaseline => (
+                DriverKind::Replay { shift } => (
+                    format!("replay (shift {shift})"),
+                    "replay",
+                    policy.map_or(0, |l| l.meta.policy_version),
+                ),
+                _ => (
                     match checkpoint {
                         Some(c) => format!("pd baseline (env of {c})"),
                         None => "pd baseline".into(),
                     },
                     "pd-baseline",
                     0,
-                ),
-                DriverKind::Replay { shift } => (
-                    format!("replay (shift {shift})"),
-                    "replay",
-                    policy.map_or(0, |l| l.meta.policy_version),
-                ),
-                DriverKind::Policy => (
-                    checkpoint.unwrap_or("policy").to_string(),
-                    "teacher",
-                    policy.map_or(0, |l| l.meta.policy_version),
                 ),
             };
             EvalHeader {

@@ -11,11 +11,11 @@ use crate::ConfigError;
 /// config, empty for a training config). An error names the field (the table, for a syntax
 /// error before any field) and, in its message, the line and column.
 pub fn parse<T: DeserializeOwned>(text: &str, root: &str) -> Result<T, ConfigError> {
-    let join = |path: &str| match (root.is_empty(), path.is_empty()) {
-        (_, true) if root.is_empty() => "config".to_string(),
-        (_, true) => root.to_string(),
-        (true, false) => path.to_string(),
-        (false, false) => format!("{root}.{path}"),
+    let join = |path: &str| match (root, path) {
+        ("", "") => "config".to_string(),
+        (r, "") => r.to_string(),
+        ("", p) => p.to_string(),
+        (r, p) => format!("{r}.{p}"),
     };
     let de = toml::de::Deserializer::parse(text).map_err(|e| located(&join(""), text, &e))?;
     serde_path_to_error::deserialize::<_, T>(de).map_err(|e| {

@@ -330,11 +330,17 @@ impl Dataset {
         std::fs::create_dir_all(&clips_dir).map_err(io(&clips_dir))?;
         let mut summary = WriteSummary::default();
         let mut manifest = self.manifest.clone();
-        // The clips to compare with: those stored (read back once) and those added here.
+        // The clips to compare with: those added here, and those stored whose length an incoming
+        // clip could repeat (read back once; the others cannot be near-duplicates).
         let mut known: Vec<(String, MotionClip)> = Vec::new();
         if !keep_near_duplicates {
             for e in &manifest.clips {
-                known.push((e.name.clone(), self.load_clip(e)?));
+                let comparable = motions
+                    .iter()
+                    .any(|m| crate::similarity::comparable_lengths(m.clip.frames(), e.frames));
+                if comparable {
+                    known.push((e.name.clone(), self.load_clip(e)?));
+                }
             }
         }
         for m in motions {

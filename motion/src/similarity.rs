@@ -34,12 +34,18 @@ impl std::fmt::Display for Similarity {
     }
 }
 
-/// The distance of two clips at the same rate, when their lengths are comparable (within 2
-/// frames or 2 %, whichever is more); `None` otherwise or when either is empty.
+/// Whether clips of `na` and `nb` frames can be near-duplicates: both non-empty and within 2
+/// frames or 2 % of each other, whichever is more.
+pub fn comparable_lengths(na: usize, nb: usize) -> bool {
+    na.min(nb) > 0 && na.abs_diff(nb) <= 2.max(na.max(nb) / 50)
+}
+
+/// The distance of two clips at the same rate, when their lengths are comparable
+/// ([`comparable_lengths`]); `None` otherwise.
 pub fn compare(a: &MotionClip, b: &MotionClip) -> Option<Similarity> {
     let (na, nb) = (a.frames(), b.frames());
     let n = na.min(nb);
-    if n == 0 || na.abs_diff(nb) > 2.max(na.max(nb) / 50) || (a.fps - b.fps).abs() > 1e-6 {
+    if !comparable_lengths(na, nb) || (a.fps - b.fps).abs() > 1e-6 {
         return None;
     }
     let (mut sq, mut sp) = (0.0, 0.0);
