@@ -2,16 +2,17 @@
 //! artifact, or a path this host reads) and the datasets, evaluate the clips of this shard
 //! (clip i belongs to unit i mod units; for curation the static filters run first and the
 //! clips they exclude are not rolled out), upload the shard as `shard_<unit>.json` of the job,
-//! and complete the unit with the coordinator, which merges the shards when the last arrives.
+//! and end the unit as done (the lifecycle completes it with the coordinator, which merges the
+//! shards when the last arrives).
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 
 use vms_config::eval::{EvalJob, EvalShard};
 use vms_proto::net::Client;
-use vms_proto::{CompleteWorkRequest, WorkAssignment};
+use vms_proto::WorkAssignment;
 use vms_robot::Robot;
 use vms_sim::env::Reference;
+use vms_worker::{Lease, LeaseEnd, Outcome};
 
 use crate::error::ActorError;
 use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
@@ -20,53 +21,37 @@ use crate::loaded::load_policy;
 /// Rollouts stepped together by an evaluation unit.
 const EVAL_BATCH: usize = 64;
 
-/// Runs the unit to its end; returns how it ended (an error completes the unit as failed,
-/// which fails the job with the message; a lost lease or a stop does not complete it).
-pub async fn run(
-    client: &mut Client,
-    a: &WorkAssignment,
-    worker: &str,
-    pool: Arc<rayon::ThreadPool>,
-    stop: Arc<AtomicBool>,
-    lost: Arc<Mutex<Option<String>>>,
-) -> Result<String, ActorError> {
-    match shard(client, a, worker, pool, stop, lost).await {
+/// Runs the unit to its end: the shard uploaded is [`Outcome::Done`] (the lifecycle completes
+/// the unit), an evaluation error [`Outcome::Failed`] (which fails the job with the message),
+/// a lost lease or a stop [`Outcome::Interrupted`], an upload that failed
+/// [`Outcome::Abandoned`] (the lease expires and another actor runs the shard).
+pub async fn run(lease: &mut Lease, pool: Arc<rayon::ThreadPool>) -> Outcome {
+    let a = lease.assignment.clone();
+    let end = lease.end.clone();
+    match shard(&mut lease.client, &a, &lease.worker_id, pool, end).await {
         Ok(Some(shard)) => {
-            let bytes = serde_json::to_vec(&shard)
-                .map_err(|e| ActorError::Config(format!("shard: {e}")))?;
+            let bytes = match serde_json::to_vec(&shard) {
+                Ok(b) => b,
+                Err(e) => return Outcome::Failed(format!("shard: {e}")),
+            };
             let name = format!("shard_{}.json", a.unit);
-            vms_proto::net::put_artifact(client, &a.job_id, &name, &bytes).await?;
+            if let Err(e) =
+                vms_proto::net::put_artifact(&mut lease.client, &a.job_id, &name, &bytes).await
+            {
+                return Outcome::Abandoned(format!("uploading {name}: {}", e.message()));
+            }
             let rollouts: usize = shard.clips.iter().map(|c| c.rollouts.len()).sum();
-            let message = format!(
+            Outcome::Done(format!(
                 "{} clips evaluated ({rollouts} rollouts), {} excluded by the static filters",
                 shard.clips.len(),
                 shard.excluded.len()
-            );
-            complete(client, a, true, &message).await?;
-            Ok(message)
+            ))
         }
-        Ok(None) => Ok("interrupted (lease lost or actor stopping)".into()),
-        Err(e) => {
-            complete(client, a, false, &e.to_string()).await?;
-            Err(e)
+        Ok(None) => {
+            Outcome::Interrupted(lease.end.why().unwrap_or_else(|| "interrupted".to_string()))
         }
+        Err(e) => Outcome::Failed(e.to_string()),
     }
-}
-
-async fn complete(
-    client: &mut Client,
-    a: &WorkAssignment,
-    success: bool,
-    message: &str,
-) -> Result<(), ActorError> {
-    client
-        .complete_work(CompleteWorkRequest {
-            lease_id: a.lease_id.clone(),
-            success,
-            message: message.to_string(),
-        })
-        .await?;
-    Ok(())
 }
 
 async fn shard(
@@ -74,8 +59,7 @@ async fn shard(
     a: &WorkAssignment,
     worker: &str,
     pool: Arc<rayon::ThreadPool>,
-    stop: Arc<AtomicBool>,
-    lost: Arc<Mutex<Option<String>>>,
+    end: LeaseEnd,
 ) -> Result<Option<EvalShard>, ActorError> {
     let job: EvalJob = serde_json::from_str(&a.config_json)
         .map_err(|e| ActorError::Config(format!("job {}: {e}", a.job_id)))?;
@@ -109,7 +93,7 @@ async fn shard(
             act: &act,
         };
         let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |_| {
-            !stop.load(Ordering::SeqCst) && lost.lock().map(|l| l.is_none()).unwrap_or(false)
+            !end.is_over()
         });
         let clips = match result {
             Ok(c) => c,

@@ -18,7 +18,7 @@ pub async fn fetch_checkpoint(
     let cache = std::env::temp_dir()
         .join(format!("vms-actor-{worker}"))
         .join("checkpoints");
-    vms_proto::net::fetch_checkpoint(client, c, &cache)
+    vms_worker::fetch_checkpoint(client, c, &cache)
         .await
         .map_err(|e| ActorError::Config(e.to_string()))
 }

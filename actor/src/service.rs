@@ -6,23 +6,21 @@
 //! (the student acting, β-mixed with the job's teacher, which labels every state) for
 //! `DISTILL_STUDENT`; evaluation and curation units run `eval_unit`. It heartbeats its lease,
 //! and stops the unit when the lease is lost (expired, cancelled, job ended) or the learner
-//! sends its last version. It survives a coordinator restart by retrying with backoff; any
-//! number of actors may come and go.
+//! sends its last version. The lifecycle around a unit (register, lease, heartbeat, surviving
+//! a coordinator restart) is `vms_worker::run`'s; any number of actors may come and go.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::{Arc, Mutex};
+use std::sync::Arc;
 use std::time::Duration;
 
 use prost::Message;
 use vms_config::{BetaSchedule, DistillJob, TrainConfig};
 use vms_policy::{LoadedPolicy, Policy, PolicyKind, PolicyShape};
 use vms_proto::net::Client;
-use vms_proto::{
-    JobKind, LeaseWorkRequest, PolicyWeights, RegisterWorkerRequest, WorkAssignment, WorkerRole,
-};
+use vms_proto::{JobKind, PolicyWeights, WorkAssignment, WorkerRole};
 use vms_robot::Robot;
 use vms_sim::vec_env::VecEnv;
+use vms_worker::{CancellationToken, Lease, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
@@ -52,10 +50,12 @@ fn zerr(e: impl std::fmt::Display) -> ActorError {
     ActorError::Zenoh(e.to_string())
 }
 
-/// Runs the actor until `stop` is raised, keeping `metrics` current.
+/// Runs the actor until `shutdown` is cancelled, keeping `metrics` current. The lifecycle
+/// (register, lease, heartbeat, re-register) is [`vms_worker::run`]'s; this is what an actor
+/// does with a unit.
 pub async fn run(
     opts: ActorOptions,
-    stop: Arc<AtomicBool>,
+    shutdown: &CancellationToken,
     metrics: ActorMetrics,
 ) -> Result<(), ActorError> {
     let config = vms_proto::net::zenoh_config(
@@ -65,13 +65,13 @@ pub async fn run(
         &opts.tls,
     )
     .map_err(zerr)?;
-    let Some(session) = vms_proto::net::open_session(config, &stop)
+    let Some(session) = vms_worker::open_session(config, shutdown)
         .await
         .map_err(zerr)?
     else {
         return Ok(());
     };
-    let mut client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
+    let client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
         .map_err(|e| ActorError::Config(e.to_string()))?;
     let pool = Arc::new(
         rayon::ThreadPoolBuilder::new()
@@ -79,114 +79,63 @@ pub async fn run(
             .build()
             .map_err(|e| ActorError::Config(e.to_string()))?,
     );
-    let capacity = opts.max_envs as u32;
-    let register = |mut c: Client, id: String, host: String| async move {
-        c.register_worker(RegisterWorkerRequest {
-            role: WorkerRole::Actor as i32,
-            host,
-            capacity_envs: capacity,
-            worker_id: id,
-        })
-        .await
-        .map(|r| r.into_inner())
+    let role = Role {
+        role: WorkerRole::Actor,
+        host: opts.host.clone(),
+        capacity_envs: opts.max_envs as u32,
     };
-    let Some(reg) = vms_proto::net::retry("register", &stop, || {
-        register(client.clone(), String::new(), opts.host.clone())
-    })
-    .await
-    else {
-        return Ok(());
-    };
-    let worker_id = reg.worker_id.clone();
-    let heartbeat = Duration::from_millis(reg.heartbeat_ms.max(50) as u64);
-    tracing::info!(worker = %worker_id, "actor registered");
-    while !stop.load(Ordering::SeqCst) {
-        let req = LeaseWorkRequest {
-            worker_id: worker_id.clone(),
-            role: WorkerRole::Actor as i32,
-        };
-        let leased = match client.lease_work(req).await {
-            Ok(r) => r.into_inner().assignment,
-            Err(e) if e.code() == tonic::Code::NotFound => {
-                // The coordinator forgot this worker (a new database): register again.
-                vms_proto::net::retry("register", &stop, || {
-                    register(client.clone(), worker_id.clone(), opts.host.clone())
-                })
-                .await;
-                None
-            }
-            Err(e) => {
-                tracing::warn!("lease: {} (coordinator unreachable? retrying)", e.message());
-                tokio::time::sleep(Duration::from_millis(500)).await;
-                continue;
-            }
-        };
-        let Some(a) = leased else {
-            tokio::time::sleep(Duration::from_millis(300)).await;
-            continue;
-        };
-        tracing::info!(job = %a.job_id, lease = %a.lease_id, unit = a.unit, envs = a.num_envs, "unit leased");
-        let lost: Arc<Mutex<Option<String>>> = Arc::new(Mutex::new(None));
-        let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
-            client.clone(),
-            worker_id.clone(),
-            a.lease_id.clone(),
-            heartbeat,
-            lost.clone(),
-        ));
-        metrics.leases_active.set(1);
-        metrics.leases_taken.inc();
-        let result = if JobKind::try_from(a.kind).is_ok_and(JobKind::actors_only) {
-            crate::eval_unit::run(
-                &mut client,
-                &a,
-                &worker_id,
-                pool.clone(),
-                stop.clone(),
-                lost,
-            )
-            .await
-        } else {
-            match prepare(&mut client, &a, &worker_id).await {
-                Ok(prepared) => {
-                    let (session2, pool2, stop2, worker2, a2, m2) = (
-                        session.clone(),
-                        pool.clone(),
-                        stop.clone(),
-                        worker_id.clone(),
-                        a.clone(),
-                        metrics.clone(),
-                    );
-                    tokio::task::spawn_blocking(move || {
-                        let unit = Unit {
-                            session: &session2,
-                            a: &a2,
-                            worker: &worker2,
-                            stop: &stop2,
-                            lost: &lost,
-                            metrics: &m2,
-                        };
-                        pool2.install(|| unit.run(prepared))
-                    })
-                    .await
-                    .map_err(|e| ActorError::Config(format!("unit thread: {e}")))?
-                }
-                Err(e) => {
-                    tokio::time::sleep(Duration::from_secs(1)).await;
-                    Err(e)
-                }
-            }
-        };
-        metrics.leases_active.set(0);
-        hb.abort();
-        match result {
-            Ok(end) => tracing::info!(job = %a.job_id, lease = %a.lease_id, "unit ended: {end}"),
-            Err(e) => tracing::error!(job = %a.job_id, lease = %a.lease_id, "unit failed: {e}"),
+    vms_worker::run(&role, client, shutdown, |lease| {
+        let (session, pool, metrics) = (session.clone(), pool.clone(), metrics.clone());
+        async move {
+            metrics.leases_active.set(1);
+            metrics.leases_taken.inc();
+            let outcome = unit(lease, session, pool, metrics.clone()).await;
+            metrics.leases_active.set(0);
+            outcome
         }
-    }
+    })
+    .await;
     session.close().await.map_err(zerr)?;
-    tracing::info!("actor stopped");
     Ok(())
+}
+
+/// One leased unit: an evaluation or curation shard, or a teacher's or student's rollouts.
+async fn unit(
+    mut lease: Lease,
+    session: zenoh::Session,
+    pool: Arc<rayon::ThreadPool>,
+    metrics: ActorMetrics,
+) -> Outcome {
+    let a = lease.assignment.clone();
+    if JobKind::try_from(a.kind).is_ok_and(JobKind::actors_only) {
+        return crate::eval_unit::run(&mut lease, pool).await;
+    }
+    let prepared = match prepare(&mut lease.client, &a, &lease.worker_id).await {
+        Ok(p) => p,
+        Err(e) => {
+            // Give the coordinator a moment before this worker leases again.
+            vms_worker::sleep_or_cancelled(lease.end.token(), Duration::from_secs(1)).await;
+            return Outcome::Abandoned(e.to_string());
+        }
+    };
+    let end = lease.end.clone();
+    let worker = lease.worker_id.clone();
+    let ran = tokio::task::spawn_blocking(move || {
+        let unit = Unit {
+            session: &session,
+            a: &a,
+            worker: &worker,
+            end: &end,
+            metrics: &metrics,
+        };
+        pool.install(|| unit.run(prepared))
+    })
+    .await;
+    match ran {
+        Ok(Ok(why)) => Outcome::Interrupted(why),
+        Ok(Err(e)) => Outcome::Abandoned(e.to_string()),
+        Err(e) => Outcome::Abandoned(format!("unit thread: {e}")),
+    }
 }
 
 /// The policy shape of a teacher trained with `cfg`.
@@ -299,8 +248,7 @@ struct Unit<'a> {
     session: &'a zenoh::Session,
     a: &'a WorkAssignment,
     worker: &'a str,
-    stop: &'a AtomicBool,
-    lost: &'a Mutex<Option<String>>,
+    end: &'a LeaseEnd,
     metrics: &'a ActorMetrics,
 }
 
@@ -384,8 +332,7 @@ impl Unit<'_> {
             session,
             a,
             worker,
-            stop,
-            lost,
+            end,
             metrics,
         } = *self;
         let key = vms_proto::policy_key(&a.job_id);
@@ -412,11 +359,8 @@ impl Unit<'_> {
         let mut applied: Option<u64> = None;
         let mut chunks_at_version = 0u32;
         loop {
-            if stop.load(Ordering::SeqCst) {
-                return Ok("actor stopping".into());
-            }
-            if let Some(why) = lost.lock().expect("lease flag").clone() {
-                return Ok(format!("lease lost: {why}"));
+            if let Some(why) = end.why() {
+                return Ok(why);
             }
             while let Ok(Some(s)) = sub.try_recv() {
                 if let Some(w) = decode_weights(&s.payload().to_bytes()) {

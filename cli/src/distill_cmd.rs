@@ -5,7 +5,6 @@
 //! a teacher's, `metrics.csv`, `curve.png`.
 
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -214,11 +213,8 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
             out: a.out.clone(),
             save_every: cfg.save_every,
         };
-        let stop = Arc::new(AtomicBool::new(false));
-        {
-            let stop = stop.clone();
-            crate::train_cmd::ctrlc_handler(move || stop.store(true, Ordering::SeqCst));
-        }
+        // Stops cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
+        let stop = vms_worker::on_signals();
         let mut batches = BatchAssembler::new(distill.spec().clone(), 1, 0);
         train_loop::run(
             &mut distill,

@@ -8,7 +8,6 @@
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
 use std::process::{Child, Command, Stdio};
-use std::sync::atomic::Ordering;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
@@ -192,7 +191,7 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
         )?;
     }
     let rt = crate::role_cmd::runtime()?;
-    let stop = rt.block_on(async { crate::role_cmd::stop_on_signals() });
+    let stop = vms_worker::on_signals();
     let out = a.out.clone();
     let result = rt.block_on(async {
         let mut client = vms_proto::net::client(&url, None, &Default::default())?;
@@ -222,7 +221,7 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
             tokio::select! {
                 r = &mut follow => break r?,
                 _ = tokio::time::sleep(Duration::from_millis(200)) => {
-                    if stop.load(Ordering::SeqCst) {
+                    if stop.is_cancelled() {
                         let _ = client.cancel_job(CancelJobRequest { job_id: job_id.clone(), reason: "vms local stopped".into() }).await;
                         bar.abandon();
                         bail!("stopped: job {job_id} cancelled");

@@ -5,13 +5,13 @@
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
 use anyhow::Context;
 use clap::Args;
 use serde::Deserialize;
+use vms_worker::CancellationToken;
 
 /// Reads `--token-file`: the bearer token, trimmed.
 pub fn read_token(path: Option<&Path>) -> anyhow::Result<Option<String>> {
@@ -38,30 +38,6 @@ pub(crate) fn read_toml<T: serde::de::DeserializeOwned + Default>(
             vms_config::toml_text::parse(&text, "")
                 .map_err(|e| anyhow::anyhow!("{}: invalid config: {e}", p.display()))
         }
-    }
-}
-
-/// A stop flag raised by Ctrl-C or SIGTERM.
-pub fn stop_on_signals() -> Arc<AtomicBool> {
-    let stop = Arc::new(AtomicBool::new(false));
-    let s = stop.clone();
-    tokio::spawn(async move {
-        let mut term = tokio::signal::unix::signal(tokio::signal::unix::SignalKind::terminate())
-            .expect("SIGTERM handler");
-        tokio::select! {
-            _ = tokio::signal::ctrl_c() => {}
-            _ = term.recv() => {}
-        }
-        tracing::info!("stopping (signal)");
-        s.store(true, Ordering::SeqCst);
-    });
-    stop
-}
-
-/// Resolves when `stop` is raised.
-pub async fn stopped(stop: Arc<AtomicBool>) {
-    while !stop.load(Ordering::SeqCst) {
-        tokio::time::sleep(Duration::from_millis(50)).await;
     }
 }
 
@@ -132,12 +108,12 @@ pub(crate) fn common(
     Ok((tls, a.metrics.or(f.metrics)))
 }
 
-/// Runs `role` with `registry` served at `addr` (when given); when the role ends, raises
+/// Runs `role` with `registry` served at `addr` (when given); when the role ends, cancels
 /// `stop` and waits for the metrics server to close.
 pub(crate) async fn with_metrics<T>(
     addr: Option<SocketAddr>,
     registry: vms_proto::metrics::Registry,
-    stop: &Arc<AtomicBool>,
+    stop: &CancellationToken,
     role: impl std::future::Future<Output = T>,
 ) -> anyhow::Result<T> {
     let server = match addr {
@@ -149,7 +125,7 @@ pub(crate) async fn with_metrics<T>(
         ),
     };
     let r = role.await;
-    stop.store(true, Ordering::SeqCst);
+    stop.cancel();
     if let Some(h) = server {
         let _ = h.await;
     }
@@ -215,8 +191,8 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
         let listener = tokio::net::TcpListener::bind(listen)
             .await
             .with_context(|| format!("binding {listen}"))?;
-        let stop = stop_on_signals();
-        let serving = vms_coordinator::serve(listener, cfg, stopped(stop.clone()));
+        let stop = vms_worker::on_signals();
+        let serving = vms_coordinator::serve(listener, cfg, stop.clone().cancelled_owned());
         with_metrics(metrics_addr, metrics.registry(), &stop, serving).await??;
         Ok(())
     })
@@ -305,10 +281,10 @@ pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
         "give --zenoh-connect ENDPOINT (the learner's or a router's endpoint)"
     );
     runtime()?.block_on(async move {
-        let stop = stop_on_signals();
+        let stop = vms_worker::on_signals();
         let metrics = vms_actor::metrics::ActorMetrics::default();
         let registry = metrics.registry();
-        let running = vms_actor::service::run(opts, stop.clone(), metrics);
+        let running = vms_actor::service::run(opts, &stop, metrics);
         with_metrics(metrics_addr, registry, &stop, running).await??;
         Ok(())
     })
@@ -369,10 +345,10 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
         "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)"
     );
     runtime()?.block_on(async move {
-        let stop = stop_on_signals();
+        let stop = vms_worker::on_signals();
         let metrics = vms_learner::metrics::LearnerMetrics::default();
         let registry = metrics.registry();
-        let running = vms_learner::service::run(opts, stop.clone(), metrics);
+        let running = vms_learner::service::run(opts, &stop, metrics);
         with_metrics(metrics_addr, registry, &stop, running).await??;
         Ok(())
     })

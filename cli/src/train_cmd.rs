@@ -2,7 +2,6 @@
 //! service (`vms_learner::train_loop`), with the collector in process instead of over zenoh.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::Duration;
 
@@ -267,11 +266,8 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             todo,
             cfg.runner.save_every,
         )?;
-        let stop = Arc::new(AtomicBool::new(false));
-        {
-            let stop = stop.clone();
-            ctrlc_handler(move || stop.store(true, Ordering::SeqCst));
-        }
+        // Stops cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
+        let stop = vms_worker::on_signals();
         train_loop::run(
             &mut learn,
             &mut batches,
@@ -287,11 +283,4 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         draw_curve(&args.out);
         Ok(())
     })
-}
-
-/// Stops training cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
-pub fn ctrlc_handler(f: impl Fn() + Send + 'static) {
-    if let Err(e) = ctrlc::set_handler(f) {
-        tracing::warn!("cannot install the Ctrl-C/SIGTERM handler: {e}");
-    }
 }

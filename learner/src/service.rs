@@ -9,7 +9,6 @@
 //! layouts, stale and duplicate chunks are dropped and counted.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -18,9 +17,10 @@ use tokio::runtime::Handle;
 use vms_config::{DistillConfig, DistillJob, TrainConfig};
 use vms_proto::net::Client;
 use vms_proto::{
-    CompleteWorkRequest, DaggerChunk, GetJobRequest, JobKind, LeaseWorkRequest, PolicyWeights,
-    Progress, RegisterWorkerRequest, ReportProgressRequest, WorkAssignment, WorkerRole,
+    DaggerChunk, GetJobRequest, JobKind, PolicyWeights, Progress, ReportProgressRequest,
+    WorkAssignment, WorkerRole,
 };
+use vms_worker::{CancellationToken, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
@@ -54,10 +54,13 @@ fn gerr(e: tonic::Status) -> LearnerError {
     LearnerError::Batch(format!("coordinator: {}", e.message()))
 }
 
-/// Runs the learner until `stop` is raised, keeping `metrics` current.
+/// Runs the learner until `shutdown` is cancelled, keeping `metrics` current. The lifecycle
+/// (register, lease, heartbeat, re-register, complete) is [`vms_worker::run`]'s; a job that
+/// ran to its budget completes as done, one that failed as failed, one whose lease was lost
+/// (or that the shutdown stopped, after its last checkpoint) is not completed.
 pub async fn run(
     opts: LearnerOptions,
-    stop: Arc<AtomicBool>,
+    shutdown: &CancellationToken,
     metrics: LearnerMetrics,
 ) -> Result<(), LearnerError> {
     let config = vms_proto::net::zenoh_config(
@@ -67,7 +70,7 @@ pub async fn run(
         &opts.tls,
     )
     .map_err(zerr)?;
-    let Some(session) = vms_proto::net::open_session(config, &stop)
+    let Some(session) = vms_worker::open_session(config, shutdown)
         .await
         .map_err(zerr)?
     else {
@@ -75,91 +78,35 @@ pub async fn run(
     };
     let client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
         .map_err(|e| LearnerError::Batch(e.to_string()))?;
-    let register = || {
-        let mut c = client.clone();
-        let req = RegisterWorkerRequest {
-            role: WorkerRole::Learner as i32,
-            host: opts.host.clone(),
-            capacity_envs: 0,
-            worker_id: String::new(),
-        };
-        async move { c.register_worker(req).await.map(|r| r.into_inner()) }
+    let role = Role {
+        role: WorkerRole::Learner,
+        host: opts.host.clone(),
+        capacity_envs: 0,
     };
-    let worker = vms_proto::net::retry("register", &stop, register).await;
-    let Some(reg) = worker else { return Ok(()) };
-    tracing::info!(worker = %reg.worker_id, "learner registered");
-    let heartbeat = Duration::from_millis(reg.heartbeat_ms.max(50) as u64);
-    while !stop.load(Ordering::SeqCst) {
-        let req = LeaseWorkRequest {
-            worker_id: reg.worker_id.clone(),
-            role: WorkerRole::Learner as i32,
-        };
-        let a = match client.clone().lease_work(req).await {
-            Ok(r) => r.into_inner().assignment,
-            Err(e) => {
-                tracing::warn!("lease: {} (retrying)", e.message());
-                tokio::time::sleep(Duration::from_millis(500)).await;
-                continue;
-            }
-        };
-        let Some(a) = a else {
-            tokio::time::sleep(Duration::from_millis(300)).await;
-            continue;
-        };
-        tracing::info!(job = %a.job_id, lease = %a.lease_id, "job leased");
-        let lost = Arc::new(Mutex::new(None));
-        let hb = tokio::spawn(vms_proto::net::heartbeat_loop(
-            client.clone(),
-            reg.worker_id.clone(),
-            a.lease_id.clone(),
-            heartbeat,
-            lost.clone(),
-        ));
+    vms_worker::run(&role, client, shutdown, |lease| {
         let job = JobRun {
             session: session.clone(),
-            client: client.clone(),
+            client: lease.client.clone(),
             handle: Handle::current(),
-            a: a.clone(),
-            work_dir: opts.work_dir.join(&a.job_id),
-            stop: stop.clone(),
-            lost: lost.clone(),
+            work_dir: opts.work_dir.join(&lease.assignment.job_id),
+            a: lease.assignment,
+            end: lease.end,
             metrics: metrics.clone(),
         };
-        let result = tokio::task::spawn_blocking(move || job.run())
-            .await
-            .map_err(|e| LearnerError::Batch(format!("learner thread: {e}")))?;
-        hb.abort();
-        let complete = |success: bool, message: String| CompleteWorkRequest {
-            lease_id: a.lease_id.clone(),
-            success,
-            message,
-        };
-        match result {
-            Ok(Ended::Done) => {
-                tracing::info!(job = %a.job_id, "job done");
-                if let Err(e) = client
-                    .clone()
-                    .complete_work(complete(true, "done".into()))
-                    .await
-                {
-                    tracing::error!(job = %a.job_id, "completing: {}", e.message());
+        async move {
+            let end = job.end.clone();
+            match tokio::task::spawn_blocking(move || job.run()).await {
+                Ok(Ok(Ended::Done)) => Outcome::Done("done".into()),
+                Ok(Ok(Ended::Stopped)) => {
+                    Outcome::Interrupted(end.why().unwrap_or_else(|| "learner stopping".into()))
                 }
-            }
-            Ok(Ended::Stopped) => {
-                let why = lost.lock().expect("lease flag").clone();
-                tracing::info!(job = %a.job_id, "job stopped ({})", why.as_deref().unwrap_or("learner stopping"));
-            }
-            Err(e) => {
-                tracing::error!(job = %a.job_id, "job failed: {e}");
-                let _ = client
-                    .clone()
-                    .complete_work(complete(false, e.to_string()))
-                    .await;
+                Ok(Err(e)) => Outcome::Failed(e.to_string()),
+                Err(e) => Outcome::Failed(format!("learner thread: {e}")),
             }
         }
-    }
+    })
+    .await;
     session.close().await.map_err(zerr)?;
-    tracing::info!("learner stopped");
     Ok(())
 }
 
@@ -169,8 +116,8 @@ struct JobRun {
     handle: Handle,
     a: WorkAssignment,
     work_dir: PathBuf,
-    stop: Arc<AtomicBool>,
-    lost: Arc<Mutex<Option<String>>>,
+    /// Cancelled when the lease is lost or the learner stops.
+    end: LeaseEnd,
     metrics: LearnerMetrics,
 }
 
@@ -234,7 +181,7 @@ impl JobRun {
         let mut client = self.client.clone();
         let cache = self.work_dir.join("checkpoints");
         self.handle
-            .block_on(vms_proto::net::fetch_checkpoint(&mut client, c, &cache))
+            .block_on(vms_worker::fetch_checkpoint(&mut client, c, &cache))
             .map_err(|e| LearnerError::Batch(e.to_string()))
     }
 
@@ -411,7 +358,7 @@ impl JobRun {
             hooks,
             &job,
             iterations,
-            &self.stop,
+            self.end.token(),
         )?;
         if ended == Ended::Done {
             let (_, mut files) = learn.save(&self.work_dir)?;
@@ -666,9 +613,10 @@ impl Hooks<Distill> for DistillHooks<'_> {
 }
 
 impl JobRun {
-    /// While waiting for chunks: the metrics follow the counters; true when the lease is lost.
+    /// While waiting for chunks: the metrics follow the counters (the loop itself stops on
+    /// the lease's token).
     fn idle(&self, counters: ChunkCounters) -> bool {
         self.metrics.counters(counters);
-        self.lost.lock().map(|l| l.is_some()).unwrap_or(true)
+        false
     }
 }

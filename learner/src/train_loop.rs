@@ -6,10 +6,10 @@
 //! asked for a chunk); the learner service runs it over zenoh. Nothing else differs.
 
 use std::path::{Path, PathBuf};
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use vms_proto::{PolicyWeights, TrajectoryChunk};
+use vms_worker::CancellationToken;
 
 use crate::batch::{BatchAssembler, Chunk};
 use crate::error::LearnerError;
@@ -120,7 +120,7 @@ pub enum Ended {
     Stopped,
 }
 
-/// Runs iterations until `learn.iteration() == iterations` or a stop.
+/// Runs iterations until `learn.iteration() == iterations` or `stop` is cancelled.
 pub fn run<S: Stage>(
     learn: &mut S,
     batches: &mut BatchAssembler<S::Chunk>,
@@ -128,14 +128,14 @@ pub fn run<S: Stage>(
     hooks: &mut dyn Hooks<S>,
     job_id: &str,
     iterations: usize,
-    stop: &AtomicBool,
+    stop: &CancellationToken,
 ) -> Result<Ended, LearnerError> {
     let lag = batches.max_lag as u32;
     while learn.iteration() < iterations {
         let t0 = Instant::now();
         transport.publish(&learn.weights(job_id, lag, false)?)?;
         let batch = loop {
-            if stop.load(Ordering::SeqCst) || hooks.idle(learn, batches) {
+            if stop.is_cancelled() || hooks.idle(learn, batches) {
                 return Ok(Ended::Stopped);
             }
             match transport.next(Duration::from_millis(200))? {

@@ -4,9 +4,9 @@
 //! counters end in `_total`.
 
 use std::net::SocketAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
-use std::time::Duration;
+
+use tokio_util::sync::CancellationToken;
 
 pub use prometheus_client::metrics::counter::Counter;
 pub use prometheus_client::metrics::family::Family;
@@ -26,12 +26,12 @@ pub fn encode(registry: &Registry) -> String {
     s
 }
 
-/// Binds `addr` and serves `registry` at `/metrics` until `stop` is raised. Binding errors are
+/// Binds `addr` and serves `registry` at `/metrics` until `stop` is cancelled. Binding errors are
 /// returned here (a port in use is the operator's mistake to see at start).
 pub async fn serve(
     addr: SocketAddr,
     registry: Arc<Registry>,
-    stop: Arc<AtomicBool>,
+    stop: CancellationToken,
 ) -> std::io::Result<tokio::task::JoinHandle<()>> {
     let listener = tokio::net::TcpListener::bind(addr).await?;
     let bound = listener.local_addr()?;
@@ -52,11 +52,7 @@ pub async fn serve(
         }),
     );
     Ok(tokio::spawn(async move {
-        let shutdown = async move {
-            while !stop.load(Ordering::SeqCst) {
-                tokio::time::sleep(Duration::from_millis(50)).await;
-            }
-        };
+        let shutdown = stop.cancelled_owned();
         if let Err(e) = axum::serve(listener, app)
             .with_graceful_shutdown(shutdown)
             .await

@@ -83,34 +83,6 @@ pub fn zenoh_config(
     Ok(c)
 }
 
-/// Opens a zenoh session; a client (a session that only connects) tries its endpoints for a
-/// second at a time until one answers or `stop` is raised. None: stopped.
-pub async fn open_session(
-    config: zenoh::Config,
-    stop: &std::sync::atomic::AtomicBool,
-) -> zenoh::Result<Option<zenoh::Session>> {
-    let mut wait = Duration::from_millis(100);
-    loop {
-        match zenoh::open(config.clone()).await {
-            Ok(s) => return Ok(Some(s)),
-            Err(e) => {
-                if stop.load(std::sync::atomic::Ordering::SeqCst) {
-                    return Ok(None);
-                }
-                if !format!("{e}").contains("Unable to connect") {
-                    return Err(e);
-                }
-                tracing::warn!("zenoh: {e} (retrying)");
-            }
-        }
-        tokio::time::sleep(wait).await;
-        wait = (wait * 2).min(Duration::from_secs(1));
-        if stop.load(std::sync::atomic::Ordering::SeqCst) {
-            return Ok(None);
-        }
-    }
-}
-
 /// Adds `authorization: Bearer <token>` to every request.
 #[derive(Clone)]
 pub struct BearerToken(pub Option<String>);
@@ -185,36 +157,6 @@ pub fn client(url: &str, token: Option<String>, tls: &TlsFiles) -> Result<Client
     )
 }
 
-/// Renews `lease` every `period` until it is reported invalid; then records why in `lost` and
-/// returns. Calls that fail (a coordinator restarting) are retried at the next tick.
-pub async fn heartbeat_loop(
-    mut client: Client,
-    worker: String,
-    lease: String,
-    period: Duration,
-    lost: std::sync::Arc<std::sync::Mutex<Option<String>>>,
-) {
-    let mut tick = tokio::time::interval(period);
-    loop {
-        tick.tick().await;
-        let req = crate::HeartbeatRequest {
-            worker_id: worker.clone(),
-            lease_ids: vec![lease.clone()],
-        };
-        match client.heartbeat(req).await {
-            Ok(r) => {
-                if let Some(s) = r.into_inner().leases.into_iter().find(|s| !s.valid) {
-                    if let Ok(mut l) = lost.lock() {
-                        *l = Some(s.reason);
-                    }
-                    return;
-                }
-            }
-            Err(e) => tracing::warn!("heartbeat: {} (retrying)", e.message()),
-        }
-    }
-}
-
 /// Uploads `data` as artifact `name` of `job_id` (an empty job id: the shared dataset space),
 /// streamed in 1 MiB chunks.
 pub async fn put_artifact(
@@ -248,56 +190,6 @@ fn tokio_stream_iter(
     tonic::codegen::tokio_stream::iter(v)
 }
 
-/// Why a checkpoint named by a job could not be made local.
-#[derive(Debug, thiserror::Error)]
-pub enum FetchError {
-    #[error("checkpoint `{0}`: not a file here and not JOB_ID/NAME")]
-    Name(String),
-    #[error("checkpoint `{name}`: {source}")]
-    Coordinator { name: String, source: Status },
-    #[error("{}: {source}", path.display())]
-    Io {
-        path: std::path::PathBuf,
-        source: std::io::Error,
-    },
-}
-
-/// The local base path of a checkpoint as jobs name it: `c` itself when this host has
-/// `c.json` (or `c` is the `.json`), else the artifact `JOB_ID/NAME` (its `.safetensors`, then
-/// its `.json`) downloaded into `cache/JOB_ID/`.
-pub async fn fetch_checkpoint(
-    client: &mut Client,
-    c: &str,
-    cache: &std::path::Path,
-) -> Result<std::path::PathBuf, FetchError> {
-    let local = std::path::Path::new(c);
-    if local.with_extension("json").is_file() {
-        return Ok(local.to_path_buf());
-    }
-    let (job, name) = c
-        .split_once('/')
-        .ok_or_else(|| FetchError::Name(c.to_string()))?;
-    let dir = cache.join(job);
-    let io = |path: &std::path::Path| {
-        let path = path.to_path_buf();
-        move |source| FetchError::Io { path, source }
-    };
-    std::fs::create_dir_all(&dir).map_err(io(&dir))?;
-    for ext in ["safetensors", "json"] {
-        let file = format!("{name}.{ext}");
-        let data =
-            get_artifact(client, job, &file)
-                .await
-                .map_err(|source| FetchError::Coordinator {
-                    name: c.to_string(),
-                    source,
-                })?;
-        let path = dir.join(&file);
-        std::fs::write(&path, data).map_err(io(&path))?;
-    }
-    Ok(dir.join(name))
-}
-
 /// Downloads artifact `name` of `job_id` (an empty job id: the shared dataset space).
 pub async fn get_artifact(
     client: &mut Client,
@@ -314,30 +206,4 @@ pub async fn get_artifact(
         out.extend_from_slice(&c.data);
     }
     Ok(out)
-}
-
-/// Retries `f` with exponential backoff (100 ms → 2 s) until it succeeds or `stop` is raised.
-pub async fn retry<T, F, Fut>(
-    what: &str,
-    stop: &std::sync::atomic::AtomicBool,
-    mut f: F,
-) -> Option<T>
-where
-    F: FnMut() -> Fut,
-    Fut: std::future::Future<Output = Result<T, tonic::Status>>,
-{
-    let mut wait = Duration::from_millis(100);
-    loop {
-        if stop.load(std::sync::atomic::Ordering::SeqCst) {
-            return None;
-        }
-        match f().await {
-            Ok(v) => return Some(v),
-            Err(e) => {
-                tracing::warn!("{what}: {} (retrying in {:?})", e.message(), wait);
-                tokio::time::sleep(wait).await;
-                wait = (wait * 2).min(Duration::from_secs(2));
-            }
-        }
-    }
 }

@@ -144,6 +144,37 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
 }
 
 #[test]
+fn workers_register_again_with_a_coordinator_that_lost_its_database() {
+    let _serial = vms_e2e::one_at_a_time();
+    let mut cl = Cluster::started(3000, &["actor-a"]);
+    rt().block_on(async {
+        cl.ready(None).await;
+        let t0 = std::time::Instant::now();
+        while !(cl.log_text("learner").contains("registered")
+            && cl.log_text("actor-a").contains("registered"))
+        {
+            assert!(t0.elapsed() < Duration::from_secs(60), "{}", cl.all_logs());
+            tokio::time::sleep(Duration::from_millis(100)).await;
+        }
+        cl.signal("coordinator", libc::SIGKILL);
+        for f in ["vms.db", "vms.db-wal", "vms.db-shm"] {
+            let _ = std::fs::remove_file(cl.path().join(f));
+        }
+        cl.start_coordinator();
+        let mut c = cl.ready(None).await;
+        // A job on the new database runs: both workers found out they were forgotten and
+        // registered again under their ids.
+        let job = submit(&mut c, spec(TINY, 3, 1)).await;
+        let done = cl.wait_success(&mut c, &job.id, 120).await;
+        assert_eq!(progress(&done).iteration, 3);
+        for role in ["learner", "actor-a"] {
+            let log = cl.log_text(role);
+            assert!(log.contains("registering again"), "{role}: {log}");
+        }
+    });
+}
+
+#[test]
 fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
     let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);
@@ -196,9 +227,8 @@ fn a_cancelled_job_stops_its_actors_and_learner_within_five_seconds() {
             .into_inner();
         assert_eq!(state(&j), JobState::Cancelled);
         loop {
-            let stopped = cl.log_text("learner").contains("job stopped")
-                && cl.log_text("actor-a").contains("lease lost")
-                && cl.log_text("actor-b").contains("lease lost");
+            let lost = |role: &str| cl.log_text(role).contains("unit interrupted: lease lost");
+            let stopped = lost("learner") && lost("actor-a") && lost("actor-b");
             if stopped {
                 break;
             }

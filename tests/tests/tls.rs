@@ -6,8 +6,6 @@
 
 use std::time::Duration;
 
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use vms_e2e::{certs, free_port, progress, submit, train_spec, Cluster, TINY};
 use vms_proto::net::TlsFiles;
 use vms_proto::*;
@@ -41,15 +39,15 @@ async fn zenoh_sees(endpoint: &str, tls: &TlsFiles, key: &str, wait: Duration) -
         tls,
     )
     .unwrap();
-    let stop = Arc::new(AtomicBool::new(false));
+    let stop = vms_worker::CancellationToken::new();
     let timer = {
         let stop = stop.clone();
         tokio::spawn(async move {
             tokio::time::sleep(wait).await;
-            stop.store(true, Ordering::SeqCst);
+            stop.cancel();
         })
     };
-    let Some(s) = vms_proto::net::open_session(cfg, &stop).await.unwrap() else {
+    let Some(s) = vms_worker::open_session(cfg, &stop).await.unwrap() else {
         return false;
     };
     let sub = s.declare_subscriber(key).await.unwrap();
