@@ -23,6 +23,19 @@ pub struct ChunkSource {
     pub unit: u32,
 }
 
+impl ChunkSource {
+    /// The source of a run's only unit, collected in the learner's process (`vms train`,
+    /// `vms distill`, benches): job `job`, actor and lease `in-process`, unit 0.
+    pub fn in_process(job: &str) -> ChunkSource {
+        ChunkSource {
+            job_id: job.to_string(),
+            actor_id: "in-process".into(),
+            lease_id: "in-process".into(),
+            unit: 0,
+        }
+    }
+}
+
 pub struct Collector<E: Environment> {
     pub env: E,
     /// The acting policy (a copy of the learner's, version `policy.version`).

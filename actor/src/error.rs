@@ -16,6 +16,8 @@ pub enum ActorError {
     Zenoh(String),
     #[error("job config: {0}")]
     Config(String),
+    #[error("{0}")]
+    Acting(vms_proto::acting::ActingError),
     #[error("interrupted")]
     Interrupted,
 }

@@ -4,6 +4,7 @@
 //! entries; [`service`] is the stateless actor process (register, lease a work unit, follow the
 //! job's policy weights, publish chunks, heartbeat).
 
+pub mod acting;
 pub mod collect;
 pub mod curate;
 pub mod curation;

@@ -14,19 +14,18 @@ use std::sync::Arc;
 use std::time::Duration;
 
 use prost::Message;
-use vms_config::{BetaSchedule, DistillJob, TrainConfig};
-use vms_policy::{LoadedPolicy, Policy, PolicyKind, PolicyShape};
+use vms_config::{DistillJob, TrainConfig};
+use vms_policy::LoadedPolicy;
+use vms_proto::acting::Acting;
 use vms_proto::net::Client;
 use vms_proto::{JobKind, PolicyWeights, WorkAssignment, WorkerRole};
 use vms_robot::Robot;
-use vms_sim::vec_env::VecEnv;
 use vms_worker::{CancellationToken, Lease, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use crate::collect::{ChunkSource, Collector};
-use crate::dagger::DaggerCollector;
-use crate::environment::SimEnv;
+use crate::acting::{Seeds, StudentActing, TeacherActing};
+use crate::collect::ChunkSource;
 use crate::error::ActorError;
 use crate::fetch::{fetch_checkpoint, fetch_datasets};
 use crate::metrics::ActorMetrics;
@@ -138,11 +137,6 @@ async fn unit(
     }
 }
 
-/// The policy shape of a teacher trained with `cfg`.
-pub fn policy_shape(cfg: &TrainConfig) -> PolicyShape {
-    vms_policy::shape_of(cfg, PolicyKind::Teacher)
-}
-
 fn decode_weights(bytes: &[u8]) -> Option<PolicyWeights> {
     match PolicyWeights::decode(bytes) {
         Ok(w) => Some(w),
@@ -197,52 +191,6 @@ async fn prepare(
     })
 }
 
-/// How a unit acts: it follows the learner's versions and collects chunks with them.
-trait Acting {
-    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError>;
-    /// One chunk acted by the applied version: its encoding, transitions, version and
-    /// sequence.
-    fn collect(&mut self) -> Result<(Vec<u8>, u64, u64, u64), ActorError>;
-}
-
-/// A teacher unit: PPO rollouts with the sampled actions.
-struct TeacherActing {
-    collector: Collector<SimEnv>,
-    steps: usize,
-}
-
-impl Acting for TeacherActing {
-    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError> {
-        self.collector.apply_weights(w)
-    }
-    fn collect(&mut self) -> Result<(Vec<u8>, u64, u64, u64), ActorError> {
-        let c = self.collector.collect(self.steps)?;
-        let n = c.num_envs as u64 * c.steps as u64;
-        Ok((c.encode_to_vec(), n, c.policy_version, c.sequence))
-    }
-}
-
-/// A student unit: DAgger rollouts, β from the version's iteration.
-struct StudentActing {
-    collector: DaggerCollector,
-    steps: usize,
-    schedule: BetaSchedule,
-    beta: f64,
-}
-
-impl Acting for StudentActing {
-    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActorError> {
-        self.collector.apply_weights(w)?;
-        self.beta = self.schedule.beta(w.iteration as usize);
-        Ok(())
-    }
-    fn collect(&mut self) -> Result<(Vec<u8>, u64, u64, u64), ActorError> {
-        let c = self.collector.collect(self.steps, self.beta)?;
-        let n = c.num_envs as u64 * c.steps as u64;
-        Ok((c.encode_to_vec(), n, c.policy_version, c.sequence))
-    }
-}
-
 /// One leased unit, run on a blocking thread inside the env pool.
 struct Unit<'a> {
     session: &'a zenoh::Session,
@@ -264,6 +212,8 @@ impl Unit<'_> {
             lease_id: a.lease_id.clone(),
             unit: a.unit,
         };
+        let seeds = Seeds::of(a.seed, 0);
+        let n = a.num_envs as usize;
         match prepared {
             Prepared::Teacher { cfg, datasets } => {
                 let refs = Arc::new(crate::motions::references(
@@ -271,20 +221,7 @@ impl Unit<'_> {
                     robot,
                     &crate::motions::fetched(&datasets),
                 )?);
-                let env = SimEnv(VecEnv::new(
-                    robot,
-                    refs,
-                    cfg.env.clone(),
-                    a.num_envs as usize,
-                    a.seed,
-                ));
-                let policy = Policy::new(policy_shape(&cfg), candle_device())?;
-                let collector = Collector::new(env, policy, source, a.seed ^ 0xA5A5_5A5A)
-                    .with_reference_actions(cfg.ppo.reference_actions());
-                self.follow(&mut TeacherActing {
-                    collector,
-                    steps: cfg.runner.steps_per_env,
-                })
+                self.follow(TeacherActing::new(&cfg, refs, n, seeds, source)?)
             }
             Prepared::Student {
                 job,
@@ -297,37 +234,22 @@ impl Unit<'_> {
                     robot,
                     &crate::motions::fetched(&datasets),
                 )?);
-                let env = SimEnv(VecEnv::new(
-                    robot,
-                    refs,
-                    tc.env.clone(),
-                    a.num_envs as usize,
-                    a.seed,
-                ));
-                let student = Policy::new(
-                    vms_policy::shape_of(&tc, PolicyKind::Student),
-                    candle_device(),
-                )?;
-                let collector = DaggerCollector::new(
-                    env,
+                self.follow(StudentActing::new(
+                    &job.distill,
+                    &tc,
                     teacher.policy,
-                    student,
+                    refs,
+                    n,
+                    seeds,
                     source,
-                    a.seed ^ 0xA5A5_5A5A,
-                )?;
-                self.follow(&mut StudentActing {
-                    collector,
-                    steps: job.distill.steps_per_env,
-                    schedule: job.distill.beta.clone(),
-                    beta: 1.0,
-                })
+                )?)
             }
         }
     }
 
     /// Follows the job's weights on `vms/<job>/policy` and publishes a chunk per version
     /// (more within the lag) until the lease ends or the learner's last version arrives.
-    fn follow(&self, acting: &mut dyn Acting) -> Result<String, ActorError> {
+    fn follow<A: Acting>(&self, mut acting: A) -> Result<String, ActorError> {
         let Unit {
             session,
             a,
@@ -382,7 +304,7 @@ impl Unit<'_> {
                 ));
             }
             if applied != Some(w.version) {
-                acting.apply(w)?;
+                acting.apply(w).map_err(ActorError::Acting)?;
                 applied = Some(w.version);
                 metrics.policy_version.set(w.version as i64);
                 chunks_at_version = 0;
@@ -397,17 +319,19 @@ impl Unit<'_> {
                 continue;
             }
             let t0 = std::time::Instant::now();
-            let (bytes, transitions, version, seq) = acting.collect()?;
+            let chunk = acting.collect().map_err(ActorError::Acting)?;
             let seconds = t0.elapsed().as_secs_f64();
+            let info = A::info(&chunk);
+            let bytes = chunk.encode_to_vec();
             chunks_at_version += 1;
             let len = bytes.len() as u64;
             publisher.put(bytes).wait().map_err(zerr)?;
-            metrics.chunk(transitions, len, seconds);
-            tracing::debug!(version, seq, "chunk published");
+            metrics.chunk(info.transitions, len, seconds);
+            tracing::debug!(
+                version = info.version,
+                seq = info.sequence,
+                "chunk published"
+            );
         }
     }
-}
-
-fn candle_device() -> candle_core::Device {
-    candle_core::Device::Cpu
 }

@@ -96,20 +96,18 @@ pub fn run(b: E2eBench) -> anyhow::Result<()> {
         &|_| None,
     )?);
     let per_actor = cfg.num_envs / b.actors;
-    let env = vms_actor::SimEnv(vms_sim::vec_env::VecEnv::new(
-        robot,
-        refs,
-        cfg.env.clone(),
-        per_actor,
-        1,
-    ));
     let learn = vms_learner::Learn::from_config(&cfg)?;
-    let policy = vms_policy::Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu)?;
-    let mut collector = vms_actor::Collector::new(env, policy, Default::default(), 1)
-        .with_reference_actions(cfg.ppo.reference_actions());
+    let mut acting = vms_actor::acting::TeacherActing::new(
+        &cfg,
+        refs,
+        per_actor,
+        vms_actor::acting::Seeds::of(1, 0),
+        vms_actor::collect::ChunkSource::in_process("bench"),
+    )?;
     let weights = learn.weights("bench", 0, false)?;
-    collector.apply_weights(&weights)?;
-    let chunk = collector.collect(cfg.runner.steps_per_env)?;
+    use vms_proto::acting::Acting;
+    acting.apply(&weights).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let chunk = acting.collect().map_err(|e| anyhow::anyhow!("{e}"))?;
     let chunk_bytes = chunk.encoded_len() as f64 / (per_actor * cfg.runner.steps_per_env) as f64;
     let weights_bytes = weights.encoded_len() as f64;
     let wire = chunk_bytes + weights_bytes * b.actors as f64 / transitions;

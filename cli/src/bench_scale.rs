@@ -15,11 +15,11 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use prost::Message;
-use vms_actor::collect::{ChunkSource, Collector};
-use vms_actor::environment::SimEnv;
+use vms_actor::acting::{Seeds, TeacherActing};
+use vms_actor::collect::ChunkSource;
 use vms_learner::learn::Learn;
+use vms_proto::acting::Acting;
 use vms_robot::Robot;
-use vms_sim::vec_env::VecEnv;
 
 #[derive(clap::Args)]
 pub struct ScaleBench {
@@ -77,24 +77,19 @@ fn measure(b: &ScaleBench) -> anyhow::Result<Measured> {
     let mut learn = Learn::from_config(&cfg)?;
     let weights = learn.weights("scale", 0, false)?;
     let weights_b = weights.encode_to_vec().len() as f64;
-    let env = SimEnv(VecEnv::new(robot, refs, cfg.env.clone(), b.measure_envs, 1));
-    let policy = vms_policy::Policy::new(
-        vms_actor::service::policy_shape(&cfg),
-        candle_core::Device::Cpu,
+    cfg.runner.steps_per_env = b.steps;
+    let mut acting = TeacherActing::new(
+        &cfg,
+        refs,
+        b.measure_envs,
+        Seeds::of(1, 0),
+        ChunkSource::in_process("scale"),
     )?;
-    let source = ChunkSource {
-        job_id: "scale".into(),
-        actor_id: "scale".into(),
-        lease_id: "scale".into(),
-        unit: 0,
-    };
-    let mut collector =
-        Collector::new(env, policy, source, 7).with_reference_actions(cfg.ppo.reference_actions());
-    collector.apply_weights(&weights)?;
+    acting.apply(&weights).map_err(|e| anyhow::anyhow!("{e}"))?;
     let (warm, chunk, collect_s) = pool.install(|| -> anyhow::Result<_> {
-        let warm = collector.collect(b.steps)?;
+        let warm = acting.collect().map_err(|e| anyhow::anyhow!("{e}"))?;
         let t0 = Instant::now();
-        let c = collector.collect(b.steps)?;
+        let c = acting.collect().map_err(|e| anyhow::anyhow!("{e}"))?;
         Ok((warm, c, t0.elapsed().as_secs_f64()))
     })?;
     let transitions = (b.measure_envs * b.steps) as f64;

@@ -2,27 +2,23 @@
 //! service's `DISTILL_STUDENT` job (`vms_learner::train_loop` with the `Distill` stage), with
 //! `vms_actor::dagger` rollouts under the β-mixed policy, labelled by the frozen teacher, in
 //! process; student checkpoints (`kind: student`) that `vms eval` and `vms export` read like
-//! a teacher's, `metrics.csv`, `curve.png`.
+//! a teacher's, `metrics.csv`, TensorBoard scalars, `curve.png` (the outputs of `vms train`,
+//! `vms_learner::outputs`).
 
 use std::path::PathBuf;
 use std::sync::Arc;
-use std::time::Duration;
 
 use anyhow::Context;
 use clap::Args;
-use indicatif::{ProgressBar, ProgressStyle};
+use vms_actor::acting::{Seeds, StudentActing};
 use vms_actor::collect::ChunkSource;
-use vms_actor::dagger::DaggerCollector;
 use vms_actor::loaded::load_policy;
-use vms_actor::SimEnv;
-use vms_config::{BetaSchedule, DistillConfig};
-use vms_learner::stats::MetricsCsv;
-use vms_learner::train_loop::{self, Hooks, Incoming, Transport};
-use vms_learner::{BatchAssembler, Distill, DistillStats, LearnerError};
-use vms_policy::{shape_of, Policy, PolicyKind};
-use vms_proto::{DaggerChunk, PolicyWeights};
+use vms_config::DistillConfig;
+use vms_learner::in_process::InProcess;
+use vms_learner::outputs::{Iteration, Outputs};
+use vms_learner::train_loop;
+use vms_learner::{BatchAssembler, Distill, DistillStats};
 use vms_robot::Robot;
-use vms_sim::vec_env::VecEnv;
 
 #[derive(Args)]
 pub struct DistillArgs {
@@ -72,45 +68,6 @@ fn load_config(a: &DistillArgs) -> anyhow::Result<DistillConfig> {
     Ok(c)
 }
 
-/// `vms distill`'s transport: the DAgger collector lives in this process; each broadcast
-/// version is followed (β from its iteration) and asking for a chunk collects it.
-struct InProcess {
-    collector: DaggerCollector,
-    steps: usize,
-    schedule: BetaSchedule,
-    beta: f64,
-    fresh: bool,
-}
-
-impl Transport<DaggerChunk> for InProcess {
-    fn publish(&mut self, w: &PolicyWeights) -> Result<(), LearnerError> {
-        self.collector
-            .apply_weights(w)
-            .map_err(|e| LearnerError::Batch(e.to_string()))?;
-        self.beta = self.schedule.beta(w.iteration as usize);
-        self.fresh = true;
-        Ok(())
-    }
-    fn next(&mut self, _timeout: Duration) -> Result<Option<Incoming<DaggerChunk>>, LearnerError> {
-        if !std::mem::take(&mut self.fresh) {
-            return Ok(None);
-        }
-        let c = self
-            .collector
-            .collect(self.steps, self.beta)
-            .map_err(|e| LearnerError::Batch(e.to_string()))?;
-        Ok(Some(Incoming::Chunk(Box::new(c))))
-    }
-}
-
-/// metrics.csv, the log line, the progress bar and checkpoints of each iteration.
-struct Outputs {
-    csv: MetricsCsv,
-    bar: ProgressBar,
-    out: PathBuf,
-    save_every: usize,
-}
-
 /// The log line of a distillation iteration.
 fn log_distill(s: &DistillStats) {
     tracing::info!(
@@ -123,23 +80,6 @@ fn log_distill(s: &DistillStats) {
         s.mean_episode_length,
         s.samples_per_s
     );
-}
-
-impl Hooks<Distill> for Outputs {
-    fn on_iteration(
-        &mut self,
-        s: &DistillStats,
-        distill: &Distill,
-        _b: &BatchAssembler<DaggerChunk>,
-    ) -> Result<(), LearnerError> {
-        self.csv.write_distill(s)?;
-        self.bar.suspend(|| log_distill(s));
-        self.bar.inc(1);
-        if distill.iteration.is_multiple_of(self.save_every) {
-            distill.save(&self.out)?;
-        }
-        Ok(())
-    }
 }
 
 pub fn run(a: DistillArgs) -> anyhow::Result<()> {
@@ -172,47 +112,29 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     std::fs::write(a.out.join("distill.toml"), toml::to_string_pretty(&cfg)?)?;
     pool.install(|| -> anyhow::Result<()> {
-        let env = SimEnv(VecEnv::new(
-            robot,
-            refs,
-            tc.env.clone(),
-            cfg.num_envs,
-            vms_sim::vec_env::episode_seed(cfg.seed, 0, distill.iteration as u64),
-        ));
-        let acting = Policy::new(shape_of(&tc, PolicyKind::Student), candle_core::Device::Cpu)?;
-        let source = ChunkSource {
-            job_id: "distill".into(),
-            actor_id: "in-process".into(),
-            lease_id: "in-process".into(),
-            unit: 0,
-        };
-        let collector = DaggerCollector::new(
-            env,
+        let acting = StudentActing::new(
+            &cfg,
+            &tc,
             teacher.policy,
-            acting,
-            source,
-            vms_sim::vec_env::episode_seed(cfg.seed, usize::MAX, distill.iteration as u64),
+            refs,
+            cfg.num_envs,
+            Seeds::of(cfg.seed, distill.iteration as u64),
+            ChunkSource::in_process("distill"),
         )?;
-        let mut transport = InProcess {
-            collector,
-            steps: cfg.steps_per_env,
-            schedule: cfg.beta.clone(),
-            beta: 1.0,
-            fresh: false,
-        };
-        let csv = MetricsCsv::create(&a.out.join("metrics.csv"), a.resume.is_some())?;
-        let todo = cfg.iterations.saturating_sub(distill.iteration);
-        let bar = ProgressBar::new(todo as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}")
-                .expect("valid template"),
-        );
-        let mut outputs = Outputs {
-            csv,
-            bar,
-            out: a.out.clone(),
-            save_every: cfg.save_every,
-        };
+        let mut transport = InProcess::new(acting);
+        let bar = crate::train_cmd::progress_bar(cfg.iterations.saturating_sub(distill.iteration));
+        let mut outputs = Outputs::create(
+            &a.out,
+            "distill",
+            a.resume.is_some(),
+            cfg.save_every,
+            cfg.iterations,
+            |it: Iteration<'_, Distill>| {
+                bar.suspend(|| log_distill(it.stats));
+                bar.inc(1);
+                Ok(())
+            },
+        )?;
         // Stops cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
         let stop = vms_worker::on_signals();
         let mut batches = BatchAssembler::new(distill.spec().clone(), 1, 0);
@@ -225,8 +147,8 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
             cfg.iterations,
             &stop,
         )?;
-        outputs.bar.finish_and_clear();
-        let (base, _) = distill.save(&a.out)?;
+        bar.finish_and_clear();
+        let (base, _) = outputs.finish(&distill)?;
         tracing::info!("saved {}", base.display());
         // The distillation's action error, loss, episode length and β.
         crate::train_cmd::draw_columns(

@@ -3,22 +3,19 @@
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
-use std::time::Duration;
 
 use anyhow::{bail, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
+use vms_actor::acting::{Seeds, TeacherActing};
 use vms_actor::collect::ChunkSource;
-use vms_actor::{Collector, SimEnv};
 use vms_config::TrainConfig;
-use vms_learner::stats::{IterationStats, MetricsCsv};
-use vms_learner::tensorboard::SummaryWriter;
-use vms_learner::train_loop::{self, Hooks, Incoming, Transport};
-use vms_learner::{BatchAssembler, Learn, LearnerError};
-use vms_policy::Policy;
-use vms_proto::PolicyWeights;
+use vms_learner::in_process::InProcess;
+use vms_learner::outputs::{Iteration, Outputs};
+use vms_learner::stats::IterationStats;
+use vms_learner::train_loop;
+use vms_learner::{BatchAssembler, Learn};
 use vms_robot::Robot;
-use vms_sim::vec_env::VecEnv;
 
 #[derive(Args)]
 pub struct TrainArgs {
@@ -42,65 +39,6 @@ pub struct TrainArgs {
     /// Worker threads for the environments (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
-}
-
-/// `vms train`'s transport: the collector lives in this process; asking for a chunk collects it.
-struct InProcess {
-    collector: Collector<SimEnv>,
-    steps: usize,
-    fresh: bool,
-}
-
-impl Transport for InProcess {
-    fn publish(&mut self, w: &PolicyWeights) -> Result<(), LearnerError> {
-        self.collector
-            .apply_weights(w)
-            .map_err(|e| LearnerError::Batch(e.to_string()))?;
-        self.fresh = true;
-        Ok(())
-    }
-    fn next(&mut self, _timeout: Duration) -> Result<Option<Incoming>, LearnerError> {
-        if !std::mem::take(&mut self.fresh) {
-            return Ok(None);
-        }
-        let c = self
-            .collector
-            .collect(self.steps)
-            .map_err(|e| LearnerError::Batch(e.to_string()))?;
-        Ok(Some(Incoming::Chunk(Box::new(c))))
-    }
-}
-
-/// Metrics, TensorBoard, log line, progress bar and checkpoints of each iteration (shared with
-/// the learner service's local outputs).
-pub struct LocalOutputs {
-    pub csv: MetricsCsv,
-    pub tb: SummaryWriter,
-    pub bar: ProgressBar,
-    pub out: PathBuf,
-    pub save_every: usize,
-}
-
-impl LocalOutputs {
-    pub fn create(
-        out: &Path,
-        append: bool,
-        todo: usize,
-        save_every: usize,
-    ) -> anyhow::Result<LocalOutputs> {
-        let bar = ProgressBar::new(todo as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}")
-                .expect("valid template"),
-        );
-        Ok(LocalOutputs {
-            csv: MetricsCsv::create(&out.join("metrics.csv"), append)?,
-            tb: SummaryWriter::create(out)?,
-            bar,
-            out: out.to_path_buf(),
-            save_every: save_every.max(1),
-        })
-    }
 }
 
 pub fn log_iteration(s: &IterationStats) {
@@ -134,24 +72,6 @@ pub fn log_iteration(s: &IterationStats) {
                 .collect::<Vec<_>>()
                 .join(" ")
         );
-    }
-}
-
-impl Hooks for LocalOutputs {
-    fn on_iteration(
-        &mut self,
-        s: &IterationStats,
-        learn: &Learn,
-        _b: &BatchAssembler,
-    ) -> Result<(), LearnerError> {
-        self.csv.write(s)?;
-        self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
-        self.bar.suspend(|| log_iteration(s));
-        self.bar.inc(1);
-        if learn.iteration.is_multiple_of(self.save_every) {
-            learn.save(&self.out)?;
-        }
-        Ok(())
     }
 }
 
@@ -221,13 +141,6 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
     pool.install(|| -> anyhow::Result<()> {
-        let env = SimEnv(VecEnv::new(
-            robot,
-            refs,
-            cfg.env.clone(),
-            cfg.num_envs,
-            cfg.runner.seed,
-        ));
         let mut learn = Learn::from_config(&cfg)?;
         let spec = learn.spec().clone();
         if let Some(r) = &args.resume {
@@ -239,32 +152,27 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
                 learn.iteration
             );
         }
-        let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu)?;
-        let source = ChunkSource {
-            job_id: "train".into(),
-            actor_id: "in-process".into(),
-            lease_id: "in-process".into(),
-            unit: 0,
-        };
-        let collector = Collector::new(
-            env,
-            policy,
-            source,
-            vms_sim::vec_env::episode_seed(cfg.runner.seed, usize::MAX, learn.iteration as u64),
-        )
-        .with_reference_actions(spec.reference_actions);
-        let mut transport = InProcess {
-            collector,
-            steps: cfg.runner.steps_per_env,
-            fresh: false,
-        };
+        let acting = TeacherActing::new(
+            &cfg,
+            refs,
+            cfg.num_envs,
+            Seeds::of(cfg.runner.seed, learn.iteration as u64),
+            ChunkSource::in_process("train"),
+        )?;
+        let mut transport = InProcess::new(acting);
         let mut batches = BatchAssembler::new(spec, 1, 0);
-        let todo = cfg.runner.iterations.saturating_sub(learn.iteration);
-        let mut outputs = LocalOutputs::create(
+        let bar = progress_bar(cfg.runner.iterations.saturating_sub(learn.iteration));
+        let mut outputs = Outputs::create(
             &args.out,
+            "train",
             args.resume.is_some(),
-            todo,
             cfg.runner.save_every,
+            cfg.runner.iterations,
+            |it: Iteration<'_, Learn>| {
+                bar.suspend(|| log_iteration(it.stats));
+                bar.inc(1);
+                Ok(())
+            },
         )?;
         // Stops cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
         let stop = vms_worker::on_signals();
@@ -277,10 +185,20 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             cfg.runner.iterations,
             &stop,
         )?;
-        outputs.bar.finish_and_clear();
-        let (base, _) = learn.save(&args.out)?;
+        bar.finish_and_clear();
+        let (base, _) = outputs.finish(&learn)?;
         tracing::info!("saved {}", base.display());
         draw_curve(&args.out);
         Ok(())
     })
+}
+
+/// The iterations bar of a run with `todo` iterations to go.
+pub fn progress_bar(todo: usize) -> ProgressBar {
+    let bar = ProgressBar::new(todo as u64);
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}")
+            .expect("valid template"),
+    );
+    bar
 }

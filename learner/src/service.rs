@@ -14,11 +14,11 @@ use std::time::{Duration, Instant};
 
 use prost::Message;
 use tokio::runtime::Handle;
-use vms_config::{DistillConfig, DistillJob, TrainConfig};
+use vms_config::{DistillJob, TrainConfig};
 use vms_proto::net::Client;
 use vms_proto::{
-    DaggerChunk, GetJobRequest, JobKind, PolicyWeights, Progress, ReportProgressRequest,
-    WorkAssignment, WorkerRole,
+    GetJobRequest, JobKind, PolicyWeights, Progress, ReportProgressRequest, WorkAssignment,
+    WorkerRole,
 };
 use vms_worker::{CancellationToken, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
@@ -28,11 +28,10 @@ use crate::batch::{BatchAssembler, Chunk, ChunkCounters};
 use crate::distill::Distill;
 use crate::error::LearnerError;
 use crate::learn::Learn;
-use crate::metrics::LearnerMetrics;
-use crate::stats::DistillStats;
-use crate::stats::{IterationStats, MetricsCsv};
-use crate::tensorboard::SummaryWriter;
-use crate::train_loop::{self, Ended, Hooks, Incoming, Stage, Transport};
+use crate::metrics::{LearnerMetrics, Throughput};
+use crate::outputs::{Figures, Iteration, Outputs};
+use crate::stats::{DistillStats, IterationStats};
+use crate::train_loop::{self, Ended, Incoming, Stage, Transport};
 
 #[derive(Debug, Clone)]
 pub struct LearnerOptions {
@@ -258,22 +257,12 @@ impl JobRun {
         let mut learn = Learn::from_config(&cfg)?;
         let spec = learn.spec().clone();
         self.resume(&mut learn)?;
-        let resumed = learn.iteration > 0;
-        let mut hooks = ServiceHooks {
-            run: self,
-            csv: MetricsCsv::create(&self.work_dir.join("metrics.csv"), resumed)?,
-            tb: SummaryWriter::create(&self.work_dir)?,
-            save_every: cfg.runner.save_every.max(1),
-            total: cfg.runner.iterations as u64,
-            counters: ChunkCounters::default(),
-            last: (f64::NAN, f64::NAN, f64::NAN),
-        };
-        let ended = self.stage(&mut learn, spec, &mut hooks, cfg.runner.iterations)?;
-        if ended == Ended::Done {
-            let (reward, length, sps) = hooks.last;
-            hooks.report(&learn, hooks.counters, reward, length, sps, f64::NAN);
-        }
-        Ok(ended)
+        self.stage(
+            &mut learn,
+            spec,
+            cfg.runner.iterations,
+            cfg.runner.save_every,
+        )
     }
 
     /// `DISTILL_STUDENT`: DAgger regression of the student on labelled chunks, from the job's
@@ -289,27 +278,31 @@ impl JobRun {
             &job.motions,
         )?;
         self.resume(&mut distill)?;
-        let resumed = distill.iteration > 0;
-        let mut hooks = DistillHooks::create(self, resumed, &job.distill)?;
         let spec = distill.spec().clone();
-        let ended = self.stage(&mut distill, spec, &mut hooks, job.distill.iterations)?;
-        if ended == Ended::Done {
-            if let Some(s) = hooks.last.take() {
-                hooks.report(&distill, &s);
-            }
-        }
-        Ok(ended)
+        self.stage(
+            &mut distill,
+            spec,
+            job.distill.iterations,
+            job.distill.save_every,
+        )
     }
 
-    /// Runs a stage's loop over zenoh; at the end of the budget, saves and uploads the final
-    /// checkpoint with the job's metrics.csv and event files.
-    fn stage<S: Stage>(
+    /// Runs a stage's loop over zenoh with the run's outputs (`vms_learner::outputs`: the
+    /// job's metrics.csv, TensorBoard and checkpoints in `DIR/<job>/`; every checkpoint
+    /// uploaded, progress reported and metrics kept after each iteration); at the end of the
+    /// budget, saves and uploads the final checkpoint with metrics.csv and the event file, and
+    /// reports the last figures.
+    fn stage<S: Reported>(
         &self,
         learn: &mut S,
         spec: <S::Chunk as Chunk>::Spec,
-        hooks: &mut dyn Hooks<S>,
         iterations: usize,
-    ) -> Result<Ended, LearnerError> {
+        save_every: usize,
+    ) -> Result<Ended, LearnerError>
+    where
+        S::Stats: Figures,
+        for<'s> &'s S::Stats: Into<Throughput>,
+    {
         let mut batches: BatchAssembler<S::Chunk> =
             BatchAssembler::new(spec, self.a.units as usize, self.a.max_lag as u64);
         let job = self.a.job_id.clone();
@@ -351,36 +344,51 @@ impl JobRun {
         };
         self.metrics.new_job();
         self.metrics.policy_version.set(learn.version() as i64);
+        let total = iterations as u64;
+        let mut outputs = Outputs::create(
+            &self.work_dir,
+            &job,
+            learn.iteration() > 0,
+            save_every,
+            iterations,
+            |it: Iteration<'_, S>| {
+                let c = it.batches.counters;
+                self.metrics.iteration(
+                    &it.stats.into(),
+                    c,
+                    &it.batches.last_lags,
+                    it.stage.version(),
+                );
+                tracing::info!(job = %job, "{}", it.stage.log_line(it.stats, c));
+                self.report_progress(it.stage.progress(it.stats, c, total));
+                if let Some(files) = &it.saved {
+                    if let Err(e) = self.upload(files) {
+                        tracing::warn!("checkpoint upload: {e} (kept locally)");
+                    }
+                }
+                Ok(())
+            },
+        )?
+        .on_idle(|b| self.metrics.counters(b.counters));
         let ended = train_loop::run(
             learn,
             &mut batches,
             &mut transport,
-            hooks,
+            &mut outputs,
             &job,
             iterations,
             self.end.token(),
         )?;
         if ended == Ended::Done {
-            let (_, mut files) = learn.save(&self.work_dir)?;
-            files.push(self.work_dir.join("metrics.csv"));
-            if let Ok(dir) = std::fs::read_dir(&self.work_dir) {
-                files.extend(dir.flatten().map(|e| e.path()).filter(|p| {
-                    p.file_name()
-                        .is_some_and(|n| n.to_string_lossy().starts_with("events.out.tfevents"))
-                }));
-            }
+            let (_, mut files) = outputs.finish(learn)?;
+            files.extend(outputs.files());
             self.upload(&files)?;
+            // The final report keeps the last iteration's figures.
+            if let Some(s) = outputs.last.take() {
+                self.report_progress(learn.progress(&s, batches.counters, total));
+            }
         }
         Ok(ended)
-    }
-
-    /// Saves a checkpoint and uploads it (a failed upload keeps it locally).
-    fn checkpoint_now<S: Stage>(&self, learn: &S) -> Result<(), LearnerError> {
-        let (_, files) = learn.save(&self.work_dir)?;
-        if let Err(e) = self.upload(&files) {
-            tracing::warn!("checkpoint upload: {e} (kept locally)");
-        }
-        Ok(())
     }
 
     fn report_progress(&self, p: Progress) {
@@ -443,126 +451,52 @@ impl<C: Chunk> Transport<C> for Zenoh<C> {
     }
 }
 
-/// The teacher stage's outputs: metrics.csv, TensorBoard, metrics, log, progress, checkpoints.
-struct ServiceHooks<'a> {
-    run: &'a JobRun,
-    csv: MetricsCsv,
-    tb: SummaryWriter,
-    save_every: usize,
-    total: u64,
-    /// The assembler's counters after the last iteration.
-    counters: ChunkCounters,
-    /// The last iteration's mean reward, episode length and samples/s (for the final report).
-    last: (f64, f64, f64),
+/// What the service reports and logs of a stage's iteration.
+trait Reported: Stage {
+    fn progress(&self, s: &Self::Stats, c: ChunkCounters, total: u64) -> Progress;
+    fn log_line(&self, s: &Self::Stats, c: ChunkCounters) -> String;
 }
 
-impl ServiceHooks<'_> {
-    fn report(
-        &self,
-        learn: &Learn,
-        c: ChunkCounters,
-        reward: f64,
-        ep_len: f64,
-        sps: f64,
-        action_mse: f64,
-    ) {
-        self.run.report_progress(Progress {
-            iteration: learn.iteration as u64,
-            total_iterations: self.total,
-            policy_version: learn.version(),
-            samples: learn.samples,
-            mean_reward: reward,
-            mean_episode_length: ep_len,
+fn chunks(c: ChunkCounters) -> String {
+    format!(
+        "chunks {} (stale {}, dup {}, rejected {})",
+        c.consumed, c.stale, c.duplicate, c.rejected
+    )
+}
+
+impl Reported for Learn {
+    fn progress(&self, s: &IterationStats, c: ChunkCounters, total: u64) -> Progress {
+        Progress {
+            iteration: self.iteration as u64,
+            total_iterations: total,
+            policy_version: self.version(),
+            samples: self.samples,
+            mean_reward: s.mean_reward,
+            mean_episode_length: s.mean_episode_length,
             chunks_consumed: c.consumed,
             chunks_stale: c.stale,
             chunks_duplicate: c.duplicate,
             chunks_rejected: c.rejected,
-            samples_per_s: sps,
-            action_mse,
-        });
-    }
-}
-
-impl Hooks for ServiceHooks<'_> {
-    fn on_iteration(
-        &mut self,
-        s: &IterationStats,
-        learn: &Learn,
-        b: &BatchAssembler,
-    ) -> Result<(), LearnerError> {
-        self.csv.write(s)?;
-        self.run
-            .metrics
-            .iteration(&s.into(), b.counters, &b.last_lags, learn.version());
-        self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
-        tracing::info!(
-            job = %self.run.a.job_id,
-            "it {:>5}  v{}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  chunks {} (stale {}, dup {}, rejected {})",
-            s.iteration, learn.version(), s.samples_per_s, s.collect_s, s.learn_s, s.mean_reward, s.mean_episode_length,
-            b.counters.consumed, b.counters.stale, b.counters.duplicate, b.counters.rejected
-        );
-        self.last = (s.mean_reward, s.mean_episode_length, s.samples_per_s);
-        self.counters = b.counters;
-        self.report(
-            learn,
-            b.counters,
-            s.mean_reward,
-            s.mean_episode_length,
-            s.samples_per_s,
-            f64::NAN,
-        );
-        if learn.iteration.is_multiple_of(self.save_every) && (learn.iteration as u64) < self.total
-        {
-            self.run.checkpoint_now(learn)?;
+            samples_per_s: s.samples_per_s,
+            action_mse: f64::NAN,
         }
-        Ok(())
     }
-
-    fn on_refused(&mut self, why: &str) {
-        tracing::warn!(job = %self.run.a.job_id, "chunk dropped: {why}");
-    }
-
-    fn idle(&mut self, _learn: &Learn, b: &BatchAssembler) -> bool {
-        self.run.idle(b.counters)
+    fn log_line(&self, s: &IterationStats, c: ChunkCounters) -> String {
+        format!(
+            "it {:>5}  v{}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  {}",
+            s.iteration, self.version(), s.samples_per_s, s.collect_s, s.learn_s, s.mean_reward,
+            s.mean_episode_length, chunks(c)
+        )
     }
 }
 
-/// The student stage's outputs: metrics.csv (the `vms distill` columns), TensorBoard,
-/// metrics, log, progress (with the action error), checkpoints.
-struct DistillHooks<'a> {
-    run: &'a JobRun,
-    csv: MetricsCsv,
-    tb: SummaryWriter,
-    save_every: usize,
-    total: u64,
-    counters: ChunkCounters,
-    last: Option<DistillStats>,
-}
-
-impl<'a> DistillHooks<'a> {
-    fn create(
-        run: &'a JobRun,
-        resumed: bool,
-        cfg: &DistillConfig,
-    ) -> Result<DistillHooks<'a>, LearnerError> {
-        Ok(DistillHooks {
-            run,
-            csv: MetricsCsv::create(&run.work_dir.join("metrics.csv"), resumed)?,
-            tb: SummaryWriter::create(&run.work_dir)?,
-            save_every: cfg.save_every.max(1),
-            total: cfg.iterations as u64,
-            counters: ChunkCounters::default(),
-            last: None,
-        })
-    }
-
-    fn report(&self, d: &Distill, s: &DistillStats) {
-        let c = self.counters;
-        self.run.report_progress(Progress {
-            iteration: d.iteration as u64,
-            total_iterations: self.total,
-            policy_version: d.student.version,
-            samples: d.samples,
+impl Reported for Distill {
+    fn progress(&self, s: &DistillStats, c: ChunkCounters, total: u64) -> Progress {
+        Progress {
+            iteration: self.iteration as u64,
+            total_iterations: total,
+            policy_version: self.student.version,
+            samples: self.samples,
             mean_reward: f64::NAN,
             mean_episode_length: s.mean_episode_length,
             chunks_consumed: c.consumed,
@@ -571,52 +505,13 @@ impl<'a> DistillHooks<'a> {
             chunks_rejected: c.rejected,
             samples_per_s: s.samples_per_s,
             action_mse: s.action_mse,
-        });
-    }
-}
-
-impl Hooks<Distill> for DistillHooks<'_> {
-    fn on_iteration(
-        &mut self,
-        s: &DistillStats,
-        d: &Distill,
-        b: &BatchAssembler<DaggerChunk>,
-    ) -> Result<(), LearnerError> {
-        self.csv.write_distill(s)?;
-        self.run
-            .metrics
-            .iteration(&s.into(), b.counters, &b.last_lags, d.student.version);
-        self.tb.add_scalars(s.iteration as i64, &s.scalars())?;
-        tracing::info!(
-            job = %self.run.a.job_id,
-            "it {:>5}  v{}  β {:.2} (teacher acted {:>5.1} %)  action mse {:.5}  loss {:.5}  ep len {:>6.1}  {:>6.0} samples/s  chunks {} (stale {}, dup {}, rejected {})",
-            s.iteration, d.student.version, s.beta, 100.0 * s.teacher_fraction, s.action_mse, s.loss,
-            s.mean_episode_length, s.samples_per_s,
-            b.counters.consumed, b.counters.stale, b.counters.duplicate, b.counters.rejected
-        );
-        self.counters = b.counters;
-        self.report(d, s);
-        self.last = Some(s.clone());
-        if d.iteration.is_multiple_of(self.save_every) && (d.iteration as u64) < self.total {
-            self.run.checkpoint_now(d)?;
         }
-        Ok(())
     }
-
-    fn on_refused(&mut self, why: &str) {
-        tracing::warn!(job = %self.run.a.job_id, "chunk dropped: {why}");
-    }
-
-    fn idle(&mut self, _d: &Distill, b: &BatchAssembler<DaggerChunk>) -> bool {
-        self.run.idle(b.counters)
-    }
-}
-
-impl JobRun {
-    /// While waiting for chunks: the metrics follow the counters (the loop itself stops on
-    /// the lease's token).
-    fn idle(&self, counters: ChunkCounters) -> bool {
-        self.metrics.counters(counters);
-        false
+    fn log_line(&self, s: &DistillStats, c: ChunkCounters) -> String {
+        format!(
+            "it {:>5}  v{}  β {:.2} (teacher acted {:>5.1} %)  action mse {:.5}  loss {:.5}  ep len {:>6.1}  {:>6.0} samples/s  {}",
+            s.iteration, self.student.version, s.beta, 100.0 * s.teacher_fraction, s.action_mse, s.loss,
+            s.mean_episode_length, s.samples_per_s, chunks(c)
+        )
     }
 }

@@ -70,10 +70,8 @@ pub trait Hooks<S: Stage = Learn> {
     ) -> Result<(), LearnerError>;
     /// A chunk was refused (for logging).
     fn on_refused(&mut self, _why: &str) {}
-    /// Called while waiting for chunks; true stops the loop.
-    fn idle(&mut self, _stage: &S, _batches: &BatchAssembler<S::Chunk>) -> bool {
-        false
-    }
+    /// Called while waiting for chunks.
+    fn idle(&mut self, _stage: &S, _batches: &BatchAssembler<S::Chunk>) {}
 }
 
 impl Stage for Learn {
@@ -116,7 +114,7 @@ impl Stage for Learn {
 pub enum Ended {
     /// The iteration budget is spent.
     Done,
-    /// The stop signal or a hook stopped it.
+    /// The stop token was cancelled (a signal, a lost lease).
     Stopped,
 }
 
@@ -135,9 +133,10 @@ pub fn run<S: Stage>(
         let t0 = Instant::now();
         transport.publish(&learn.weights(job_id, lag, false)?)?;
         let batch = loop {
-            if stop.is_cancelled() || hooks.idle(learn, batches) {
+            if stop.is_cancelled() {
                 return Ok(Ended::Stopped);
             }
+            hooks.idle(learn, batches);
             match transport.next(Duration::from_millis(200))? {
                 Some(Incoming::Chunk(c)) => {
                     if let Err(why) = batches.offer(*c, learn.version()) {

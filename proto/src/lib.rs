@@ -13,6 +13,8 @@ pub const FILE_DESCRIPTOR_SET: &[u8] = tonic::include_file_descriptor_set!("vms_
 
 pub use v1::*;
 
+pub mod acting;
+
 #[cfg(feature = "net")]
 pub mod dataset_transfer;
 #[cfg(feature = "net")]
