@@ -16,7 +16,8 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 use vms_config::DistillConfig;
-use vms_policy::checkpoint::{self, CheckpointMeta, PolicyKind};
+use vms_policy::checkpoint::PolicyKind;
+use vms_policy::stage_checkpoint::{self, StageMeta};
 use vms_policy::{LoadedPolicy, Policy};
 use vms_proto::{DaggerChunk, PolicyWeights};
 
@@ -303,37 +304,22 @@ impl Distill {
     /// Writes `dir/model_<iteration>` (a student checkpoint) and returns its base and its files
     /// (the JSON last, the order in which to copy them).
     pub fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
-        std::fs::create_dir_all(dir).map_err(|source| LearnerError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?;
-        let base = dir.join(format!("model_{}", self.iteration));
-        let p = &self.student;
         let state = DistillState {
             teacher: self.teacher.clone(),
             distill: self.config.clone(),
             samples: self.samples,
             recent: self.recent.iter().copied().collect(),
         };
-        let meta = CheckpointMeta {
+        let stage = StageMeta {
             kind: PolicyKind::Student,
-            actor: p.shape.actor.clone(),
-            critic_hidden: p.shape.critic_hidden.clone(),
-            actor_input: p.shape.actor_dim,
-            critic_input: p.shape.critic_dim,
-            action_dim: p.shape.action_dim,
             layout_hash: self.spec.layout_hash.clone(),
-            actor_normalizer: p.actor_norm.clone(),
-            critic_normalizer: p.critic_norm.clone(),
-            history_normalizer: p.encoder.is_some().then(|| p.history_norm.clone()),
-            policy_version: p.version,
             training_step: self.iteration as u64,
             learning_rate: Some(self.config.learning_rate),
             penalty_scale: None,
             trainer: Some(serde_json::to_value(&state).expect("plain data")),
             config: self.train_config.clone(),
         };
-        checkpoint::save(&base, &p.vars, &meta)?;
+        let base = stage_checkpoint::save(dir, &self.student, stage)?;
         let files = vec![
             base.with_extension("safetensors"),
             base.with_extension("json"),
@@ -345,23 +331,14 @@ impl Distill {
     /// version, iteration, episode statistics. The Adam moments and the DAgger buffer start
     /// afresh (the buffer refills within `buffer_iterations` iterations).
     pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
-        let meta = checkpoint::read_meta(base, &self.spec.layout_hash)?;
-        if meta.kind != PolicyKind::Student {
-            return Err(LearnerError::Checkpoint {
-                path: base.with_extension("json"),
-                message: "a teacher checkpoint: --resume takes a student's".into(),
-            });
-        }
-        let history = vms_policy::loaded::history_norm_of(
-            &self.student.shape,
-            &meta,
-            &base.with_extension("json"),
+        let restore = stage_checkpoint::read(
+            base,
+            &self.student,
+            &self.spec.layout_hash,
+            PolicyKind::Student,
         )?;
-        checkpoint::load_weights(base, &mut self.student.vars)?;
-        if let Some(h) = history {
-            self.student.history_norm = h;
-        }
-        let state: DistillState = meta
+        let state: DistillState = restore
+            .meta
             .trainer
             .clone()
             .and_then(|v| serde_json::from_value(v).ok())
@@ -369,11 +346,8 @@ impl Distill {
                 path: base.with_extension("json"),
                 message: "no distillation state (`trainer`)".into(),
             })?;
-        let p = &mut self.student;
-        p.actor_norm = meta.actor_normalizer;
-        p.critic_norm = meta.critic_normalizer;
-        p.version = meta.policy_version;
-        self.iteration = meta.training_step as usize;
+        restore.apply(&mut self.student)?;
+        self.iteration = restore.meta.training_step as usize;
         self.samples = state.samples;
         self.recent = state.recent.into_iter().collect();
         Ok(())

@@ -11,7 +11,7 @@ use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
 use vms_config::{ActorConfig, PpoConfig, RunnerConfig, TrainConfig};
-use vms_policy::checkpoint::{self, CheckpointMeta};
+use vms_policy::stage_checkpoint::{self, StageMeta};
 use vms_policy::{Normalizer, Policy, PolicyKind, PolicyShape};
 use vms_proto::{NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
 
@@ -449,8 +449,7 @@ impl Learn {
             path: dir.to_path_buf(),
             source,
         })?;
-        let base = dir.join(format!("model_{}", self.iteration));
-        let p = &self.ppo.policy;
+        let base = stage_checkpoint::base_in(dir, self.iteration as u64);
         let optim = self.ppo.optimizer_state();
         // The JSON last: whoever copies the files in this order (the learner service uploads
         // them to the artifact store) makes a checkpoint visible only once it is whole.
@@ -470,25 +469,16 @@ impl Learn {
             recent_timeout: self.recent.iter().map(|x| x.2).collect(),
             optimizer: optim.is_some(),
         };
-        let meta = CheckpointMeta {
-            kind: vms_policy::checkpoint::PolicyKind::Teacher,
-            actor: self.actor_cfg.clone(),
-            critic_hidden: self.ppo.config.critic_hidden.clone(),
-            actor_input: p.actor_norm.dim(),
-            critic_input: p.critic_norm.dim(),
-            action_dim: self.spec.action_dim,
+        let stage = StageMeta {
+            kind: PolicyKind::Teacher,
             layout_hash: self.spec.layout_hash.clone(),
-            actor_normalizer: p.actor_norm.clone(),
-            critic_normalizer: p.critic_norm.clone(),
-            history_normalizer: p.encoder.is_some().then(|| p.history_norm.clone()),
-            policy_version: p.version,
             training_step: self.iteration as u64,
             learning_rate: Some(self.ppo.learning_rate),
             penalty_scale: Some(self.penalty_scale),
             trainer: Some(serde_json::to_value(&trainer).expect("plain data")),
             config: self.full_config.clone(),
         };
-        checkpoint::save(&base, &p.vars, &meta)?;
+        stage_checkpoint::save(dir, &self.ppo.policy, stage)?;
         Ok((base, files))
     }
 
@@ -498,13 +488,14 @@ impl Learn {
     pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
         // Every file is read and parsed before anything changes, so a checkpoint that lacks a
         // file (a learner killed while uploading it) leaves this learner as it was.
-        let meta = checkpoint::read_meta(base, &self.spec.layout_hash)?;
-        let history = vms_policy::loaded::history_norm_of(
-            &self.ppo.policy.shape,
-            &meta,
-            &base.with_extension("json"),
+        let restore = stage_checkpoint::read(
+            base,
+            &self.ppo.policy,
+            &self.spec.layout_hash,
+            PolicyKind::Teacher,
         )?;
-        let trainer = match meta.trainer {
+        let meta = &restore.meta;
+        let trainer = match &meta.trainer {
             None => None,
             Some(t) => {
                 let bad = |message: String| LearnerError::Checkpoint {
@@ -512,7 +503,7 @@ impl Learn {
                     message,
                 };
                 let t: TrainerState =
-                    serde_json::from_value(t).map_err(|e| bad(format!("trainer: {e}")))?;
+                    serde_json::from_value(t.clone()).map_err(|e| bad(format!("trainer: {e}")))?;
                 let word_pos: u128 = t
                     .rng_word_pos
                     .parse()
@@ -524,14 +515,7 @@ impl Learn {
                 Some((t, word_pos, optim))
             }
         };
-        let p = &mut self.ppo.policy;
-        checkpoint::load_weights(base, &mut p.vars)?;
-        if let Some(h) = history {
-            p.history_norm = h;
-        }
-        p.actor_norm = meta.actor_normalizer;
-        p.critic_norm = meta.critic_normalizer;
-        p.version = meta.policy_version;
+        restore.apply(&mut self.ppo.policy)?;
         self.iteration = meta.training_step as usize;
         if let Some(lr) = meta.learning_rate {
             self.ppo.set_learning_rate(lr);

@@ -14,6 +14,7 @@ pub mod normalizer;
 pub mod onnx;
 pub mod onnx_pb;
 pub mod policy;
+pub mod stage_checkpoint;
 
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};
 pub use checkpoint::PolicyKind;
