@@ -105,6 +105,7 @@ pub fn run(b: E2eBench) -> anyhow::Result<()> {
         vms_actor::collect::ChunkSource::in_process("bench"),
     )?;
     let weights = learn.weights("bench", 0, false)?;
+    use vms_learner::Stage;
     use vms_proto::acting::Acting;
     acting.apply(&weights).map_err(|e| anyhow::anyhow!("{e}"))?;
     let chunk = acting.collect().map_err(|e| anyhow::anyhow!("{e}"))?;

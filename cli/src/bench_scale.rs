@@ -18,6 +18,7 @@ use prost::Message;
 use vms_actor::acting::{Seeds, TeacherActing};
 use vms_actor::collect::ChunkSource;
 use vms_learner::learn::Learn;
+use vms_learner::Stage;
 use vms_proto::acting::Acting;
 use vms_robot::Robot;
 

@@ -17,7 +17,7 @@ use vms_config::DistillConfig;
 use vms_learner::in_process::InProcess;
 use vms_learner::outputs::{Iteration, Outputs};
 use vms_learner::train_loop;
-use vms_learner::{BatchAssembler, Distill, DistillStats};
+use vms_learner::{BatchAssembler, Distill, DistillStats, Stage};
 use vms_robot::Robot;
 
 #[derive(Args)]

@@ -14,7 +14,7 @@ use vms_learner::in_process::InProcess;
 use vms_learner::outputs::{Iteration, Outputs};
 use vms_learner::stats::IterationStats;
 use vms_learner::train_loop;
-use vms_learner::{BatchAssembler, Learn};
+use vms_learner::{BatchAssembler, Learn, Stage};
 use vms_robot::Robot;
 
 #[derive(Args)]

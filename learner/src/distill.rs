@@ -161,21 +161,6 @@ impl Distill {
         &self.spec
     }
 
-    /// The student as a broadcast (its iteration selects β on the actors).
-    pub fn weights(
-        &self,
-        job_id: &str,
-        max_lag: u32,
-        last: bool,
-    ) -> Result<PolicyWeights, LearnerError> {
-        let at = Broadcast {
-            iteration: self.iteration,
-            max_lag,
-            last,
-        };
-        broadcast(&self.student, job_id, &self.spec.layout_hash, at)
-    }
-
     /// Refuses a chunk of another layout or size, or with non-finite values (naming what).
     pub fn check(&self, c: &DaggerChunk) -> Result<(), LearnerError> {
         Chunk::check(c, &self.spec).map_err(|m| {
@@ -201,8 +186,79 @@ impl Distill {
             / labels.len() as f64)
     }
 
+    /// Epochs × minibatches of Adam steps on the buffer; the mean loss of the last epoch.
+    fn regress(&mut self) -> Result<f64, LearnerError> {
+        let (sd, a) = (self.student.shape.input_dim(), self.spec.action_dim);
+        let mut x: Vec<f32> = Vec::new();
+        let mut y: Vec<f32> = Vec::new();
+        for (o, l) in &self.buffer {
+            // x = [ŝ_stu, ẑ] under this version's statistics (ẑ from the frozen encoder).
+            x.extend(self.student.actor_inputs(o, l.len() / a)?);
+            y.extend_from_slice(l);
+        }
+        let rows = y.len() / a;
+        let mb = rows.div_ceil(self.config.minibatches).max(1);
+        let dev = self.student.device().clone();
+        let mut order: Vec<usize> = (0..rows).collect();
+        let mut last = 0.0;
+        for _ in 0..self.config.epochs {
+            order.shuffle(&mut self.rng);
+            let mut sum = 0.0;
+            let mut count = 0;
+            for idx in order.chunks(mb) {
+                let xb: Vec<f32> = idx
+                    .iter()
+                    .flat_map(|&i| x[i * sd..(i + 1) * sd].iter().copied())
+                    .collect();
+                let yb: Vec<f32> = idx
+                    .iter()
+                    .flat_map(|&i| y[i * a..(i + 1) * a].iter().copied())
+                    .collect();
+                let xt = Tensor::from_slice(&xb, (idx.len(), sd), &dev)?;
+                let yt = Tensor::from_slice(&yb, (idx.len(), a), &dev)?;
+                let mu = self.student.actor.mean(&xt)?;
+                let loss = (mu - yt)?.sqr()?.mean_all()?;
+                let mut grads = loss.backward()?;
+                clip_grad_norm(&mut grads, &self.vars, self.config.max_grad_norm)?;
+                self.opt.step(&grads)?;
+                sum += loss.to_scalar::<f32>()? as f64;
+                count += 1;
+            }
+            last = sum / count.max(1) as f64;
+        }
+        Ok(last)
+    }
+}
+
+impl Stage for Distill {
+    type Chunk = DaggerChunk;
+    type Stats = DistillStats;
+
+    fn version(&self) -> u64 {
+        self.student.version
+    }
+
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    /// The student as a broadcast (its iteration selects β on the actors).
+    fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError> {
+        let at = Broadcast {
+            iteration: self.iteration,
+            max_lag,
+            last,
+        };
+        broadcast(&self.student, job_id, &self.spec.layout_hash, at)
+    }
+
     /// One DAgger iteration on the chunks of the current student version.
-    pub fn update(&mut self, chunks: &[DaggerChunk]) -> Result<DistillStats, LearnerError> {
+    fn update(&mut self, chunks: &[DaggerChunk]) -> Result<DistillStats, LearnerError> {
         if chunks.is_empty() {
             return Err(LearnerError::Batch("no dagger chunk to learn from".into()));
         }
@@ -258,52 +314,9 @@ impl Distill {
         })
     }
 
-    /// Epochs × minibatches of Adam steps on the buffer; the mean loss of the last epoch.
-    fn regress(&mut self) -> Result<f64, LearnerError> {
-        let (sd, a) = (self.student.shape.input_dim(), self.spec.action_dim);
-        let mut x: Vec<f32> = Vec::new();
-        let mut y: Vec<f32> = Vec::new();
-        for (o, l) in &self.buffer {
-            // x = [ŝ_stu, ẑ] under this version's statistics (ẑ from the frozen encoder).
-            x.extend(self.student.actor_inputs(o, l.len() / a)?);
-            y.extend_from_slice(l);
-        }
-        let rows = y.len() / a;
-        let mb = rows.div_ceil(self.config.minibatches).max(1);
-        let dev = self.student.device().clone();
-        let mut order: Vec<usize> = (0..rows).collect();
-        let mut last = 0.0;
-        for _ in 0..self.config.epochs {
-            order.shuffle(&mut self.rng);
-            let mut sum = 0.0;
-            let mut count = 0;
-            for idx in order.chunks(mb) {
-                let xb: Vec<f32> = idx
-                    .iter()
-                    .flat_map(|&i| x[i * sd..(i + 1) * sd].iter().copied())
-                    .collect();
-                let yb: Vec<f32> = idx
-                    .iter()
-                    .flat_map(|&i| y[i * a..(i + 1) * a].iter().copied())
-                    .collect();
-                let xt = Tensor::from_slice(&xb, (idx.len(), sd), &dev)?;
-                let yt = Tensor::from_slice(&yb, (idx.len(), a), &dev)?;
-                let mu = self.student.actor.mean(&xt)?;
-                let loss = (mu - yt)?.sqr()?.mean_all()?;
-                let mut grads = loss.backward()?;
-                clip_grad_norm(&mut grads, &self.vars, self.config.max_grad_norm)?;
-                self.opt.step(&grads)?;
-                sum += loss.to_scalar::<f32>()? as f64;
-                count += 1;
-            }
-            last = sum / count.max(1) as f64;
-        }
-        Ok(last)
-    }
-
     /// Writes `dir/model_<iteration>` (a student checkpoint) and returns its base and its files
     /// (the JSON last, the order in which to copy them).
-    pub fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
+    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
         let state = DistillState {
             teacher: self.teacher.clone(),
             distill: self.config.clone(),
@@ -330,7 +343,7 @@ impl Distill {
     /// Continues from a student checkpoint (`base` without extension): weights, normalizers,
     /// version, iteration, episode statistics. The Adam moments and the DAgger buffer start
     /// afresh (the buffer refills within `buffer_iterations` iterations).
-    pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+    fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
         let restore = stage_checkpoint::read(
             base,
             &self.student,
@@ -352,38 +365,12 @@ impl Distill {
         self.recent = state.recent.into_iter().collect();
         Ok(())
     }
-}
 
-impl Stage for Distill {
-    type Chunk = DaggerChunk;
-    type Stats = DistillStats;
-    fn version(&self) -> u64 {
-        self.student.version
-    }
-    fn iteration(&self) -> usize {
-        self.iteration
-    }
-    fn weights(
-        &self,
-        job_id: &str,
-        max_lag: u32,
-        last: bool,
-    ) -> Result<PolicyWeights, LearnerError> {
-        Distill::weights(self, job_id, max_lag, last)
-    }
-    fn update(&mut self, batch: &[DaggerChunk]) -> Result<DistillStats, LearnerError> {
-        Distill::update(self, batch)
-    }
     fn timed(stats: &mut DistillStats, collect_s: f64, samples_per_s: f64) {
         stats.collect_s = collect_s;
         stats.samples_per_s = samples_per_s;
     }
-    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
-        Distill::save(self, dir)
-    }
-    fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
-        Distill::resume(self, base)
-    }
+
     fn set_version(&mut self, version: u64) {
         self.student.version = version;
     }

@@ -23,6 +23,7 @@ use crate::history::{HistoryReplay, HistorySpec};
 use crate::ppo::Ppo;
 use crate::stats::IterationStats;
 use crate::storage::RolloutStorage;
+use crate::train_loop::Stage;
 
 pub struct Learn {
     pub ppo: Ppo,
@@ -227,28 +228,6 @@ impl Learn {
         &self.spec
     }
 
-    /// The policy version being acted (and learned from next).
-    pub fn version(&self) -> u64 {
-        self.ppo.policy.version
-    }
-
-    /// The current policy as a broadcast message.
-    pub fn weights(
-        &self,
-        job_id: &str,
-        max_lag: u32,
-        last: bool,
-    ) -> Result<PolicyWeights, LearnerError> {
-        let at = Broadcast {
-            iteration: self.iteration,
-            max_lag,
-            last,
-        };
-        let mut w = broadcast(&self.ppo.policy, job_id, &self.spec.layout_hash, at)?;
-        w.penalty_scale = self.penalty_scale;
-        Ok(w)
-    }
-
     /// The rollout storage of a batch (chunks of equal steps; envs side by side in chunk order),
     /// normalized with the current statistics, with V(s), bootstrapped rewards and GAE; the
     /// batch's mean reward before bootstrapping; and with a history encoder, the actor rows
@@ -356,10 +335,37 @@ impl Learn {
         st.compute_returns(&last_values, gamma, self.ppo.config.lambda);
         Ok((st, reward_sum / (n * t_len) as f64, enc))
     }
+}
+
+impl Stage for Learn {
+    type Chunk = TrajectoryChunk;
+    type Stats = IterationStats;
+
+    /// The policy version being acted (and learned from next).
+    fn version(&self) -> u64 {
+        self.ppo.policy.version
+    }
+
+    /// The current policy as a broadcast message.
+    fn weights(
+        &self,
+        job_id: &str,
+        max_lag: u32,
+        last: bool,
+    ) -> Result<PolicyWeights, LearnerError> {
+        let at = Broadcast {
+            iteration: self.iteration,
+            max_lag,
+            last,
+        };
+        let mut w = broadcast(&self.ppo.policy, job_id, &self.spec.layout_hash, at)?;
+        w.penalty_scale = self.penalty_scale;
+        Ok(w)
+    }
 
     /// One update from a batch acted by the current version; returns the iteration's figures
     /// (`collect_s` and `samples_per_s` are the caller's to fill: it knows the collection time).
-    pub fn update(&mut self, chunks: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
+    fn update(&mut self, chunks: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
         let start = Instant::now();
         let (st, mean_reward, enc) = self.storage(chunks)?;
         let t_storage = start.elapsed();
@@ -444,7 +450,7 @@ impl Learn {
 
     /// Writes `dir/model_{iteration}.{safetensors,json}` (and `.optim.safetensors`, the Adam
     /// moments); returns the base path and the files written.
-    pub fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
+    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
         std::fs::create_dir_all(dir).map_err(|source| LearnerError::Io {
             path: dir.to_path_buf(),
             source,
@@ -485,7 +491,7 @@ impl Learn {
     /// Resumes from a checkpoint (`base` without extension): weights, normalizers, version,
     /// iteration, learning rate, penalty scale, and where saved the Adam moments and the random
     /// stream, so that the run continues as if it had not stopped.
-    pub fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
+    fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
         // Every file is read and parsed before anything changes, so a checkpoint that lacks a
         // file (a learner killed while uploading it) leaves this learner as it was.
         let restore = stage_checkpoint::read(
@@ -539,6 +545,19 @@ impl Learn {
             }
         }
         Ok(())
+    }
+
+    fn iteration(&self) -> usize {
+        self.iteration
+    }
+
+    fn timed(stats: &mut IterationStats, collect_s: f64, samples_per_s: f64) {
+        stats.collect_s = collect_s;
+        stats.samples_per_s = samples_per_s;
+    }
+
+    fn set_version(&mut self, version: u64) {
+        self.ppo.policy.version = version;
     }
 }
 

@@ -33,3 +33,4 @@ pub use learn::{chunk_spec, Learn};
 pub use ppo::{adaptive_learning_rate, Backend, Ppo, PpoConfig, Sampled, Schedule, UpdateStats};
 pub use stats::{DistillStats, IterationStats};
 pub use storage::{gae, RolloutStorage};
+pub use train_loop::Stage;

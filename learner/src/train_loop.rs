@@ -13,8 +13,6 @@ use vms_worker::CancellationToken;
 
 use crate::batch::{BatchAssembler, Chunk};
 use crate::error::LearnerError;
-use crate::learn::Learn;
-use crate::stats::IterationStats;
 
 /// What one learning stage does with a batch.
 pub trait Stage {
@@ -61,7 +59,7 @@ pub trait Transport<C = TrajectoryChunk> {
 }
 
 /// What the caller does with each iteration (metrics, checkpoints, progress reports).
-pub trait Hooks<S: Stage = Learn> {
+pub trait Hooks<S: Stage> {
     fn on_iteration(
         &mut self,
         stats: &S::Stats,
@@ -72,41 +70,6 @@ pub trait Hooks<S: Stage = Learn> {
     fn on_refused(&mut self, _why: &str) {}
     /// Called while waiting for chunks.
     fn idle(&mut self, _stage: &S, _batches: &BatchAssembler<S::Chunk>) {}
-}
-
-impl Stage for Learn {
-    type Chunk = TrajectoryChunk;
-    type Stats = IterationStats;
-    fn version(&self) -> u64 {
-        Learn::version(self)
-    }
-    fn iteration(&self) -> usize {
-        self.iteration
-    }
-    fn weights(
-        &self,
-        job_id: &str,
-        max_lag: u32,
-        last: bool,
-    ) -> Result<PolicyWeights, LearnerError> {
-        Learn::weights(self, job_id, max_lag, last)
-    }
-    fn update(&mut self, batch: &[TrajectoryChunk]) -> Result<IterationStats, LearnerError> {
-        Learn::update(self, batch)
-    }
-    fn timed(stats: &mut IterationStats, collect_s: f64, samples_per_s: f64) {
-        stats.collect_s = collect_s;
-        stats.samples_per_s = samples_per_s;
-    }
-    fn save(&self, dir: &Path) -> Result<(PathBuf, Vec<PathBuf>), LearnerError> {
-        Learn::save(self, dir)
-    }
-    fn resume(&mut self, base: &Path) -> Result<(), LearnerError> {
-        Learn::resume(self, base)
-    }
-    fn set_version(&mut self, version: u64) {
-        self.ppo.policy.version = version;
-    }
 }
 
 /// How the loop ended.

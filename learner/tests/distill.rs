@@ -5,6 +5,7 @@
 //! are refused with the field named.
 
 use std::sync::Arc;
+use vms_learner::Stage;
 
 use vms_actor::collect::ChunkSource;
 use vms_actor::dagger::DaggerCollector;

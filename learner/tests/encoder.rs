@@ -6,6 +6,7 @@
 //! learner act identically.
 
 use std::sync::{Arc, Mutex};
+use vms_learner::Stage;
 
 use vms_actor::collect::ChunkSource;
 use vms_actor::environment::{EpisodeRecord, SimEnv};

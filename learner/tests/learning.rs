@@ -8,6 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use vms_actor::collect::ChunkSource;
 use vms_actor::{Collector, Environment, StepBatch};
 use vms_config::RunnerConfig;
+use vms_learner::Stage;
 use vms_learner::{BatchAssembler, ChunkSpec, Learn, PenaltyCurriculum, PpoConfig};
 use vms_policy::{ActorConfig, ActorKind, Policy};
 
