@@ -20,7 +20,7 @@ use vms_proto::acting::Acting;
 use vms_proto::net::Client;
 use vms_proto::{JobKind, PolicyWeights, WorkAssignment, WorkerRole};
 use vms_robot::Robot;
-use vms_worker::{CancellationToken, Lease, LeaseEnd, Outcome, Role};
+use vms_worker::{CancellationToken, Connection, Lease, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
@@ -32,17 +32,12 @@ use crate::metrics::ActorMetrics;
 
 #[derive(Debug, Clone)]
 pub struct ActorOptions {
-    pub coordinator: String,
-    pub token: Option<String>,
-    pub zenoh_listen: Vec<String>,
-    pub zenoh_connect: Vec<String>,
+    /// The coordinator and zenoh endpoints.
+    pub connection: Connection,
     /// Worker threads for the envs (0 = all cores).
     pub threads: usize,
     /// Largest env count of a unit this actor leases (0 = any).
     pub max_envs: usize,
-    pub host: String,
-    /// TLS files for the coordinator (https) and zenoh (`tls/` endpoints).
-    pub tls: vms_proto::net::TlsFiles,
 }
 
 fn zerr(e: impl std::fmt::Display) -> ActorError {
@@ -57,21 +52,14 @@ pub async fn run(
     shutdown: &CancellationToken,
     metrics: ActorMetrics,
 ) -> Result<(), ActorError> {
-    let config = vms_proto::net::zenoh_config(
-        vms_proto::net::ZenohMode::Member,
-        &opts.zenoh_listen,
-        &opts.zenoh_connect,
-        &opts.tls,
-    )
-    .map_err(zerr)?;
-    let Some(session) = vms_worker::open_session(config, shutdown)
+    let Some((session, client)) = opts
+        .connection
+        .open(shutdown)
         .await
-        .map_err(zerr)?
+        .map_err(|e| ActorError::Config(e.to_string()))?
     else {
         return Ok(());
     };
-    let client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
-        .map_err(|e| ActorError::Config(e.to_string()))?;
     let pool = Arc::new(
         rayon::ThreadPoolBuilder::new()
             .num_threads(opts.threads)
@@ -80,7 +68,7 @@ pub async fn run(
     );
     let role = Role {
         role: WorkerRole::Actor,
-        host: opts.host.clone(),
+        host: opts.connection.host.clone(),
         capacity_envs: opts.max_envs as u32,
     };
     vms_worker::run(&role, client, shutdown, |lease| {

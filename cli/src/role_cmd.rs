@@ -260,26 +260,41 @@ fn host() -> String {
         .unwrap_or_else(|_| "localhost".into())
 }
 
+/// A worker's connections: flags over file, the token read, this host's name.
+fn connection(
+    coordinator: Option<String>,
+    token_file: Option<PathBuf>,
+    (flags, listen, connect): (ZenohArgs, Vec<String>, Vec<String>),
+    tls: vms_proto::net::TlsFiles,
+) -> anyhow::Result<vms_worker::Connection> {
+    Ok(vms_worker::Connection {
+        coordinator: coordinator.context("give --coordinator URL")?,
+        token: read_token(token_file.as_deref())?,
+        zenoh_listen: pick(flags.zenoh_listen, listen),
+        zenoh_connect: pick(flags.zenoh_connect, connect),
+        host: host(),
+        tls,
+    })
+}
+
 pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
     let f: ActorToml = read_toml(a.config.as_deref())?;
     let (tls, metrics_addr) = common(a.common, f.common)?;
-    let opts = vms_actor::service::ActorOptions {
-        coordinator: a
-            .coordinator
-            .or(f.coordinator)
-            .context("give --coordinator URL")?,
-        token: read_token(a.token_file.or(f.token_file).as_deref())?,
-        zenoh_listen: pick(a.zenoh.zenoh_listen, f.zenoh_listen),
-        zenoh_connect: pick(a.zenoh.zenoh_connect, f.zenoh_connect),
-        threads: a.threads.or(f.threads).unwrap_or(0),
-        max_envs: a.envs.or(f.envs).unwrap_or(0),
-        host: host(),
+    let connection = connection(
+        a.coordinator.or(f.coordinator),
+        a.token_file.or(f.token_file),
+        (a.zenoh, f.zenoh_listen, f.zenoh_connect),
         tls,
-    };
+    )?;
     anyhow::ensure!(
-        !opts.zenoh_connect.is_empty() || !opts.zenoh_listen.is_empty(),
+        connection.has_zenoh(),
         "give --zenoh-connect ENDPOINT (the learner's or a router's endpoint)"
     );
+    let opts = vms_actor::service::ActorOptions {
+        connection,
+        threads: a.threads.or(f.threads).unwrap_or(0),
+        max_envs: a.envs.or(f.envs).unwrap_or(0),
+    };
     runtime()?.block_on(async move {
         let stop = vms_worker::on_signals();
         let metrics = vms_actor::metrics::ActorMetrics::default();
@@ -325,25 +340,23 @@ struct LearnerToml {
 pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
     let f: LearnerToml = read_toml(a.config.as_deref())?;
     let (tls, metrics_addr) = common(a.common, f.common)?;
+    let connection = connection(
+        a.coordinator.or(f.coordinator),
+        a.token_file.or(f.token_file),
+        (a.zenoh, f.zenoh_listen, f.zenoh_connect),
+        tls,
+    )?;
+    anyhow::ensure!(
+        connection.has_zenoh(),
+        "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)"
+    );
     let opts = vms_learner::service::LearnerOptions {
-        coordinator: a
-            .coordinator
-            .or(f.coordinator)
-            .context("give --coordinator URL")?,
-        token: read_token(a.token_file.or(f.token_file).as_deref())?,
-        zenoh_listen: pick(a.zenoh.zenoh_listen, f.zenoh_listen),
-        zenoh_connect: pick(a.zenoh.zenoh_connect, f.zenoh_connect),
+        connection,
         work_dir: a
             .work_dir
             .or(f.work_dir)
             .unwrap_or_else(|| "learner-work".into()),
-        host: host(),
-        tls,
     };
-    anyhow::ensure!(
-        !opts.zenoh_listen.is_empty() || !opts.zenoh_connect.is_empty(),
-        "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)"
-    );
     runtime()?.block_on(async move {
         let stop = vms_worker::on_signals();
         let metrics = vms_learner::metrics::LearnerMetrics::default();

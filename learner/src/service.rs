@@ -20,7 +20,7 @@ use vms_proto::{
     GetJobRequest, JobKind, PolicyWeights, Progress, ReportProgressRequest, WorkAssignment,
     WorkerRole,
 };
-use vms_worker::{CancellationToken, LeaseEnd, Outcome, Role};
+use vms_worker::{CancellationToken, Connection, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
@@ -35,15 +35,10 @@ use crate::train_loop::{self, Ended, Incoming, Stage, Transport};
 
 #[derive(Debug, Clone)]
 pub struct LearnerOptions {
-    pub coordinator: String,
-    pub token: Option<String>,
-    pub zenoh_listen: Vec<String>,
-    pub zenoh_connect: Vec<String>,
+    /// The coordinator and zenoh endpoints.
+    pub connection: Connection,
     /// Local directory for each job's metrics, event files and checkpoints (`DIR/<job>/`).
     pub work_dir: PathBuf,
-    pub host: String,
-    /// TLS files for the coordinator (https) and zenoh (`tls/` endpoints).
-    pub tls: vms_proto::net::TlsFiles,
 }
 
 fn zerr(e: impl std::fmt::Display) -> LearnerError {
@@ -62,24 +57,17 @@ pub async fn run(
     shutdown: &CancellationToken,
     metrics: LearnerMetrics,
 ) -> Result<(), LearnerError> {
-    let config = vms_proto::net::zenoh_config(
-        vms_proto::net::ZenohMode::Member,
-        &opts.zenoh_listen,
-        &opts.zenoh_connect,
-        &opts.tls,
-    )
-    .map_err(zerr)?;
-    let Some(session) = vms_worker::open_session(config, shutdown)
+    let Some((session, client)) = opts
+        .connection
+        .open(shutdown)
         .await
-        .map_err(zerr)?
+        .map_err(|e| LearnerError::Batch(e.to_string()))?
     else {
         return Ok(());
     };
-    let client = vms_proto::net::client(&opts.coordinator, opts.token.clone(), &opts.tls)
-        .map_err(|e| LearnerError::Batch(e.to_string()))?;
     let role = Role {
         role: WorkerRole::Learner,
-        host: opts.host.clone(),
+        host: opts.connection.host.clone(),
         capacity_envs: 0,
     };
     vms_worker::run(&role, client, shutdown, |lease| {

@@ -7,6 +7,7 @@
 //! the lease is lost. [`retry`] and [`session`] wait on the same token.
 
 pub mod checkpoint;
+pub mod connection;
 pub mod lease;
 pub mod lifecycle;
 pub mod retry;
@@ -15,6 +16,7 @@ pub mod session;
 pub mod shutdown;
 
 pub use checkpoint::{fetch_checkpoint, FetchError};
+pub use connection::{ConnectError, Connection};
 pub use lease::{Lease, LeaseEnd};
 pub use lifecycle::{run, Outcome, Role};
 pub use retry::{retry, sleep_or_cancelled};
