@@ -8,7 +8,7 @@ use std::sync::Arc;
 use vms_config::{BetaSchedule, DistillConfig, TrainConfig};
 use vms_policy::{Policy, PolicyKind};
 use vms_proto::acting::{Acting, ActingError, ChunkInfo};
-use vms_proto::{DaggerChunk, PolicyWeights, TrajectoryChunk};
+use vms_proto::{DaggerChunk, Headed, PolicyWeights, TrajectoryChunk};
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 use vms_sim::vec_env::{episode_seed, VecEnv};
@@ -91,11 +91,7 @@ impl Acting for TeacherActing {
         Ok(self.collector.collect(self.steps)?)
     }
     fn info(c: &TrajectoryChunk) -> ChunkInfo {
-        ChunkInfo {
-            transitions: c.num_envs as u64 * c.steps as u64,
-            version: c.policy_version,
-            sequence: c.sequence,
-        }
+        ChunkInfo::of(c.head())
     }
 }
 
@@ -150,10 +146,6 @@ impl Acting for StudentActing {
         Ok(self.collector.collect(self.steps, self.beta)?)
     }
     fn info(c: &DaggerChunk) -> ChunkInfo {
-        ChunkInfo {
-            transitions: c.num_envs as u64 * c.steps as u64,
-            version: c.policy_version,
-            sequence: c.sequence,
-        }
+        ChunkInfo::of(c.head())
     }
 }

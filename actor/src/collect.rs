@@ -9,7 +9,9 @@
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vms_policy::Policy;
-use vms_proto::{EpisodeEnd, EpisodeStart, PolicyWeights, RewardTerm, TrajectoryChunk};
+use vms_proto::{
+    ChunkHeader, EpisodeEnd, EpisodeStart, PolicyWeights, RewardTerm, TrajectoryChunk,
+};
 
 use crate::environment::{Environment, EpisodeRecord};
 use crate::error::ActorError;
@@ -32,6 +34,29 @@ impl ChunkSource {
             actor_id: "in-process".into(),
             lease_id: "in-process".into(),
             unit: 0,
+        }
+    }
+
+    /// The header of this source's chunk `sequence`: `steps` steps of `num_envs` envs acted
+    /// by policy `version` on observations of layout `layout_hash`.
+    pub fn header(
+        &self,
+        sequence: u64,
+        version: u64,
+        layout_hash: String,
+        num_envs: usize,
+        steps: usize,
+    ) -> ChunkHeader {
+        ChunkHeader {
+            job_id: self.job_id.clone(),
+            actor_id: self.actor_id.clone(),
+            lease_id: self.lease_id.clone(),
+            sequence,
+            policy_version: version,
+            layout_hash,
+            unit: self.unit,
+            num_envs: num_envs as u32,
+            steps: steps as u32,
         }
     }
 }
@@ -159,15 +184,13 @@ impl<E: Environment> Collector<E> {
         );
         env.set_penalty_scale(self.penalty_scale);
         let mut c = TrajectoryChunk {
-            job_id: self.source.job_id.clone(),
-            actor_id: self.source.actor_id.clone(),
-            lease_id: self.source.lease_id.clone(),
-            sequence: self.sequence,
-            policy_version: self.policy.version,
-            layout_hash: self.layout_hash.clone(),
-            unit: self.source.unit,
-            num_envs: n as u32,
-            steps: steps as u32,
+            header: Some(self.source.header(
+                self.sequence,
+                self.policy.version,
+                self.layout_hash.clone(),
+                n,
+                steps,
+            )),
             actor_dim: ad as u32,
             critic_dim: cd as u32,
             action_dim: a as u32,

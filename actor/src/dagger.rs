@@ -83,15 +83,13 @@ impl DaggerCollector {
         let a = self.env.action_dim();
         let sd = self.student.shape.actor_dim;
         let mut c = DaggerChunk {
-            job_id: self.source.job_id.clone(),
-            actor_id: self.source.actor_id.clone(),
-            lease_id: self.source.lease_id.clone(),
-            sequence: self.sequence,
-            policy_version: self.student.version,
-            layout_hash: self.env.layout_hash(),
-            unit: self.source.unit,
-            num_envs: n as u32,
-            steps: steps as u32,
+            header: Some(self.source.header(
+                self.sequence,
+                self.student.version,
+                self.env.layout_hash(),
+                n,
+                steps,
+            )),
             student_dim: sd as u32,
             action_dim: a as u32,
             beta,

@@ -7,49 +7,21 @@
 
 use std::collections::{BTreeMap, HashSet};
 
-use vms_proto::{DaggerChunk, TrajectoryChunk};
+use vms_proto::{DaggerChunk, Headed, TrajectoryChunk};
 
 use crate::history::HistorySpec;
 
 /// What the assembler needs of a chunk; `Spec` is what every chunk of a job must agree on.
-pub trait Chunk: prost::Message + Default + Send + 'static {
+pub trait Chunk: prost::Message + Default + Send + Headed + 'static {
     type Spec: Clone + std::fmt::Debug + Send;
     /// The message's name in errors.
     const NAME: &'static str;
     /// Layout, sizes and finiteness against the job's spec (the error says what is wrong).
     fn check(&self, spec: &Self::Spec) -> Result<(), String>;
-    fn lease_id(&self) -> &str;
-    fn sequence(&self) -> u64;
-    fn unit(&self) -> u32;
-    fn num_envs(&self) -> u32;
-    fn policy_version(&self) -> u64;
     /// Env steps in the chunk.
-    fn transitions(&self) -> u64;
-}
-
-/// The identity, unit, size and version accessors of a chunk message (the fields of the same
-/// names in both messages).
-macro_rules! chunk_identity {
-    () => {
-        fn lease_id(&self) -> &str {
-            &self.lease_id
-        }
-        fn sequence(&self) -> u64 {
-            self.sequence
-        }
-        fn unit(&self) -> u32 {
-            self.unit
-        }
-        fn num_envs(&self) -> u32 {
-            self.num_envs
-        }
-        fn policy_version(&self) -> u64 {
-            self.policy_version
-        }
-        fn transitions(&self) -> u64 {
-            self.num_envs as u64 * self.steps as u64
-        }
-    };
+    fn transitions(&self) -> u64 {
+        self.head().transitions()
+    }
 }
 
 /// The index of the first non-finite value of any of `fields`, named.
@@ -78,10 +50,11 @@ impl Chunk for TrajectoryChunk {
 
     fn check(&self, s: &ChunkSpec) -> Result<(), String> {
         let c = self;
-        if c.layout_hash != s.layout_hash {
+        let h = c.header.as_ref().ok_or("no header")?;
+        if h.layout_hash != s.layout_hash {
             return Err(format!(
                 "observation layout {} (the job's is {})",
-                c.layout_hash, s.layout_hash
+                h.layout_hash, s.layout_hash
             ));
         }
         let dims = (
@@ -89,13 +62,13 @@ impl Chunk for TrajectoryChunk {
             c.critic_dim as usize,
             c.action_dim as usize,
         );
-        if dims != (s.actor_dim, s.critic_dim, s.action_dim) || c.steps as usize != s.steps {
+        if dims != (s.actor_dim, s.critic_dim, s.action_dim) || h.steps as usize != s.steps {
             return Err(format!(
                 "sizes (actor {}, critic {}, action {}, steps {}), expected ({}, {}, {}, {})",
-                dims.0, dims.1, dims.2, c.steps, s.actor_dim, s.critic_dim, s.action_dim, s.steps
+                dims.0, dims.1, dims.2, h.steps, s.actor_dim, s.critic_dim, s.action_dim, s.steps
             ));
         }
-        let (n, t) = (c.num_envs as usize, c.steps as usize);
+        let (n, t) = (h.num_envs as usize, h.steps as usize);
         let rows = n * t;
         lengths(&[
             ("critic_obs", c.critic_obs.len(), rows * s.critic_dim),
@@ -132,7 +105,6 @@ impl Chunk for TrajectoryChunk {
             ("bootstrap_obs", &c.bootstrap_obs),
         ])
     }
-    chunk_identity!();
 }
 
 impl Chunk for DaggerChunk {
@@ -141,10 +113,11 @@ impl Chunk for DaggerChunk {
 
     fn check(&self, s: &DistillSpec) -> Result<(), String> {
         let c = self;
-        if c.layout_hash != s.layout_hash {
+        let h = c.header.as_ref().ok_or("no header")?;
+        if h.layout_hash != s.layout_hash {
             return Err(format!(
                 "observation layout {} (the student's is {})",
-                c.layout_hash, s.layout_hash
+                h.layout_hash, s.layout_hash
             ));
         }
         if c.student_dim as usize != s.student_dim || c.action_dim as usize != s.action_dim {
@@ -153,7 +126,7 @@ impl Chunk for DaggerChunk {
                 c.student_dim, c.action_dim, s.student_dim, s.action_dim
             ));
         }
-        let rows = c.steps as usize * c.num_envs as usize;
+        let rows = h.steps as usize * h.num_envs as usize;
         lengths(&[
             ("student_obs", c.student_obs.len(), rows * s.student_dim),
             (
@@ -172,7 +145,6 @@ impl Chunk for DaggerChunk {
         }
         Ok(())
     }
-    chunk_identity!();
 }
 
 /// What every chunk of the job must agree on.
@@ -259,12 +231,11 @@ impl<C: Chunk> BatchAssembler<C> {
     /// Checks a chunk's layout, sizes, values and unit.
     pub fn check(&self, c: &C) -> Result<(), String> {
         c.check(&self.spec)?;
-        if c.num_envs() == 0 || c.unit() as usize >= self.units {
+        let h = c.head();
+        if h.num_envs == 0 || h.unit as usize >= self.units {
             return Err(format!(
                 "unit {} with {} envs (the job has {} units)",
-                c.unit(),
-                c.num_envs(),
-                self.units
+                h.unit, h.num_envs, self.units
             ));
         }
         Ok(())
@@ -276,18 +247,19 @@ impl<C: Chunk> BatchAssembler<C> {
             self.counters.rejected += 1;
             return Err(Refusal::Rejected(why));
         }
-        let key = (c.lease_id().to_string(), c.sequence());
-        if self.seen.contains(&key) || self.pending.contains_key(&c.unit()) {
+        let h = c.head();
+        let (unit, version) = (h.unit, h.policy_version);
+        let key = (h.lease_id.clone(), h.sequence);
+        if self.seen.contains(&key) || self.pending.contains_key(&unit) {
             self.counters.duplicate += 1;
             return Err(Refusal::Duplicate);
         }
-        let version = c.policy_version();
         if version > current || current - version > self.max_lag {
             self.counters.stale += 1;
             return Err(Refusal::Stale { version, current });
         }
         self.seen.insert(key);
-        self.pending.insert(c.unit(), c);
+        self.pending.insert(unit, c);
         Ok(())
     }
 
@@ -314,7 +286,7 @@ impl<C: Chunk> BatchAssembler<C> {
         let batch: Vec<C> = std::mem::take(&mut self.pending).into_values().collect();
         self.last_lags = batch
             .iter()
-            .map(|c| current.saturating_sub(c.policy_version()))
+            .map(|c| current.saturating_sub(c.head().policy_version))
             .collect();
         self.counters.consumed += batch.len() as u64;
         Some(batch)
@@ -325,7 +297,7 @@ impl<C: Chunk> BatchAssembler<C> {
         let lag = self.max_lag;
         let before = self.pending.len();
         self.pending.retain(|_, c| {
-            let v = c.policy_version();
+            let v = c.head().policy_version;
             v <= current && current - v <= lag
         });
         self.counters.stale += (before - self.pending.len()) as u64;

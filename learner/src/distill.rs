@@ -19,7 +19,7 @@ use vms_config::DistillConfig;
 use vms_policy::checkpoint::PolicyKind;
 use vms_policy::stage_checkpoint::{self, StageMeta};
 use vms_policy::{LoadedPolicy, Policy};
-use vms_proto::{DaggerChunk, PolicyWeights};
+use vms_proto::{DaggerChunk, Headed, PolicyWeights};
 
 use crate::batch::{Chunk, DistillSpec};
 use crate::error::LearnerError;
@@ -166,7 +166,9 @@ impl Distill {
         Chunk::check(c, &self.spec).map_err(|m| {
             LearnerError::Batch(format!(
                 "dagger chunk {}/{} of actor `{}`: {m}",
-                c.lease_id, c.sequence, c.actor_id
+                c.head().lease_id,
+                c.head().sequence,
+                c.head().actor_id
             ))
         })
     }

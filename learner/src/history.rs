@@ -5,7 +5,7 @@
 //! episode's first step (as `TrackingEnv` fills its history on reset). Exact: the windows are
 //! those the actor's policy read (tested against the environment in `vms-actor`).
 
-use vms_proto::TrajectoryChunk;
+use vms_proto::{Headed, TrajectoryChunk};
 
 /// History steps K and features F per step.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -44,7 +44,7 @@ impl<'a> HistoryReplay<'a> {
     /// The windows of step t (N × K·F); steps go 0, 1, 2, … in order.
     pub fn step(&mut self, t: usize) -> &[f32] {
         let c = self.chunk;
-        let n = c.num_envs as usize;
+        let n = c.head().num_envs as usize;
         let (f, hd) = (self.spec.features, self.spec.dim());
         match self.at {
             None => {
@@ -76,7 +76,7 @@ impl<'a> HistoryReplay<'a> {
 /// The history fields' lengths and that every env's step-0 window ends with its step-0
 /// features; the error names the field.
 pub fn check(c: &TrajectoryChunk, spec: HistorySpec) -> Result<(), String> {
-    let (n, t) = (c.num_envs as usize, c.steps as usize);
+    let (n, t) = (c.head().num_envs as usize, c.head().steps as usize);
     let (f, hd) = (spec.features, spec.dim());
     if c.history.len() != n * t * f {
         return Err(format!(
@@ -117,8 +117,11 @@ mod tests {
             features: 1,
         };
         let c = TrajectoryChunk {
-            num_envs: 1,
-            steps: 5,
+            header: Some(vms_proto::ChunkHeader {
+                num_envs: 1,
+                steps: 5,
+                ..Default::default()
+            }),
             history_start: vec![1.0, 1.0, 1.0],
             history: vec![1.0, 2.0, 3.0, 10.0, 11.0],
             terminated: vec![0, 0, 1, 0, 0],

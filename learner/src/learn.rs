@@ -13,7 +13,7 @@ use serde::{Deserialize, Serialize};
 use vms_config::{ActorConfig, PpoConfig, RunnerConfig, TrainConfig};
 use vms_policy::stage_checkpoint::{self, StageMeta};
 use vms_policy::{Normalizer, Policy, PolicyKind, PolicyShape};
-use vms_proto::{NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
+use vms_proto::{Headed, NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
 
 use crate::batch::ChunkSpec;
 use crate::encoder::{EncoderBatch, EncoderTrainer};
@@ -116,9 +116,9 @@ fn weighted_mean(
     pick: impl Fn(&TrajectoryChunk) -> &Vec<vms_proto::RewardTerm>,
 ) -> Vec<(String, f64)> {
     let mut out: Vec<(String, f64)> = Vec::new();
-    let total_envs: f64 = chunks.iter().map(|c| c.num_envs as f64).sum();
+    let total_envs: f64 = chunks.iter().map(|c| c.head().num_envs as f64).sum();
     for c in chunks {
-        let w = c.num_envs as f64 / total_envs;
+        let w = c.head().num_envs as f64 / total_envs;
         for (k, term) in pick(c).iter().enumerate() {
             match out.get_mut(k) {
                 Some(e) => e.1 += w * term.mean,
@@ -239,7 +239,7 @@ impl Learn {
         let s = &self.spec;
         let (ad, cd, a, t_len) = (s.actor_dim, s.critic_dim, s.action_dim, s.steps);
         let input_dim = self.ppo.policy.shape.input_dim();
-        let n: usize = chunks.iter().map(|c| c.num_envs as usize).sum();
+        let n: usize = chunks.iter().map(|c| c.head().num_envs as usize).sum();
         if n == 0 {
             return Err(LearnerError::Batch("empty batch".into()));
         }
@@ -265,7 +265,7 @@ impl Learn {
             let mut rewards = Vec::with_capacity(n);
             let mut truncated = Vec::with_capacity(n);
             for c in chunks {
-                let ne = c.num_envs as usize;
+                let ne = c.head().num_envs as usize;
                 let r = t * ne..(t + 1) * ne;
                 c_rows.extend_from_slice(&c.critic_obs[r.start * cd..r.end * cd]);
                 st.actions
@@ -399,7 +399,7 @@ impl Stage for Learn {
             (t_update - t_storage).as_secs_f64(),
             (start.elapsed() - t_update).as_secs_f64()
         );
-        let transitions: usize = chunks.iter().map(|c| (c.num_envs * c.steps) as usize).sum();
+        let transitions: usize = chunks.iter().map(|c| c.head().transitions() as usize).sum();
         self.samples += transitions as u64;
         for e in chunks.iter().flat_map(|c| &c.finished) {
             self.recent

@@ -6,6 +6,7 @@
 
 use std::sync::Arc;
 use vms_learner::Stage;
+use vms_proto::Headed;
 
 use vms_actor::collect::ChunkSource;
 use vms_actor::dagger::DaggerCollector;
@@ -85,7 +86,7 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
     for it in 0..distill.config.iterations {
         let beta = distill.config.beta.beta(it);
         let chunk = collector.collect(16, beta).unwrap();
-        assert_eq!(chunk.policy_version, it as u64);
+        assert_eq!(chunk.head().policy_version, it as u64);
         let executed: usize = chunk.teacher_executed.iter().map(|&f| f as usize).sum();
         match it {
             0 => assert_eq!(
@@ -157,7 +158,7 @@ fn foreign_and_corrupt_dagger_chunks_are_refused_with_the_field_named() {
     let (_, mut collector, mut distill) = setup();
     let good = collector.collect(2, 0.5).unwrap();
     let mut foreign = good.clone();
-    foreign.layout_hash = "0000".into();
+    foreign.head_mut().layout_hash = "0000".into();
     let e = distill.update(&[foreign]).unwrap_err().to_string();
     assert!(e.contains("observation layout 0000"), "{e}");
     let mut nan = good.clone();
@@ -167,6 +168,12 @@ fn foreign_and_corrupt_dagger_chunks_are_refused_with_the_field_named() {
     let mut short = good.clone();
     short.student_obs.pop();
     assert!(distill.update(&[short]).is_err());
+    let headless = vms_proto::DaggerChunk {
+        header: None,
+        ..good.clone()
+    };
+    let e = distill.update(&[headless]).unwrap_err().to_string();
+    assert!(e.contains("no header"), "{e}");
     assert_eq!(distill.iteration, 0, "a refused batch changes nothing");
     distill.update(&[good]).unwrap();
     assert_eq!(distill.iteration, 1);

@@ -19,6 +19,17 @@ pub struct ChunkInfo {
     pub sequence: u64,
 }
 
+impl ChunkInfo {
+    /// What a chunk's header says.
+    pub fn of(h: &crate::ChunkHeader) -> ChunkInfo {
+        ChunkInfo {
+            transitions: h.transitions(),
+            version: h.policy_version,
+            sequence: h.sequence,
+        }
+    }
+}
+
 /// A unit's envs and acting policy.
 pub trait Acting {
     /// The chunk it produces (`TrajectoryChunk` for a teacher, `DaggerChunk` for a student).

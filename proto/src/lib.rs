@@ -24,6 +24,52 @@ pub mod net;
 #[cfg(feature = "net")]
 pub mod tls;
 
+/// The header of a chunk that carries none (refused by the learner's checks): empty fields.
+static NO_HEADER: ChunkHeader = ChunkHeader {
+    job_id: String::new(),
+    actor_id: String::new(),
+    lease_id: String::new(),
+    sequence: 0,
+    policy_version: 0,
+    layout_hash: String::new(),
+    unit: 0,
+    num_envs: 0,
+    steps: 0,
+};
+
+impl ChunkHeader {
+    /// Env steps in the chunk (N × T).
+    pub fn transitions(&self) -> u64 {
+        self.num_envs as u64 * self.steps as u64
+    }
+}
+
+/// A chunk message: its [`ChunkHeader`].
+pub trait Headed {
+    /// The header (empty fields where the message has none).
+    fn head(&self) -> &ChunkHeader;
+    /// The header, created where the message has none.
+    fn head_mut(&mut self) -> &mut ChunkHeader;
+}
+
+impl Headed for TrajectoryChunk {
+    fn head(&self) -> &ChunkHeader {
+        self.header.as_ref().unwrap_or(&NO_HEADER)
+    }
+    fn head_mut(&mut self) -> &mut ChunkHeader {
+        self.header.get_or_insert_with(ChunkHeader::default)
+    }
+}
+
+impl Headed for DaggerChunk {
+    fn head(&self) -> &ChunkHeader {
+        self.header.as_ref().unwrap_or(&NO_HEADER)
+    }
+    fn head_mut(&mut self) -> &mut ChunkHeader {
+        self.header.get_or_insert_with(ChunkHeader::default)
+    }
+}
+
 impl JobKind {
     /// Jobs run by actors alone (evaluation shards; no learner unit): each actor unit ends on
     /// its own with `CompleteWork`.

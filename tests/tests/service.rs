@@ -372,9 +372,12 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
             .wait()
             .unwrap();
         let foreign = TrajectoryChunk {
-            job_id: job.id.clone(),
-            layout_hash: "foreign".into(),
-            lease_id: "x".into(),
+            header: Some(ChunkHeader {
+                job_id: job.id.clone(),
+                layout_hash: "foreign".into(),
+                lease_id: "x".into(),
+                ..ChunkHeader::default()
+            }),
             ..TrajectoryChunk::default()
         };
         publisher.put(foreign.encode_to_vec()).wait().unwrap();
