@@ -9,8 +9,8 @@ use clap::{Args, Subcommand};
 use futures::StreamExt;
 use vms_proto::net::Client;
 use vms_proto::{
-    CancelJobRequest, GetJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest,
-    SubmitJobRequest, WatchJobRequest,
+    CancelJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest, SubmitJobRequest,
+    WatchJobRequest,
 };
 
 #[derive(Args, Clone)]
@@ -434,35 +434,10 @@ pub struct FetchArgs {
     out: PathBuf,
 }
 
-/// Downloads every artifact of `job` into `out`; returns their names.
-pub async fn fetch_all(client: &mut Client, job: &str, out: &Path) -> anyhow::Result<Vec<String>> {
-    let j = client
-        .get_job(GetJobRequest {
-            job_id: job.to_string(),
-        })
-        .await
-        .map_err(status)?
-        .into_inner();
-    std::fs::create_dir_all(out).with_context(|| format!("creating {}", out.display()))?;
-    let mut names = Vec::new();
-    for a in &j.artifacts {
-        let data = vms_proto::net::get_artifact(client, job, &a.name)
-            .await
-            .map_err(status)?;
-        let path = out.join(&a.name);
-        if let Some(parent) = path.parent() {
-            std::fs::create_dir_all(parent)?;
-        }
-        std::fs::write(&path, data).with_context(|| format!("writing {}", path.display()))?;
-        names.push(a.name.clone());
-    }
-    Ok(names)
-}
-
 pub fn fetch(a: FetchArgs) -> anyhow::Result<()> {
     crate::role_cmd::runtime()?.block_on(async move {
         let mut c = a.conn.client()?;
-        for n in fetch_all(&mut c, &a.job, &a.out).await? {
+        for n in vms_proto::job_artifacts::pull_job(&mut c, &a.job, &a.out).await? {
             println!("{}", a.out.join(n).display());
         }
         Ok(())

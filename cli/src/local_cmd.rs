@@ -7,13 +7,14 @@
 
 use std::net::SocketAddr;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context};
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use vms_proto::{CancelJobRequest, JobState, ListJobsRequest, SubmitJobRequest};
+use vms_worker::supervisor::Children;
 
 #[derive(Args)]
 pub struct LocalArgs {
@@ -52,61 +53,13 @@ pub fn free_port() -> anyhow::Result<u16> {
     Ok(l.local_addr()?.port())
 }
 
-/// The child processes, stopped (SIGTERM, then SIGKILL after 10 s) when dropped.
-pub struct Children(pub Vec<(String, Child)>);
-
-impl Children {
-    pub fn spawn(&mut self, name: &str, args: &[String], logs: &Path) -> anyhow::Result<()> {
-        let log = std::fs::File::create(logs.join(format!("{name}.log")))?;
-        let child = Command::new(std::env::current_exe()?)
-            .args(args)
-            .stdin(Stdio::null())
-            .stdout(log.try_clone()?)
-            .stderr(log)
-            .spawn()
-            .with_context(|| format!("starting {name}"))?;
-        self.0.push((name.to_string(), child));
-        Ok(())
-    }
-
-    /// SIGTERM to every child, then wait (SIGKILL whoever is still up after `grace`).
-    pub fn stop(&mut self, grace: Duration) {
-        for (_, c) in &self.0 {
-            // SAFETY: kill(2) on our own child's pid.
-            unsafe { libc::kill(c.id() as i32, libc::SIGTERM) };
-        }
-        let t0 = Instant::now();
-        for (name, c) in &mut self.0 {
-            loop {
-                match c.try_wait() {
-                    Ok(Some(_)) => break,
-                    Ok(None) if t0.elapsed() < grace => {
-                        std::thread::sleep(Duration::from_millis(50))
-                    }
-                    _ => {
-                        tracing::warn!("{name} did not stop in {grace:?}: killing it");
-                        let _ = c.kill();
-                        let _ = c.wait();
-                        break;
-                    }
-                }
-            }
-        }
-        self.0.clear();
-    }
-
-    /// A child that exited (name, status), if any.
-    pub fn exited(&mut self) -> Option<(String, std::process::ExitStatus)> {
-        self.0
-            .iter_mut()
-            .find_map(|(n, c)| c.try_wait().ok().flatten().map(|s| (n.clone(), s)))
-    }
-}
-
-impl Drop for Children {
-    fn drop(&mut self) {
-        self.stop(Duration::from_secs(10));
-    }
+/// Starts `vms ARGS` (this binary) as child `name`, its output in `logs/NAME.log`.
+fn spawn(children: &mut Children, name: &str, args: &[String], logs: &Path) -> anyhow::Result<()> {
+    let mut cmd = Command::new(std::env::current_exe()?);
+    cmd.args(args);
+    children
+        .spawn(name, cmd, &logs.join(format!("{name}.log")))
+        .with_context(|| format!("starting {name}"))
 }
 
 pub fn run(a: LocalArgs) -> anyhow::Result<()> {
@@ -146,8 +99,9 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
         logs.display()
     );
     let s = |v: &[&str]| v.iter().map(|x| x.to_string()).collect::<Vec<_>>();
-    let mut children = Children(Vec::new());
-    children.spawn(
+    let mut children = Children::default();
+    spawn(
+        &mut children,
         "coordinator",
         &s(&[
             "coordinator",
@@ -162,7 +116,8 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
         ]),
         &logs,
     )?;
-    children.spawn(
+    spawn(
+        &mut children,
         "learner",
         &s(&[
             "learner",
@@ -176,7 +131,8 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
         &logs,
     )?;
     for i in 0..a.actors {
-        children.spawn(
+        spawn(
+            &mut children,
             &format!("actor-{i}"),
             &s(&[
                 "actor",
@@ -237,7 +193,7 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
             let j = client.get_job(vms_proto::GetJobRequest { job_id: job_id.clone() }).await.map_err(|e| anyhow::anyhow!("{}", e.message()))?.into_inner();
             bail!("job {job_id} ended {}: {}", state.as_str_name(), j.reason);
         }
-        let names = crate::client_cmd::fetch_all(&mut client, &job.id, &out).await?;
+        let names = vms_proto::job_artifacts::pull_job(&mut client, &job.id, &out).await?;
         tracing::info!("job {} succeeded; {} artifacts in {}", job.id, names.len(), out.display());
         Ok(job.id.clone())
     });

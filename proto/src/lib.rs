@@ -18,6 +18,8 @@ pub mod acting;
 #[cfg(feature = "net")]
 pub mod dataset_transfer;
 #[cfg(feature = "net")]
+pub mod job_artifacts;
+#[cfg(feature = "net")]
 pub mod metrics;
 #[cfg(feature = "net")]
 pub mod net;

@@ -3,7 +3,7 @@
 //! and waited for when the harness is dropped (also when a test fails).
 
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::time::{Duration, Instant};
 
 pub mod broken;
@@ -14,6 +14,7 @@ use vms_proto::net::Client;
 use vms_proto::{
     GetJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest, SubmitJobRequest,
 };
+use vms_worker::supervisor::Children;
 
 /// Held by every end-to-end test for its whole run: the tests share one test binary, and each
 /// starts a cluster of processes that should have the machine's cores to itself (as when every
@@ -109,7 +110,8 @@ pub struct Cluster {
     pub router: bool,
     /// The metrics port of each process, by name (every process serves `--metrics`).
     pub metrics: Vec<(String, u16)>,
-    procs: Vec<(String, Child)>,
+    /// Every process (SIGTERMed, then killed, when the cluster drops).
+    procs: Children,
     spawned: usize,
 }
 
@@ -124,7 +126,7 @@ impl Cluster {
             tls: None,
             router: false,
             metrics: Vec::new(),
-            procs: Vec::new(),
+            procs: Children::default(),
             spawned: 0,
         }
     }
@@ -204,24 +206,16 @@ impl Cluster {
     /// `name.log`.
     pub fn spawn_in(&mut self, name: &str, prefix: &[String], args: Vec<String>) {
         self.spawned += 1;
-        let log = std::fs::OpenOptions::new()
-            .create(true)
-            .append(true)
-            .open(self.log(name))
-            .expect("log file");
         let bin = vms_bin().to_string_lossy().to_string();
         let mut argv: Vec<String> = prefix.to_vec();
         argv.push(bin);
         argv.extend(args);
-        let child = Command::new(&argv[0])
-            .args(&argv[1..])
-            .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn")
-            .stdin(Stdio::null())
-            .stdout(log.try_clone().expect("log"))
-            .stderr(log)
-            .spawn()
+        let mut cmd = Command::new(&argv[0]);
+        cmd.args(&argv[1..])
+            .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn");
+        self.procs
+            .spawn(name, cmd, &self.log(name))
             .expect("spawn vms");
-        self.procs.push((name.to_string(), child));
     }
 
     pub fn start_coordinator(&mut self) {
@@ -302,23 +296,12 @@ impl Cluster {
 
     /// SIGKILL (or SIGTERM) the process `name` and wait for it.
     pub fn signal(&mut self, name: &str, sig: i32) {
-        let i = self
-            .procs
-            .iter()
-            .position(|(n, _)| n == name)
-            .expect("process by name");
-        let (_, mut c) = self.procs.remove(i);
-        // SAFETY: kill(2) on our own child.
-        unsafe { libc::kill(c.id() as i32, sig) };
-        let _ = c.wait();
+        assert!(self.procs.signal(name, sig), "no process {name}");
     }
 
     /// Whether the process `name` still runs.
     pub fn running(&mut self, name: &str) -> bool {
-        self.procs
-            .iter_mut()
-            .find(|(n, _)| n == name)
-            .is_some_and(|(_, c)| c.try_wait().ok().flatten().is_none())
+        self.procs.running(name)
     }
 
     pub fn client(&self, token: Option<&str>) -> Client {
@@ -423,15 +406,6 @@ impl Cluster {
 
     pub fn path(&self) -> &Path {
         self.dir.path()
-    }
-}
-
-impl Drop for Cluster {
-    fn drop(&mut self) {
-        for (_, c) in &mut self.procs {
-            let _ = c.kill();
-            let _ = c.wait();
-        }
     }
 }
 

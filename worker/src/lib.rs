@@ -14,6 +14,7 @@ pub mod retry;
 pub mod router;
 pub mod session;
 pub mod shutdown;
+pub mod supervisor;
 
 pub use checkpoint::{fetch_checkpoint, FetchError};
 pub use connection::{ConnectError, Connection};
