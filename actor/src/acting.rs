@@ -1,6 +1,6 @@
 //! The acting side of a unit, built once for every caller: a teacher's PPO rollouts or a
 //! student's DAgger rollouts, each with its env batch and acting policy and one seed rule.
-//! The actor service follows the learner's versions with one ([`crate::service`]); `vms train`,
+//! The actor service follows the learner's versions with one ([`crate::worker`]); `vms train`,
 //! `vms distill` and the benches drive the same type in process.
 
 use std::sync::Arc;

@@ -96,7 +96,7 @@ pub fn run(b: E2eBench) -> anyhow::Result<()> {
         &|_| None,
     )?);
     let per_actor = cfg.num_envs / b.actors;
-    let learn = vms_learner::Learn::from_config(&cfg)?;
+    let learn = vms_learner::PpoStage::from_config(&cfg)?;
     let mut acting = vms_actor::acting::TeacherActing::new(
         &cfg,
         refs,

@@ -17,7 +17,7 @@ use std::time::Instant;
 use prost::Message;
 use vms_actor::acting::{Seeds, TeacherActing};
 use vms_actor::collect::ChunkSource;
-use vms_learner::learn::Learn;
+use vms_learner::ppo_stage::PpoStage;
 use vms_learner::Stage;
 use vms_proto::acting::Acting;
 use vms_robot::Robot;
@@ -75,7 +75,7 @@ fn measure(b: &ScaleBench) -> anyhow::Result<Measured> {
         &|_: &str| None,
     )?);
     let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build()?;
-    let mut learn = Learn::from_config(&cfg)?;
+    let mut learn = PpoStage::from_config(&cfg)?;
     let weights = learn.weights("scale", 0, false)?;
     let weights_b = weights.encode_to_vec().len() as f64;
     cfg.runner.steps_per_env = b.steps;

@@ -290,7 +290,7 @@ pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
         connection.has_zenoh(),
         "give --zenoh-connect ENDPOINT (the learner's or a router's endpoint)"
     );
-    let opts = vms_actor::service::ActorOptions {
+    let opts = vms_actor::worker::ActorOptions {
         connection,
         threads: a.threads.or(f.threads).unwrap_or(0),
         max_envs: a.envs.or(f.envs).unwrap_or(0),
@@ -299,7 +299,7 @@ pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
         let stop = vms_worker::on_signals();
         let metrics = vms_actor::metrics::ActorMetrics::default();
         let registry = metrics.registry();
-        let running = vms_actor::service::run(opts, &stop, metrics);
+        let running = vms_actor::worker::run(opts, &stop, metrics);
         with_metrics(metrics_addr, registry, &stop, running).await??;
         Ok(())
     })
@@ -350,7 +350,7 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
         connection.has_zenoh(),
         "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)"
     );
-    let opts = vms_learner::service::LearnerOptions {
+    let opts = vms_learner::worker::LearnerOptions {
         connection,
         work_dir: a
             .work_dir
@@ -361,7 +361,7 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
         let stop = vms_worker::on_signals();
         let metrics = vms_learner::metrics::LearnerMetrics::default();
         let registry = metrics.registry();
-        let running = vms_learner::service::run(opts, &stop, metrics);
+        let running = vms_learner::worker::run(opts, &stop, metrics);
         with_metrics(metrics_addr, registry, &stop, running).await??;
         Ok(())
     })

@@ -14,7 +14,7 @@ use vms_learner::in_process::InProcess;
 use vms_learner::outputs::{Iteration, Outputs};
 use vms_learner::stats::IterationStats;
 use vms_learner::train_loop;
-use vms_learner::{BatchAssembler, Learn, Stage};
+use vms_learner::{BatchAssembler, PpoStage, Stage};
 use vms_robot::Robot;
 
 #[derive(Args)]
@@ -141,7 +141,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
     pool.install(|| -> anyhow::Result<()> {
-        let mut learn = Learn::from_config(&cfg)?;
+        let mut learn = PpoStage::from_config(&cfg)?;
         let spec = learn.spec().clone();
         if let Some(r) = &args.resume {
             let base = vms_policy::checkpoint::resolve(r)?;
@@ -168,7 +168,7 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
             args.resume.is_some(),
             cfg.runner.save_every,
             cfg.runner.iterations,
-            |it: Iteration<'_, Learn>| {
+            |it: Iteration<'_, PpoStage>| {
                 bar.suspend(|| log_iteration(it.stats));
                 bar.inc(1);
                 Ok(())

@@ -32,7 +32,7 @@ pub struct PpoConfig {
     pub max_grad_norm: f64,
     pub critic_hidden: Vec<usize>,
     /// How the minibatch gradients are computed: `fused` (hand-written backward on the CPU,
-    /// `crate::fused`) or `autodiff` (candle's graph; always used on a GPU).
+    /// `crate::backprop`) or `autodiff` (candle's graph; always used on a GPU).
     pub backend: Backend,
     /// c_im: weight of the reference-action imitation term (kickstarting; not in the paper),
     /// L_im = c_im(k) · mean_b ‖μ(s_b) − a_ref,b‖² / A, where a_ref = (q_ref(t+1) − q_default − δ)
@@ -98,7 +98,7 @@ pub enum Schedule {
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Backend {
-    /// `crate::fused`: the same loss and gradients without an autodiff graph (CPU only).
+    /// `crate::backprop`: the same loss and gradients without an autodiff graph (CPU only).
     Fused,
     /// candle's autodiff on the model's device.
     Autodiff,

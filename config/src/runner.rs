@@ -37,6 +37,12 @@ impl Default for RunnerConfig {
     }
 }
 
+/// The penalty curriculum of the public G1 trackers (humanoidverse / PBHC): the regularization
+/// penalties start scaled down by s₀ so that an untrained policy is rewarded for staying alive,
+/// and the scale s follows the fraction f of recent episodes that ended by time-out (the clip's
+/// end, not a fall): s ← s · (1 + δ) if f > f_up, s ← s · (1 − δ) if f < f_down, clamped to
+/// [s_min, s_max]. The learner applies it once per iteration (`vms_learner::PpoStage`) and
+/// saves s in its checkpoints.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct PenaltyCurriculum {

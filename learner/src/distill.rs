@@ -23,8 +23,8 @@ use vms_proto::{DaggerChunk, Headed, PolicyWeights};
 
 use crate::batch::{Chunk, DistillSpec};
 use crate::error::LearnerError;
-use crate::learn::{broadcast, Broadcast};
 use crate::ppo::clip_grad_norm;
+use crate::ppo_stage::{broadcast, Broadcast};
 use crate::stats::DistillStats;
 use crate::train_loop::Stage;
 

@@ -16,7 +16,7 @@ use serde::Serialize;
 pub use vms_policy::Sampled;
 use vms_policy::{ActorConfig, Policy, PolicyShape};
 
-use crate::fused::{FusedUpdate, LossConfig, OptimizerState};
+use crate::backprop::{BackpropUpdate, LossConfig, OptimizerState};
 use crate::storage::RolloutStorage;
 
 pub use vms_config::{Backend, PpoConfig, Schedule};
@@ -107,7 +107,7 @@ pub struct Ppo {
     critic_opt: AdamW,
     actor_config: ActorConfig,
     /// The CPU path of the update (None on a GPU or with `backend = "autodiff"`).
-    fused: Option<FusedUpdate>,
+    fused: Option<BackpropUpdate>,
     rng: ChaCha8Rng,
     device: Device,
 }
@@ -220,7 +220,7 @@ impl Ppo {
         let actor_opt = adam(actor_vars.clone(), config.learning_rate)?;
         let critic_opt = adam(critic_vars.clone(), config.critic_learning_rate)?;
         let fused = (device.is_cpu() && config.backend == Backend::Fused).then(|| {
-            FusedUpdate::new(
+            BackpropUpdate::new(
                 &actor_cfg,
                 input_dim,
                 critic_dim,
@@ -321,7 +321,7 @@ impl Ppo {
 
     fn update_with(
         &mut self,
-        mut fused: Option<&mut FusedUpdate>,
+        mut fused: Option<&mut BackpropUpdate>,
         s: &RolloutStorage,
     ) -> Result<UpdateStats> {
         let total = s.len();
@@ -404,7 +404,7 @@ impl Ppo {
 
     fn fused_step(
         &mut self,
-        f: &mut FusedUpdate,
+        f: &mut BackpropUpdate,
         s: &RolloutStorage,
         chunk: &[usize],
     ) -> StepStats {
@@ -529,7 +529,7 @@ impl Ppo {
     ) -> Result<Vec<(String, Vec<f32>)>> {
         match backend {
             Backend::Fused => {
-                let mut f = FusedUpdate::new(
+                let mut f = BackpropUpdate::new(
                     &self.actor_config,
                     s.actor_dim,
                     s.critic_dim,

@@ -1,6 +1,6 @@
 //! The on-policy loop, once for every stage and transport: publish version v → gather one
 //! chunk per work unit acted by v (within the lag) → update → v + 1, until the iteration budget
-//! is spent or the stop signal is raised. The stage is the PPO teacher ([`Learn`], trajectory
+//! is spent or the stop signal is raised. The stage is the PPO teacher ([`PpoStage`], trajectory
 //! chunks) or the DAgger student ([`crate::Distill`], labelled chunks). `vms train` and
 //! `vms distill` run it with the collector in the same process ([`Transport`] collects when
 //! asked for a chunk); the learner service runs it over zenoh. Nothing else differs.

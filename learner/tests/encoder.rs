@@ -13,7 +13,7 @@ use vms_actor::environment::{EpisodeRecord, SimEnv};
 use vms_actor::{Collector, Environment, StepBatch};
 use vms_config::TrainConfig;
 use vms_learner::history::HistoryReplay;
-use vms_learner::Learn;
+use vms_learner::PpoStage;
 use vms_policy::Policy;
 use vms_robot::Robot;
 use vms_sim::vec_env::VecEnv;
@@ -83,7 +83,7 @@ fn histories_travel_exactly_and_the_encoder_trains_checkpoints_and_resumes() {
     let robot = Robot::g1();
     let refs =
         Arc::new(vms_actor::motions::references(&cfg.motions, robot, &|_: &str| None).unwrap());
-    let mut learn = Learn::from_config(&cfg).unwrap();
+    let mut learn = PpoStage::from_config(&cfg).unwrap();
     let spec = learn.spec().clone();
     let h = spec.history.expect("a history spec with the encoder on");
     let env = Recording {
@@ -154,7 +154,7 @@ fn histories_travel_exactly_and_the_encoder_trains_checkpoints_and_resumes() {
         .collect();
     let ours = learn.ppo.policy.mean_action(&rows, n).unwrap();
     assert_eq!(loaded.act(&rows, n).unwrap(), ours);
-    let mut resumed = Learn::from_config(&cfg).unwrap();
+    let mut resumed = PpoStage::from_config(&cfg).unwrap();
     resumed.resume(&base).unwrap();
     assert_eq!(resumed.ppo.policy.mean_action(&rows, n).unwrap(), ours);
     assert_eq!(resumed.ppo.policy.version, learn.ppo.policy.version);

@@ -9,7 +9,7 @@ use vms_actor::collect::ChunkSource;
 use vms_actor::{Collector, Environment, StepBatch};
 use vms_config::RunnerConfig;
 use vms_learner::Stage;
-use vms_learner::{BatchAssembler, ChunkSpec, Learn, PenaltyCurriculum, PpoConfig};
+use vms_learner::{BatchAssembler, ChunkSpec, PenaltyCurriculum, PpoConfig, PpoStage};
 use vms_policy::{ActorConfig, ActorKind, Policy};
 
 const HORIZON: usize = 40;
@@ -144,7 +144,7 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
         history: None,
         reference_actions: false,
     };
-    let mut learn = Learn::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let mut learn = PpoStage::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
     let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
     let mut collector = Collector::new(env, policy, ChunkSource::default(), 11);
     let mut batches = BatchAssembler::new(spec, 1, 0);
@@ -224,7 +224,7 @@ fn the_imitation_term_fits_the_mean_to_the_chunks_reference_actions() {
     };
     let mut env = Reach::new(16, 3);
     env.reference = true;
-    let mut learn = Learn::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let mut learn = PpoStage::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
     let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
     let mut collector = Collector::new(env, policy, ChunkSource::default(), 5);
     let mut batches = BatchAssembler::new(spec.clone(), 1, 0);
@@ -313,7 +313,7 @@ fn resume_from_a_checkpoint_is_exact() {
         reference_actions: false,
     };
     let new_learn = || {
-        Learn::new(
+        PpoStage::new(
             spec.clone(),
             actor.clone(),
             ppo.clone(),
@@ -325,7 +325,7 @@ fn resume_from_a_checkpoint_is_exact() {
     let mut a = new_learn();
     let policy = Policy::new(a.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
     let mut collector = Collector::new(Reach::new(8, 3), policy, ChunkSource::default(), 5);
-    let mut chunk = |l: &Learn| {
+    let mut chunk = |l: &PpoStage| {
         collector
             .apply_weights(&l.weights("reach", 0, false).unwrap())
             .unwrap();
@@ -441,7 +441,7 @@ fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
             history: None,
             reference_actions: false,
         };
-        let mut learn = Learn::new(
+        let mut learn = PpoStage::new(
             spec.clone(),
             actor,
             PpoConfig {

@@ -2,8 +2,8 @@
 //! each file beside this one is a module. Run one file's tests with
 //! `cargo test -p vms-learner --test learner MODULE::`.
 
+mod backprop;
 mod distill;
 mod encoder;
-mod fused;
 mod learning;
 mod ppo;

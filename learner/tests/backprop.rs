@@ -1,4 +1,4 @@
-//! The fused CPU update (`vms_learner::fused`) computes the gradients candle's autodiff computes,
+//! The fused CPU update (`vms_learner::backprop`) computes the gradients candle's autodiff computes,
 //! for every actor architecture and for the layouts its strided buffers must handle.
 
 use rand::{Rng, SeedableRng};

@@ -1,9 +1,9 @@
-//! `learn`: the learning half of an iteration (rsl_rl's `alg.process_env_step` + `alg.update`),
+//! The PPO teacher stage: the learning half of an iteration (rsl_rl's `alg.process_env_step` + `alg.update`),
 //! independent of where the chunks come from. From one batch of trajectory chunks acted by
 //! policy version v: normalize with v's statistics, V(s) for every step, time-out bootstrap
 //! r += γ V(s), GAE, the PPO update, then the normalizer statistics from the batch's raw
 //! observations, the episode statistics and the penalty curriculum → version v + 1, published
-//! with its normalizers and penalty scale by [`Learn::weights`].
+//! with its normalizers and penalty scale by [`PpoStage::weights`].
 
 use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
@@ -15,17 +15,17 @@ use vms_policy::stage_checkpoint::{self, StageMeta};
 use vms_policy::{Normalizer, Policy, PolicyKind, PolicyShape};
 use vms_proto::{Headed, NormalizerState, PolicyWeights, Tensor, TrajectoryChunk};
 
+use crate::backprop::OptimizerState;
 use crate::batch::ChunkSpec;
 use crate::encoder::{EncoderBatch, EncoderTrainer};
 use crate::error::LearnerError;
-use crate::fused::OptimizerState;
 use crate::history::{HistoryReplay, HistorySpec};
 use crate::ppo::Ppo;
 use crate::stats::IterationStats;
 use crate::storage::RolloutStorage;
 use crate::train_loop::Stage;
 
-pub struct Learn {
+pub struct PpoStage {
     pub ppo: Ppo,
     pub config: RunnerConfig,
     pub actor_cfg: ActorConfig,
@@ -150,7 +150,7 @@ pub fn chunk_spec(cfg: &TrainConfig) -> ChunkSpec {
     }
 }
 
-impl Learn {
+impl PpoStage {
     /// PPO on an actor of `actor_cfg` over the chunks of `spec`, without a history encoder.
     pub fn new(
         spec: ChunkSpec,
@@ -158,7 +158,7 @@ impl Learn {
         ppo_cfg: PpoConfig,
         config: RunnerConfig,
         full_config: serde_json::Value,
-    ) -> Result<Learn, LearnerError> {
+    ) -> Result<PpoStage, LearnerError> {
         let shape = PolicyShape {
             actor: actor_cfg,
             critic_hidden: ppo_cfg.critic_hidden.clone(),
@@ -172,7 +172,7 @@ impl Learn {
 
     /// The teacher of a training config: its networks (the history encoder where
     /// `cfg.encoder` is on), PPO, runner and chunk spec; checkpoints carry `cfg`.
-    pub fn from_config(cfg: &TrainConfig) -> Result<Learn, LearnerError> {
+    pub fn from_config(cfg: &TrainConfig) -> Result<PpoStage, LearnerError> {
         let full = serde_json::to_value(cfg).expect("plain data");
         let shape = vms_policy::shape_of(cfg, PolicyKind::Teacher);
         Self::build(
@@ -190,7 +190,7 @@ impl Learn {
         ppo_cfg: PpoConfig,
         config: RunnerConfig,
         full_config: serde_json::Value,
-    ) -> Result<Learn, LearnerError> {
+    ) -> Result<PpoStage, LearnerError> {
         if shape.encoder.as_ref().map(|e| (e.steps, e.features))
             != spec.history.map(|h| (h.steps, h.features))
         {
@@ -210,7 +210,7 @@ impl Learn {
             Some(c) => Some(EncoderTrainer::new(&ppo.policy, c, config.seed)?),
             None => None,
         };
-        Ok(Learn {
+        Ok(PpoStage {
             ppo,
             penalty_scale: config.penalty_curriculum.initial,
             config,
@@ -337,7 +337,7 @@ impl Learn {
     }
 }
 
-impl Stage for Learn {
+impl Stage for PpoStage {
     type Chunk = TrajectoryChunk;
     type Stats = IterationStats;
 

@@ -130,7 +130,7 @@ pub struct OptimizerState {
     pub critic_t: i32,
 }
 
-pub struct FusedUpdate {
+pub struct BackpropUpdate {
     actor: Net,
     critic: Net,
     log_std: usize,
@@ -138,18 +138,18 @@ pub struct FusedUpdate {
     targets: loss::Targets,
 }
 
-impl FusedUpdate {
+impl BackpropUpdate {
     pub fn new(
         actor_cfg: &ActorConfig,
         actor_dim: usize,
         critic_dim: usize,
         critic_hidden: &[usize],
         action_dim: usize,
-    ) -> FusedUpdate {
+    ) -> BackpropUpdate {
         let actor = Program::actor(actor_cfg, actor_dim, action_dim);
         let log_std = actor.n_params - action_dim;
         let critic_dims = [vec![critic_dim], critic_hidden.to_vec(), vec![1]].concat();
-        FusedUpdate {
+        BackpropUpdate {
             actor: Net::new(actor),
             critic: Net::new(Program::mlp("critic", &critic_dims)),
             log_std,
@@ -172,7 +172,7 @@ impl FusedUpdate {
         }
     }
 
-    /// Restores [`FusedUpdate::optimizer_state`]; an error when the sizes do not fit.
+    /// Restores [`BackpropUpdate::optimizer_state`]; an error when the sizes do not fit.
     pub fn set_optimizer_state(&mut self, s: &OptimizerState) -> candle_core::Result<()> {
         if !(self.actor.adam.set_state(&s.actor_m, &s.actor_v, s.actor_t)
             && self

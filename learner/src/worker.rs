@@ -27,9 +27,9 @@ use zenoh::Wait;
 use crate::batch::{BatchAssembler, Chunk, ChunkCounters};
 use crate::distill::Distill;
 use crate::error::LearnerError;
-use crate::learn::Learn;
 use crate::metrics::{LearnerMetrics, Throughput};
 use crate::outputs::{Figures, Iteration, Outputs};
+use crate::ppo_stage::PpoStage;
 use crate::stats::{DistillStats, IterationStats};
 use crate::train_loop::{self, Ended, Incoming, Stage, Transport};
 
@@ -242,7 +242,7 @@ impl JobRun {
     fn train(&self) -> Result<Ended, LearnerError> {
         let cfg: TrainConfig = serde_json::from_str(&self.a.config_json)
             .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
-        let mut learn = Learn::from_config(&cfg)?;
+        let mut learn = PpoStage::from_config(&cfg)?;
         let spec = learn.spec().clone();
         self.resume(&mut learn)?;
         self.stage(
@@ -452,7 +452,7 @@ fn chunks(c: ChunkCounters) -> String {
     )
 }
 
-impl Reported for Learn {
+impl Reported for PpoStage {
     fn progress(&self, s: &IterationStats, c: ChunkCounters, total: u64) -> Progress {
         Progress {
             iteration: self.iteration as u64,
