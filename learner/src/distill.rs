@@ -22,6 +22,7 @@ use vms_policy::{LoadedPolicy, Policy};
 use vms_proto::{DaggerChunk, Headed, PolicyWeights};
 
 use crate::batch::{Chunk, DistillSpec};
+use crate::episodes::{Episode, EpisodeWindow};
 use crate::error::LearnerError;
 use crate::ppo::clip_grad_norm;
 use crate::ppo_stage::{broadcast, Broadcast};
@@ -56,7 +57,7 @@ pub struct Distill {
     opt: AdamW,
     /// (raw student observations, teacher actions) of the last iterations.
     buffer: VecDeque<(Vec<f32>, Vec<f32>)>,
-    recent: VecDeque<u32>,
+    recent: EpisodeWindow,
     rng: ChaCha8Rng,
 }
 
@@ -111,7 +112,7 @@ impl Distill {
             vars,
             opt,
             buffer: VecDeque::new(),
-            recent: VecDeque::new(),
+            recent: EpisodeWindow::default(),
         })
     }
 
@@ -287,14 +288,8 @@ impl Stage for Distill {
             self.buffer.pop_front();
         }
         let loss = self.regress()?;
-        for c in chunks {
-            for e in &c.finished {
-                self.recent.push_back(e.length);
-                if self.recent.len() > 100 {
-                    self.recent.pop_front();
-                }
-            }
-        }
+        self.recent
+            .extend(chunks.iter().flat_map(|c| &c.finished).map(Episode::from));
         self.student.version += 1;
         self.iteration += 1;
         self.samples += rows as u64;
@@ -306,11 +301,7 @@ impl Stage for Distill {
             teacher_fraction,
             action_mse,
             loss,
-            mean_episode_length: if self.recent.is_empty() {
-                0.0
-            } else {
-                self.recent.iter().map(|&l| l as f64).sum::<f64>() / self.recent.len() as f64
-            },
+            mean_episode_length: self.recent.mean_length().unwrap_or(0.0),
             learn_s,
             ..DistillStats::default()
         })
@@ -323,7 +314,7 @@ impl Stage for Distill {
             teacher: self.teacher.clone(),
             distill: self.config.clone(),
             samples: self.samples,
-            recent: self.recent.iter().copied().collect(),
+            recent: self.recent.iter().map(|e| e.length).collect(),
         };
         let stage = StageMeta {
             kind: PolicyKind::Student,
@@ -364,7 +355,12 @@ impl Stage for Distill {
         restore.apply(&mut self.student)?;
         self.iteration = restore.meta.training_step as usize;
         self.samples = state.samples;
-        self.recent = state.recent.into_iter().collect();
+        // The student's checkpoints keep the lengths only (what it reports).
+        self.recent = EpisodeWindow::of(state.recent.into_iter().map(|length| Episode {
+            episode_return: 0.0,
+            length,
+            timeout: false,
+        }));
         Ok(())
     }
 

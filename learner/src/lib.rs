@@ -12,6 +12,7 @@ pub mod backprop;
 pub mod batch;
 pub mod distill;
 pub mod encoder;
+pub mod episodes;
 pub mod error;
 pub mod history;
 pub mod in_process;

@@ -5,7 +5,6 @@
 //! observations, the episode statistics and the penalty curriculum → version v + 1, published
 //! with its normalizers and penalty scale by [`PpoStage::weights`].
 
-use std::collections::VecDeque;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
 
@@ -18,6 +17,7 @@ use vms_proto::{Headed, NormalizerState, PolicyWeights, Tensor, TrajectoryChunk}
 use crate::backprop::OptimizerState;
 use crate::batch::ChunkSpec;
 use crate::encoder::{EncoderBatch, EncoderTrainer};
+use crate::episodes::{Episode, EpisodeWindow};
 use crate::error::LearnerError;
 use crate::history::{HistoryReplay, HistorySpec};
 use crate::ppo::Ppo;
@@ -36,7 +36,7 @@ pub struct PpoStage {
     /// Transitions learned from so far.
     pub samples: u64,
     /// (return, length, ended by time-out) of the last 100 finished episodes.
-    recent: VecDeque<(f64, u32, bool)>,
+    recent: EpisodeWindow,
     spec: ChunkSpec,
     /// The whole training config, stored in checkpoints.
     pub full_config: serde_json::Value,
@@ -217,7 +217,7 @@ impl PpoStage {
             actor_cfg,
             iteration: 0,
             samples: 0,
-            recent: VecDeque::new(),
+            recent: EpisodeWindow::default(),
             spec,
             full_config,
             encoder,
@@ -401,23 +401,14 @@ impl Stage for PpoStage {
         );
         let transitions: usize = chunks.iter().map(|c| c.head().transitions() as usize).sum();
         self.samples += transitions as u64;
-        for e in chunks.iter().flat_map(|c| &c.finished) {
-            self.recent
-                .push_back((e.episode_return, e.length, !e.terminated));
-            if self.recent.len() > 100 {
-                self.recent.pop_front();
-            }
-        }
-        let (er, el, timeouts) = if self.recent.is_empty() {
-            (f64::NAN, f64::NAN, f64::NAN)
-        } else {
-            let k = self.recent.len() as f64;
-            (
-                self.recent.iter().map(|x| x.0).sum::<f64>() / k,
-                self.recent.iter().map(|x| x.1 as f64).sum::<f64>() / k,
-                self.recent.iter().filter(|x| x.2).count() as f64 / k,
-            )
-        };
+        self.recent
+            .extend(chunks.iter().flat_map(|c| &c.finished).map(Episode::from));
+        let w = &self.recent;
+        let (er, el, timeouts) = (
+            w.mean_return().unwrap_or(f64::NAN),
+            w.mean_length().unwrap_or(f64::NAN),
+            w.timeout_fraction().unwrap_or(f64::NAN),
+        );
         // Reward terms and start probabilities: the env-weighted means over the chunks.
         let terms = weighted_mean(chunks, |c| &c.terms);
         let errors = weighted_mean(chunks, |c| &c.errors);
@@ -471,8 +462,12 @@ impl Stage for PpoStage {
             rng_stream,
             rng_word_pos: word_pos.to_string(),
             samples: self.samples,
-            recent: self.recent.iter().map(|x| (x.0, x.1)).collect(),
-            recent_timeout: self.recent.iter().map(|x| x.2).collect(),
+            recent: self
+                .recent
+                .iter()
+                .map(|e| (e.episode_return, e.length))
+                .collect(),
+            recent_timeout: self.recent.iter().map(|e| e.timeout).collect(),
             optimizer: optim.is_some(),
         };
         let stage = StageMeta {
@@ -533,12 +528,11 @@ impl Stage for PpoStage {
             self.ppo.set_rng_state(t.rng_seed, t.rng_stream, word_pos);
             self.samples = t.samples;
             // Older checkpoints did not record how episodes ended: counted as terminations.
-            self.recent = t
-                .recent
-                .iter()
-                .enumerate()
-                .map(|(i, x)| (x.0, x.1, t.recent_timeout.get(i).copied().unwrap_or(false)))
-                .collect();
+            self.recent = EpisodeWindow::of(t.recent.iter().enumerate().map(|(i, x)| Episode {
+                episode_return: x.0,
+                length: x.1,
+                timeout: t.recent_timeout.get(i).copied().unwrap_or(false),
+            }));
             if let Some(o) = optim {
                 // false: the autodiff backend keeps candle's (private) moments, so Adam restarts.
                 let _restored = self.ppo.set_optimizer_state(&o)?;
