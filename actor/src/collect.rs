@@ -6,6 +6,8 @@
 //! histories it read — and what replays any episode: per env the seed, motion, start frame
 //! and randomized physics of the episode it is in.
 
+use std::time::Instant;
+
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use vms_policy::Policy;
@@ -61,6 +63,24 @@ impl ChunkSource {
     }
 }
 
+/// Where a collector's time went, summed over its chunks since the last [`Collector::times`]
+/// reset (wall seconds unless said otherwise).
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct CollectTimes {
+    /// Whole `collect` calls.
+    pub total_s: f64,
+    /// The acting policy's forward pass and sampling.
+    pub inference_s: f64,
+    /// The env batch's steps (physics, reward, observations, resets).
+    pub step_s: f64,
+    /// CPU seconds of physics and reward, summed over the envs.
+    pub physics_cpu_s: f64,
+    /// CPU seconds of observation building, summed over the envs.
+    pub observation_cpu_s: f64,
+    /// Transitions collected.
+    pub transitions: u64,
+}
+
 pub struct Collector<E: Environment> {
     pub env: E,
     /// The acting policy (a copy of the learner's, version `policy.version`).
@@ -76,6 +96,8 @@ pub struct Collector<E: Environment> {
     /// Whether chunks carry a_ref (`reference_actions`): only a job whose imitation term is on
     /// reads them.
     reference_actions: bool,
+    /// Where the time went (for `vms bench train`).
+    pub times: CollectTimes,
 }
 
 /// The running return and length of every env's episode, closed into an [`EpisodeEnd`] when it
@@ -152,6 +174,7 @@ impl<E: Environment> Collector<E> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             tally: EpisodeTally::new(n),
             reference_actions: true,
+            times: CollectTimes::default(),
         }
     }
 
@@ -175,6 +198,7 @@ impl<E: Environment> Collector<E> {
 
     /// Steps every env `steps` times with the current policy; returns the chunk.
     pub fn collect(&mut self, steps: usize) -> Result<TrajectoryChunk, ActorError> {
+        let t_collect = Instant::now();
         let env = &mut self.env;
         let (n, ad, cd, a) = (
             env.num_envs(),
@@ -234,11 +258,17 @@ impl<E: Environment> Collector<E> {
                     c.history_start = h;
                 }
             }
+            let t_act = Instant::now();
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
+            self.times.inference_s += t_act.elapsed().as_secs_f64();
             if self.reference_actions {
                 c.reference_actions.extend(env.reference_actions());
             }
+            let t_step = Instant::now();
             let b = env.step(&s.actions);
+            self.times.step_s += t_step.elapsed().as_secs_f64();
+            self.times.physics_cpu_s += b.phases.physics_and_reward.as_secs_f64();
+            self.times.observation_cpu_s += b.phases.observation.as_secs_f64();
             accumulate(&mut terms, &b.terms, steps);
             accumulate(&mut errors, &b.errors, steps);
             c.critic_obs.extend_from_slice(&obs);
@@ -266,6 +296,8 @@ impl<E: Environment> Collector<E> {
         c.terms = named(terms);
         c.errors = named(errors);
         self.sequence += 1;
+        self.times.transitions += (n * steps) as u64;
+        self.times.total_s += t_collect.elapsed().as_secs_f64();
         Ok(c)
     }
 }

@@ -30,6 +30,8 @@ pub struct StepBatch {
     /// The mean of each named tracking error over the envs (E_mpkpe, … of the step; empty for
     /// tasks without a reference).
     pub errors: Vec<(String, f64)>,
+    /// CPU time of the step's phases, summed over the envs (zero where not measured).
+    pub phases: vms_sim::vec_env::PhaseTimes,
 }
 
 pub trait Environment {
@@ -94,7 +96,7 @@ impl Environment for SimEnv {
         self.0.set_penalty_scale(scale);
     }
     fn step(&mut self, actions: &[f32]) -> StepBatch {
-        self.0.step(actions);
+        let phases = self.0.step(actions);
         let m = self.0.mean_terms();
         let mut terms: Vec<(String, f64)> = RewardTerms::NAMES
             .iter()
@@ -117,6 +119,7 @@ impl Environment for SimEnv {
             truncated: self.0.truncated(),
             terms,
             errors,
+            phases,
         }
     }
     fn sampling(&self) -> Vec<(String, f64)> {

@@ -1,6 +1,7 @@
 //! `vms bench motion`: motion import throughput (parse, check, resample, FK tracks, warnings;
 //! and a full import with dataset writes) and forward-kinematics evaluations per second.
-//! `vms bench sim`: tracking-environment throughput. `vms bench learner`: see `bench_learner`.
+//! `vms bench sim`: tracking-environment throughput. `vms bench learner`: see `bench_learner`;
+//! `vms bench train`: see `bench_train`.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -30,6 +31,9 @@ pub enum BenchCmd {
     Sim(SimBench),
     /// PPO update throughput of the paper-sized networks (transitions per second).
     Learner(crate::bench_learner::LearnerBench),
+    /// The cost model of training a config in one process: samples/s, µs per sample by phase,
+    /// FLOP/s of the network passes against the CPU's peak.
+    Train(crate::bench_train::TrainBench),
     /// Training throughput through the service (`vms local`) against the in-process loop.
     E2e(crate::bench_e2e::E2eBench),
     /// One learner and 8-512 actor hosts on paper, from rates measured here.
@@ -78,6 +82,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             }
         }
         BenchCmd::Learner(b) => crate::bench_learner::run(b),
+        BenchCmd::Train(b) => crate::bench_train::run(b),
         BenchCmd::E2e(b) => crate::bench_e2e::run(b),
         BenchCmd::Scale(b) => crate::bench_scale::run(b),
     }

@@ -287,6 +287,45 @@ fn bench_learner_json_contract_for_both_backends() {
 }
 
 #[test]
+fn bench_train_splits_each_sample_into_its_phases() {
+    let v = stdout_json(&vms(&[
+        "bench",
+        "train",
+        "--preset",
+        "smoke",
+        "--iterations",
+        "2",
+        "--warmup",
+        "1",
+        "--threads",
+        "1",
+        "--json",
+    ]));
+    assert_eq!(v["threads"], 1);
+    assert!(v["samples_per_s_median"].as_f64().unwrap() > 0.0);
+    let p = &v["per_sample_us"];
+    let f = |k: &str| p[k].as_f64().unwrap();
+    // The collection's parts add up to it, the learning's parts to at most it.
+    let parts = f("physics_and_reward") + f("observations") + f("inference") + f("gather");
+    assert!(
+        (parts - f("collection")).abs() < 1e-6 * f("collection").max(1.0),
+        "{p}"
+    );
+    assert!(
+        f("storage") + f("ppo") <= f("learning") * (1.0 + 1e-9),
+        "{p}"
+    );
+    assert!(
+        f("physics_and_reward") > 0.0 && f("inference") > 0.0 && f("ppo") > 0.0,
+        "{p}"
+    );
+    // The smoke actor: 4 experts [800 → 128 → 64], router [64] over 4, head [64] → 23 actions.
+    let w = v["weights"]["actor"].as_u64().unwrap();
+    assert!((490_000..510_000).contains(&w), "{w}");
+    assert!(v["gflops"]["update"].as_f64().unwrap() > 0.0);
+}
+
+#[test]
 fn sim_hold_json_contract() {
     let v = stdout_json(&vms(&[
         "sim",

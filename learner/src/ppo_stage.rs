@@ -432,6 +432,8 @@ impl Stage for PpoStage {
             penalty_scale,
             collect_s: 0.0,
             learn_s: start.elapsed().as_secs_f64(),
+            storage_s: t_storage.as_secs_f64(),
+            ppo_s: (t_update - t_storage).as_secs_f64(),
             terms,
             errors,
             sampling,

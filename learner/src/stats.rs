@@ -32,6 +32,9 @@ pub struct IterationStats {
     /// Wall time of the rollout (acting + stepping) and of the PPO update [s].
     pub collect_s: f64,
     pub learn_s: f64,
+    /// Of `learn_s`: the storage (normalization, V(s), bootstrap, GAE) and the PPO epochs [s].
+    pub storage_s: f64,
+    pub ppo_s: f64,
     pub terms: Vec<(String, f64)>,
     /// The tracking errors of the batch's steps (E_mpkpe [mm], E_mpjpe [rad], E_pos [mm],
     /// E_vel [m/s]; the acting policy with its exploration noise, from the sampled starts).

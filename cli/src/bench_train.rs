@@ -1,0 +1,275 @@
+//! `vms bench train`: the cost model of training a real config in one process, measured. It runs
+//! the iterations of `vms train` (the same `TeacherActing`, `InProcess` transport, `PpoStage` and
+//! loop) and reports samples/s and where each sample's time goes — physics and reward,
+//! observations, inference, gathering the chunk, the storage (V(s), GAE), the PPO epochs — with
+//! the FLOPs of the network passes and the FLOP/s they reach against this CPU's peak (its vector
+//! width detected at run time).
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use anyhow::Context;
+use serde_json::json;
+use vms_actor::acting::{Seeds, TeacherActing};
+use vms_actor::collect::{ChunkSource, CollectTimes};
+use vms_learner::in_process::InProcess;
+use vms_learner::outputs::{Iteration, Outputs};
+use vms_learner::stats::IterationStats;
+use vms_learner::{train_loop, BatchAssembler, PpoStage, Stage};
+use vms_robot::Robot;
+
+#[derive(clap::Args)]
+pub struct TrainBench {
+    /// TOML training config (as `vms train --config`).
+    #[arg(long, conflicts_with = "preset")]
+    config: Option<PathBuf>,
+    /// Built-in config instead: `smoke` or `default`.
+    #[arg(long)]
+    preset: Option<String>,
+    /// Iterations measured (after the warm-up).
+    #[arg(long, default_value_t = 30)]
+    iterations: usize,
+    /// Iterations run first and not measured (allocation, first normalizer statistics).
+    #[arg(long, default_value_t = 5)]
+    warmup: usize,
+    /// Worker threads (default: all cores).
+    #[arg(long)]
+    threads: Option<usize>,
+    #[arg(long)]
+    json: bool,
+}
+
+/// The CPU's vector extensions, as detected now.
+fn vector_width() -> (&'static str, usize) {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx512f") {
+            return ("avx512f", 16);
+        }
+        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+        {
+            return ("avx2+fma", 8);
+        }
+        ("sse", 4)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    ("unknown", 4)
+}
+
+/// The CPU's model name and its current clock [MHz] from /proc/cpuinfo (None where absent).
+fn cpu_model_mhz() -> (String, Option<f64>) {
+    let text = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
+    let field = |k: &str| {
+        text.lines()
+            .find(|l| l.starts_with(k))
+            .and_then(|l| l.split(':').nth(1))
+            .map(|v| v.trim().to_string())
+    };
+    (
+        field("model name").unwrap_or_else(|| "unknown CPU".into()),
+        field("cpu MHz").and_then(|v| v.parse().ok()),
+    )
+}
+
+/// Weights (elements of 2-D parameters: the multiply-adds of a forward pass per sample) of
+/// the parameters whose names start with `prefix`.
+fn weights(params: &[vms_policy::NamedParam], prefix: &str) -> usize {
+    params
+        .iter()
+        .filter(|(n, shape, _)| n.starts_with(prefix) && shape.len() >= 2)
+        .map(|(_, shape, _)| shape.iter().product::<usize>())
+        .sum()
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    match v.len() {
+        0 => f64::NAN,
+        n if n % 2 == 1 => v[n / 2],
+        n => 0.5 * (v[n / 2 - 1] + v[n / 2]),
+    }
+}
+
+pub fn run(b: TrainBench) -> anyhow::Result<()> {
+    anyhow::ensure!(b.iterations > 0, "--iterations must be at least 1");
+    let cfg = crate::train_cmd::load_config(b.config.as_deref(), b.preset.as_deref(), None)?;
+    let robot = Robot::g1();
+    let refs = Arc::new(vms_actor::motions::references(
+        &cfg.motions,
+        robot,
+        &|_| None,
+    )?);
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(b.threads.unwrap_or(0))
+        .build()?;
+    let threads = pool.current_num_threads();
+    let out = tempfile::tempdir().context("a temporary folder for the run's outputs")?;
+    let (stats, times, params) = pool.install(|| -> anyhow::Result<_> {
+        let mut learn = PpoStage::from_config(&cfg)?;
+        let params = learn.ppo.policy.named_params()?;
+        let acting = TeacherActing::new(
+            &cfg,
+            refs,
+            cfg.num_envs,
+            Seeds::of(cfg.runner.seed, 0),
+            ChunkSource::in_process("bench"),
+        )?;
+        let mut transport = InProcess::new(acting);
+        let mut batches = BatchAssembler::new(learn.spec().clone(), 1, 0);
+        let mut measured: Vec<IterationStats> = Vec::new();
+        let stop = vms_worker::CancellationToken::new();
+        let total = b.warmup + b.iterations;
+        let mut outputs = Outputs::create(
+            out.path(),
+            "bench",
+            false,
+            usize::MAX,
+            total,
+            |it: Iteration<'_, PpoStage>| {
+                if it.stage.iteration() > b.warmup {
+                    measured.push(it.stats.clone());
+                }
+                Ok(())
+            },
+        )?;
+        let mut run_to = |learn: &mut PpoStage, transport: &mut InProcess<TeacherActing>, n| {
+            train_loop::run(
+                learn,
+                &mut batches,
+                transport,
+                &mut outputs,
+                "bench",
+                n,
+                &stop,
+            )
+        };
+        run_to(&mut learn, &mut transport, b.warmup)?;
+        transport.acting.collector().times = CollectTimes::default();
+        run_to(&mut learn, &mut transport, total)?;
+        drop(outputs);
+        let times = transport.acting.collector().times;
+        Ok((measured, times, params))
+    })?;
+    report(&b, &cfg, threads, &stats, &times, &params)
+}
+
+fn report(
+    b: &TrainBench,
+    cfg: &vms_config::TrainConfig,
+    threads: usize,
+    stats: &[IterationStats],
+    t: &CollectTimes,
+    params: &[vms_policy::NamedParam],
+) -> anyhow::Result<()> {
+    let samples = t.transitions.max(1) as f64;
+    let us = |s: f64| 1e6 * s / samples;
+    let sum = |f: fn(&IterationStats) -> f64| stats.iter().map(f).sum::<f64>();
+    let (storage_s, ppo_s, learn_s) = (sum(|s| s.storage_s), sum(|s| s.ppo_s), sum(|s| s.learn_s));
+    let epochs = cfg.ppo.epochs.max(1) as f64;
+    // The step's wall time split as its CPU time splits between physics+reward and observations.
+    let cpu = t.physics_cpu_s + t.observation_cpu_s;
+    let physics_share = if cpu > 0.0 {
+        t.physics_cpu_s / cpu
+    } else {
+        1.0
+    };
+    let gather_s = (t.total_s - t.step_s - t.inference_s).max(0.0);
+    let (w_actor, w_critic, w_encoder) = (
+        weights(params, "actor."),
+        weights(params, "critic."),
+        weights(params, "encoder."),
+    );
+    // FLOPs per sample: a forward pass is 2 per weight; forward + backward ≈ 6 per weight.
+    let fwd_actor = 2.0 * (w_actor + w_encoder) as f64;
+    let update_flops = 6.0 * (w_actor + w_critic + w_encoder) as f64 * epochs;
+    let (ext, width) = vector_width();
+    let (model, mhz) = cpu_model_mhz();
+    // Two FMA pipes of `width` f32 lanes per core (Zen 2–4, Skylake-SP and later), 2 FLOPs each.
+    let peak = mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * width as f64 * 2.0);
+    let inference_flops_s = fwd_actor * samples / t.inference_s.max(1e-12);
+    let update_flops_s = update_flops * samples / ppo_s.max(1e-12);
+    let v = json!({
+        "config": b.config.as_ref().map(|p| p.display().to_string()).or(b.preset.clone()),
+        "envs": cfg.num_envs,
+        "steps_per_env": cfg.runner.steps_per_env,
+        "iterations": b.iterations,
+        "warmup": b.warmup,
+        "threads": threads,
+        "cpu": model,
+        "cpu_mhz": mhz,
+        "vector": ext,
+        "samples_per_s_median": median(stats.iter().map(|s| s.samples_per_s).collect()),
+        "samples_per_s_overall": samples / (t.total_s + learn_s),
+        "per_sample_us": {
+            "collection": us(t.total_s),
+            "physics_and_reward": us(t.step_s * physics_share),
+            "observations": us(t.step_s * (1.0 - physics_share)),
+            "inference": us(t.inference_s),
+            "gather": us(gather_s),
+            "learning": us(learn_s),
+            "storage": us(storage_s),
+            "ppo": us(ppo_s),
+            "ppo_per_epoch": us(ppo_s) / epochs,
+            "normalizers_encoder_other": us((learn_s - storage_s - ppo_s).max(0.0)),
+        },
+        "weights": {"actor": w_actor, "critic": w_critic, "encoder": w_encoder},
+        "flops_per_sample": {"inference": fwd_actor, "update_all_epochs": update_flops},
+        "gflops": {
+            "inference": inference_flops_s / 1e9,
+            "update": update_flops_s / 1e9,
+            "peak": peak.map(|p| p / 1e9),
+        },
+    });
+    if b.json {
+        println!("{}", serde_json::to_string_pretty(&v)?);
+        return Ok(());
+    }
+    let p = &v["per_sample_us"];
+    let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
+    println!(
+        "{}: {} envs × {} steps, {} iterations measured after {} ({} threads, {model}, {ext})",
+        v["config"].as_str().unwrap_or("?"),
+        cfg.num_envs,
+        cfg.runner.steps_per_env,
+        b.iterations,
+        b.warmup,
+        threads
+    );
+    println!(
+        "samples/s: {:.0} (median of the iterations), {:.0} overall",
+        v["samples_per_s_median"].as_f64().unwrap_or(f64::NAN),
+        v["samples_per_s_overall"].as_f64().unwrap_or(f64::NAN)
+    );
+    println!("per sample [µs of wall time]:");
+    println!(
+        "  collection {:>7.1} = physics+reward {:.1} + observations {:.1} + inference {:.1} + gather {:.1}",
+        f("collection"),
+        f("physics_and_reward"),
+        f("observations"),
+        f("inference"),
+        f("gather")
+    );
+    println!(
+        "  learning   {:>7.1} = storage (V, GAE) {:.1} + PPO {:.1} ({:.1} per epoch × {epochs}) + normalizers/encoder {:.1}",
+        f("learning"),
+        f("storage"),
+        f("ppo"),
+        f("ppo_per_epoch"),
+        f("normalizers_encoder_other")
+    );
+    let peak_s = peak.map_or("unknown (no clock in /proc/cpuinfo)".into(), |p| {
+        format!("{:.0} GFLOP/s", p / 1e9)
+    });
+    println!(
+        "networks: actor {w_actor} weights, critic {w_critic}, encoder {w_encoder}; peak {peak_s} ({threads} × {} MHz × 2 FMA × {width} f32 × 2)",
+        mhz.map_or("?".into(), |m| format!("{m:.0}"))
+    );
+    println!(
+        "  inference {:.2} MFLOP/sample at {:.1} GFLOP/s; update {:.2} MFLOP/sample ({epochs} epochs, ≈ 6 per weight) at {:.1} GFLOP/s",
+        fwd_actor / 1e6,
+        inference_flops_s / 1e9,
+        update_flops / 1e6,
+        update_flops_s / 1e9
+    );
+    Ok(())
+}
