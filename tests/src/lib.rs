@@ -295,8 +295,10 @@ impl Cluster {
     }
 
     /// SIGKILL (or SIGTERM) the process `name` and wait for it.
-    pub fn signal(&mut self, name: &str, sig: i32) {
-        assert!(self.procs.signal(name, sig), "no process {name}");
+    pub fn signal(&mut self, name: &str, sig: i32) -> std::process::ExitStatus {
+        self.procs
+            .signal(name, sig)
+            .unwrap_or_else(|| panic!("no process {name}"))
     }
 
     /// Whether the process `name` still runs.

@@ -175,6 +175,34 @@ fn workers_register_again_with_a_coordinator_that_lost_its_database() {
 }
 
 #[test]
+fn every_role_stops_cleanly_on_sigterm_and_leaves_nothing_listening() {
+    let _serial = vms_e2e::one_at_a_time();
+    let mut cl = Cluster::started(3000, &["actor-a"]);
+    rt().block_on(async {
+        let mut c = cl.ready(None).await;
+        // Mid-job: the learner and the actor hold leases when the signal comes.
+        let job = submit(&mut c, spec(TINY, 100_000, 1)).await;
+        cl.wait_iteration(&mut c, &job.id, 2).await;
+    });
+    let listening = |port: u16| std::net::TcpStream::connect(("127.0.0.1", port)).is_ok();
+    for role in ["actor-a", "learner", "coordinator"] {
+        let metrics = cl.metrics_port(role);
+        assert!(listening(metrics), "{role}'s metrics are served");
+        let t0 = std::time::Instant::now();
+        let status = cl.signal(role, libc::SIGTERM);
+        assert!(status.success(), "{role}: {status}\n{}", cl.all_logs());
+        assert!(
+            t0.elapsed() < Duration::from_secs(10),
+            "{role} took {:?}",
+            t0.elapsed()
+        );
+        assert!(!listening(metrics), "{role} still serves its metrics");
+        assert!(cl.log_text(role).contains("stopping (signal)"), "{role}");
+    }
+    assert!(!listening(cl.grpc), "the coordinator still listens");
+}
+
+#[test]
 fn a_restarted_learner_resumes_from_its_checkpoint_with_increasing_versions() {
     let _serial = vms_e2e::one_at_a_time();
     let mut cl = Cluster::started(1500, &["actor-a", "actor-b"]);

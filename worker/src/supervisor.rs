@@ -30,17 +30,14 @@ impl Children {
         Ok(())
     }
 
-    /// Sends `signal` to child `name` and waits for it (it is no longer supervised); false
-    /// when there is no such child.
-    pub fn signal(&mut self, name: &str, signal: i32) -> bool {
-        let Some(i) = self.0.iter().position(|(n, _)| n == name) else {
-            return false;
-        };
+    /// Sends `signal` to child `name` and waits for it (it is no longer supervised); its exit
+    /// status, or None when there is no such child.
+    pub fn signal(&mut self, name: &str, signal: i32) -> Option<ExitStatus> {
+        let i = self.0.iter().position(|(n, _)| n == name)?;
         let (_, mut c) = self.0.remove(i);
         // SAFETY: kill(2) on our own child's pid, which we have not reaped yet.
         unsafe { libc::kill(c.id() as i32, signal) };
-        let _ = c.wait();
-        true
+        c.wait().ok()
     }
 
     /// Whether child `name` still runs.
@@ -119,7 +116,7 @@ mod tests {
         let log = std::fs::read_to_string(dir.path().join("echo.log")).unwrap();
         assert_eq!(log.trim(), "hello");
         assert!(c.running("sleep"));
-        assert!(!c.signal("nobody", libc::SIGTERM));
+        assert!(c.signal("nobody", libc::SIGTERM).is_none());
         let t0 = Instant::now();
         c.stop(Duration::from_secs(5));
         // SIGTERM ended `sleep 30` at once, not the grace period or the sleep.
