@@ -72,13 +72,21 @@ fn cpu_model_mhz() -> (String, Option<f64>) {
 }
 
 /// Weights (elements of 2-D parameters: the multiply-adds of a forward pass per sample) of
-/// the parameters whose names start with `prefix`.
-fn weights(params: &[vms_policy::NamedParam], prefix: &str) -> usize {
-    params
-        .iter()
-        .filter(|(n, shape, _)| n.starts_with(prefix) && shape.len() >= 2)
-        .map(|(_, shape, _)| shape.iter().product::<usize>())
-        .sum()
+/// the parameters whose names start with `prefix`, and of those the first layers' (the weights
+/// `[out, in]` that read the network's input, `in == input`: the backward pass computes no
+/// input gradient for them).
+fn weights(params: &[vms_policy::NamedParam], prefix: &str, input: usize) -> (usize, usize) {
+    let mut all = 0;
+    let mut first = 0;
+    for (n, shape, _) in params {
+        if n.starts_with(prefix) && shape.len() == 2 {
+            all += shape[0] * shape[1];
+            if shape[1] == input {
+                first += shape[0] * shape[1];
+            }
+        }
+    }
+    (all, first)
 }
 
 fn median(mut v: Vec<f64>) -> f64 {
@@ -104,9 +112,10 @@ pub fn run(b: TrainBench) -> anyhow::Result<()> {
         .build()?;
     let threads = pool.current_num_threads();
     let out = tempfile::tempdir().context("a temporary folder for the run's outputs")?;
-    let (stats, times, params) = pool.install(|| -> anyhow::Result<_> {
+    let (stats, times, params, shape) = pool.install(|| -> anyhow::Result<_> {
         let mut learn = PpoStage::from_config(&cfg)?;
         let params = learn.ppo.policy.named_params()?;
+        let shape = learn.ppo.policy.shape.clone();
         let acting = TeacherActing::new(
             &cfg,
             refs,
@@ -148,9 +157,9 @@ pub fn run(b: TrainBench) -> anyhow::Result<()> {
         run_to(&mut learn, &mut transport, total)?;
         drop(outputs);
         let times = transport.acting.collector().times;
-        Ok((measured, times, params))
+        Ok((measured, times, params, shape))
     })?;
-    report(&b, &cfg, threads, &stats, &times, &params)
+    report(&b, &cfg, threads, &stats, &times, &params, &shape)
 }
 
 fn report(
@@ -160,6 +169,7 @@ fn report(
     stats: &[IterationStats],
     t: &CollectTimes,
     params: &[vms_policy::NamedParam],
+    shape: &vms_policy::PolicyShape,
 ) -> anyhow::Result<()> {
     let samples = t.transitions.max(1) as f64;
     let us = |s: f64| 1e6 * s / samples;
@@ -174,14 +184,14 @@ fn report(
         1.0
     };
     let gather_s = (t.total_s - t.step_s - t.inference_s).max(0.0);
-    let (w_actor, w_critic, w_encoder) = (
-        weights(params, "actor."),
-        weights(params, "critic."),
-        weights(params, "encoder."),
-    );
-    // FLOPs per sample: a forward pass is 2 per weight; forward + backward ≈ 6 per weight.
+    let (w_actor, first_actor) = weights(params, "actor.", shape.input_dim());
+    let (w_critic, first_critic) = weights(params, "critic.", shape.critic_dim);
+    let (w_encoder, _) = weights(params, "encoder.", 0);
+    // FLOPs per sample: a forward pass is 2 per weight; its backward 2 more for dW and 2 for
+    // the input gradient, which the first layers do not need (the update computes none).
     let fwd_actor = 2.0 * (w_actor + w_encoder) as f64;
-    let update_flops = 6.0 * (w_actor + w_critic + w_encoder) as f64 * epochs;
+    let update_flops =
+        (6 * (w_actor + w_critic) - 2 * (first_actor + first_critic)) as f64 * epochs;
     let (ext, width) = vector_width();
     let (model, mhz) = cpu_model_mhz();
     // Two FMA pipes of `width` f32 lanes per core (Zen 2–4, Skylake-SP and later), 2 FLOPs each.
@@ -212,7 +222,13 @@ fn report(
             "ppo_per_epoch": us(ppo_s) / epochs,
             "normalizers_encoder_other": us((learn_s - storage_s - ppo_s).max(0.0)),
         },
-        "weights": {"actor": w_actor, "critic": w_critic, "encoder": w_encoder},
+        "weights": {
+            "actor": w_actor,
+            "actor_first_layers": first_actor,
+            "critic": w_critic,
+            "critic_first_layers": first_critic,
+            "encoder": w_encoder,
+        },
         "flops_per_sample": {"inference": fwd_actor, "update_all_epochs": update_flops},
         "gflops": {
             "inference": inference_flops_s / 1e9,
@@ -258,14 +274,17 @@ fn report(
         f("normalizers_encoder_other")
     );
     let peak_s = peak.map_or("unknown (no clock in /proc/cpuinfo)".into(), |p| {
-        format!("{:.0} GFLOP/s", p / 1e9)
+        format!(
+            "{:.0} GFLOP/s at the listed clock (boost clocks are higher)",
+            p / 1e9
+        )
     });
     println!(
         "networks: actor {w_actor} weights, critic {w_critic}, encoder {w_encoder}; peak {peak_s} ({threads} × {} MHz × 2 FMA × {width} f32 × 2)",
         mhz.map_or("?".into(), |m| format!("{m:.0}"))
     );
     println!(
-        "  inference {:.2} MFLOP/sample at {:.1} GFLOP/s; update {:.2} MFLOP/sample ({epochs} epochs, ≈ 6 per weight) at {:.1} GFLOP/s",
+        "  inference {:.2} MFLOP/sample at {:.1} GFLOP/s; update {:.2} MFLOP/sample ({epochs} epochs; 6 per weight, 4 in first layers) at {:.1} GFLOP/s",
         fwd_actor / 1e6,
         inference_flops_s / 1e9,
         update_flops / 1e6,

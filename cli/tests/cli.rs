@@ -322,6 +322,8 @@ fn bench_train_splits_each_sample_into_its_phases() {
     // The smoke actor: 4 experts [800 → 128 → 64], router [64] over 4, head [64] → 23 actions.
     let w = v["weights"]["actor"].as_u64().unwrap();
     assert!((490_000..510_000).contains(&w), "{w}");
+    // Their first layers read the 800-value teacher row: 4 × 800 × 128 + 800 × 64.
+    assert_eq!(v["weights"]["actor_first_layers"], 460_800);
     assert!(v["gflops"]["update"].as_f64().unwrap() > 0.0);
 }
 
