@@ -17,6 +17,9 @@ use crate::error::PolicyError;
 use crate::mlp::Mlp;
 use crate::normalizer::Normalizer;
 
+/// The fewest rows a block of [`Policy::act_normalized`] gets (smaller batches run as one).
+const MIN_ROWS_PER_BLOCK: usize = 16;
+
 /// Actions sampled for n envs, row-major, with log π(a|s), μ and σ per row.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Sampled {
@@ -174,28 +177,65 @@ impl Policy {
     }
 
     /// Samples a ~ N(μ(x), σ) for n envs from actor-network inputs x (n × `input_dim`; see
-    /// [`Policy::actor_inputs`]).
+    /// [`Policy::actor_inputs`]). The noise is drawn first, in env order, so the draws are the
+    /// same however the rows are then split: on the CPU the batch's forward passes run on the
+    /// thread pool's threads side by side, a block of rows each (one candle forward of a small
+    /// batch keeps one core busy).
     pub fn act_normalized(
         &self,
         obs: &[f32],
         n: usize,
         rng: &mut impl Rng,
     ) -> Result<Sampled, PolicyError> {
-        let x = tensor(obs, n, obs.len() / n.max(1), &self.device)?;
-        let mean = self.actor.mean(&x)?;
         let std = self.actor.std()?;
         let a_dim = std.dim(0)?;
+        let d = obs.len() / n.max(1);
         let noise: Vec<f32> = (0..n * a_dim).map(|_| StandardNormal.sample(rng)).collect();
-        let actions =
-            (mean.clone() + tensor(&noise, n, a_dim, &self.device)?.broadcast_mul(&std)?)?;
-        let log_probs = self.actor.log_prob(&mean, &actions)?.to_vec1()?;
+        let blocks = match self.device.is_cpu() {
+            true => rayon::current_num_threads()
+                .min(n / MIN_ROWS_PER_BLOCK)
+                .max(1),
+            false => 1,
+        };
+        let per = n.div_ceil(blocks.max(1)).max(1);
+        let one = |r: std::ops::Range<usize>| -> Result<Sampled, PolicyError> {
+            let m = r.len();
+            let x = tensor(&obs[r.start * d..r.end * d], m, d, &self.device)?;
+            let mean = self.actor.mean(&x)?;
+            let eps = tensor(
+                &noise[r.start * a_dim..r.end * a_dim],
+                m,
+                a_dim,
+                &self.device,
+            )?;
+            let actions = (mean.clone() + eps.broadcast_mul(&std)?)?;
+            Ok(Sampled {
+                log_probs: self.actor.log_prob(&mean, &actions)?.to_vec1()?,
+                actions: actions.flatten_all()?.to_vec1()?,
+                means: mean.flatten_all()?.to_vec1()?,
+                stds: Vec::new(),
+            })
+        };
+        let ranges: Vec<_> = (0..n).step_by(per).map(|a| a..(a + per).min(n)).collect();
+        let parts: Vec<Sampled> = if ranges.len() > 1 {
+            use rayon::prelude::*;
+            ranges.into_par_iter().map(one).collect::<Result<_, _>>()?
+        } else {
+            vec![one(0..n)?]
+        };
         let stds: Vec<f32> = std.to_vec1()?;
-        Ok(Sampled {
-            actions: actions.flatten_all()?.to_vec1()?,
-            log_probs,
-            means: mean.flatten_all()?.to_vec1()?,
+        let mut out = Sampled {
+            actions: Vec::with_capacity(n * a_dim),
+            log_probs: Vec::with_capacity(n),
+            means: Vec::with_capacity(n * a_dim),
             stds: (0..n).flat_map(|_| stds.iter().copied()).collect(),
-        })
+        };
+        for p in parts {
+            out.actions.extend(p.actions);
+            out.log_probs.extend(p.log_probs);
+            out.means.extend(p.means);
+        }
+        Ok(out)
     }
 
     /// Samples actions for n envs from raw observations (normalized with the frozen statistics

@@ -321,3 +321,58 @@ fn layers_start_as_pytorch_linear() {
     let b = data["0.bias"].as_tensor().to_vec1::<f64>().unwrap();
     assert!(b.iter().all(|x| x.abs() <= bound) && b.iter().any(|x| x.abs() > 0.5 * bound));
 }
+
+/// Sampling splits a large batch's forward passes over the pool's threads; the draws are made
+/// first, in env order, so the actions, log-probabilities and means agree whatever the split
+/// (and the means with the one-batch deterministic path).
+#[test]
+fn sampled_actions_do_not_depend_on_the_thread_split() {
+    use rand::SeedableRng;
+    let cfg = vms_config::TrainConfig::preset("smoke").unwrap();
+    let shape = vms_policy::shape_of(&cfg, vms_policy::PolicyKind::Teacher);
+    let policy = vms_policy::Policy::new(shape.clone(), Device::Cpu).unwrap();
+    let n = 100;
+    let mut seed = 7u64;
+    let raw: Vec<f32> = (0..n * shape.row_dim())
+        .map(|_| lcg(&mut seed) as f32)
+        .collect();
+    let act = |threads: usize| {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(3);
+        pool.install(|| policy.act(&raw, n, &mut rng).unwrap())
+    };
+    let one = act(1);
+    assert_eq!(one.actions.len(), n * shape.action_dim);
+    assert_eq!(one.log_probs.len(), n);
+    for threads in [2, 3, 4] {
+        let s = act(threads);
+        let close = |a: &[f32], b: &[f32]| {
+            a.len() == b.len()
+                && a.iter()
+                    .zip(b)
+                    .all(|(x, y)| (x - y).abs() <= 1e-5 * (1.0 + x.abs()))
+        };
+        assert!(
+            close(&one.actions, &s.actions),
+            "{threads} threads: actions"
+        );
+        assert!(close(&one.means, &s.means), "{threads} threads: means");
+        assert!(
+            close(&one.log_probs, &s.log_probs),
+            "{threads} threads: log-probs"
+        );
+        assert_eq!(one.stds, s.stds);
+    }
+    let mean = policy.mean_action(&raw, n).unwrap();
+    assert!(mean
+        .iter()
+        .zip(&one.means)
+        .all(|(x, y)| (x - y).abs() <= 1e-5 * (1.0 + x.abs())));
+    // Different draws give different actions (the noise is really there).
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(4);
+    let other = policy.act(&raw, n, &mut rng).unwrap();
+    assert_ne!(other.actions, one.actions);
+}
