@@ -187,14 +187,11 @@ pub fn coordinator(a: CoordinatorArgs) -> anyhow::Result<()> {
         tls,
         metrics: Some(metrics.clone()),
     };
-    runtime()?.block_on(async move {
+    run_role(metrics_addr, metrics.registry(), move |stop| async move {
         let listener = tokio::net::TcpListener::bind(listen)
             .await
             .with_context(|| format!("binding {listen}"))?;
-        let stop = vms_worker::on_signals();
-        let serving = vms_coordinator::serve(listener, cfg, stop.clone().cancelled_owned());
-        with_metrics(metrics_addr, metrics.registry(), &stop, serving).await??;
-        Ok(())
+        Ok(vms_coordinator::serve(listener, cfg, stop.cancelled_owned()).await?)
     })
 }
 
@@ -209,11 +206,9 @@ pub struct ZenohArgs {
     pub zenoh_connect: Vec<String>,
 }
 
+/// Flags every worker role (actor, learner) shares.
 #[derive(Args)]
-pub struct ActorArgs {
-    /// TOML config with any of: coordinator, token_file, zenoh_listen, zenoh_connect, envs, threads.
-    #[arg(long)]
-    config: Option<PathBuf>,
+pub struct WorkerArgs {
     /// Coordinator URL, e.g. http://127.0.0.1:50051.
     #[arg(long)]
     coordinator: Option<String>,
@@ -221,29 +216,46 @@ pub struct ActorArgs {
     token_file: Option<PathBuf>,
     #[command(flatten)]
     zenoh: ZenohArgs,
-    /// Lease only units of at most this many envs (0: any).
-    #[arg(long)]
-    envs: Option<usize>,
-    /// Threads for the envs (default: all cores).
-    #[arg(long)]
-    threads: Option<usize>,
     #[command(flatten)]
     common: CommonArgs,
 }
 
+/// The same keys in a worker's TOML file (flattened into each worker's file beside
+/// [`CommonToml`]; the worker's file refuses unknown keys).
 #[derive(Deserialize, Default)]
-#[serde(deny_unknown_fields)]
-struct ActorToml {
+struct WorkerToml {
     coordinator: Option<String>,
     token_file: Option<PathBuf>,
     #[serde(default)]
     zenoh_listen: Vec<String>,
     #[serde(default)]
     zenoh_connect: Vec<String>,
+}
+
+#[derive(Args)]
+pub struct ActorArgs {
+    /// TOML config with any of: coordinator, token_file, zenoh_listen, zenoh_connect, envs, threads.
+    #[arg(long)]
+    config: Option<PathBuf>,
+    #[command(flatten)]
+    worker: WorkerArgs,
+    /// Lease only units of at most this many envs (0: any).
+    #[arg(long)]
     envs: Option<usize>,
+    /// Threads for the envs (default: all cores).
+    #[arg(long)]
     threads: Option<usize>,
+}
+
+#[derive(Deserialize, Default)]
+#[serde(deny_unknown_fields)]
+struct ActorToml {
+    #[serde(flatten)]
+    worker: WorkerToml,
     #[serde(flatten)]
     common: CommonToml,
+    envs: Option<usize>,
+    threads: Option<usize>,
 }
 
 pub(crate) fn pick(flags: Vec<String>, file: Vec<String>) -> Vec<String> {
@@ -260,48 +272,61 @@ fn host() -> String {
         .unwrap_or_else(|_| "localhost".into())
 }
 
-/// A worker's connections: flags over file, the token read, this host's name.
+/// A worker's connections (flags over file, the token read, this host's name) and its
+/// metrics address; `needs_zenoh`: what to say when neither zenoh endpoint is given.
 fn connection(
-    coordinator: Option<String>,
-    token_file: Option<PathBuf>,
-    (flags, listen, connect): (ZenohArgs, Vec<String>, Vec<String>),
-    tls: vms_proto::net::TlsFiles,
-) -> anyhow::Result<vms_worker::Connection> {
-    Ok(vms_worker::Connection {
-        coordinator: coordinator.context("give --coordinator URL")?,
-        token: read_token(token_file.as_deref())?,
-        zenoh_listen: pick(flags.zenoh_listen, listen),
-        zenoh_connect: pick(flags.zenoh_connect, connect),
+    a: WorkerArgs,
+    (f, common_toml): (WorkerToml, CommonToml),
+    needs_zenoh: &str,
+) -> anyhow::Result<(vms_worker::Connection, Option<SocketAddr>)> {
+    let (tls, metrics_addr) = common(a.common, common_toml)?;
+    let connection = vms_worker::Connection {
+        coordinator: a
+            .coordinator
+            .or(f.coordinator)
+            .context("give --coordinator URL")?,
+        token: read_token(a.token_file.or(f.token_file).as_deref())?,
+        zenoh_listen: pick(a.zenoh.zenoh_listen, f.zenoh_listen),
+        zenoh_connect: pick(a.zenoh.zenoh_connect, f.zenoh_connect),
         host: host(),
         tls,
+    };
+    anyhow::ensure!(connection.has_zenoh(), "{needs_zenoh}");
+    Ok((connection, metrics_addr))
+}
+
+/// Runs a role on a fresh runtime until it ends or Ctrl-C/SIGTERM cancels the token it is
+/// given, serving `registry` at `metrics_addr` meanwhile.
+fn run_role<F>(
+    metrics_addr: Option<SocketAddr>,
+    registry: vms_proto::metrics::Registry,
+    role: impl FnOnce(CancellationToken) -> F,
+) -> anyhow::Result<()>
+where
+    F: std::future::Future<Output = anyhow::Result<()>>,
+{
+    runtime()?.block_on(async move {
+        let stop = vms_worker::on_signals();
+        let running = role(stop.clone());
+        with_metrics(metrics_addr, registry, &stop, running).await?
     })
 }
 
 pub fn actor(a: ActorArgs) -> anyhow::Result<()> {
     let f: ActorToml = read_toml(a.config.as_deref())?;
-    let (tls, metrics_addr) = common(a.common, f.common)?;
-    let connection = connection(
-        a.coordinator.or(f.coordinator),
-        a.token_file.or(f.token_file),
-        (a.zenoh, f.zenoh_listen, f.zenoh_connect),
-        tls,
+    let (connection, metrics_addr) = connection(
+        a.worker,
+        (f.worker, f.common),
+        "give --zenoh-connect ENDPOINT (the learner's or a router's endpoint)",
     )?;
-    anyhow::ensure!(
-        connection.has_zenoh(),
-        "give --zenoh-connect ENDPOINT (the learner's or a router's endpoint)"
-    );
     let opts = vms_actor::worker::ActorOptions {
         connection,
         threads: a.threads.or(f.threads).unwrap_or(0),
         max_envs: a.envs.or(f.envs).unwrap_or(0),
     };
-    runtime()?.block_on(async move {
-        let stop = vms_worker::on_signals();
-        let metrics = vms_actor::metrics::ActorMetrics::default();
-        let registry = metrics.registry();
-        let running = vms_actor::worker::run(opts, &stop, metrics);
-        with_metrics(metrics_addr, registry, &stop, running).await??;
-        Ok(())
+    let metrics = vms_actor::metrics::ActorMetrics::default();
+    run_role(metrics_addr, metrics.registry(), move |stop| async move {
+        Ok(vms_actor::worker::run(opts, &stop, metrics).await?)
     })
 }
 
@@ -310,46 +335,30 @@ pub struct LearnerArgs {
     /// TOML config with any of: coordinator, token_file, zenoh_listen, zenoh_connect, work_dir.
     #[arg(long)]
     config: Option<PathBuf>,
-    #[arg(long)]
-    coordinator: Option<String>,
-    #[arg(long)]
-    token_file: Option<PathBuf>,
     #[command(flatten)]
-    zenoh: ZenohArgs,
+    worker: WorkerArgs,
     /// Local directory for each job's metrics and checkpoints (DIR/<job>/).
     #[arg(long)]
     work_dir: Option<PathBuf>,
-    #[command(flatten)]
-    common: CommonArgs,
 }
 
 #[derive(Deserialize, Default)]
 #[serde(deny_unknown_fields)]
 struct LearnerToml {
-    coordinator: Option<String>,
-    token_file: Option<PathBuf>,
-    #[serde(default)]
-    zenoh_listen: Vec<String>,
-    #[serde(default)]
-    zenoh_connect: Vec<String>,
-    work_dir: Option<PathBuf>,
+    #[serde(flatten)]
+    worker: WorkerToml,
     #[serde(flatten)]
     common: CommonToml,
+    work_dir: Option<PathBuf>,
 }
 
 pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
     let f: LearnerToml = read_toml(a.config.as_deref())?;
-    let (tls, metrics_addr) = common(a.common, f.common)?;
-    let connection = connection(
-        a.coordinator.or(f.coordinator),
-        a.token_file.or(f.token_file),
-        (a.zenoh, f.zenoh_listen, f.zenoh_connect),
-        tls,
+    let (connection, metrics_addr) = connection(
+        a.worker,
+        (f.worker, f.common),
+        "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)",
     )?;
-    anyhow::ensure!(
-        connection.has_zenoh(),
-        "give --zenoh-listen ENDPOINT (where actors connect) or --zenoh-connect ENDPOINT (a router)"
-    );
     let opts = vms_learner::worker::LearnerOptions {
         connection,
         work_dir: a
@@ -357,13 +366,9 @@ pub fn learner(a: LearnerArgs) -> anyhow::Result<()> {
             .or(f.work_dir)
             .unwrap_or_else(|| "learner-work".into()),
     };
-    runtime()?.block_on(async move {
-        let stop = vms_worker::on_signals();
-        let metrics = vms_learner::metrics::LearnerMetrics::default();
-        let registry = metrics.registry();
-        let running = vms_learner::worker::run(opts, &stop, metrics);
-        with_metrics(metrics_addr, registry, &stop, running).await??;
-        Ok(())
+    let metrics = vms_learner::metrics::LearnerMetrics::default();
+    run_role(metrics_addr, metrics.registry(), move |stop| async move {
+        Ok(vms_learner::worker::run(opts, &stop, metrics).await?)
     })
 }
 
@@ -383,9 +388,9 @@ mod tests {
         let c: CoordinatorToml = read_toml(Some(&deploy("coordinator.toml"))).unwrap();
         assert!(c.listen.is_some() && c.common.metrics.is_some());
         let l: LearnerToml = read_toml(Some(&deploy("learner.toml"))).unwrap();
-        assert_eq!(l.zenoh_connect, vec!["tcp/router:7447".to_string()]);
+        assert_eq!(l.worker.zenoh_connect, vec!["tcp/router:7447".to_string()]);
         let a: ActorToml = read_toml(Some(&deploy("actor.toml"))).unwrap();
-        assert!(a.coordinator.is_some());
+        assert!(a.worker.coordinator.is_some());
         let bad = tempfile::NamedTempFile::new().unwrap();
         std::fs::write(
             bad.path(),
@@ -396,5 +401,19 @@ mod tests {
             panic!("an unknown key was accepted");
         };
         assert!(format!("{e:#}").contains("metrix"), "{e:#}");
+        // The keys every worker shares and the actor's own, then a typo among them.
+        std::fs::write(
+            bad.path(),
+            "coordinator = \"http://127.0.0.1:1\"\nenvs = 8\nmetrics = \"127.0.0.1:2\"\n",
+        )
+        .unwrap();
+        let a: ActorToml = read_toml(Some(bad.path())).unwrap();
+        assert_eq!(a.envs, Some(8));
+        assert!(a.common.metrics.is_some());
+        std::fs::write(bad.path(), "envs = 8\ncordinator = \"x\"\n").unwrap();
+        let Err(e) = read_toml::<ActorToml>(Some(bad.path())) else {
+            panic!("an unknown actor key was accepted");
+        };
+        assert!(format!("{e:#}").contains("cordinator"), "{e:#}");
     }
 }

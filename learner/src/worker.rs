@@ -441,8 +441,36 @@ impl<C: Chunk> Transport<C> for Zenoh<C> {
 
 /// What the service reports and logs of a stage's iteration.
 trait Reported: Stage {
-    fn progress(&self, s: &Self::Stats, c: ChunkCounters, total: u64) -> Progress;
+    /// Samples consumed so far and this iteration's figures.
+    fn figures(&self, s: &Self::Stats) -> StageFigures;
     fn log_line(&self, s: &Self::Stats, c: ChunkCounters) -> String;
+    /// The progress report of an iteration (`total`: the job's iterations).
+    fn progress(&self, s: &Self::Stats, c: ChunkCounters, total: u64) -> Progress {
+        let f = self.figures(s);
+        Progress {
+            iteration: self.iteration() as u64,
+            total_iterations: total,
+            policy_version: self.version(),
+            samples: f.samples,
+            mean_reward: f.mean_reward,
+            mean_episode_length: f.mean_episode_length,
+            chunks_consumed: c.consumed,
+            chunks_stale: c.stale,
+            chunks_duplicate: c.duplicate,
+            chunks_rejected: c.rejected,
+            samples_per_s: f.samples_per_s,
+            action_mse: f.action_mse,
+        }
+    }
+}
+
+/// A stage's figures of one iteration (NaN where the stage has none).
+struct StageFigures {
+    samples: u64,
+    mean_reward: f64,
+    mean_episode_length: f64,
+    samples_per_s: f64,
+    action_mse: f64,
 }
 
 fn chunks(c: ChunkCounters) -> String {
@@ -453,18 +481,11 @@ fn chunks(c: ChunkCounters) -> String {
 }
 
 impl Reported for PpoStage {
-    fn progress(&self, s: &IterationStats, c: ChunkCounters, total: u64) -> Progress {
-        Progress {
-            iteration: self.iteration as u64,
-            total_iterations: total,
-            policy_version: self.version(),
+    fn figures(&self, s: &IterationStats) -> StageFigures {
+        StageFigures {
             samples: self.samples,
             mean_reward: s.mean_reward,
             mean_episode_length: s.mean_episode_length,
-            chunks_consumed: c.consumed,
-            chunks_stale: c.stale,
-            chunks_duplicate: c.duplicate,
-            chunks_rejected: c.rejected,
             samples_per_s: s.samples_per_s,
             action_mse: f64::NAN,
         }
@@ -479,18 +500,11 @@ impl Reported for PpoStage {
 }
 
 impl Reported for Distill {
-    fn progress(&self, s: &DistillStats, c: ChunkCounters, total: u64) -> Progress {
-        Progress {
-            iteration: self.iteration as u64,
-            total_iterations: total,
-            policy_version: self.student.version,
+    fn figures(&self, s: &DistillStats) -> StageFigures {
+        StageFigures {
             samples: self.samples,
             mean_reward: f64::NAN,
             mean_episode_length: s.mean_episode_length,
-            chunks_consumed: c.consumed,
-            chunks_stale: c.stale,
-            chunks_duplicate: c.duplicate,
-            chunks_rejected: c.rejected,
             samples_per_s: s.samples_per_s,
             action_mse: s.action_mse,
         }
