@@ -7,8 +7,8 @@ use std::sync::Arc;
 
 use vms_config::{BetaSchedule, DistillConfig, TrainConfig};
 use vms_policy::{Policy, PolicyKind};
-use vms_proto::acting::{Acting, ActingError, ChunkInfo};
-use vms_proto::{DaggerChunk, Headed, PolicyWeights, TrajectoryChunk};
+use vms_proto::acting::{Acting, ActingError};
+use vms_proto::{DaggerChunk, PolicyWeights, TrajectoryChunk};
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 use vms_sim::vec_env::{episode_seed, VecEnv};
@@ -90,9 +90,6 @@ impl Acting for TeacherActing {
     fn collect(&mut self) -> Result<TrajectoryChunk, ActingError> {
         Ok(self.collector.collect(self.steps)?)
     }
-    fn info(c: &TrajectoryChunk) -> ChunkInfo {
-        ChunkInfo::of(c.head())
-    }
 }
 
 /// A student unit: DAgger rollouts, the student acting on (s_stu, g_stu) and the teacher's
@@ -144,8 +141,5 @@ impl Acting for StudentActing {
     }
     fn collect(&mut self) -> Result<DaggerChunk, ActingError> {
         Ok(self.collector.collect(self.steps, self.beta)?)
-    }
-    fn info(c: &DaggerChunk) -> ChunkInfo {
-        ChunkInfo::of(c.head())
     }
 }

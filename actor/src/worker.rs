@@ -16,9 +16,9 @@ use std::time::Duration;
 use prost::Message;
 use vms_config::{DistillJob, TrainConfig};
 use vms_policy::LoadedPolicy;
-use vms_proto::acting::Acting;
+use vms_proto::acting::{version_for_chunk, Acting};
 use vms_proto::net::Client;
-use vms_proto::{JobKind, PolicyWeights, WorkAssignment, WorkerRole};
+use vms_proto::{Headed, JobKind, PolicyWeights, WorkAssignment, WorkerRole};
 use vms_robot::Robot;
 use vms_worker::{CancellationToken, Connection, Lease, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
@@ -267,7 +267,9 @@ impl Unit<'_> {
             }
         }
         let mut applied: Option<u64> = None;
-        let mut chunks_at_version = 0u32;
+        // The count rule (`version_for_chunk`): `sent` chunks since version `first`; a
+        // version past `first` means one of them was taken.
+        let (mut first, mut sent) = (0u64, 0u64);
         loop {
             if let Some(why) = end.why() {
                 return Ok(why);
@@ -293,15 +295,21 @@ impl Unit<'_> {
             }
             if applied != Some(w.version) {
                 acting.apply(w).map_err(ActorError::Acting)?;
+                // One version per chunk of ours taken: more versions than chunks sent (the
+                // first, or a learner that resumed past versions it had) count from this one.
+                if applied.is_none() || w.version.saturating_sub(first) > sent {
+                    first = w.version.saturating_sub(sent);
+                }
                 applied = Some(w.version);
                 metrics.policy_version.set(w.version as i64);
-                chunks_at_version = 0;
             }
-            if chunks_at_version > w.max_lag {
-                // On-policy: wait for the next version.
+            if w.version < version_for_chunk(first, sent, w.max_lag as u64) {
+                // Ahead of the learner by the lag: wait for the next version.
                 if let Ok(Some(s)) = sub.recv_timeout(Duration::from_millis(200)) {
-                    if let Some(w) = decode_weights(&s.payload().to_bytes()) {
-                        latest = Some(w);
+                    if let Some(n) = decode_weights(&s.payload().to_bytes()) {
+                        if n.version >= w.version {
+                            latest = Some(n);
+                        }
                     }
                 }
                 continue;
@@ -309,17 +317,15 @@ impl Unit<'_> {
             let t0 = std::time::Instant::now();
             let chunk = acting.collect().map_err(ActorError::Acting)?;
             let seconds = t0.elapsed().as_secs_f64();
-            let info = A::info(&chunk);
+            let head = chunk.head();
+            let (transitions, version, sequence) =
+                (head.transitions(), head.policy_version, head.sequence);
             let bytes = chunk.encode_to_vec();
-            chunks_at_version += 1;
+            sent += 1;
             let len = bytes.len() as u64;
             publisher.put(bytes).wait().map_err(zerr)?;
-            metrics.chunk(info.transitions, len, seconds);
-            tracing::debug!(
-                version = info.version,
-                seq = info.sequence,
-                "chunk published"
-            );
+            metrics.chunk(transitions, len, seconds);
+            tracing::debug!(version, seq = sequence, "chunk published");
         }
     }
 }

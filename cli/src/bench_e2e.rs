@@ -72,6 +72,7 @@ pub fn run(b: E2eBench) -> anyhow::Result<()> {
         resume: None,
         device: None,
         threads: None,
+        max_lag: None,
     })?;
     crate::local_cmd::run(crate::local_cmd::LocalArgs {
         preset: None,

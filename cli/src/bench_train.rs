@@ -6,17 +6,13 @@
 //! width detected at run time).
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::Context;
 use serde_json::json;
-use vms_actor::acting::{Seeds, TeacherActing};
-use vms_actor::collect::{ChunkSource, CollectTimes};
-use vms_learner::in_process::InProcess;
+use vms_actor::collect::CollectTimes;
 use vms_learner::outputs::{Iteration, Outputs};
 use vms_learner::stats::IterationStats;
 use vms_learner::{train_loop, BatchAssembler, PpoStage, Stage};
-use vms_robot::Robot;
 
 #[derive(clap::Args)]
 pub struct TrainBench {
@@ -35,6 +31,10 @@ pub struct TrainBench {
     /// Worker threads (default: all cores).
     #[arg(long)]
     threads: Option<usize>,
+    /// The policy lag σ instead of the config's `runner.max_lag` (1: collection overlaps the
+    /// update).
+    #[arg(long)]
+    max_lag: Option<u32>,
     #[arg(long)]
     json: bool,
 }
@@ -100,79 +100,94 @@ fn median(mut v: Vec<f64>) -> f64 {
 
 pub fn run(b: TrainBench) -> anyhow::Result<()> {
     anyhow::ensure!(b.iterations > 0, "--iterations must be at least 1");
-    let cfg = crate::train_cmd::load_config(b.config.as_deref(), b.preset.as_deref(), None)?;
-    let robot = Robot::g1();
-    let refs = Arc::new(vms_actor::motions::references(
-        &cfg.motions,
-        robot,
-        &|_| None,
-    )?);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(b.threads.unwrap_or(0))
-        .build()?;
-    let threads = pool.current_num_threads();
+    let mut cfg = crate::train_cmd::load_config(b.config.as_deref(), b.preset.as_deref(), None)?;
+    if let Some(l) = b.max_lag {
+        cfg.runner.max_lag = l;
+        cfg.validate().context("--max-lag")?;
+    }
+    let threads = crate::train_cmd::size_pool(b.threads);
     let out = tempfile::tempdir().context("a temporary folder for the run's outputs")?;
-    let (stats, times, params, shape) = pool.install(|| -> anyhow::Result<_> {
-        let mut learn = PpoStage::from_config(&cfg)?;
-        let params = learn.ppo.policy.named_params()?;
-        let shape = learn.ppo.policy.shape.clone();
-        let acting = TeacherActing::new(
-            &cfg,
-            refs,
-            cfg.num_envs,
-            Seeds::of(cfg.runner.seed, 0),
-            ChunkSource::in_process("bench"),
-        )?;
-        let mut transport = InProcess::new(acting);
-        let mut batches = BatchAssembler::new(learn.spec().clone(), 1, 0);
-        let mut measured: Vec<IterationStats> = Vec::new();
-        let stop = vms_worker::CancellationToken::new();
-        let total = b.warmup + b.iterations;
-        let mut outputs = Outputs::create(
-            out.path(),
-            "bench",
-            false,
-            usize::MAX,
-            total,
-            |it: Iteration<'_, PpoStage>| {
-                if it.stage.iteration() > b.warmup {
-                    measured.push(it.stats.clone());
-                }
-                Ok(())
-            },
-        )?;
-        let mut run_to = |learn: &mut PpoStage, transport: &mut InProcess<TeacherActing>, n| {
-            train_loop::run(
-                learn,
-                &mut batches,
-                transport,
-                &mut outputs,
-                "bench",
-                n,
-                &stop,
-            )
-        };
-        run_to(&mut learn, &mut transport, b.warmup)?;
-        transport.acting.collector().times = CollectTimes::default();
-        run_to(&mut learn, &mut transport, total)?;
-        drop(outputs);
-        let times = transport.acting.collector().times;
-        Ok((measured, times, params, shape))
-    })?;
-    report(&b, &cfg, threads, &stats, &times, &params, &shape)
+    let mut learn = PpoStage::from_config(&cfg)?;
+    let params = learn.ppo.policy.named_params()?;
+    let shape = learn.ppo.policy.shape.clone();
+    let mut transport = crate::train_cmd::teacher_in_process(&cfg, 0, "bench")?;
+    let acting = transport.shared();
+    let lag = cfg.runner.max_lag as u64;
+    let mut batches = BatchAssembler::new(learn.spec().clone(), 1, lag);
+    let mut stats: Vec<IterationStats> = Vec::new();
+    let stop = vms_worker::CancellationToken::new();
+    let total = b.warmup + b.iterations;
+    let mut wall = std::time::Instant::now();
+    let mut outputs = Outputs::create(
+        out.path(),
+        "bench",
+        false,
+        usize::MAX,
+        total,
+        |it: Iteration<'_, PpoStage>| {
+            let i = it.stage.iteration();
+            if i == b.warmup {
+                // From here on (an overlapped run's acting side may be into its next chunk:
+                // the times count what it collects after this point, per sample).
+                acting.with(|a| a.collector().times = CollectTimes::default());
+                wall = std::time::Instant::now();
+            } else if i > b.warmup {
+                stats.push(it.stats.clone());
+            }
+            Ok(())
+        },
+    )?;
+    train_loop::run(
+        &mut learn,
+        &mut batches,
+        &mut transport,
+        &mut outputs,
+        "bench",
+        total,
+        &stop,
+    )?;
+    drop(outputs);
+    let wall_s = wall.elapsed().as_secs_f64();
+    let times = acting.with(|a| a.collector().times);
+    drop(transport);
+    let m = Measured {
+        threads,
+        wall_s,
+        stats,
+        times,
+        params,
+        shape,
+    };
+    report(&b, &cfg, &m)
 }
 
-fn report(
-    b: &TrainBench,
-    cfg: &vms_config::TrainConfig,
+/// What a run measured.
+struct Measured {
     threads: usize,
-    stats: &[IterationStats],
-    t: &CollectTimes,
-    params: &[vms_policy::NamedParam],
-    shape: &vms_policy::PolicyShape,
-) -> anyhow::Result<()> {
+    /// Wall time of the measured iterations.
+    wall_s: f64,
+    stats: Vec<IterationStats>,
+    times: CollectTimes,
+    params: Vec<vms_policy::NamedParam>,
+    shape: vms_policy::PolicyShape,
+}
+
+fn report(b: &TrainBench, cfg: &vms_config::TrainConfig, m: &Measured) -> anyhow::Result<()> {
+    let Measured {
+        threads,
+        wall_s,
+        stats,
+        times: t,
+        params,
+        shape,
+    } = m;
+    let (threads, wall_s) = (*threads, *wall_s);
+    // Collection per sample collected, learning per sample learned from (an overlapped run
+    // collects one chunk more than it learns from).
     let samples = t.transitions.max(1) as f64;
+    let learned = (stats.len() * cfg.num_envs * cfg.runner.steps_per_env).max(1) as f64;
     let us = |s: f64| 1e6 * s / samples;
+    let us_learned = |s: f64| 1e6 * s / learned;
     let sum = |f: fn(&IterationStats) -> f64| stats.iter().map(f).sum::<f64>();
     let (storage_s, ppo_s, learn_s) = (sum(|s| s.storage_s), sum(|s| s.ppo_s), sum(|s| s.learn_s));
     let epochs = cfg.ppo.epochs.max(1) as f64;
@@ -197,7 +212,7 @@ fn report(
     // Two FMA pipes of `width` f32 lanes per core (Zen 2–4, Skylake-SP and later), 2 FLOPs each.
     let peak = mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * width as f64 * 2.0);
     let inference_flops_s = fwd_actor * samples / t.inference_s.max(1e-12);
-    let update_flops_s = update_flops * samples / ppo_s.max(1e-12);
+    let update_flops_s = update_flops * learned / ppo_s.max(1e-12);
     let v = json!({
         "config": b.config.as_ref().map(|p| p.display().to_string()).or(b.preset.clone()),
         "envs": cfg.num_envs,
@@ -205,22 +220,23 @@ fn report(
         "iterations": b.iterations,
         "warmup": b.warmup,
         "threads": threads,
+        "max_lag": cfg.runner.max_lag,
         "cpu": model,
         "cpu_mhz": mhz,
         "vector": ext,
         "samples_per_s_median": median(stats.iter().map(|s| s.samples_per_s).collect()),
-        "samples_per_s_overall": samples / (t.total_s + learn_s),
+        "samples_per_s_overall": learned / wall_s,
         "per_sample_us": {
             "collection": us(t.total_s),
             "physics_and_reward": us(t.step_s * physics_share),
             "observations": us(t.step_s * (1.0 - physics_share)),
             "inference": us(t.inference_s),
             "gather": us(gather_s),
-            "learning": us(learn_s),
-            "storage": us(storage_s),
-            "ppo": us(ppo_s),
-            "ppo_per_epoch": us(ppo_s) / epochs,
-            "normalizers_encoder_other": us((learn_s - storage_s - ppo_s).max(0.0)),
+            "learning": us_learned(learn_s),
+            "storage": us_learned(storage_s),
+            "ppo": us_learned(ppo_s),
+            "ppo_per_epoch": us_learned(ppo_s) / epochs,
+            "normalizers_encoder_other": us_learned((learn_s - storage_s - ppo_s).max(0.0)),
         },
         "weights": {
             "actor": w_actor,
@@ -243,20 +259,28 @@ fn report(
     let p = &v["per_sample_us"];
     let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
     println!(
-        "{}: {} envs × {} steps, {} iterations measured after {} ({} threads, {model}, {ext})",
+        "{}: {} envs × {} steps, {} iterations measured after {} ({} threads, max_lag {}, {model}, {ext})",
         v["config"].as_str().unwrap_or("?"),
         cfg.num_envs,
         cfg.runner.steps_per_env,
         b.iterations,
         b.warmup,
-        threads
+        threads,
+        cfg.runner.max_lag
     );
     println!(
         "samples/s: {:.0} (median of the iterations), {:.0} overall",
         v["samples_per_s_median"].as_f64().unwrap_or(f64::NAN),
         v["samples_per_s_overall"].as_f64().unwrap_or(f64::NAN)
     );
-    println!("per sample [µs of wall time]:");
+    println!(
+        "per sample [µs of wall time{}]:",
+        if cfg.runner.max_lag > 0 {
+            "; collection and learning overlap"
+        } else {
+            ""
+        }
+    );
     println!(
         "  collection {:>7.1} = physics+reward {:.1} + observations {:.1} + inference {:.1} + gather {:.1}",
         f("collection"),

@@ -15,9 +15,7 @@ use vms_actor::collect::ChunkSource;
 use vms_actor::loaded::load_policy;
 use vms_config::DistillConfig;
 use vms_learner::in_process::InProcess;
-use vms_learner::outputs::{Iteration, Outputs};
-use vms_learner::train_loop;
-use vms_learner::{BatchAssembler, Distill, DistillStats, Stage};
+use vms_learner::{Distill, DistillStats};
 use vms_robot::Robot;
 
 #[derive(Args)]
@@ -84,6 +82,7 @@ fn log_distill(s: &DistillStats) {
 
 pub fn run(a: DistillArgs) -> anyhow::Result<()> {
     let cfg = load_config(&a)?;
+    crate::train_cmd::size_pool(a.threads);
     let teacher = load_policy(&a.teacher)?;
     let mut distill = Distill::from_teacher(
         &teacher,
@@ -98,63 +97,33 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
         None
     })?);
     if let Some(r) = &a.resume {
-        let base = vms_policy::checkpoint::resolve(r)?;
-        distill.resume(&base)?;
-        tracing::info!(
-            "resumed from {} at iteration {}",
-            base.display(),
-            distill.iteration
-        );
+        crate::train_cmd::resume(&mut distill, r)?;
     }
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(a.threads.unwrap_or(0))
-        .build()?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     std::fs::write(a.out.join("distill.toml"), toml::to_string_pretty(&cfg)?)?;
-    pool.install(|| -> anyhow::Result<()> {
-        let acting = StudentActing::new(
-            &cfg,
-            &tc,
-            teacher.policy,
-            refs,
-            cfg.num_envs,
-            Seeds::of(cfg.seed, distill.iteration as u64),
-            ChunkSource::in_process("distill"),
-        )?;
-        let mut transport = InProcess::new(acting);
-        let bar = crate::train_cmd::progress_bar(cfg.iterations.saturating_sub(distill.iteration));
-        let mut outputs = Outputs::create(
-            &a.out,
-            "distill",
-            a.resume.is_some(),
-            cfg.save_every,
-            cfg.iterations,
-            |it: Iteration<'_, Distill>| {
-                bar.suspend(|| log_distill(it.stats));
-                bar.inc(1);
-                Ok(())
-            },
-        )?;
-        // Stops cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
-        let stop = vms_worker::on_signals();
-        let mut batches = BatchAssembler::new(distill.spec().clone(), 1, 0);
-        train_loop::run(
-            &mut distill,
-            &mut batches,
-            &mut transport,
-            &mut outputs,
-            "distill",
-            cfg.iterations,
-            &stop,
-        )?;
-        bar.finish_and_clear();
-        let (base, _) = outputs.finish(&distill)?;
-        tracing::info!("saved {}", base.display());
-        // The distillation's action error, loss, episode length and β.
-        crate::train_cmd::draw_columns(
-            &a.out,
-            &["action_mse", "loss", "mean_episode_length", "beta"],
-        );
-        Ok(())
-    })
+    let acting = StudentActing::new(
+        &cfg,
+        &tc,
+        teacher.policy,
+        refs,
+        cfg.num_envs,
+        Seeds::of(cfg.seed, distill.iteration as u64),
+        ChunkSource::in_process("distill"),
+    )?;
+    let mut transport = InProcess::new(acting, 0);
+    let run = crate::train_cmd::Run {
+        out: &a.out,
+        name: "distill",
+        resumed: a.resume.is_some(),
+        save_every: cfg.save_every,
+        iterations: cfg.iterations,
+        max_lag: 0,
+    };
+    crate::train_cmd::run_in_process(&mut distill, &mut transport, &run, log_distill)?;
+    // The distillation's action error, loss, episode length and β.
+    crate::train_cmd::draw_columns(
+        &a.out,
+        &["action_mse", "loss", "mean_episode_length", "beta"],
+    );
+    Ok(())
 }

@@ -36,9 +36,13 @@ pub struct TrainArgs {
     /// Where the networks run: cpu, or cuda:N in a build with `--features cuda`.
     #[arg(long)]
     pub device: Option<String>,
-    /// Worker threads for the environments (default: all cores).
+    /// Worker threads, shared by the environments and the update (default: all cores).
     #[arg(long)]
     pub threads: Option<usize>,
+    /// The policy lag σ (`runner.max_lag`): 1 overlaps the collection of batch k + 1 with the
+    /// update of batch k; 0 is on-policy.
+    #[arg(long)]
+    pub max_lag: Option<u32>,
 }
 
 pub fn log_iteration(s: &IterationStats) {
@@ -128,69 +132,132 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     if let Some(d) = &args.device {
         cfg.runner.device = d.clone();
     }
-    let robot = Robot::g1();
-    let refs = Arc::new(vms_actor::motions::references(
-        &cfg.motions,
-        robot,
-        &|_| None,
-    )?);
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads.unwrap_or(0))
-        .build()?;
+    if let Some(l) = args.max_lag {
+        cfg.runner.max_lag = l;
+        cfg.validate().context("--max-lag")?;
+    }
+    size_pool(args.threads);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
-    pool.install(|| -> anyhow::Result<()> {
-        let mut learn = PpoStage::from_config(&cfg)?;
-        let spec = learn.spec().clone();
-        if let Some(r) = &args.resume {
-            let base = vms_policy::checkpoint::resolve(r)?;
-            learn.resume(&base)?;
-            tracing::info!(
-                "resumed from {} at iteration {}",
-                base.display(),
-                learn.iteration
-            );
+    let mut learn = PpoStage::from_config(&cfg)?;
+    if let Some(r) = &args.resume {
+        resume(&mut learn, r)?;
+    }
+    let mut transport = teacher_in_process(&cfg, learn.iteration, "train")?;
+    let run = Run {
+        out: &args.out,
+        name: "train",
+        resumed: args.resume.is_some(),
+        save_every: cfg.runner.save_every,
+        iterations: cfg.runner.iterations,
+        max_lag: cfg.runner.max_lag,
+    };
+    run_in_process(&mut learn, &mut transport, &run, log_iteration)?;
+    draw_curve(&args.out);
+    Ok(())
+}
+
+/// Continues `stage` from `--resume PATH` (a checkpoint, or the latest one in a directory).
+pub fn resume<S: Stage>(stage: &mut S, from: &Path) -> anyhow::Result<()> {
+    let base = vms_policy::checkpoint::resolve(from)?;
+    stage.resume(&base)?;
+    tracing::info!(
+        "resumed from {} at iteration {}",
+        base.display(),
+        stage.iteration()
+    );
+    Ok(())
+}
+
+/// Where and how far an in-process run goes.
+pub struct Run<'a> {
+    pub out: &'a Path,
+    /// The job id its chunks and broadcasts carry.
+    pub name: &'a str,
+    /// Whether it continues a run in `out` (metrics.csv is appended to).
+    pub resumed: bool,
+    pub save_every: usize,
+    pub iterations: usize,
+    /// σ of its batches (the transport's).
+    pub max_lag: u32,
+}
+
+/// Runs `stage` in process to `run.iterations` with the run's `Outputs` (a progress bar, `log`
+/// of each iteration, checkpoints), stopping cleanly (after the current iteration, with a
+/// checkpoint) on SIGINT/SIGTERM, and saves the final state.
+pub fn run_in_process<S, A>(
+    stage: &mut S,
+    transport: &mut InProcess<A>,
+    run: &Run<'_>,
+    log: fn(&S::Stats),
+) -> anyhow::Result<()>
+where
+    S: Stage,
+    S::Stats: vms_learner::outputs::Figures,
+    A: vms_proto::acting::Acting<Chunk = S::Chunk>,
+{
+    let mut batches = BatchAssembler::new(stage.spec().clone(), 1, run.max_lag as u64);
+    let bar = progress_bar(run.iterations.saturating_sub(stage.iteration()));
+    let mut outputs = Outputs::create(
+        run.out,
+        run.name,
+        run.resumed,
+        run.save_every,
+        run.iterations,
+        |it: Iteration<'_, S>| {
+            bar.suspend(|| log(it.stats));
+            bar.inc(1);
+            Ok(())
+        },
+    )?;
+    let stop = vms_worker::on_signals();
+    train_loop::run(
+        stage,
+        &mut batches,
+        transport,
+        &mut outputs,
+        run.name,
+        run.iterations,
+        &stop,
+    )?;
+    bar.finish_and_clear();
+    let (base, _) = outputs.finish(stage)?;
+    tracing::info!("saved {}", base.display());
+    Ok(())
+}
+
+/// Sizes rayon's pool of this process for an in-process run (`threads`: default all cores):
+/// the loop's parallel work and that of an overlapped run's acting thread share it. Returns
+/// its threads.
+pub fn size_pool(threads: Option<usize>) -> usize {
+    if let Err(e) = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.unwrap_or(0))
+        .build_global()
+    {
+        if threads.is_some() {
+            tracing::warn!("--threads: rayon's pool was sized already ({e})");
         }
-        let acting = TeacherActing::new(
-            &cfg,
-            refs,
-            cfg.num_envs,
-            Seeds::of(cfg.runner.seed, learn.iteration as u64),
-            ChunkSource::in_process("train"),
-        )?;
-        let mut transport = InProcess::new(acting);
-        let mut batches = BatchAssembler::new(spec, 1, 0);
-        let bar = progress_bar(cfg.runner.iterations.saturating_sub(learn.iteration));
-        let mut outputs = Outputs::create(
-            &args.out,
-            "train",
-            args.resume.is_some(),
-            cfg.runner.save_every,
-            cfg.runner.iterations,
-            |it: Iteration<'_, PpoStage>| {
-                bar.suspend(|| log_iteration(it.stats));
-                bar.inc(1);
-                Ok(())
-            },
-        )?;
-        // Stops cleanly (after the current iteration, with a checkpoint) on SIGINT/SIGTERM.
-        let stop = vms_worker::on_signals();
-        train_loop::run(
-            &mut learn,
-            &mut batches,
-            &mut transport,
-            &mut outputs,
-            "train",
-            cfg.runner.iterations,
-            &stop,
-        )?;
-        bar.finish_and_clear();
-        let (base, _) = outputs.finish(&learn)?;
-        tracing::info!("saved {}", base.display());
-        draw_curve(&args.out);
-        Ok(())
-    })
+    }
+    rayon::current_num_threads()
+}
+
+/// The acting side of a `cfg` run that starts at iteration `start`, followed in process with
+/// the run's policy lag (`runner.max_lag`).
+pub fn teacher_in_process(
+    cfg: &TrainConfig,
+    start: usize,
+    name: &str,
+) -> anyhow::Result<InProcess<TeacherActing>> {
+    let refs = vms_actor::motions::references(&cfg.motions, Robot::g1(), &|_| None)?;
+    let acting = TeacherActing::new(
+        cfg,
+        Arc::new(refs),
+        cfg.num_envs,
+        Seeds::of(cfg.runner.seed, start as u64),
+        ChunkSource::in_process(name),
+    )?;
+    Ok(InProcess::new(acting, cfg.runner.max_lag as u64))
 }
 
 /// The iterations bar of a run with `todo` iterations to go.

@@ -299,9 +299,13 @@ fn bench_train_splits_each_sample_into_its_phases() {
         "1",
         "--threads",
         "1",
+        "--max-lag",
+        "1",
         "--json",
     ]));
     assert_eq!(v["threads"], 1);
+    // Collection overlapping the update (the collection's parts are those of what it collected).
+    assert_eq!(v["max_lag"], 1);
     assert!(v["samples_per_s_median"].as_f64().unwrap() > 0.0);
     let p = &v["per_sample_us"];
     let f = |k: &str| p[k].as_f64().unwrap();

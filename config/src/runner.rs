@@ -22,6 +22,11 @@ pub struct RunnerConfig {
     pub penalty_curriculum: PenaltyCurriculum,
     /// Where the networks run: `cpu`, or `cuda:N` in a build with the `cuda` feature.
     pub device: String,
+    /// σ, the policy lag `vms train` takes (as the service's `max_lag`): 0 on-policy, the
+    /// collection waiting for each update; 1 collects batch k + 1 with version k while the
+    /// update of batch k runs, so that both proceed at once. PPO's ratio uses the behaviour
+    /// policy's log-probabilities either way. At most 4.
+    pub max_lag: u32,
 }
 
 impl Default for RunnerConfig {
@@ -33,6 +38,7 @@ impl Default for RunnerConfig {
             seed: 1,
             penalty_curriculum: PenaltyCurriculum::default(),
             device: "cpu".into(),
+            max_lag: 0,
         }
     }
 }

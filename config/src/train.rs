@@ -195,6 +195,12 @@ impl TrainConfig {
         positive("num_envs", self.num_envs)?;
         positive("runner.steps_per_env", self.runner.steps_per_env)?;
         positive("runner.iterations", self.runner.iterations)?;
+        if self.runner.max_lag > 4 {
+            return Err(ConfigError::new(
+                "runner.max_lag",
+                format!("{} is above 4", self.runner.max_lag),
+            ));
+        }
         positive("ppo.epochs", self.ppo.epochs)?;
         positive("ppo.minibatches", self.ppo.minibatches)?;
         positive("env.horizon", self.env.horizon)?;

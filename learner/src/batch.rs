@@ -5,7 +5,7 @@
 //! current one; the others are dropped and counted. A batch is one chunk per work unit, all
 //! acted by versions within the lag; it is ready when every unit of the job has contributed.
 
-use std::collections::{BTreeMap, HashSet};
+use std::collections::{BTreeMap, HashSet, VecDeque};
 
 use vms_proto::{DaggerChunk, Headed, TrajectoryChunk};
 
@@ -176,7 +176,8 @@ pub struct ChunkCounters {
     pub consumed: u64,
     /// Acted by a policy version older than the lag allows.
     pub stale: u64,
-    /// A (lease, sequence) already seen, or a second chunk of a unit for the same batch.
+    /// A (lease, sequence) already seen, or a unit's chunk beyond the σ + 1 that may wait
+    /// (σ = `max_lag`).
     pub duplicate: u64,
     /// Foreign layout hash, wrong sizes, non-finite values, or bytes that do not decode.
     pub rejected: u64,
@@ -212,7 +213,9 @@ pub struct BatchAssembler<C: Chunk = TrajectoryChunk> {
     /// Policy lag (current version − acting version) of each chunk of the last batch taken.
     pub last_lags: Vec<u64>,
     seen: HashSet<(String, u64)>,
-    pending: BTreeMap<u32, C>,
+    /// Each unit's chunks in arrival order: up to σ + 1 of them, since a unit acts up to σ
+    /// chunks ahead of the batch being taken (`vms_proto::acting::version_for_chunk`).
+    pending: BTreeMap<u32, VecDeque<C>>,
 }
 
 impl<C: Chunk> BatchAssembler<C> {
@@ -250,7 +253,8 @@ impl<C: Chunk> BatchAssembler<C> {
         let h = c.head();
         let (unit, version) = (h.unit, h.policy_version);
         let key = (h.lease_id.clone(), h.sequence);
-        if self.seen.contains(&key) || self.pending.contains_key(&unit) {
+        let waiting = self.pending.get(&unit).map_or(0, VecDeque::len) as u64;
+        if self.seen.contains(&key) || waiting > self.max_lag {
             self.counters.duplicate += 1;
             return Err(Refusal::Duplicate);
         }
@@ -259,7 +263,7 @@ impl<C: Chunk> BatchAssembler<C> {
             return Err(Refusal::Stale { version, current });
         }
         self.seen.insert(key);
-        self.pending.insert(unit, c);
+        self.pending.entry(unit).or_default().push_back(c);
         Ok(())
     }
 
@@ -275,7 +279,7 @@ impl<C: Chunk> BatchAssembler<C> {
 
     /// Chunks waiting for the batch.
     pub fn pending(&self) -> usize {
-        self.pending.len()
+        self.pending.values().map(VecDeque::len).sum()
     }
 
     /// The batch (by unit) for policy version `current`, when ready.
@@ -283,7 +287,13 @@ impl<C: Chunk> BatchAssembler<C> {
         if !self.ready() {
             return None;
         }
-        let batch: Vec<C> = std::mem::take(&mut self.pending).into_values().collect();
+        // Each unit's oldest chunk; the rest wait for the next batch.
+        let batch: Vec<C> = self
+            .pending
+            .values_mut()
+            .filter_map(VecDeque::pop_front)
+            .collect();
+        self.pending.retain(|_, q| !q.is_empty());
         self.last_lags = batch
             .iter()
             .map(|c| current.saturating_sub(c.head().policy_version))
@@ -295,11 +305,14 @@ impl<C: Chunk> BatchAssembler<C> {
     /// Drops pending chunks that the new current version makes stale.
     pub fn advance(&mut self, current: u64) {
         let lag = self.max_lag;
-        let before = self.pending.len();
-        self.pending.retain(|_, c| {
-            let v = c.head().policy_version;
-            v <= current && current - v <= lag
-        });
-        self.counters.stale += (before - self.pending.len()) as u64;
+        let before = self.pending();
+        for q in self.pending.values_mut() {
+            q.retain(|c| {
+                let v = c.head().policy_version;
+                v <= current && current - v <= lag
+            });
+        }
+        self.pending.retain(|_, q| !q.is_empty());
+        self.counters.stale += (before - self.pending()) as u64;
     }
 }

@@ -158,10 +158,6 @@ impl Distill {
         Distill::new(student, spec, config, train_config, teacher_name)
     }
 
-    pub fn spec(&self) -> &DistillSpec {
-        &self.spec
-    }
-
     /// Refuses a chunk of another layout or size, or with non-finite values (naming what).
     pub fn check(&self, c: &DaggerChunk) -> Result<(), LearnerError> {
         Chunk::check(c, &self.spec).map_err(|m| {
@@ -243,6 +239,10 @@ impl Stage for Distill {
 
     fn iteration(&self) -> usize {
         self.iteration
+    }
+
+    fn spec(&self) -> &DistillSpec {
+        &self.spec
     }
 
     /// The student as a broadcast (its iteration selects β on the actors).

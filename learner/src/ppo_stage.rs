@@ -224,10 +224,6 @@ impl PpoStage {
         })
     }
 
-    pub fn spec(&self) -> &ChunkSpec {
-        &self.spec
-    }
-
     /// The rollout storage of a batch (chunks of equal steps; envs side by side in chunk order),
     /// normalized with the current statistics, with V(s), bootstrapped rewards and GAE; the
     /// batch's mean reward before bootstrapping; and with a history encoder, the actor rows
@@ -545,6 +541,10 @@ impl Stage for PpoStage {
 
     fn iteration(&self) -> usize {
         self.iteration
+    }
+
+    fn spec(&self) -> &ChunkSpec {
+        &self.spec
     }
 
     fn timed(stats: &mut IterationStats, collect_s: f64, samples_per_s: f64) {

@@ -22,6 +22,8 @@ pub trait Stage {
     fn version(&self) -> u64;
     /// Iterations done.
     fn iteration(&self) -> usize;
+    /// What every chunk of the job must agree on.
+    fn spec(&self) -> &<Self::Chunk as Chunk>::Spec;
     /// The acting policy's broadcast (`last`: the final one, actors stop).
     fn weights(
         &self,

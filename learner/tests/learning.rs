@@ -8,9 +8,17 @@ use rand_chacha::ChaCha8Rng;
 use vms_actor::collect::ChunkSource;
 use vms_actor::{Collector, Environment, StepBatch};
 use vms_config::RunnerConfig;
+use vms_learner::error::LearnerError;
+use vms_learner::in_process::InProcess;
+use vms_learner::stats::IterationStats;
+use vms_learner::train_loop::{self, Ended, Hooks};
 use vms_learner::Stage;
-use vms_learner::{BatchAssembler, ChunkSpec, PenaltyCurriculum, PpoConfig, PpoStage};
+use vms_learner::{
+    BatchAssembler, ChunkCounters, ChunkSpec, PenaltyCurriculum, PpoConfig, PpoStage, Refusal,
+};
 use vms_policy::{ActorConfig, ActorKind, Policy};
+use vms_proto::acting::{Acting, ActingError};
+use vms_proto::{Headed, PolicyWeights, TrajectoryChunk};
 
 const HORIZON: usize = 40;
 
@@ -108,8 +116,8 @@ impl Environment for Reach {
     }
 }
 
-#[test]
-fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
+/// The reach task's stage (OMoE actor, no curriculum) and a collector of 32 envs.
+fn reach_setup() -> (PpoStage, Collector<Reach>, ChunkSpec) {
     let env = Reach::new(32, 7);
     let actor = ActorConfig {
         kind: ActorKind::Omoe,
@@ -144,9 +152,15 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
         history: None,
         reference_actions: false,
     };
-    let mut learn = PpoStage::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let learn = PpoStage::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
     let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
-    let mut collector = Collector::new(env, policy, ChunkSource::default(), 11);
+    let collector = Collector::new(env, policy, ChunkSource::default(), 11);
+    (learn, collector, spec)
+}
+
+#[test]
+fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
+    let (mut learn, mut collector, spec) = reach_setup();
     let mut batches = BatchAssembler::new(spec, 1, 0);
     let stats: Vec<_> = (0..40)
         .map(|_| {
@@ -179,6 +193,131 @@ fn fixed_seed_run_raises_reward_and_lowers_value_loss() {
     );
     assert!(r1 <= 0.1, "mean reward {r1} exceeds the per-step maximum");
     assert!(v1 < 0.9 * v0, "value loss did not fall: {v0:.4} -> {v1:.4}");
+}
+
+/// The reach collector as the acting side of the in-process loop.
+struct ReachActing(Collector<Reach>);
+
+impl Acting for ReachActing {
+    type Chunk = TrajectoryChunk;
+    fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActingError> {
+        Ok(self.0.apply_weights(w)?)
+    }
+    fn collect(&mut self) -> Result<TrajectoryChunk, ActingError> {
+        Ok(self.0.collect(24)?)
+    }
+}
+
+/// Each iteration's mean reward and the policy lags of its batch.
+#[derive(Default)]
+struct Record {
+    rewards: Vec<f64>,
+    lags: Vec<Vec<u64>>,
+}
+
+impl Hooks<PpoStage> for Record {
+    fn on_iteration(
+        &mut self,
+        s: &IterationStats,
+        _: &PpoStage,
+        b: &BatchAssembler,
+    ) -> Result<(), LearnerError> {
+        self.rewards.push(s.mean_reward);
+        self.lags.push(b.last_lags.clone());
+        Ok(())
+    }
+}
+
+/// 40 iterations of the reach task through the in-process transport with policy lag σ, from
+/// the saved state `init` (candle draws fresh networks from an unseeded generator).
+fn reach_in_process(max_lag: u64, init: &std::path::Path) -> (Record, ChunkCounters) {
+    let (mut learn, collector, spec) = reach_setup();
+    learn.resume(init).unwrap();
+    let mut transport = InProcess::new(ReachActing(collector), max_lag);
+    let mut batches = BatchAssembler::new(spec, 1, max_lag);
+    let mut record = Record::default();
+    let stop = vms_worker::CancellationToken::new();
+    let ended = train_loop::run(
+        &mut learn,
+        &mut batches,
+        &mut transport,
+        &mut record,
+        "reach",
+        40,
+        &stop,
+    )
+    .unwrap();
+    assert_eq!(ended, Ended::Done);
+    assert_eq!(learn.version(), 40);
+    (record, batches.counters)
+}
+
+/// Collection overlapping the update (σ = 1): the loop takes exactly one chunk per version,
+/// none refused, the first acted by the current version and every later one by the version
+/// before; it learns as the on-policy loop does, and two runs give the same figures.
+#[test]
+fn the_overlapped_loop_takes_one_chunk_per_version_one_behind_and_learns() {
+    let dir = tempfile::tempdir().unwrap();
+    let (init, _) = reach_setup().0.save(dir.path()).unwrap();
+    let (over, counters) = reach_in_process(1, &init);
+    let every_one = ChunkCounters {
+        consumed: 40,
+        ..ChunkCounters::default()
+    };
+    assert_eq!(counters, every_one);
+    assert_eq!(over.lags[0], [0]);
+    assert!(over.lags[1..].iter().all(|l| l == &[1]), "{:?}", over.lags);
+    let mean = |r: &[f64]| r.iter().sum::<f64>() / r.len() as f64;
+    let (r0, r1) = (mean(&over.rewards[..5]), mean(&over.rewards[35..]));
+    eprintln!("overlapped: reward {r0:.3} -> {r1:.3}");
+    assert!(
+        r1 > 2.0 * r0 && r1 > r0 + 0.02,
+        "reward did not rise: {r0:.3} -> {r1:.3}"
+    );
+    let (again, _) = reach_in_process(1, &init);
+    assert_eq!(over.rewards, again.rewards, "two overlapped runs differ");
+    // On-policy through the same transport: every batch by the current version.
+    let (on, counters) = reach_in_process(0, &init);
+    assert_eq!(counters, every_one);
+    assert!(on.lags.iter().all(|l| l == &[0]), "{:?}", on.lags);
+    assert_ne!(on.rewards, over.rewards, "the lag changed nothing");
+}
+
+/// The assembler holds up to σ + 1 chunks of a unit (a unit acts up to σ chunks ahead of the
+/// batch), takes each unit's oldest first, and refuses what the lag does not allow.
+#[test]
+fn the_assembler_queues_a_units_chunks_up_to_the_lag() {
+    let (learn, mut collector, spec) = reach_setup();
+    collector
+        .apply_weights(&learn.weights("reach", 1, false).unwrap())
+        .unwrap();
+    let c: Vec<TrajectoryChunk> = (0..3).map(|_| collector.collect(24).unwrap()).collect();
+    let seq = |b: &[TrajectoryChunk]| b[0].head().sequence;
+    let mut lag1 = BatchAssembler::new(spec.clone(), 1, 1);
+    lag1.offer(c[0].clone(), 0).unwrap();
+    lag1.offer(c[1].clone(), 0).unwrap();
+    assert_eq!(lag1.offer(c[2].clone(), 0), Err(Refusal::Duplicate));
+    assert_eq!(lag1.pending(), 2);
+    assert_eq!(seq(&lag1.take(0).unwrap()), c[0].head().sequence);
+    // At version 1 the second chunk (version 0) is one behind: kept, then taken.
+    lag1.advance(1);
+    assert_eq!(lag1.pending(), 1);
+    assert_eq!(seq(&lag1.take(1).unwrap()), c[1].head().sequence);
+    assert_eq!(lag1.last_lags, [1]);
+    assert_eq!(lag1.offer(c[0].clone(), 1), Err(Refusal::Duplicate));
+    // On-policy: one chunk per unit, and a version-0 chunk is stale at version 1.
+    let mut on = BatchAssembler::new(spec, 1, 0);
+    on.offer(c[2].clone(), 0).unwrap();
+    assert_eq!(on.offer(c[1].clone(), 0), Err(Refusal::Duplicate));
+    on.advance(1);
+    assert_eq!((on.pending(), on.counters.stale), (0, 1));
+    assert_eq!(
+        on.offer(c[1].clone(), 1),
+        Err(Refusal::Stale {
+            version: 0,
+            current: 1
+        })
+    );
 }
 
 /// The imitation term end to end: the collector sends every step's reference action, the

@@ -76,6 +76,39 @@ fn a_job_with_two_actors_succeeds_with_versions_checkpoints_and_both_actors_chun
     });
 }
 
+/// With `max_lag = 1` each actor acts one version ahead while the learner updates, by the
+/// count rule: every chunk is taken (one per unit and iteration), none arrives stale or
+/// beyond what the assembler holds.
+#[test]
+fn a_job_with_lag_one_takes_every_chunk_of_both_actors() {
+    let _serial = vms_e2e::one_at_a_time();
+    let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
+    rt().block_on(async {
+        let mut c = cl.ready(None).await;
+        let job = submit(
+            &mut c,
+            JobSpec {
+                max_lag: 1,
+                ..spec(TINY, 8, 2)
+            },
+        )
+        .await;
+        let done = cl.wait_success(&mut c, &job.id, 120).await;
+        let p = progress(&done);
+        assert_eq!(p.iteration, 8);
+        assert_eq!(
+            (
+                p.chunks_consumed,
+                p.chunks_stale,
+                p.chunks_duplicate,
+                p.chunks_rejected
+            ),
+            (16, 0, 0, 0),
+            "{p:?}"
+        );
+    });
+}
+
 #[test]
 fn a_killed_actor_loses_its_lease_and_its_unit_is_re_leased() {
     let _serial = vms_e2e::one_at_a_time();

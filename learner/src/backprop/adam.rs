@@ -74,12 +74,13 @@ fn adam_chunk(th: &mut [f32], g: &[f32], m: &mut [f32], v: &mut [f32], k: [f32; 
     }
 }
 
-/// ‖g‖₂ (accumulated in f64).
+/// ‖g‖₂ (accumulated in f64; the blocks' sums added in order, whatever rayon's split).
 pub fn grad_norm(grad: &[f32]) -> f64 {
-    grad.par_chunks(1 << 14)
+    let blocks: Vec<f64> = grad
+        .par_chunks(1 << 14)
         .map(|c| c.iter().map(|&g| g as f64 * g as f64).sum::<f64>())
-        .sum::<f64>()
-        .sqrt()
+        .collect();
+    blocks.iter().sum::<f64>().sqrt()
 }
 
 /// The factor that clips a gradient of norm `norm` to `max_norm` (as `ppo::clip_grad_norm`).

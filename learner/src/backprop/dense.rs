@@ -8,6 +8,9 @@ use rayon::prelude::*;
 
 use super::gemm::{matmul, View, ViewMut};
 
+/// Rows per partial sum of the bias gradient.
+const BIAS_BLOCK_ROWS: usize = 64;
+
 /// A column block of an activation buffer: columns `col..col + width` of buffer `buf`, whose rows
 /// are `ld` wide.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -166,31 +169,31 @@ impl Dense {
         let (o, i) = (self.output, self.input);
         let fo = self.fan_out;
         let mut delta = std::mem::take(&mut grads[o.buf]);
-        // δ = dy ⊙ ELU'(pre) and db = Σ_rows δ in one pass (per-thread partial sums).
+        // δ = dy ⊙ ELU'(pre) and db = Σ_rows δ in one pass: partial sums over fixed blocks of
+        // rows, added in block order, so that db does not depend on how rayon splits the work
+        // (a run is reproducible whatever else shares the pool).
         let elu = &self.elu;
-        let db = delta
-            .par_chunks_mut(o.ld)
-            .zip(bufs[o.buf].par_chunks(o.ld))
-            .fold(
-                || vec![0.0f32; fo],
-                |mut acc, (d, y)| {
+        let partial: Vec<Vec<f32>> = delta
+            .par_chunks_mut(o.ld * BIAS_BLOCK_ROWS)
+            .zip(bufs[o.buf].par_chunks(o.ld * BIAS_BLOCK_ROWS))
+            .map(|(d, y)| {
+                let mut acc = vec![0.0f32; fo];
+                for (d, y) in d.chunks_mut(o.ld).zip(y.chunks(o.ld)) {
                     let (d, y) = (&mut d[o.col..o.col + fo], &y[o.col..o.col + fo]);
                     for &(s, e) in elu {
                         elu_backward(&mut d[s..e], &y[s..e]);
                     }
                     add_bias(&mut acc, d);
-                    acc
-                },
-            )
-            .reduce(
-                || vec![0.0f32; fo],
-                |mut a, b| {
-                    for (a, b) in a.iter_mut().zip(&b) {
-                        *a += b;
-                    }
-                    a
-                },
-            );
+                }
+                acc
+            })
+            .collect();
+        let mut db = vec![0.0f32; fo];
+        for p in &partial {
+            for (a, b) in db.iter_mut().zip(p) {
+                *a += b;
+            }
+        }
         dtheta[self.b..self.b + fo].copy_from_slice(&db);
         let dview = View {
             data: &delta[o.col..],
