@@ -105,59 +105,61 @@ pub fn run(b: TrainBench) -> anyhow::Result<()> {
         cfg.runner.max_lag = l;
         cfg.validate().context("--max-lag")?;
     }
-    let threads = crate::train_cmd::size_pool(b.threads);
-    let out = tempfile::tempdir().context("a temporary folder for the run's outputs")?;
-    let mut learn = PpoStage::from_config(&cfg)?;
-    let params = learn.ppo.policy.named_params()?;
-    let shape = learn.ppo.policy.shape.clone();
-    let mut transport = crate::train_cmd::teacher_in_process(&cfg, 0, "bench")?;
-    let acting = transport.shared();
-    let lag = cfg.runner.max_lag as u64;
-    let mut batches = BatchAssembler::new(learn.spec().clone(), 1, lag);
-    let mut stats: Vec<IterationStats> = Vec::new();
-    let stop = vms_worker::CancellationToken::new();
-    let total = b.warmup + b.iterations;
-    let mut wall = std::time::Instant::now();
-    let mut outputs = Outputs::create(
-        out.path(),
-        "bench",
-        false,
-        usize::MAX,
-        total,
-        |it: Iteration<'_, PpoStage>| {
-            let i = it.stage.iteration();
-            if i == b.warmup {
-                // From here on (an overlapped run's acting side may be into its next chunk:
-                // the times count what it collects after this point, per sample).
-                acting.with(|a| a.collector().times = CollectTimes::default());
-                wall = std::time::Instant::now();
-            } else if i > b.warmup {
-                stats.push(it.stats.clone());
-            }
-            Ok(())
-        },
-    )?;
-    train_loop::run(
-        &mut learn,
-        &mut batches,
-        &mut transport,
-        &mut outputs,
-        "bench",
-        total,
-        &stop,
-    )?;
-    drop(outputs);
-    let wall_s = wall.elapsed().as_secs_f64();
-    let times = acting.with(|a| a.collector().times);
-    drop(transport);
-    let m = Measured {
-        threads,
-        wall_s,
-        stats,
-        times,
-        params,
-        shape,
-    };
+    let pool = crate::train_cmd::pool(b.threads)?;
+    let m = pool.install(|| -> anyhow::Result<Measured> {
+        let out = tempfile::tempdir().context("a temporary folder for the run's outputs")?;
+        let mut learn = PpoStage::from_config(&cfg)?;
+        let params = learn.ppo.policy.named_params()?;
+        let shape = learn.ppo.policy.shape.clone();
+        let mut transport = crate::train_cmd::teacher_in_process(&cfg, 0, "bench")?;
+        let acting = transport.shared();
+        let lag = cfg.runner.max_lag as u64;
+        let mut batches = BatchAssembler::new(learn.spec().clone(), 1, lag);
+        let mut stats: Vec<IterationStats> = Vec::new();
+        let stop = vms_worker::CancellationToken::new();
+        let total = b.warmup + b.iterations;
+        let mut wall = std::time::Instant::now();
+        let mut outputs = Outputs::create(
+            out.path(),
+            "bench",
+            false,
+            usize::MAX,
+            total,
+            |it: Iteration<'_, PpoStage>| {
+                let i = it.stage.iteration();
+                if i == b.warmup {
+                    // From here on (an overlapped run's acting side may be into its next chunk:
+                    // the times count what it collects after this point, per sample).
+                    acting.with(|a| a.collector().times = CollectTimes::default());
+                    wall = std::time::Instant::now();
+                } else if i > b.warmup {
+                    stats.push(it.stats.clone());
+                }
+                Ok(())
+            },
+        )?;
+        train_loop::run(
+            &mut learn,
+            &mut batches,
+            &mut transport,
+            &mut outputs,
+            "bench",
+            total,
+            &stop,
+        )?;
+        drop(outputs);
+        let wall_s = wall.elapsed().as_secs_f64();
+        let times = acting.with(|a| a.collector().times);
+        drop(transport);
+        Ok(Measured {
+            threads: rayon::current_num_threads(),
+            wall_s,
+            stats,
+            times,
+            params,
+            shape,
+        })
+    })?;
     report(&b, &cfg, &m)
 }
 

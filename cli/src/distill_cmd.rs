@@ -82,7 +82,6 @@ fn log_distill(s: &DistillStats) {
 
 pub fn run(a: DistillArgs) -> anyhow::Result<()> {
     let cfg = load_config(&a)?;
-    crate::train_cmd::size_pool(a.threads);
     let teacher = load_policy(&a.teacher)?;
     let mut distill = Distill::from_teacher(
         &teacher,
@@ -101,25 +100,28 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     std::fs::write(a.out.join("distill.toml"), toml::to_string_pretty(&cfg)?)?;
-    let acting = StudentActing::new(
-        &cfg,
-        &tc,
-        teacher.policy,
-        refs,
-        cfg.num_envs,
-        Seeds::of(cfg.seed, distill.iteration as u64),
-        ChunkSource::in_process("distill"),
-    )?;
-    let mut transport = InProcess::new(acting, 0);
-    let run = crate::train_cmd::Run {
-        out: &a.out,
-        name: "distill",
-        resumed: a.resume.is_some(),
-        save_every: cfg.save_every,
-        iterations: cfg.iterations,
-        max_lag: 0,
-    };
-    crate::train_cmd::run_in_process(&mut distill, &mut transport, &run, log_distill)?;
+    crate::train_cmd::pool(a.threads)?.install(|| -> anyhow::Result<()> {
+        let acting = StudentActing::new(
+            &cfg,
+            &tc,
+            teacher.policy,
+            refs,
+            cfg.num_envs,
+            Seeds::of(cfg.seed, distill.iteration as u64),
+            ChunkSource::in_process("distill"),
+        )?;
+        let mut transport = InProcess::new(acting, 0);
+        let run = crate::train_cmd::Run {
+            out: &a.out,
+            name: "distill",
+            resumed: a.resume.is_some(),
+            save_every: cfg.save_every,
+            iterations: cfg.iterations,
+            max_lag: 0,
+        };
+        crate::train_cmd::run_in_process(&mut distill, &mut transport, &run, log_distill)?;
+        Ok(())
+    })?;
     // The distillation's action error, loss, episode length and β.
     crate::train_cmd::draw_columns(
         &a.out,

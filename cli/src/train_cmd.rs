@@ -136,24 +136,25 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
         cfg.runner.max_lag = l;
         cfg.validate().context("--max-lag")?;
     }
-    size_pool(args.threads);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
-    let mut learn = PpoStage::from_config(&cfg)?;
-    if let Some(r) = &args.resume {
-        resume(&mut learn, r)?;
-    }
-    let mut transport = teacher_in_process(&cfg, learn.iteration, "train")?;
-    let run = Run {
-        out: &args.out,
-        name: "train",
-        resumed: args.resume.is_some(),
-        save_every: cfg.runner.save_every,
-        iterations: cfg.runner.iterations,
-        max_lag: cfg.runner.max_lag,
-    };
-    run_in_process(&mut learn, &mut transport, &run, log_iteration)?;
+    pool(args.threads)?.install(|| -> anyhow::Result<()> {
+        let mut learn = PpoStage::from_config(&cfg)?;
+        if let Some(r) = &args.resume {
+            resume(&mut learn, r)?;
+        }
+        let mut transport = teacher_in_process(&cfg, learn.iteration, "train")?;
+        let run = Run {
+            out: &args.out,
+            name: "train",
+            resumed: args.resume.is_some(),
+            save_every: cfg.runner.save_every,
+            iterations: cfg.runner.iterations,
+            max_lag: cfg.runner.max_lag,
+        };
+        run_in_process(&mut learn, &mut transport, &run, log_iteration)
+    })?;
     draw_curve(&args.out);
     Ok(())
 }
@@ -227,19 +228,14 @@ where
     Ok(())
 }
 
-/// Sizes rayon's pool of this process for an in-process run (`threads`: default all cores):
-/// the loop's parallel work and that of an overlapped run's acting thread share it. Returns
-/// its threads.
-pub fn size_pool(threads: Option<usize>) -> usize {
-    if let Err(e) = rayon::ThreadPoolBuilder::new()
+/// The threads of an in-process run (`threads`: default all cores); the run goes inside its
+/// `install`, where every parallel call is a cheap join (a call from outside a pool waits on
+/// a wake-up), and an overlapped run's acting side gets a pool of the same size.
+pub fn pool(threads: Option<usize>) -> anyhow::Result<rayon::ThreadPool> {
+    rayon::ThreadPoolBuilder::new()
         .num_threads(threads.unwrap_or(0))
-        .build_global()
-    {
-        if threads.is_some() {
-            tracing::warn!("--threads: rayon's pool was sized already ({e})");
-        }
-    }
-    rayon::current_num_threads()
+        .build()
+        .context("--threads")
 }
 
 /// The acting side of a `cfg` run that starts at iteration `start`, followed in process with

@@ -53,7 +53,8 @@ where
     A::Chunk: Send + 'static,
 {
     /// Follows `acting` with the policy lag σ = `max_lag` (0: on-policy; ≥ 1: collection
-    /// overlaps the update on a thread of its own, which rayon's work of both shares).
+    /// overlaps the update, on a thread and a rayon pool of its own with as many threads as
+    /// the caller's pool).
     pub fn new(acting: A, max_lag: u64) -> InProcess<A> {
         let acting = Arc::new(Mutex::new(acting));
         if max_lag == 0 {
@@ -66,9 +67,27 @@ where
         // The thread is at most σ chunks ahead: they fit without blocking it.
         let (chunks_tx, chunks) = mpsc::sync_channel(max_lag as usize);
         let shared = acting.clone();
+        // The acting side gets a rayon pool of its own, as large as the caller's: each side's
+        // waits then block only its own threads, and while both compute the OS shares the
+        // cores between them.
+        // (Measured on 2 cores: one acting thread beside a 2-thread learner is slower.)
+        let threads = rayon::current_num_threads();
         let thread = std::thread::Builder::new()
             .name("acting".into())
-            .spawn(move || act(&shared, max_lag, &weights_rx, &chunks_tx))
+            .spawn(move || {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .thread_name(|i| format!("acting-{i}"))
+                    .build();
+                match pool {
+                    Ok(pool) => {
+                        pool.install(move || act(&shared, max_lag, &weights_rx, &chunks_tx))
+                    }
+                    Err(e) => {
+                        let _ = chunks_tx.send(Err(format!("the acting threads: {e}")));
+                    }
+                }
+            })
             .expect("spawning the acting thread");
         InProcess {
             acting,
