@@ -8,7 +8,7 @@ use std::sync::Arc;
 use vms_config::{BetaSchedule, DistillConfig, TrainConfig};
 use vms_policy::{Policy, PolicyKind};
 use vms_proto::acting::{Acting, ActingError};
-use vms_proto::{DaggerChunk, PolicyWeights, TrajectoryChunk};
+use vms_proto::{DaggerChunk, EnvView, PolicyWeights, TrajectoryChunk};
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 use vms_sim::vec_env::{episode_seed, VecEnv};
@@ -76,6 +76,12 @@ impl TeacherActing {
         })
     }
 
+    /// Records env 0's steps of every chunk for the live viewer ([`Acting::view`]).
+    pub fn with_view(mut self, on: bool) -> TeacherActing {
+        self.collector.set_view(on);
+        self
+    }
+
     /// The collector (for benches that time its phases).
     pub fn collector(&mut self) -> &mut Collector<SimEnv> {
         &mut self.collector
@@ -89,6 +95,15 @@ impl Acting for TeacherActing {
     }
     fn collect(&mut self) -> Result<TrajectoryChunk, ActingError> {
         Ok(self.collector.collect(self.steps)?)
+    }
+    fn view(&mut self) -> Option<EnvView> {
+        let steps = self.collector.take_view()?;
+        Some(EnvView {
+            job_id: self.collector.source.job_id.clone(),
+            actor_id: self.collector.source.actor_id.clone(),
+            policy_version: self.collector.policy.version,
+            steps,
+        })
     }
 }
 

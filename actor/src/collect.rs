@@ -98,6 +98,8 @@ pub struct Collector<E: Environment> {
     reference_actions: bool,
     /// Where the time went (for `vms bench train`).
     pub times: CollectTimes,
+    /// Env 0's steps since the last [`Collector::take_view`], where the live view is on.
+    view: Option<Vec<vms_proto::ViewStep>>,
 }
 
 /// The running return and length of every env's episode, closed into an [`EpisodeEnd`] when it
@@ -175,6 +177,7 @@ impl<E: Environment> Collector<E> {
             tally: EpisodeTally::new(n),
             reference_actions: true,
             times: CollectTimes::default(),
+            view: None,
         }
     }
 
@@ -183,6 +186,16 @@ impl<E: Environment> Collector<E> {
     pub fn with_reference_actions(mut self, on: bool) -> Collector<E> {
         self.reference_actions = on;
         self
+    }
+
+    /// Records env 0's steps for the live viewer (see [`Collector::take_view`]).
+    pub fn set_view(&mut self, on: bool) {
+        self.view = on.then(Vec::new);
+    }
+
+    /// Env 0's steps since the last call (None where the view is off).
+    pub fn take_view(&mut self) -> Option<Vec<vms_proto::ViewStep>> {
+        self.view.as_mut().map(std::mem::take)
     }
 
     pub fn layout_hash(&self) -> &str {
@@ -267,6 +280,14 @@ impl<E: Environment> Collector<E> {
             let t_step = Instant::now();
             let b = env.step(&s.actions);
             self.times.step_s += t_step.elapsed().as_secs_f64();
+            if let Some(v) = &mut self.view {
+                if let Some(mut st) = env.view_step(0) {
+                    st.reward = b.rewards[0];
+                    st.ended = b.terminated[0] || b.truncated[0];
+                    st.fell = b.terminated[0];
+                    v.push(st);
+                }
+            }
             self.times.physics_cpu_s += b.phases.physics_and_reward.as_secs_f64();
             self.times.observation_cpu_s += b.phases.observation.as_secs_f64();
             accumulate(&mut terms, &b.terms, steps);

@@ -68,6 +68,11 @@ pub trait Environment {
     fn reference_actions(&self) -> Vec<f32> {
         Vec::new()
     }
+    /// Env `env`'s state now, as the live viewer draws it (None for tasks without a robot to
+    /// draw); the collector fills in the step's reward and ending.
+    fn view_step(&self, _env: usize) -> Option<vms_proto::ViewStep> {
+        None
+    }
 }
 
 /// The G1 tracking envs.
@@ -130,6 +135,32 @@ impl Environment for SimEnv {
     }
     fn reference_actions(&self) -> Vec<f32> {
         self.0.reference_actions()
+    }
+    fn view_step(&self, env: usize) -> Option<vms_proto::ViewStep> {
+        let e = self.0.envs.get(env)?;
+        let s = e.robot_state();
+        let t = e.frame();
+        let r = e.reference();
+        let f = r.frame(t);
+        let err = TrackingErrors::between(s, &f);
+        let v3 = |v: &nalgebra::Vector3<f64>| v.iter().map(|&x| x as f32).collect();
+        let q4 = |q: &nalgebra::UnitQuaternion<f64>| q.coords.iter().map(|&x| x as f32).collect();
+        let joints = |q: &[f64; G1_DOF]| q.iter().map(|&x| x as f32).collect();
+        Some(vms_proto::ViewStep {
+            root_pos: v3(&s.root_pos),
+            root_quat_xyzw: q4(&s.root_rot),
+            dof_pos: joints(&s.q),
+            ref_frame: t as u32,
+            ref_root_pos: v3(&f.root_pos),
+            ref_root_quat_xyzw: q4(&f.root_rot),
+            ref_dof_pos: joints(&f.q),
+            mpkpe_mm: err.mpkpe_mm as f32,
+            mpjpe_rad: err.mpjpe_rad as f32,
+            pos_mm: err.pos_mm as f32,
+            clip: r.clip.name.clone(),
+            clip_frames: r.clip.frames() as u32,
+            ..Default::default()
+        })
     }
     fn episode(&self, env: usize) -> EpisodeRecord {
         let e = &self.0.envs[env];

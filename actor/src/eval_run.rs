@@ -9,7 +9,7 @@ use vms_robot::Robot;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::evaluate::{evaluate_observed, Driver, EvalOptions, Observation, Observed};
 use crate::loaded::LoadedPolicy;
 
 /// What drives the robot.
@@ -23,17 +23,21 @@ pub enum DriverKind {
     PdBaseline,
 }
 
-/// Evaluates every clip of `refs` driven by `kind` (`policy` is needed for `Policy`; for the
-/// others it only names the env config's source in the header). `checkpoint` is the name the
-/// header gives the policy; `progress` gets the rollouts done.
+/// Evaluates the clips `clips` of `refs` driven by `kind` (`policy` is needed for `Policy`; for
+/// the others it only names the env config's source in the header). `checkpoint` is the name
+/// the header gives the policy; `progress` gets the rollouts done and interrupts the evaluation
+/// by returning false; `observe` sees every rollout's states (see [`evaluate_observed`]).
+#[allow(clippy::too_many_arguments)]
 pub fn run_eval(
     robot: &'static Robot,
     refs: Arc<Vec<Reference>>,
+    clips: &[usize],
     policy: Option<&LoadedPolicy>,
     checkpoint: Option<&str>,
     kind: DriverKind,
     opts: &EvalOptions,
-    progress: &mut dyn FnMut(usize),
+    progress: &mut dyn FnMut(usize) -> bool,
+    observe: &mut dyn FnMut(Observed),
 ) -> Result<EvalReport, ActorError> {
     let driven = match (kind, policy) {
         (DriverKind::Policy, None) => {
@@ -58,11 +62,7 @@ pub fn run_eval(
             act: &act,
         },
     };
-    let clips: Vec<usize> = (0..refs.len()).collect();
-    let results = evaluate(robot, refs, &clips, opts, &driver, &mut |n| {
-        progress(n);
-        true
-    })?;
+    let results = evaluate_observed(robot, refs, clips, opts, &driver, progress, observe)?;
     let header = match (driven, kind) {
         (Some(l), _) => opts.header(l, checkpoint.unwrap_or("policy")),
         // No policy drove the robot: the header names the driver instead.

@@ -82,6 +82,20 @@ impl EvalOptions {
     }
 }
 
+/// One moment of one rollout, as [`evaluate_observed`] shows it: the env right after its reset
+/// (`step: None`) or right after a step (`step: Some`, with that step's result; `ended` when the
+/// rollout stops there).
+pub struct Observed<'e> {
+    /// Index of the clip in `refs`.
+    pub clip: usize,
+    /// Rollout number r of that clip (0 … R − 1).
+    pub rollout: usize,
+    pub env: &'e TrackingEnv,
+    pub step: Option<&'e vms_sim::env::StepResult>,
+    /// The rollout ends at this step (a fall, or the clip's last frame).
+    pub ended: bool,
+}
+
 /// Evaluates the clips `clips` (indices into `refs`) and returns one result per clip in that
 /// order. `progress` is called with the number of rollouts finished so far after each batch;
 /// when it returns false the evaluation stops with [`ActorError::Interrupted`].
@@ -92,6 +106,21 @@ pub fn evaluate(
     opts: &EvalOptions,
     driver: &Driver,
     progress: &mut dyn FnMut(usize) -> bool,
+) -> Result<Vec<ClipResult>, ActorError> {
+    evaluate_observed(robot, refs, clips, opts, driver, progress, &mut |_| {})
+}
+
+/// [`evaluate`], showing `observe` every rollout's state after its reset and after each of its
+/// steps, in step order within a rollout (what `vms eval --record` and `vms view` record and
+/// draw). The observer runs on the calling thread between the batch's parallel steps.
+pub fn evaluate_observed(
+    robot: &'static Robot,
+    refs: Arc<Vec<Reference>>,
+    clips: &[usize],
+    opts: &EvalOptions,
+    driver: &Driver,
+    progress: &mut dyn FnMut(usize) -> bool,
+    observe: &mut dyn FnMut(Observed),
 ) -> Result<Vec<ClipResult>, ActorError> {
     if opts.rollouts == 0 {
         return Err(ActorError::Config("rollouts: must be at least 1".into()));
@@ -131,6 +160,15 @@ pub fn evaluate(
         for (env, (o, &(c, _))) in envs.iter_mut().zip(out.iter().zip(group)) {
             env.reset_at(o.seed, c, 0)
                 .map_err(|e| ActorError::Motion(e.to_string()))?;
+        }
+        for (env, &(clip, rollout)) in envs.iter().zip(group) {
+            observe(Observed {
+                clip,
+                rollout,
+                env,
+                step: None,
+                ended: false,
+            });
         }
         let mut active: Vec<bool> = vec![true; group.len()];
         while active.iter().any(|&a| a) {
@@ -199,11 +237,20 @@ pub fn evaluate(
                     o.frames += 1;
                     o.errors.add(&e);
                 }
-                if r.terminated() || r.truncated {
+                let ended = r.terminated() || r.truncated;
+                if ended {
                     active[i] = false;
                     o.success = r.truncated;
                     o.terminated_by = r.fall;
                 }
+                let (clip, rollout) = group[i];
+                observe(Observed {
+                    clip,
+                    rollout,
+                    env: &envs[i],
+                    step: Some(&r),
+                    ended,
+                });
             }
         }
         stats.extend(out);

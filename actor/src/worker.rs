@@ -4,7 +4,9 @@
 //! policy version (more when the job allows lag) and publishes it on
 //! `vms/<job>/rollout/<actor>`: PPO trajectory chunks for `TRAIN_TEACHER`, DAgger chunks
 //! (the student acting, β-mixed with the job's teacher, which labels every state) for
-//! `DISTILL_STUDENT`; evaluation and curation units run `eval_unit`. It heartbeats its lease,
+//! `DISTILL_STUDENT`; evaluation and curation units run `eval_unit`. A teacher unit also
+//! publishes what its env 0 did during each chunk on `vms/<job>/view/<actor>` (`EnvView`, for
+//! `vms view --job`). It heartbeats its lease,
 //! and stops the unit when the lease is lost (expired, cancelled, job ended) or the learner
 //! sends its last version. The lifecycle around a unit (register, lease, heartbeat, surviving
 //! a coordinator restart) is `vms_worker::run`'s; any number of actors may come and go.
@@ -209,7 +211,7 @@ impl Unit<'_> {
                     robot,
                     &crate::motions::fetched(&datasets),
                 )?);
-                self.follow(TeacherActing::new(&cfg, refs, n, seeds, source)?)
+                self.follow(TeacherActing::new(&cfg, refs, n, seeds, source)?.with_view(true))
             }
             Prepared::Student {
                 job,
@@ -250,6 +252,12 @@ impl Unit<'_> {
         let publisher = session
             .declare_publisher(vms_proto::rollout_key(&a.job_id, worker))
             .congestion_control(CongestionControl::Block)
+            .wait()
+            .map_err(zerr)?;
+        // The live view: one small message per chunk, dropped rather than ever slowing the unit.
+        let view = session
+            .declare_publisher(vms_proto::view_key(&a.job_id, worker))
+            .congestion_control(CongestionControl::Drop)
             .wait()
             .map_err(zerr)?;
         let mut latest: Option<PolicyWeights> = None;
@@ -324,6 +332,11 @@ impl Unit<'_> {
             sent += 1;
             let len = bytes.len() as u64;
             publisher.put(bytes).wait().map_err(zerr)?;
+            if let Some(v) = acting.view() {
+                if let Err(e) = view.put(v.encode_to_vec()).wait() {
+                    tracing::debug!("live view dropped: {e}");
+                }
+            }
             metrics.chunk(transitions, len, seconds);
             tracing::debug!(version, seq = sequence, "chunk published");
         }

@@ -5,3 +5,4 @@
 mod evaluate;
 mod export;
 mod screen;
+mod view;

@@ -12,12 +12,13 @@ use anyhow::{bail, Context};
 use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 use plotters::prelude::*;
-use vms_actor::eval_run::{run_eval, DriverKind};
+use vms_actor::eval_run::DriverKind;
 use vms_actor::evaluate::EvalOptions;
 use vms_actor::loaded::load_policy;
 use vms_config::eval::{EvalReport, Metrics};
 use vms_config::TrainConfig;
 use vms_robot::Robot;
+use vms_view::rollout::RolloutSpec;
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 pub enum OnOff {
@@ -25,39 +26,104 @@ pub enum OnOff {
     Off,
 }
 
-#[derive(Args)]
-pub struct EvalArgs {
+/// What drives the robot and on which clips: the flags `vms eval`, `vms render` and `vms view`
+/// share.
+#[derive(Args, Clone)]
+pub struct DriveArgs {
     /// The checkpoint (path without extension, e.g. runs/x/model_100, or its .json).
-    checkpoint: Option<PathBuf>,
+    pub checkpoint: Option<PathBuf>,
     /// Motions: `builtin:NAME` or dataset directories (default: the checkpoint's own).
-    #[arg(long, num_args = 1..)]
-    motions: Vec<String>,
-    /// Rollouts per clip (the paper samples 1,000).
-    #[arg(long, default_value_t = 1)]
-    rollouts: usize,
+    #[arg(long, visible_alias = "motion", num_args = 1..)]
+    pub motions: Vec<String>,
     /// On: domain randomization, pushes and RSI noise with the config's ranges (Table III
     /// unless changed), even where training had them off. Off: nominal physics.
     #[arg(long, value_enum, default_value_t = OnOff::Off)]
-    randomize: OnOff,
+    pub randomize: OnOff,
     #[arg(long, default_value_t = 0)]
-    seed: u64,
-    /// Writes eval.json, clips.csv, table.md and PNG plots here.
-    #[arg(long)]
-    out: Option<PathBuf>,
-    /// Prints the report as one JSON object.
-    #[arg(long)]
-    json: bool,
+    pub seed: u64,
     /// Replays the reference kinematically instead of running a policy (shifted by
     /// `--replay-shift` frames): zero errors and 100 % success when frames are aligned.
     #[arg(long)]
-    replay: bool,
+    pub replay: bool,
     #[arg(long, default_value_t = 0, allow_hyphen_values = true)]
-    replay_shift: isize,
+    pub replay_shift: isize,
     /// Drives the robot by PD tracking of the reference joints (q* = q_ref(t + 1), no policy)
     /// instead of a policy: the baseline without balance feedback. With a CHECKPOINT, under that
     /// checkpoint's env config; without one, the smoke preset's.
     #[arg(long, conflicts_with = "replay")]
-    pd_baseline: bool,
+    pub pd_baseline: bool,
+}
+
+impl DriveArgs {
+    /// The rollouts these flags ask for (R per clip, `batch` stepped together), with the
+    /// checkpoint's env config (the smoke preset's without one).
+    pub fn spec(&self, rollouts: usize, batch: usize) -> anyhow::Result<RolloutSpec> {
+        let loaded = match (&self.checkpoint, self.replay || self.pd_baseline) {
+            (Some(c), _) => Some(Arc::new(load_policy(c)?)),
+            (None, true) => None,
+            (None, false) => bail!(
+                "give a CHECKPOINT (or --replay to score the reference itself, --pd-baseline to \
+                 score PD tracking of its joints)"
+            ),
+        };
+        let (config, motions) = match &loaded {
+            Some(l) => (l.config.clone(), l.motions_or(&self.motions)),
+            None => {
+                let c = TrainConfig::preset("smoke")?;
+                let m = if self.motions.is_empty() {
+                    c.motions.clone()
+                } else {
+                    self.motions.clone()
+                };
+                (c, m)
+            }
+        };
+        let robot = Robot::g1();
+        let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
+        let kind = if self.replay {
+            DriverKind::Replay {
+                shift: self.replay_shift,
+            }
+        } else if self.pd_baseline {
+            DriverKind::PdBaseline
+        } else {
+            DriverKind::Policy
+        };
+        Ok(RolloutSpec {
+            robot,
+            refs,
+            policy: loaded,
+            checkpoint: self.checkpoint.as_ref().map(|c| c.display().to_string()),
+            kind,
+            opts: EvalOptions {
+                env: config.env.clone(),
+                rollouts,
+                randomize: self.randomize == OnOff::On,
+                seed: self.seed,
+                batch,
+            },
+        })
+    }
+}
+
+#[derive(Args)]
+pub struct EvalArgs {
+    #[command(flatten)]
+    drive: DriveArgs,
+    /// Rollouts per clip (the paper samples 1,000).
+    #[arg(long, default_value_t = 1)]
+    rollouts: usize,
+    /// Writes eval.json, clips.csv, table.md, PNG plots and GIFs of the best and the worst
+    /// clip here.
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// With --out: records rollout 0 of every clip in DIR/rollouts/ (one .npz per clip and
+    /// index.json) for `vms view --eval DIR` and `vms render --eval DIR`.
+    #[arg(long, requires = "out")]
+    record: bool,
+    /// Prints the report as one JSON object.
+    #[arg(long)]
+    json: bool,
     /// Rollouts stepped together.
     #[arg(long, default_value_t = 64)]
     batch: usize,
@@ -73,58 +139,22 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
             .build_global()
             .context("--threads")?;
     }
-    let loaded = match (&a.checkpoint, a.replay || a.pd_baseline) {
-        (Some(c), _) => Some(load_policy(c)?),
-        (None, true) => None,
-        (None, false) => bail!(
-            "give a CHECKPOINT (or --replay to score the reference itself, --pd-baseline to \
-             score PD tracking of its joints)"
-        ),
-    };
-    let (config, motions) = match &loaded {
-        Some(l) => (l.config.clone(), l.motions_or(&a.motions)),
-        None => {
-            let c = TrainConfig::preset("smoke")?;
-            let m = if a.motions.is_empty() {
-                c.motions.clone()
-            } else {
-                a.motions.clone()
-            };
-            (c, m)
-        }
-    };
-    let robot = Robot::g1();
-    let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
-    let opts = EvalOptions {
-        env: config.env.clone(),
-        rollouts: a.rollouts,
-        randomize: a.randomize == OnOff::On,
-        seed: a.seed,
-        batch: a.batch,
-    };
-    let kind = if a.replay {
-        DriverKind::Replay {
-            shift: a.replay_shift,
-        }
-    } else if a.pd_baseline {
-        DriverKind::PdBaseline
-    } else {
-        DriverKind::Policy
-    };
-    let checkpoint = a.checkpoint.as_ref().map(|c| c.display().to_string());
-    let bar = rollout_bar(refs.len() * a.rollouts, "rollouts", a.json);
-    let report = run_eval(
-        robot,
-        refs,
-        loaded.as_ref(),
-        checkpoint.as_deref(),
-        kind,
-        &opts,
-        &mut |n| bar.set_position(n as u64),
-    )?;
+    let spec = a.drive.spec(a.rollouts, a.batch)?;
+    let bar = rollout_bar(spec.refs.len() * a.rollouts, "rollouts", a.json);
+    let clips: Vec<usize> = (0..spec.refs.len()).collect();
+    let (report, mut recordings) = spec.run(&clips, &mut |_, _, _, _| true, &mut |n| {
+        bar.set_position(n as u64)
+    })?;
     bar.finish_and_clear();
     if let Some(dir) = &a.out {
         write_outputs(&report, dir)?;
+        write_clip_gifs(spec.robot, &recordings, dir)?;
+        if a.record {
+            vms_view::recording::write_dir(
+                &dir.join(vms_view::recording::ROLLOUTS_DIR),
+                &mut recordings,
+            )?;
+        }
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -132,9 +162,46 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         print!("{}", report.markdown());
         if let Some(dir) = &a.out {
             println!(
-                "\nwrote {}/{{eval.json,clips.csv,table.md,errors_vs_duration.png,success.png}}",
-                dir.display()
+                "\nwrote {}/{{eval.json,clips.csv,table.md,errors_vs_duration.png,success.png,best.gif,worst.gif}}{}",
+                dir.display(),
+                if a.record { " and rollouts/" } else { "" }
             );
+        }
+    }
+    Ok(())
+}
+
+/// `best.gif` and `worst.gif`: the recorded rollouts (rollout 0) of the clip that went best
+/// (completed, then the lowest E_mpkpe) and worst (the fewest frames survived, then the highest
+/// E_mpkpe), every second step at 320×240.
+pub fn write_clip_gifs(
+    robot: &Robot,
+    recordings: &[vms_view::recording::Recording],
+    dir: &Path,
+) -> anyhow::Result<()> {
+    let key = |r: &&vms_view::recording::Recording| {
+        (
+            r.meta.success,
+            r.steps.len() as f64 / r.meta.clip_frames.max(1) as f64,
+            -r.meta.e_mpkpe_mm,
+        )
+    };
+    let cmp = |a: &&vms_view::recording::Recording, b: &&vms_view::recording::Recording| {
+        key(a)
+            .partial_cmp(&key(b))
+            .unwrap_or(std::cmp::Ordering::Equal)
+    };
+    let opts = vms_view::render::RenderOptions {
+        size: (320, 240),
+        every: 2,
+        ..Default::default()
+    };
+    for (name, pick) in [
+        ("best.gif", recordings.iter().max_by(cmp)),
+        ("worst.gif", recordings.iter().min_by(cmp)),
+    ] {
+        if let Some(r) = pick {
+            vms_view::render::render(robot, r, &dir.join(name), &opts)?;
         }
     }
     Ok(())

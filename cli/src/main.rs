@@ -15,11 +15,13 @@ mod local_cmd;
 mod motion_cmd;
 mod plot_cmd;
 mod process_tuning;
+mod render_cmd;
 mod robot_cmd;
 mod role_cmd;
 mod router_cmd;
 mod sim_cmd;
 mod train_cmd;
+mod view_cmd;
 
 use clap::{Parser, Subcommand};
 
@@ -83,6 +85,10 @@ enum Command {
     Curate(curate_cmd::CurateArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
     Plot(plot_cmd::PlotArgs),
+    /// Draw a clip's rollout, the robot beside its reference ghost, as a GIF or PNG contact sheet.
+    Render(render_cmd::RenderArgs),
+    /// Watch rollouts in the browser: the robot beside its reference ghost, frame by frame.
+    View(view_cmd::ViewArgs),
     /// Benchmarks that print throughput figures.
     #[command(subcommand)]
     Bench(bench_cmd::BenchCmd),
@@ -122,6 +128,8 @@ fn main() -> std::process::ExitCode {
         Command::Export(a) => export_cmd::run(a),
         Command::Analyze(c) => analyze_cmd::run(c),
         Command::Plot(a) => plot_cmd::run(a),
+        Command::Render(a) => render_cmd::run(a),
+        Command::View(a) => view_cmd::run(a),
         Command::Bench(c) => bench_cmd::run(c),
     };
     match result {

@@ -18,14 +18,6 @@ pub const DEFAULT_COLUMNS: [&str; 5] = [
     "value_loss",
 ];
 
-const FONTS: [&str; 5] = [
-    "/usr/share/fonts/truetype/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/TTF/DejaVuSans.ttf",
-    "/usr/share/fonts/dejavu/DejaVuSans.ttf",
-    "/usr/share/fonts/truetype/liberation/LiberationSans-Regular.ttf",
-    "/System/Library/Fonts/Supplemental/Arial.ttf",
-];
-
 #[derive(Args)]
 pub struct PlotArgs {
     /// The CSV (header row; an `iteration` column, or the `--x` column).
@@ -72,28 +64,7 @@ pub fn default_columns(csv: &Path) -> anyhow::Result<Vec<String>> {
 
 /// Registers a TrueType font as plotters' "sans-serif" (once per process).
 pub fn register_font() -> anyhow::Result<()> {
-    static DONE: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
-    DONE.get_or_init(|| {
-        let candidates: Vec<PathBuf> = std::env::var_os("VMS_FONT")
-            .map(PathBuf::from)
-            .into_iter()
-            .chain(FONTS.iter().map(PathBuf::from))
-            .collect();
-        let Some((path, bytes)) = candidates
-            .iter()
-            .find_map(|p| std::fs::read(p).ok().map(|b| (p, b)))
-        else {
-            return Err(format!(
-                "no TrueType font found (tried {}); set VMS_FONT to a .ttf file",
-                FONTS.join(", ")
-            ));
-        };
-        let bytes: &'static [u8] = Box::leak(bytes.into_boxed_slice());
-        plotters::style::register_font("sans-serif", FontStyle::Normal, bytes)
-            .map_err(|_| format!("{}: not a usable TrueType font", path.display()))
-    })
-    .clone()
-    .map_err(anyhow::Error::msg)
+    vms_view::font::register_font().map_err(anyhow::Error::msg)
 }
 
 /// Reads column `x` and each of `cols` from a CSV; rows with a non-numeric cell are skipped

@@ -5,7 +5,7 @@ use std::process::{Command, Output, Stdio};
 
 use serde_json::Value;
 
-fn vms(args: &[&str]) -> Output {
+pub(crate) fn vms(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_vms"))
         .args(args)
         .output()
@@ -446,7 +446,7 @@ fn sim_replay_scores_a_kinematic_playback() {
 
 /// A training config that runs in seconds.
 /// A one-iteration `vms train` of the TINY config into `DIR/run` (its `model_1`).
-fn train_tiny(dir: &std::path::Path) -> std::path::PathBuf {
+pub(crate) fn train_tiny(dir: &std::path::Path) -> std::path::PathBuf {
     let cfg = dir.join("tiny.toml");
     std::fs::write(&cfg, TINY).unwrap();
     let run = dir.join("run");

@@ -3,3 +3,4 @@
 //! `cargo test -p vms --test cli MODULE::`.
 
 mod cli;
+mod view;

@@ -3,7 +3,7 @@
 //! over zenoh; `vms train`, `vms distill` and the benches drive the same one in process
 //! (`vms_learner::in_process::InProcess`). The implementations are `vms_actor::acting`'s.
 
-use crate::{Headed, PolicyWeights};
+use crate::{EnvView, Headed, PolicyWeights};
 
 /// Errors of an acting side, boxed (each implementation has its own error type).
 pub type ActingError = Box<dyn std::error::Error + Send + Sync>;
@@ -17,6 +17,11 @@ pub trait Acting {
     fn apply(&mut self, w: &PolicyWeights) -> Result<(), ActingError>;
     /// One chunk acted by the applied version.
     fn collect(&mut self) -> Result<Self::Chunk, ActingError>;
+    /// What env 0 did during the last chunk, for the live viewer (None where the acting side
+    /// does not record it).
+    fn view(&mut self) -> Option<EnvView> {
+        None
+    }
 }
 
 /// The policy version a unit's chunk `n` (0 for the first chunk it acts) must be acted by at

@@ -90,6 +90,16 @@ pub fn rollout_key_all(job: &str) -> String {
     format!("vms/{job}/rollout/*")
 }
 
+/// zenoh key on which actor `actor` of job `job` publishes what its env 0 does (`EnvView`).
+pub fn view_key(job: &str, actor: &str) -> String {
+    format!("vms/{job}/view/{actor}")
+}
+
+/// zenoh key expression matching every actor's view of job `job`.
+pub fn view_key_all(job: &str) -> String {
+    format!("vms/{job}/view/*")
+}
+
 /// zenoh key (publisher and queryable) of job `job`'s policy weights.
 pub fn policy_key(job: &str) -> String {
     format!("vms/{job}/policy")

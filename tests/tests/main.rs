@@ -10,3 +10,4 @@ mod module_cycles;
 mod multihost;
 mod service;
 mod tls;
+mod view;

@@ -1,8 +1,12 @@
 //! The one place tests find the shared reference material (`VMS_SHARED`, default `../shared`
 //! beside the repository). Where it is absent — a user's fresh clone — tests that need it skip
-//! with a printed reason; everything else runs without it.
+//! with a printed reason; everything else runs without it. [`browser`] starts headless Chromium
+//! for the viewer's tests.
 
 use std::path::{Path, PathBuf};
+
+pub mod browser;
+pub mod http;
 
 /// The shared folder, if present.
 pub fn shared_dir() -> Option<PathBuf> {
