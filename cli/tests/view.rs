@@ -164,6 +164,13 @@ fn eval_records_render_draws_and_view_serves_a_checkpoint() {
     );
     let frames = get(&addr, "/api/stream/0");
     assert!(frames.matches("event: frame").count() >= 2, "{frames}");
+    // The page of `vms view` in headless Chromium, opened paused at step 1 of the clip.
+    if let Some(chromium) = vms_testutil::browser::chromium() {
+        let url = format!("http://{addr}/?frame=1");
+        let dom = vms_testutil::browser::dump_dom(&chromium, &dir.path().join("p"), &url, 8000);
+        assert_eq!(vms_testutil::browser::shown_frame(&dom), Some(1), "{dom}");
+        assert!(dom.contains("clip stand"), "{dom}");
+    }
     // A second viewer on the taken port is refused by the flag's name.
     let e = fails(&vms(&[
         "view",
