@@ -106,12 +106,16 @@ pub fn run(a: ViewArgs) -> anyhow::Result<()> {
             (title, Source::Rollout(Box::new(spec)))
         }
     };
-    rt.block_on(async move {
+    let served = rt.block_on(async move {
         let viewer = serve(a.listen, robot, title, source, stop.clone()).await?;
         println!("viewer at http://{}/ (Ctrl-C to stop)", viewer.addr);
         tracing::info!("viewer listening on {}", viewer.addr);
         viewer.task.await.context("viewer task")?;
         tracing::info!("viewer stopped");
         anyhow::Ok(())
-    })
+    });
+    // A rollout still running for a page that went away finishes its clip on a blocking
+    // thread; the process does not wait for it (the listener is already closed).
+    rt.shutdown_timeout(std::time::Duration::from_millis(500));
+    served
 }
