@@ -37,6 +37,9 @@ eval_dir="$D/eval-$k"
 rm -rf "$eval_dir"
 # shellcheck disable=SC2086
 "$VMS" eval "$ckpt" --motions $motions --rollouts 1 --out "$eval_dir" > /dev/null
+# The report stays small: its GIFs (vms eval's best and worst clip, ~1 MB each) are not kept;
+# `vms render --eval` or `docs/view/make.sh` draws a banked model when a picture is wanted.
+rm -f "$eval_dir/best.gif" "$eval_dir/worst.gif"
 # The run's metrics, every 10th iteration and the last (a few hundred bytes per row).
 awk -F, 'NR == 1 || $1 % 10 == 0 { print; next } { last = $0 } END { if (last != "") print last }' \
   "$RUN/metrics.csv" > "$D/metrics-$k.csv"
