@@ -171,14 +171,8 @@ fn the_live_view_follows_an_actor_of_a_running_job() {
     // never ends, so no page-load deadline applies): it lists the actor and keeps receiving its
     // env's frames.
     if let Some(chromium) = vms_testutil::browser::chromium() {
-        let script =
-            std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../view/tests/cdp_drive.py");
-        let o = Command::new("python3")
-            .arg(&script)
-            .arg(&chromium)
-            .arg(format!("http://127.0.0.1:{http}/"))
-            .arg(dir.path())
-            .arg("--live")
+        let url = format!("http://127.0.0.1:{http}/");
+        let o = vms_testutil::browser::cdp_drive(&chromium, &url, dir.path(), true)
             .output()
             .unwrap();
         assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));

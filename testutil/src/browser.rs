@@ -32,25 +32,44 @@ pub fn chromium() -> Option<PathBuf> {
     None
 }
 
+/// Chromium's flags for the tests: headless, no sandbox, software WebGL (SwiftShader), nothing
+/// that reaches the network on its own, an 800×600 window.
+pub const HEADLESS_FLAGS: &[&str] = &[
+    "--headless",
+    "--no-sandbox",
+    "--disable-gpu",
+    "--enable-unsafe-swiftshader",
+    "--use-angle=swiftshader",
+    "--disable-quic",
+    "--no-first-run",
+    "--disable-background-networking",
+    "--disable-component-update",
+    "--disable-sync",
+    "--disable-extensions",
+    "--window-size=800,600",
+    "--hide-scrollbars",
+];
+
+/// `python3 cdp_drive.py CHROMIUM URL OUTDIR [--live] -- HEADLESS_FLAGS…`: the page at `url`
+/// driven over the DevTools protocol (see the script's docstring for what it does and prints).
+pub fn cdp_drive(chromium: &Path, url: &str, out: &Path, live: bool) -> Command {
+    let mut c = Command::new("python3");
+    c.arg(Path::new(env!("CARGO_MANIFEST_DIR")).join("cdp_drive.py"))
+        .arg(chromium)
+        .arg(url)
+        .arg(out);
+    if live {
+        c.arg("--live");
+    }
+    c.arg("--").args(HEADLESS_FLAGS);
+    c
+}
+
 /// `chromium --headless …` with a fresh profile in `profile` and an 800×600 window.
 pub fn headless(chromium: &Path, profile: &Path) -> Command {
     let mut c = Command::new(chromium);
-    c.args([
-        "--headless",
-        "--no-sandbox",
-        "--disable-gpu",
-        "--enable-unsafe-swiftshader",
-        "--use-angle=swiftshader",
-        "--disable-quic",
-        "--no-first-run",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--disable-extensions",
-        "--window-size=800,600",
-        "--hide-scrollbars",
-    ])
-    .arg(format!("--user-data-dir={}", profile.display()));
+    c.args(HEADLESS_FLAGS)
+        .arg(format!("--user-data-dir={}", profile.display()));
     c
 }
 

@@ -451,6 +451,7 @@ pub fn render(
     let text = opts.text && crate::font::register_font().is_ok();
     let overlay = |f: &ViewFrame| text.then(|| overlay_text(&rec.meta.clip, f, rec.steps.len()));
     let err = draw_err(path);
+    let mesh = RobotMesh::of(robot);
     if sheet {
         let cols = frames.len().min(4) as u32;
         let rows = frames.len().div_ceil(4) as u32;
@@ -461,8 +462,7 @@ pub fn render(
             let cell = root
                 .clone()
                 .shrink(((c * w) as i32, (r * h) as i32), (w, h));
-            draw_frame(&cell, &RobotMesh::of(robot), &cam, f, overlay(f).as_deref())
-                .map_err(&err)?;
+            draw_frame(&cell, &mesh, &cam, f, overlay(f).as_deref()).map_err(&err)?;
         }
         root.present().map_err(&err)?;
         return Ok(Rendered {
@@ -475,7 +475,6 @@ pub fn render(
     let root = BitMapBackend::gif(path, (w, h), delay_ms)
         .map_err(draw_err(path))?
         .into_drawing_area();
-    let mesh = RobotMesh::of(robot);
     for f in &frames {
         draw_frame(&root, &mesh, &cam, f, overlay(f).as_deref()).map_err(&err)?;
         root.present().map_err(&err)?;

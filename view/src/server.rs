@@ -217,6 +217,20 @@ fn frame_json(f: &ViewFrame) -> String {
     serde_json::to_string(f).expect("plain data")
 }
 
+/// Sends a finished clip's frames (JSON) and then `end`, from a blocking thread; stops early
+/// when the page has gone.
+fn send_finished(tx: &mpsc::Sender<Event>, frames: &[String]) {
+    for f in frames {
+        if tx
+            .blocking_send(Event::default().event("frame").data(f.as_str()))
+            .is_err()
+        {
+            return;
+        }
+    }
+    let _ = tx.blocking_send(Event::default().event("end").data("{}"));
+}
+
 async fn stream(State(app): State<Arc<App>>, Path(clip): Path<String>) -> Response {
     let info = app.clips();
     let Some(index) = clip
@@ -242,18 +256,7 @@ async fn stream(State(app): State<Arc<App>>, Path(clip): Path<String>) -> Respon
     let cached = app.done.lock().expect("not poisoned").get(&index).cloned();
     match (&app.source, cached) {
         (_, Some(frames)) => {
-            tokio::spawn(async move {
-                for f in frames.iter() {
-                    if tx
-                        .send(Event::default().event("frame").data(f.as_str()))
-                        .await
-                        .is_err()
-                    {
-                        return;
-                    }
-                }
-                let _ = tx.send(Event::default().event("end").data("{}")).await;
-            });
+            tokio::task::spawn_blocking(move || send_finished(&tx, &frames));
         }
         (Source::Recorded(_), None) => {
             let app = app.clone();
@@ -272,15 +275,7 @@ async fn stream(State(app): State<Arc<App>>, Path(clip): Path<String>) -> Respon
                     .lock()
                     .expect("not poisoned")
                     .insert(index, frames.clone());
-                for f in frames.iter() {
-                    if tx
-                        .blocking_send(Event::default().event("frame").data(f.as_str()))
-                        .is_err()
-                    {
-                        return;
-                    }
-                }
-                let _ = tx.blocking_send(Event::default().event("end").data("{}"));
+                send_finished(&tx, &frames);
             });
         }
         (Source::Rollout(_), None) => {

@@ -4,10 +4,9 @@
 //! robot and its ghost stand apart, the robot farther along +x (to the right on screen).
 
 use std::path::Path;
-use std::process::Command;
 
 use vms_actor::eval_run::DriverKind;
-use vms_testutil::browser::{chromium, dump_dom, headless, shown_frame};
+use vms_testutil::browser::{cdp_drive, chromium, dump_dom, headless, shown_frame};
 use vms_view::server::Source;
 
 use crate::common::{record, spec};
@@ -77,14 +76,14 @@ fn the_page_plays_pauses_and_scrubs_under_the_devtools_protocol() {
     let rt = tokio::runtime::Runtime::new().unwrap();
     let (viewer, stop) = start(&rt, walk_ahead());
     let dir = tempfile::tempdir().unwrap();
-    let script = Path::new(env!("CARGO_MANIFEST_DIR")).join("tests/cdp_drive.py");
-    let out = Command::new("python3")
-        .arg(&script)
-        .arg(&chromium)
-        .arg(format!("http://{}/", viewer.addr))
-        .arg(dir.path())
-        .output()
-        .unwrap();
+    let out = cdp_drive(
+        &chromium,
+        &format!("http://{}/", viewer.addr),
+        dir.path(),
+        false,
+    )
+    .output()
+    .unwrap();
     assert!(
         out.status.success(),
         "{}",

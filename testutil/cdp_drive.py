@@ -2,7 +2,10 @@
 """Drives the VMS viewer page in headless Chromium over the Chrome DevTools protocol (the
 `--remote-debugging-pipe` transport: NUL-separated JSON on fds 3 and 4, no extra packages).
 
-Usage: cdp_drive.py CHROMIUM URL OUTDIR [--live]
+Usage: cdp_drive.py CHROMIUM URL OUTDIR [--live] -- CHROMIUM_FLAGS...
+
+The flags are those of `vms_testutil::browser::HEADLESS_FLAGS` (the Rust helper
+`vms_testutil::browser::cdp_drive` passes them), so that both ways of starting Chromium agree.
 
 With --live (a job followed live: the stream never ends), it waits for frames and prints the
 page's title line, the actor selector's entries and the frames received, twice, 3 s apart.
@@ -21,7 +24,7 @@ import time
 
 
 class Browser:
-    def __init__(self, chromium, profile):
+    def __init__(self, chromium, profile, flags):
         to_chrome_r, self.to_chrome = os.pipe()
         self.from_chrome, from_chrome_w = os.pipe()
 
@@ -32,18 +35,7 @@ class Browser:
         self.proc = subprocess.Popen(
             [
                 chromium,
-                "--headless",
-                "--no-sandbox",
-                "--disable-gpu",
-                "--enable-unsafe-swiftshader",
-                "--use-angle=swiftshader",
-                "--disable-quic",
-                "--no-first-run",
-                "--disable-background-networking",
-                "--disable-component-update",
-                "--disable-sync",
-                "--disable-extensions",
-                "--window-size=800,600",
+                *flags,
                 f"--user-data-dir={profile}",
                 "--remote-debugging-pipe",
                 "about:blank",
@@ -136,13 +128,16 @@ def live(b):
 
 def main():
     chromium, url, out = sys.argv[1:4]
+    rest = sys.argv[4:]
+    split = rest.index("--") if "--" in rest else len(rest)
+    options, flags = rest[:split], rest[split + 1 :]
     with tempfile.TemporaryDirectory() as profile:
-        b = Browser(chromium, profile)
+        b = Browser(chromium, profile, flags)
         try:
             b.attach()
             b.send("Page.enable")
             b.send("Page.navigate", {"url": url})
-            if "--live" in sys.argv[4:]:
+            if "--live" in options:
                 return live(b)
             wait_for(b, "window.vms && vms.frames > 80 && vms.frame >= 0")
             r = {}
