@@ -1,7 +1,7 @@
 //! `vms bench motion`: motion import throughput (parse, check, resample, FK tracks, warnings;
 //! and a full import with dataset writes) and forward-kinematics evaluations per second.
 //! `vms bench sim`: tracking-environment throughput. `vms bench learner`: see `bench_learner`;
-//! `vms bench train`: see `bench_train`.
+//! `vms bench inference`: see `bench_inference`; `vms bench train`: see `bench_train`.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -31,6 +31,8 @@ pub enum BenchCmd {
     Sim(SimBench),
     /// PPO update throughput of the paper-sized networks (transitions per second).
     Learner(crate::bench_learner::LearnerBench),
+    /// The actor's forward pass and sampling for one batch of envs: fused kernels beside candle.
+    Inference(crate::bench_inference::InferenceBench),
     /// The cost model of training a config in one process: samples/s, µs per sample by phase,
     /// FLOP/s of the network passes against the CPU's peak.
     Train(crate::bench_train::TrainBench),
@@ -82,6 +84,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
             }
         }
         BenchCmd::Learner(b) => crate::bench_learner::run(b),
+        BenchCmd::Inference(b) => crate::bench_inference::run(b),
         BenchCmd::Train(b) => crate::bench_train::run(b),
         BenchCmd::E2e(b) => crate::bench_e2e::run(b),
         BenchCmd::Scale(b) => crate::bench_scale::run(b),

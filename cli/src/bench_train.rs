@@ -40,7 +40,7 @@ pub struct TrainBench {
 }
 
 /// The CPU's vector extensions, as detected now.
-fn vector_width() -> (&'static str, usize) {
+pub(crate) fn vector_width() -> (&'static str, usize) {
     #[cfg(target_arch = "x86_64")]
     {
         if std::arch::is_x86_feature_detected!("avx512f") {
@@ -57,7 +57,7 @@ fn vector_width() -> (&'static str, usize) {
 }
 
 /// The CPU's model name and its current clock [MHz] from /proc/cpuinfo (None where absent).
-fn cpu_model_mhz() -> (String, Option<f64>) {
+pub(crate) fn cpu_model_mhz() -> (String, Option<f64>) {
     let text = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
     let field = |k: &str| {
         text.lines()
@@ -75,7 +75,11 @@ fn cpu_model_mhz() -> (String, Option<f64>) {
 /// the parameters whose names start with `prefix`, and of those the first layers' (the weights
 /// `[out, in]` that read the network's input, `in == input`: the backward pass computes no
 /// input gradient for them).
-fn weights(params: &[vms_policy::NamedParam], prefix: &str, input: usize) -> (usize, usize) {
+pub(crate) fn weights(
+    params: &[vms_policy::NamedParam],
+    prefix: &str,
+    input: usize,
+) -> (usize, usize) {
     let mut all = 0;
     let mut first = 0;
     for (n, shape, _) in params {
@@ -89,7 +93,7 @@ fn weights(params: &[vms_policy::NamedParam], prefix: &str, input: usize) -> (us
     (all, first)
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+pub(crate) fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     match v.len() {
         0 => f64::NAN,

@@ -3,6 +3,7 @@
 mod analyze_cmd;
 mod bench_cmd;
 mod bench_e2e;
+mod bench_inference;
 mod bench_learner;
 mod bench_scale;
 mod bench_train;

@@ -225,6 +225,7 @@ impl Distill {
             }
             last = sum / count.max(1) as f64;
         }
+        self.student.weights_changed();
         Ok(last)
     }
 }

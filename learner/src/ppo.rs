@@ -361,6 +361,7 @@ impl Ppo {
         if let Some(f) = fused.as_ref() {
             f.store(&self.policy.vars)?;
         }
+        self.policy.weights_changed();
         for v in [
             &mut stats.surrogate_loss,
             &mut stats.value_loss,

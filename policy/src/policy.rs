@@ -6,6 +6,8 @@
 //! (`actor.*`, `critic.*`, `encoder.*`), with the normalizer statistics, as one versioned
 //! policy.
 
+use std::sync::{Arc, Mutex};
+
 use candle_core::{DType, Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
 use rand::Rng;
@@ -14,20 +16,13 @@ use rand_distr::{Distribution, StandardNormal};
 use crate::actor::{ActorConfig, GaussianActor};
 use crate::encoder::{EncoderShape, HistoryEncoder};
 use crate::error::PolicyError;
+use crate::fused::{FusedActor, FusedNet, Program};
 use crate::mlp::Mlp;
 use crate::normalizer::Normalizer;
+use crate::sampled::Sampled;
 
 /// The fewest rows a block of [`Policy::act_normalized`] gets (smaller batches run as one).
 const MIN_ROWS_PER_BLOCK: usize = 16;
-
-/// Actions sampled for n envs, row-major, with log π(a|s), μ and σ per row.
-#[derive(Debug, Clone, PartialEq)]
-pub struct Sampled {
-    pub actions: Vec<f32>,
-    pub log_probs: Vec<f32>,
-    pub means: Vec<f32>,
-    pub stds: Vec<f32>,
-}
 
 /// What a mixture actor did on n observation rows (row-major).
 #[derive(Debug, Clone, PartialEq)]
@@ -85,6 +80,16 @@ pub struct Policy {
     /// The policy version these parameters are (0 before the first update).
     pub version: u64,
     device: Device,
+    /// The actor and critic on the fused kernels, built from `vars` at `version` on first use
+    /// (CPU only); dropped by [`Policy::weights_changed`].
+    fused: Mutex<Option<Arc<Fused>>>,
+}
+
+/// The networks of one parameter version on the fused kernels.
+struct Fused {
+    version: u64,
+    actor: FusedActor,
+    critic: FusedNet,
 }
 
 fn tensor(data: &[f32], rows: usize, cols: usize, dev: &Device) -> candle_core::Result<Tensor> {
@@ -127,6 +132,7 @@ impl Policy {
             critic,
             version: 0,
             device,
+            fused: Mutex::new(None),
         })
     }
 
@@ -176,21 +182,61 @@ impl Policy {
         Ok(enc.forward(&x)?.flatten_all()?.to_vec1()?)
     }
 
+    /// Tells the policy that its parameters changed outside its own methods (an optimizer step,
+    /// weights written into `vars`): acting then reads them again. [`Policy::set_params`],
+    /// [`Policy::copy_params_from`], loading a checkpoint and a new `version` need no call.
+    pub fn weights_changed(&self) {
+        *self.fused.lock().expect("not poisoned") = None;
+    }
+
+    /// The actor and critic on the fused kernels for the current parameters.
+    fn fused(&self) -> Result<Arc<Fused>, PolicyError> {
+        let mut slot = self.fused.lock().expect("not poisoned");
+        if let Some(f) = slot.as_ref().filter(|f| f.version == self.version) {
+            return Ok(f.clone());
+        }
+        let s = &self.shape;
+        let critic_dims = [vec![s.critic_dim], s.critic_hidden.clone(), vec![1]].concat();
+        let f = Arc::new(Fused {
+            version: self.version,
+            actor: FusedActor::new(&s.actor, s.input_dim(), s.action_dim, &self.vars)?,
+            critic: FusedNet::new(Program::mlp("critic", &critic_dims), &self.vars)?,
+        });
+        *slot = Some(f.clone());
+        Ok(f)
+    }
+
     /// Samples a ~ N(μ(x), σ) for n envs from actor-network inputs x (n × `input_dim`; see
-    /// [`Policy::actor_inputs`]). The noise is drawn first, in env order, so the draws are the
-    /// same however the rows are then split: on the CPU the batch's forward passes run on the
-    /// thread pool's threads side by side, a block of rows each (one candle forward of a small
-    /// batch keeps one core busy).
+    /// [`Policy::actor_inputs`]). The noise ε is drawn first, in env order, so the draws are the
+    /// same however the rows are then split. On the CPU the actor runs on the fused kernels
+    /// (`vms_policy::fused`: one forward over the batch, a block of rows per pool thread,
+    /// sampling and log π in one loop); elsewhere on candle ([`Policy::sample_candle`]).
     pub fn act_normalized(
         &self,
         obs: &[f32],
         n: usize,
         rng: &mut impl Rng,
     ) -> Result<Sampled, PolicyError> {
+        let a_dim = self.shape.action_dim;
+        let noise: Vec<f32> = (0..n * a_dim).map(|_| StandardNormal.sample(rng)).collect();
+        if self.device.is_cpu() {
+            self.fused()?.actor.sample(obs, n, &noise)
+        } else {
+            self.sample_candle(obs, n, &noise)
+        }
+    }
+
+    /// a = μ(x) + σ ε with log π and μ, on candle tensors (the reference the fused path is
+    /// tested against, and the path on a GPU), for the draws `noise` (n × A).
+    pub fn sample_candle(
+        &self,
+        obs: &[f32],
+        n: usize,
+        noise: &[f32],
+    ) -> Result<Sampled, PolicyError> {
         let std = self.actor.std()?;
         let a_dim = std.dim(0)?;
         let d = obs.len() / n.max(1);
-        let noise: Vec<f32> = (0..n * a_dim).map(|_| StandardNormal.sample(rng)).collect();
         let blocks = match self.device.is_cpu() {
             true => rayon::current_num_threads()
                 .min(n / MIN_ROWS_PER_BLOCK)
@@ -246,9 +292,19 @@ impl Policy {
     }
 
     /// The deterministic action μ(ŝ) for raw observations (evaluation, export).
+    /// On the CPU on the fused kernels, elsewhere on candle.
     pub fn mean_action(&self, raw: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
         let obs = self.actor_inputs(raw, n)?;
-        let x = tensor(&obs, n, obs.len() / n.max(1), &self.device)?;
+        if self.device.is_cpu() {
+            self.fused()?.actor.mean(&obs, n)
+        } else {
+            self.mean_candle(&obs, n)
+        }
+    }
+
+    /// μ(x) on candle tensors for n actor-network inputs x (see [`Policy::sample_candle`]).
+    pub fn mean_candle(&self, obs: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        let x = tensor(obs, n, obs.len() / n.max(1), &self.device)?;
         Ok(self.actor.mean(&x)?.flatten_all()?.to_vec1()?)
     }
 
@@ -279,8 +335,18 @@ impl Policy {
         }))
     }
 
-    /// V(ŝ) for n normalized critic observations.
+    /// V(ŝ) for n normalized critic observations (on the CPU on the fused kernels, elsewhere
+    /// on candle: [`Policy::values_candle`]).
     pub fn values_normalized(&self, obs: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        if self.device.is_cpu() {
+            self.fused()?.critic.forward(obs, n)
+        } else {
+            self.values_candle(obs, n)
+        }
+    }
+
+    /// V(ŝ) on candle tensors for n normalized critic observations.
+    pub fn values_candle(&self, obs: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
         let x = tensor(obs, n, obs.len() / n.max(1), &self.device)?;
         Ok(self.critic.forward(&x)?.flatten_all()?.to_vec1()?)
     }
@@ -332,6 +398,8 @@ impl Policy {
             var.set(from.as_tensor())?;
             n += 1;
         }
+        drop(dst);
+        self.weights_changed();
         Ok(n)
     }
 
@@ -369,6 +437,8 @@ impl Policy {
         for (var, t) in staged {
             var.set(&t)?;
         }
+        drop(data);
+        self.weights_changed();
         Ok(())
     }
 }

@@ -110,6 +110,7 @@ impl Restore {
     /// Loads the weights into `policy` and sets its normalizers and version.
     pub fn apply(&self, policy: &mut Policy) -> Result<(), PolicyError> {
         checkpoint::load_weights(&self.base, &mut policy.vars)?;
+        policy.weights_changed();
         if let Some(h) = &self.history {
             policy.history_norm = h.clone();
         }

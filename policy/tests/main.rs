@@ -2,4 +2,5 @@
 //! each file beside this one is a module. Run one file's tests with
 //! `cargo test -p vms-policy --test policy MODULE::`.
 
+mod fused;
 mod networks;

@@ -1,37 +1,32 @@
 //! The PPO minibatch step on the CPU without an autodiff graph: forward passes that keep their
 //! activations, the loss gradient, hand-written backward passes, per-network gradient clipping
 //! and Adam, all on flat parameter vectors and reused buffers, with the matrix products on the
-//! gemm crate. It computes what `Ppo`'s candle path computes (checked against candle's autodiff
+//! gemm crate (the networks' [`Program`]s, shared with acting, are in `vms_policy::fused`;
+//! the loss and Adam are here). It computes what `Ppo`'s candle path computes (checked against candle's autodiff
 //! in the tests) in a fraction of the time: candle's graph computes input gradients that nobody
 //! needs (2 of the 6 flops per parameter in the first layers, which hold three quarters of the
 //! parameters) and allocates a buffer for every element-wise op. The weights live in the candle
 //! `VarMap` between updates; `load` and `store` copy them in and out around an update.
 
 mod adam;
-mod dense;
-mod gemm;
-mod gram_schmidt;
 mod loss;
-mod mixture;
-mod program;
-mod vector;
 
-use std::collections::HashMap;
-
-use candle_core::{Device, Result, Tensor, Var};
+use candle_core::Result;
 use candle_nn::VarMap;
 use rayon::prelude::*;
+use vms_policy::fused::{Exec, Program};
 use vms_policy::ActorConfig;
 
 pub use loss::{LossConfig, LossStats};
-use program::{Exec, Program};
 
 use crate::storage::RolloutStorage;
 
-/// The variable `name` of a `VarMap`'s table.
-fn var<'a>(data: &'a HashMap<String, Var>, name: &str) -> Result<&'a Var> {
-    data.get(name)
-        .ok_or_else(|| candle_core::Error::Msg(format!("no parameter `{name}`")))
+/// A policy-crate error as the candle error this module returns.
+fn candle_error(e: vms_policy::PolicyError) -> candle_core::Error {
+    match e {
+        vms_policy::PolicyError::Candle(e) => e,
+        e => candle_core::Error::Msg(e.to_string()),
+    }
 }
 
 /// One network's parameters, gradients, optimizer state and buffers.
@@ -56,35 +51,11 @@ impl Net {
     }
 
     fn load(&mut self, vars: &VarMap) -> Result<()> {
-        let data = vars.data().lock().expect("var map lock");
-        for p in &self.prog.params {
-            let var = var(&data, &p.name)?;
-            if var.dims() != p.shape.as_slice() {
-                candle_core::bail!(
-                    "parameter `{}` has shape {:?}, the fused update expects {:?}",
-                    p.name,
-                    var.dims(),
-                    p.shape
-                );
-            }
-            let v: Vec<f32> = var.as_tensor().flatten_all()?.to_vec1()?;
-            self.theta[p.offset..p.offset + p.len()].copy_from_slice(&v);
-        }
-        Ok(())
+        self.prog.read(vars, &mut self.theta).map_err(candle_error)
     }
 
     fn store(&self, vars: &VarMap) -> Result<()> {
-        let data = vars.data().lock().expect("var map lock");
-        for p in &self.prog.params {
-            let var = var(&data, &p.name)?;
-            let t = Tensor::from_slice(
-                &self.theta[p.offset..p.offset + p.len()],
-                p.shape.as_slice(),
-                &Device::Cpu,
-            )?;
-            var.set(&t)?;
-        }
-        Ok(())
+        self.prog.write(&self.theta, vars).map_err(candle_error)
     }
 
     /// Copies the rows `idx` of `src` (rows `w` wide) into the input buffer.

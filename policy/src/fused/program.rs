@@ -4,7 +4,11 @@
 //! layers and the router's are stored side by side so that they run as one product
 //! (B × in · in × (M·h₀ + r₀)), and the experts' features land as (B, M, d) rows.
 
-use vms_policy::ActorConfig;
+use candle_core::{Device, Tensor};
+use candle_nn::VarMap;
+
+use crate::error::PolicyError;
+use crate::ActorConfig;
 
 use super::dense::{Dense, Slot, INPUT};
 use super::gram_schmidt::{self, GsState};
@@ -21,6 +25,9 @@ pub struct Param {
 impl Param {
     pub fn len(&self) -> usize {
         self.shape.iter().product()
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
     }
 }
 
@@ -160,12 +167,12 @@ impl Program {
         b.finish(out)
     }
 
-    /// The actor of `cfg` (parameters `actor.*`, as `vms_policy::GaussianActor` names them);
+    /// The actor of `cfg` (parameters `actor.*`, as `crate::GaussianActor` names them);
     /// `actor.log_std` comes last in θ and is used only by the loss.
     pub fn actor(cfg: &ActorConfig, input: usize, output: usize) -> Program {
         let mut prog = match cfg.kind {
-            vms_policy::ActorKind::Mlp => Program::mlp("actor.mlp", &cfg.mlp_dims(input, output)),
-            kind => Self::mixture(cfg, input, output, kind == vms_policy::ActorKind::Omoe),
+            crate::ActorKind::Mlp => Program::mlp("actor.mlp", &cfg.mlp_dims(input, output)),
+            kind => Self::mixture(cfg, input, output, kind == crate::ActorKind::Omoe),
         };
         prog.params.push(Param {
             name: "actor.log_std".into(),
@@ -282,6 +289,55 @@ impl Program {
             }
         }
         ex.rows = rows;
+    }
+
+    /// Buffers for the forward pass alone over `rows` rows (no gradient buffers).
+    pub fn prepare_forward(&self, ex: &mut Exec, rows: usize) {
+        ex.bufs.resize_with(self.widths.len(), Vec::new);
+        ex.gs.resize_with(self.n_gs, GsState::default);
+        for (i, &w) in self.widths.iter().enumerate() {
+            ex.bufs[i].resize(rows * w, 0.0);
+        }
+        ex.rows = rows;
+    }
+
+    /// Copies this program's parameters from the candle variables into θ (`n_params` long);
+    /// an error names a parameter that is missing or has another shape.
+    pub fn read(&self, vars: &VarMap, theta: &mut [f32]) -> Result<(), PolicyError> {
+        let data = vars.data().lock().expect("var map lock");
+        for p in &self.params {
+            let var = data
+                .get(&p.name)
+                .ok_or_else(|| PolicyError::Config(format!("no parameter `{}`", p.name)))?;
+            if var.dims() != p.shape.as_slice() {
+                return Err(PolicyError::Config(format!(
+                    "parameter `{}` has shape {:?}, the fused network expects {:?}",
+                    p.name,
+                    var.dims(),
+                    p.shape
+                )));
+            }
+            let v: Vec<f32> = var.as_tensor().flatten_all()?.to_vec1()?;
+            theta[p.offset..p.offset + p.len()].copy_from_slice(&v);
+        }
+        Ok(())
+    }
+
+    /// Writes θ back into the candle variables (the inverse of [`Program::read`]).
+    pub fn write(&self, theta: &[f32], vars: &VarMap) -> Result<(), PolicyError> {
+        let data = vars.data().lock().expect("var map lock");
+        for p in &self.params {
+            let var = data
+                .get(&p.name)
+                .ok_or_else(|| PolicyError::Config(format!("no parameter `{}`", p.name)))?;
+            let t = Tensor::from_slice(
+                &theta[p.offset..p.offset + p.len()],
+                p.shape.as_slice(),
+                &Device::Cpu,
+            )?;
+            var.set(&t)?;
+        }
+        Ok(())
     }
 
     /// The forward pass; the input rows must be in `ex.bufs[0]`.

@@ -7,9 +7,9 @@
 //! dw_i = (g_i − v̂_i ⟨v̂_i, g_i⟩) / n_i;  du_i = dw_i + Σ_j dc_ij v̂_j;
 //! g_j −= c_ij dw_i − dc_ij u_i  with dc_ij = −⟨dw_i, v̂_j⟩.
 
+use crate::gram_schmidt::GS_EPS;
 use multiversion::multiversion;
 use rayon::prelude::*;
-use vms_policy::gram_schmidt::GS_EPS;
 
 use super::vector::dot;
 
