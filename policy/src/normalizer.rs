@@ -70,10 +70,11 @@ impl Normalizer {
         if d == 0 {
             return;
         }
+        // 1 / (σ + ε) once per call, not once per row.
+        let inv: Vec<f64> = self.var.iter().map(|v| 1.0 / (v.sqrt() + Self::EPS)).collect();
         for row in batch.chunks_exact_mut(d) {
-            for ((x, m), v) in row.iter_mut().zip(&self.mean).zip(&self.var) {
-                *x = (((*x as f64) - m) / (v.sqrt() + Self::EPS)).clamp(-self.clip, self.clip)
-                    as f32;
+            for ((x, m), s) in row.iter_mut().zip(&self.mean).zip(&inv) {
+                *x = (((*x as f64) - m) * s).clamp(-self.clip, self.clip) as f32;
             }
         }
     }
