@@ -71,7 +71,11 @@ impl Normalizer {
             return;
         }
         // 1 / (σ + ε) once per call, not once per row.
-        let inv: Vec<f64> = self.var.iter().map(|v| 1.0 / (v.sqrt() + Self::EPS)).collect();
+        let inv: Vec<f64> = self
+            .var
+            .iter()
+            .map(|v| 1.0 / (v.sqrt() + Self::EPS))
+            .collect();
         for row in batch.chunks_exact_mut(d) {
             for ((x, m), s) in row.iter_mut().zip(&self.mean).zip(&inv) {
                 *x = (((*x as f64) - m) * s).clamp(-self.clip, self.clip) as f32;
