@@ -14,6 +14,7 @@
 //! | `vms.joint_names` | JSON list, the 23-DoF order of actions and joint observations |
 //! | `vms.default_pos` | JSON list [rad] (q* = default_pos + action_scale · a) |
 //! | `vms.action_scale` | number |
+//! | `vms.action_mode` | `absolute` (q* = default_pos + action_scale · a) or `residual` (q* = q_ref(t + 1) + action_scale · a: the next reference frame's joints, which the runtime reads from the clip it tracks) |
 //! | `vms.kp`, `vms.kd` | JSON lists [N m/rad], [N m s/rad], the training gains |
 //! | `vms.effort_limit` | JSON list [N m] |
 //! | `vms.control_hz`, `vms.physics_hz` | 50, 200 |
@@ -92,6 +93,7 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
             "vms.action_scale".into(),
             robot.config.action_scale.to_string(),
         ),
+        ("vms.action_mode".into(), cfg.env.action.name().into()),
         ("vms.kp".into(), s(serde_json::json!(gains.kp.to_vec()))),
         ("vms.kd".into(), s(serde_json::json!(gains.kd.to_vec()))),
         ("vms.effort_limit".into(), s(serde_json::json!(effort))),

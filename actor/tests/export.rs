@@ -135,6 +135,10 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
     ] {
         let mut cfg = config(kind);
         cfg.encoder.enabled = encoder;
+        // The action's meaning travels with the policy (residual actions need the reference).
+        if encoder {
+            cfg.env.action = vms_config::ActionMode::Residual;
+        }
         let mut policy = Policy::new(shape_of(&cfg, pk), candle_core::Device::Cpu).unwrap();
         let obs = recorded(&policy, &cfg, pk);
         let layouts = vms_config::g1_layouts(&cfg.env);
@@ -225,6 +229,8 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
             assert_eq!(e["latent"], layouts.physics_dim());
         }
         assert_eq!(props["vms.control_hz"], "50");
+        let mode = if encoder { "residual" } else { "absolute" };
+        assert_eq!(props["vms.action_mode"], mode, "{kind:?} {pk:?}");
         let joints: Vec<String> = serde_json::from_str(&props["vms.joint_names"]).unwrap();
         assert_eq!(joints.len(), G1_DOF);
         assert_eq!(joints[0], Robot::g1().model.dof_names()[0]);

@@ -236,6 +236,30 @@ pub enum GainSet {
     Stand,
 }
 
+/// What the policy's action a means: the joint targets are q* = b + scale · a with the base b of
+/// this mode (δ: the episode's randomized default-position offset).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionMode {
+    /// b = q_default + δ: the paper's and the public trackers' (PBHC, BeyondMimic) action.
+    #[default]
+    Absolute,
+    /// b = q_ref(t + 1) + δ: a correction around the next reference frame's joints, so that a
+    /// zero action is the PD baseline (PD tracking of the reference, no balance feedback) and
+    /// the policy learns the feedback (a residual policy). A runtime needs the reference joints
+    /// to apply it (`vms.action_mode` in the export).
+    Residual,
+}
+
+impl ActionMode {
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionMode::Absolute => "absolute",
+            ActionMode::Residual => "residual",
+        }
+    }
+}
+
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct EnvConfig {
@@ -258,6 +282,8 @@ pub struct EnvConfig {
     pub pgs_sweeps: usize,
     pub gains: GainSet,
     pub sampling: MotionSampling,
+    /// The action's base (`absolute`, the default, or `residual`).
+    pub action: ActionMode,
 }
 
 /// How episodes pick their clip and start frame. Uniform (the default): a clip uniformly, then
@@ -316,6 +342,7 @@ impl Default for EnvConfig {
             solver_iterations: 1,
             pgs_sweeps: 20,
             gains: GainSet::Robot,
+            action: ActionMode::Absolute,
             sampling: MotionSampling::default(),
         }
     }

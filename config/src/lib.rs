@@ -21,8 +21,8 @@ pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
 pub use distill::{BetaSchedule, DistillConfig, DistillJob};
 pub use encoder::EncoderConfig;
 pub use env::{
-    Engine, EnvConfig, GainSet, MotionSampling, Randomization, RewardConfig, RsiNoise, Termination,
-    TrackingMode,
+    ActionMode, Engine, EnvConfig, GainSet, MotionSampling, Randomization, RewardConfig, RsiNoise,
+    Termination, TrackingMode,
 };
 pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};

@@ -364,5 +364,18 @@ mod tests {
         assert_eq!(e.field, "env.decimation");
         let ok = TrainConfig::resolve(Some("smoke"), None, Some(7)).unwrap();
         assert_eq!(ok.runner.iterations, 7);
+        let e = TrainConfig::resolve(None, Some("[env]\naction = \"delta\""), None).unwrap_err();
+        assert_eq!(e.field, "env.action", "{e}");
+    }
+
+    #[test]
+    fn actions_are_absolute_unless_the_config_says_residual() {
+        use crate::ActionMode;
+        assert_eq!(
+            TrainConfig::preset("smoke").unwrap().env.action,
+            ActionMode::Absolute
+        );
+        let c = TrainConfig::from_toml("[env]\naction = \"residual\"").unwrap();
+        assert_eq!(c.env.action, ActionMode::Residual);
     }
 }

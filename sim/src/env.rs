@@ -3,7 +3,8 @@
 //! Episode: reset at a sampled (motion, frame) with noised reference state initialization
 //! (Table III), per-episode domain randomization (base mass, friction, motor strength, default
 //! joint positions) and random pushes; the policy acts at 50 Hz (decimation 4 over 200 Hz physics)
-//! with targets q* = q_default + δ + scale · a; termination on falls (root height or keybody
+//! with targets q* = q_default + δ + scale · a (or, with residual actions, q_ref(t + 1) + δ +
+//! scale · a); termination on falls (root height or keybody
 //! deviation from the reference, tilt) and truncation at the motion's end. Every random choice
 //! comes from one per-episode seed and is recorded in [`EpisodeInfo`], so an episode replays
 //! exactly. Frame alignment: after policy step k the robot is compared with reference frame
@@ -71,7 +72,7 @@ impl Reference {
 pub const START_CONTACT_Z: f64 = 0.05;
 
 pub use vms_config::eval::FallCauses;
-pub use vms_config::{EnvConfig, GainSet, Randomization, RsiNoise, Termination};
+pub use vms_config::{ActionMode, EnvConfig, GainSet, Randomization, RsiNoise, Termination};
 
 /// The observation layouts of an env config for a robot.
 pub fn layouts(config: &EnvConfig, robot: &Robot) -> ObsLayouts {
@@ -436,13 +437,33 @@ impl TrackingEnv {
     /// The action whose PD targets are the next reference frame's joint positions,
     /// a = (q_ref(t + 1) − q_default − δ) / scale: PD tracking of the reference joints with no
     /// feedback on the root or balance, the baseline a tracking policy has to improve on.
+    /// With `action = "residual"` it is −δ / scale (zero without randomization).
     pub fn reference_action(&self) -> [f64; G1_DOF] {
-        // Only the joints of the frame (clamped to the clip, as `Reference::frame` clamps): this
-        // runs for every env at every collected step.
-        let clip = &self.reference().clip;
-        let q = &clip.q[(self.frame() + 1).min(clip.frames() - 1)];
+        let q = self.next_reference_joints();
+        let b = self.action_base();
         let scale = self.robot.config.action_scale;
-        std::array::from_fn(|i| (q[i] - self.default_pos[i]) / scale)
+        std::array::from_fn(|i| (q[i] - b[i]) / scale)
+    }
+
+    /// q_ref(t + 1): the joints of the next reference frame. Only the joints of the frame
+    /// (clamped to the clip, as `Reference::frame` clamps): this runs for every env at every
+    /// collected step.
+    fn next_reference_joints(&self) -> &[f64; G1_DOF] {
+        let clip = &self.reference().clip;
+        &clip.q[(self.frame() + 1).min(clip.frames() - 1)]
+    }
+
+    /// The base b of the joint targets q* = b + scale · a (`ActionMode`): q_default + δ, or
+    /// q_ref(t + 1) + δ for residual actions.
+    pub fn action_base(&self) -> [f64; G1_DOF] {
+        match self.config.action {
+            ActionMode::Absolute => self.default_pos,
+            ActionMode::Residual => {
+                let q = self.next_reference_joints();
+                let delta = &self.episode.default_pos_offset;
+                std::array::from_fn(|i| q[i] + delta[i])
+            }
+        }
     }
 
     /// One policy step with action a (23 values).
@@ -468,8 +489,8 @@ impl TrackingEnv {
             self.next_push = self.push_delay();
         }
         let scale = self.robot.config.action_scale;
-        let target: [f64; G1_DOF] =
-            std::array::from_fn(|i| self.default_pos[i] + scale * action[i]);
+        let base = self.action_base();
+        let target: [f64; G1_DOF] = std::array::from_fn(|i| base[i] + scale * action[i]);
         let t0 = std::time::Instant::now();
         for _ in 0..self.config.decimation {
             let (q, qd) = self.world.joint_state();

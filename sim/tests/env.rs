@@ -434,6 +434,102 @@ fn the_reference_action_targets_the_next_frames_joints() {
     }
 }
 
+/// Residual actions (`action = "residual"`): the base of the targets is the next reference
+/// frame's joints (plus δ), so that the reference action is −δ / scale, and a zero action
+/// drives the robot exactly as the PD baseline of absolute actions does, step for step, through
+/// the reference's motion and its termination.
+#[test]
+fn residual_actions_are_corrections_around_the_next_reference_frame() {
+    use vms_sim::env::ActionMode;
+    let robot = Robot::g1();
+    let r = reference("arm_wave");
+    let refs = Arc::new(vec![r.clone()]);
+    let mut cfg = EnvConfig {
+        action: ActionMode::Residual,
+        ..EnvConfig::default()
+    };
+    cfg.randomization.enabled = true;
+    cfg.randomization.default_pos = [-0.05, 0.05];
+    let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 3);
+    e.reset_at(3, 0, 10).unwrap();
+    let delta = e.episode.default_pos_offset;
+    let (a, b) = (e.reference_action(), e.action_base());
+    let next = r.frame(11);
+    for i in 0..G1_DOF {
+        assert!(
+            (b[i] - next.q[i] - delta[i]).abs() < 1e-12,
+            "base of joint {i}"
+        );
+        let want = -delta[i] / robot.config.action_scale;
+        assert!((a[i] - want).abs() < 1e-12, "joint {i}: {} vs {want}", a[i]);
+    }
+
+    // Nominal physics: zero residual actions = the absolute PD baseline.
+    let run = |action: ActionMode, baseline: bool| {
+        let mut cfg = EnvConfig {
+            action,
+            ..EnvConfig::default()
+        };
+        cfg.randomization.enabled = false;
+        let mut e = TrackingEnv::new(robot, refs.clone(), cfg, 5);
+        e.reset_at(5, 0, 0).unwrap();
+        let (mut obs, mut errors) = (Vec::new(), Vec::new());
+        for _ in 0..150 {
+            let a = if baseline {
+                e.reference_action()
+            } else {
+                [0.0; G1_DOF]
+            };
+            // The tracking errors (the reward's regularizers see the actions, which differ).
+            let s = e.step(&a);
+            errors.push(s.errors.values());
+            if s.terminated() || s.truncated {
+                break;
+            }
+        }
+        // The joint state (the observation differs: it holds the last action).
+        let st = e.robot_state();
+        obs.extend(st.q.iter().chain(&st.q_vel).copied());
+        (errors, obs, st.root_pos)
+    };
+    let (r_abs, o_abs, p_abs) = run(ActionMode::Absolute, true);
+    let (r_res, o_res, p_res) = run(ActionMode::Residual, false);
+    assert!(r_abs.len() > 20, "the baseline ran {} steps", r_abs.len());
+    assert_eq!(r_abs.len(), r_res.len(), "episode lengths");
+    for (t, (x, y)) in r_abs.iter().zip(&r_res).enumerate() {
+        for k in 0..4 {
+            assert!(
+                (x[k] - y[k]).abs() < 1e-6,
+                "step {t}: errors {x:?} vs {y:?}"
+            );
+        }
+    }
+    assert!((p_abs - p_res).norm() < 1e-6, "{p_abs} vs {p_res}");
+    let d = o_abs
+        .iter()
+        .zip(&o_res)
+        .map(|(x, y)| (x - y).abs())
+        .fold(0.0, f64::max);
+    assert!(d < 1e-6, "joint states differ by {d}");
+    // And a non-zero action moves the residual targets off the reference: other torques.
+    let mut cfg = EnvConfig {
+        action: ActionMode::Residual,
+        ..EnvConfig::default()
+    };
+    cfg.randomization.enabled = false;
+    let mut e = TrackingEnv::new(robot, refs, cfg, 5);
+    e.reset_at(5, 0, 0).unwrap();
+    e.step(&[0.0; G1_DOF]);
+    let zero = *e.last_torques();
+    e.reset_at(5, 0, 0).unwrap();
+    e.step(&[0.5; G1_DOF]);
+    assert!(e
+        .last_torques()
+        .iter()
+        .zip(&zero)
+        .any(|(x, y)| (x - y).abs() > 1.0));
+}
+
 /// A fall reports which termination threshold ended it: with only one threshold within reach,
 /// the terminating step names that one and no other; a completed episode names none.
 #[test]
