@@ -27,5 +27,5 @@ pub use gram_schmidt::{gram_schmidt, gram_schmidt_list};
 pub use loaded::{load, shape_of, LoadedPolicy};
 pub use mlp::Mlp;
 pub use normalizer::Normalizer;
-pub use policy::{ExpertActivity, NamedParam, Policy, PolicyShape};
+pub use policy::{critic_dims, ExpertActivity, NamedParam, Policy, PolicyShape};
 pub use sampled::Sampled;

@@ -21,9 +21,6 @@ use crate::mlp::Mlp;
 use crate::normalizer::Normalizer;
 use crate::sampled::Sampled;
 
-/// The fewest rows a block of [`Policy::act_normalized`] gets (smaller batches run as one).
-const MIN_ROWS_PER_BLOCK: usize = 16;
-
 /// What a mixture actor did on n observation rows (row-major).
 #[derive(Debug, Clone, PartialEq)]
 pub struct ExpertActivity {
@@ -33,6 +30,11 @@ pub struct ExpertActivity {
     pub features: Vec<f32>,
     /// Action means μ = head(z), n × A.
     pub means: Vec<f32>,
+}
+
+/// The critic V(s) MLP's layer widths: the privileged observation's, the hidden ones, one value.
+pub fn critic_dims(critic_dim: usize, hidden: &[usize]) -> Vec<usize> {
+    [&[critic_dim][..], hidden, &[1]].concat()
 }
 
 /// The sizes that make a policy (all a receiver needs to build one before loading weights).
@@ -55,6 +57,10 @@ impl PolicyShape {
             Some(e) => self.actor_dim.max(e.offset + e.history_dim()),
             None => self.actor_dim,
         }
+    }
+    /// The critic MLP's layer widths [critic_dim, critic_hidden…, 1].
+    pub fn critic_dims(&self) -> Vec<usize> {
+        critic_dims(self.critic_dim, &self.critic_hidden)
     }
     /// Width of the actor network's input x = [ŝ, ẑ].
     pub fn input_dim(&self) -> usize {
@@ -119,8 +125,7 @@ impl Policy {
             Some(e) => Some(HistoryEncoder::new(e, vb.pp("encoder"))?),
             None => None,
         };
-        let critic_dims = [vec![shape.critic_dim], shape.critic_hidden.clone(), vec![1]].concat();
-        let critic = Mlp::new(&critic_dims, false, vb.pp("critic"))?;
+        let critic = Mlp::new(&shape.critic_dims(), false, vb.pp("critic"))?;
         Ok(Policy {
             actor_norm: Normalizer::new(shape.actor_dim),
             critic_norm: Normalizer::new(shape.critic_dim),
@@ -196,11 +201,10 @@ impl Policy {
             return Ok(f.clone());
         }
         let s = &self.shape;
-        let critic_dims = [vec![s.critic_dim], s.critic_hidden.clone(), vec![1]].concat();
         let f = Arc::new(Fused {
             version: self.version,
             actor: FusedActor::new(&s.actor, s.input_dim(), s.action_dim, &self.vars)?,
-            critic: FusedNet::new(Program::mlp("critic", &critic_dims), &self.vars)?,
+            critic: FusedNet::new(Program::mlp("critic", &s.critic_dims()), &self.vars)?,
         });
         *slot = Some(f.clone());
         Ok(f)
@@ -237,13 +241,6 @@ impl Policy {
         let std = self.actor.std()?;
         let a_dim = std.dim(0)?;
         let d = obs.len() / n.max(1);
-        let blocks = match self.device.is_cpu() {
-            true => rayon::current_num_threads()
-                .min(n / MIN_ROWS_PER_BLOCK)
-                .max(1),
-            false => 1,
-        };
-        let per = n.div_ceil(blocks.max(1)).max(1);
         let one = |r: std::ops::Range<usize>| -> Result<Sampled, PolicyError> {
             let m = r.len();
             let x = tensor(&obs[r.start * d..r.end * d], m, d, &self.device)?;
@@ -262,7 +259,10 @@ impl Policy {
                 stds: Vec::new(),
             })
         };
-        let ranges: Vec<_> = (0..n).step_by(per).map(|a| a..(a + per).min(n)).collect();
+        let ranges = match self.device.is_cpu() {
+            true => crate::fused::row_blocks(n),
+            false => std::iter::once(0..n).collect(),
+        };
         let parts: Vec<Sampled> = if ranges.len() > 1 {
             use rayon::prelude::*;
             ranges.into_par_iter().map(one).collect::<Result<_, _>>()?

@@ -119,7 +119,7 @@ impl BackpropUpdate {
     ) -> BackpropUpdate {
         let actor = Program::actor(actor_cfg, actor_dim, action_dim);
         let log_std = actor.n_params - action_dim;
-        let critic_dims = [vec![critic_dim], critic_hidden.to_vec(), vec![1]].concat();
+        let critic_dims = vms_policy::critic_dims(critic_dim, critic_hidden);
         BackpropUpdate {
             actor: Net::new(actor),
             critic: Net::new(Program::mlp("critic", &critic_dims)),

@@ -14,5 +14,5 @@ mod program;
 mod vector;
 
 pub use gaussian::FusedActor;
-pub use net::FusedNet;
+pub use net::{row_blocks, FusedNet};
 pub use program::{Exec, Param, Program};

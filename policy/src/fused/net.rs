@@ -14,6 +14,16 @@ use crate::error::PolicyError;
 /// The fewest rows a thread's block of the batch gets (smaller batches run as one block).
 const MIN_ROWS_PER_BLOCK: usize = 16;
 
+/// The row blocks of an n-row batch that acting runs side by side: one per pool thread, at
+/// least `MIN_ROWS_PER_BLOCK` rows each (the fused networks' and candle's CPU path alike).
+pub fn row_blocks(n: usize) -> Vec<Range<usize>> {
+    let blocks = rayon::current_num_threads()
+        .min(n / MIN_ROWS_PER_BLOCK)
+        .max(1);
+    let per = n.div_ceil(blocks).max(1);
+    (0..n).step_by(per).map(|a| a..(a + per).min(n)).collect()
+}
+
 pub struct FusedNet {
     prog: Program,
     theta: Vec<f32>,
@@ -46,16 +56,6 @@ impl FusedNet {
         self.outputs
     }
 
-    /// The row blocks of an n-row batch: one per pool thread, at least `MIN_ROWS_PER_BLOCK`
-    /// rows each.
-    fn blocks(n: usize) -> Vec<Range<usize>> {
-        let blocks = rayon::current_num_threads()
-            .min(n / MIN_ROWS_PER_BLOCK)
-            .max(1);
-        let per = n.div_ceil(blocks).max(1);
-        (0..n).step_by(per).map(|a| a..(a + per).min(n)).collect()
-    }
-
     /// Runs `f(rows, outputs of those rows)` for each block of the batch x (n × inputs), the
     /// blocks on the pool's threads side by side; an error if x is not n rows.
     pub fn forward_blocks(
@@ -80,7 +80,7 @@ impl FusedNet {
             f(r, &ex.bufs[self.prog.output]);
             self.execs.lock().expect("not poisoned").push(ex);
         };
-        let blocks = Self::blocks(n);
+        let blocks = row_blocks(n);
         if blocks.len() > 1 {
             blocks.into_par_iter().for_each(one);
         } else if n > 0 {
