@@ -49,7 +49,7 @@ fn recorded(policy: &Policy, cfg: &TrainConfig, kind: PolicyKind) -> Vec<f32> {
         })
         .collect();
     let mut env = VecEnv::new(robot, Arc::new(refs), cfg.env.clone(), 8, 3);
-    let mut rng = rand::rng();
+    let mut rng = <rand_chacha::ChaCha8Rng as rand::SeedableRng>::seed_from_u64(11);
     let mut rows = Vec::new();
     for _ in 0..6 {
         let obs = match (kind, cfg.encoder.enabled) {

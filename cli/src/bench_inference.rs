@@ -65,7 +65,6 @@ pub fn run(b: InferenceBench) -> anyhow::Result<()> {
         .map(|_| StandardNormal.sample(&mut rng))
         .collect();
     let x = policy.actor_inputs(&raw, rows)?;
-    let a = shape.action_dim;
     let pool = crate::train_cmd::pool(b.threads)?;
     let (threads, fused_us, candle_us, worst) = pool.install(|| -> anyhow::Result<_> {
         let mut rng = ChaCha8Rng::seed_from_u64(2);
@@ -76,9 +75,7 @@ pub fn run(b: InferenceBench) -> anyhow::Result<()> {
         .context("fused acting")?;
         let mut rng = ChaCha8Rng::seed_from_u64(2);
         let candle_us = time_calls(b.seconds, || {
-            let noise: Vec<f32> = (0..rows * a)
-                .map(|_| StandardNormal.sample(&mut rng))
-                .collect();
+            let noise = policy.draw_noise(rows, &mut rng);
             policy.sample_candle(&x, rows, &noise)?;
             Ok(())
         })
@@ -87,9 +84,7 @@ pub fn run(b: InferenceBench) -> anyhow::Result<()> {
         let mut rng = ChaCha8Rng::seed_from_u64(3);
         let got = policy.act_normalized(&x, rows, &mut rng)?;
         let mut rng = ChaCha8Rng::seed_from_u64(3);
-        let noise: Vec<f32> = (0..rows * a)
-            .map(|_| StandardNormal.sample(&mut rng))
-            .collect();
+        let noise = policy.draw_noise(rows, &mut rng);
         let want = policy.sample_candle(&x, rows, &noise)?;
         let worst = [
             (&got.actions, &want.actions),

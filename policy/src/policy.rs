@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 
 use candle_core::{DType, Device, Module, Tensor};
 use candle_nn::{VarBuilder, VarMap};
-use rand::Rng;
+use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
 use crate::actor::{ActorConfig, GaussianActor};
@@ -214,20 +214,29 @@ impl Policy {
     /// [`Policy::actor_inputs`]). The noise ε is drawn first, in env order, so the draws are the
     /// same however the rows are then split. On the CPU the actor runs on the fused kernels
     /// (`vms_policy::fused`: one forward over the batch, a block of rows per pool thread,
-    /// sampling and log π in one loop); elsewhere on candle ([`Policy::sample_candle`]).
+    /// sampling and log π in one loop); elsewhere on candle ([`Policy::sample_candle`]). The
+    /// generator is the project's ChaCha8 (seeded runs replay exactly), a concrete type so that
+    /// the draws compile here, at this crate's optimization, whoever calls.
     pub fn act_normalized(
         &self,
         obs: &[f32],
         n: usize,
-        rng: &mut impl Rng,
+        rng: &mut ChaCha8Rng,
     ) -> Result<Sampled, PolicyError> {
-        let a_dim = self.shape.action_dim;
-        let noise: Vec<f32> = (0..n * a_dim).map(|_| StandardNormal.sample(rng)).collect();
+        let noise = self.draw_noise(n, rng);
         if self.device.is_cpu() {
             self.fused()?.actor.sample(obs, n, &noise)
         } else {
             self.sample_candle(obs, n, &noise)
         }
+    }
+
+    /// The draws ε ~ N(0, I) of n envs' actions (n × A, env by env), as `act_normalized` draws
+    /// them.
+    pub fn draw_noise(&self, n: usize, rng: &mut ChaCha8Rng) -> Vec<f32> {
+        (0..n * self.shape.action_dim)
+            .map(|_| StandardNormal.sample(rng))
+            .collect()
     }
 
     /// a = μ(x) + σ ε with log π and μ, on candle tensors (the reference the fused path is
@@ -286,7 +295,7 @@ impl Policy {
 
     /// Samples actions for n envs from raw observations (normalized with the frozen statistics
     /// of this version; the learner alone updates them).
-    pub fn act(&self, raw: &[f32], n: usize, rng: &mut impl Rng) -> Result<Sampled, PolicyError> {
+    pub fn act(&self, raw: &[f32], n: usize, rng: &mut ChaCha8Rng) -> Result<Sampled, PolicyError> {
         let x = self.actor_inputs(raw, n)?;
         self.act_normalized(&x, n, rng)
     }
