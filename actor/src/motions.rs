@@ -19,14 +19,8 @@ pub fn references(
     for (i, m) in motions.iter().enumerate() {
         match MotionSource::parse(m) {
             MotionSource::Builtin(name) => {
-                let spec = vms_motion::builtin::catalog()
-                    .iter()
-                    .find(|s| s.name == name)
-                    .ok_or_else(|| {
-                        ActorError::Motion(format!(
-                            "motions[{i}]: unknown built-in motion `{name}`"
-                        ))
-                    })?;
+                let spec = vms_motion::builtin::find(&name)
+                    .map_err(|e| ActorError::Motion(format!("motions[{i}]: {e}")))?;
                 let clip = vms_motion::builtin::generate(spec, robot)
                     .map_err(|e| ActorError::Motion(format!("motions[{i}] `{m}`: {e}")))?;
                 out.push(Reference::new(clip, robot));

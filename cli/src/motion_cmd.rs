@@ -1,6 +1,6 @@
 //! `vms motion inspect | import | list | builtin`.
 
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 
 use anyhow::{bail, Context};
 use clap::Subcommand;
@@ -12,7 +12,8 @@ use vms_robot::Robot;
 
 #[derive(Subcommand)]
 pub enum MotionCmd {
-    /// Read one motion file, resample it to 50 Hz and report it.
+    /// Read one motion file (CSV, pickle, NPZ, `builtin:NAME` or a dataset's
+    /// `clips/ID.safetensors`), resample it to 50 Hz and report it.
     Inspect {
         file: PathBuf,
         /// Quaternion order of CSV files.
@@ -97,9 +98,51 @@ pub fn run(cmd: MotionCmd) -> anyhow::Result<()> {
     }
 }
 
+/// A clip's 50 Hz series as `vms motion inspect --json` prints them (and `vms sim2sim` hands
+/// them to MuJoCo): `name`, `fps`, `root_pos` (T × 3, world, m), `root_quat_xyzw` (T × 4) and
+/// `q` (T × 23, rad, the 23-DoF order).
+pub fn series_json(c: &vms_motion::MotionClip) -> serde_json::Value {
+    json!({
+        "name": c.name,
+        "fps": c.fps,
+        "root_pos": c.root_pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+        "root_quat_xyzw": c.root_rot.iter().map(|q| [q.i, q.j, q.k, q.w]).collect::<Vec<_>>(),
+        "q": c.q,
+    })
+}
+
+/// The motions `vms motion inspect` reads from `file`: a motion file, `builtin:NAME`, or a
+/// dataset's clip file (`DIR/clips/ID.safetensors`, as stored; `--quat-order` does not apply to
+/// either, `--ground` is refused).
+fn inspected(
+    file: &Path,
+    options: &ReadOptions,
+    robot: &'static Robot,
+) -> anyhow::Result<Vec<LoadedMotion>> {
+    let text = file.to_string_lossy();
+    let stored =
+        text.starts_with("builtin:") || file.extension().is_some_and(|e| e == "safetensors");
+    if stored && options.ground {
+        bail!(
+            "{text}: --ground applies to motion files (built-in clips are generated on the floor, \
+             a dataset's clips are read as they were imported)"
+        );
+    }
+    if let Some(name) = text.strip_prefix("builtin:") {
+        let spec = vms_motion::builtin::find(name)?;
+        let clip = vms_motion::builtin::generate(spec, robot)?;
+        return Ok(vec![vms_motion::builtin::to_loaded(clip, robot)]);
+    }
+    if stored {
+        let (ds, entry) = Dataset::of_clip_file(file)?;
+        return Ok(vec![ds.load_motion(&entry, robot)?]);
+    }
+    Ok(load_file(file, options, robot)?)
+}
+
 fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result<()> {
     let robot = Robot::g1();
-    let motions = load_file(&file, &options, robot)?;
+    let motions = inspected(&file, &options, robot)?;
     if motions.len() > 1 {
         tracing::warn!(
             "{} holds {} clips; showing the first ({})",
@@ -111,22 +154,20 @@ fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result
     let m = &motions[0];
     let c = &m.clip;
     if as_json {
-        let v = json!({
-            "name": c.name,
+        let mut v = json!({
             "format": m.format.as_str(),
             "clips_in_file": motions.len(),
             "source_fps": m.source_fps,
             "source_frames": m.source_frames,
             "source_dof": m.source_dof,
-            "fps": c.fps,
             "frames": c.frames(),
             "duration_s": c.duration(),
             "warnings": m.warnings,
-            "root_pos": c.root_pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
-            "root_quat_xyzw": c.root_rot.iter().map(|q| [q.i, q.j, q.k, q.w]).collect::<Vec<_>>(),
-            "q": c.q,
             "lowest_z": m.track.lowest_z,
         });
+        if let (Some(o), serde_json::Value::Object(series)) = (v.as_object_mut(), series_json(c)) {
+            o.extend(series);
+        }
         println!("{}", serde_json::to_string(&v)?);
     } else {
         println!("{}: {} ({})", file.display(), c.name, m.format.as_str());

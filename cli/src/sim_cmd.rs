@@ -43,19 +43,7 @@ fn load_reference(
     robot: &'static Robot,
 ) -> anyhow::Result<vms_motion::MotionClip> {
     if let Some(name) = motion.strip_prefix("builtin:") {
-        let spec = vms_motion::builtin::catalog()
-            .iter()
-            .find(|s| s.name == name)
-            .ok_or_else(|| {
-                anyhow::anyhow!(
-                    "unknown built-in motion `{name}` (one of: {})",
-                    vms_motion::builtin::catalog()
-                        .iter()
-                        .map(|s| s.name)
-                        .collect::<Vec<_>>()
-                        .join(", ")
-                )
-            })?;
+        let spec = vms_motion::builtin::find(name)?;
         return Ok(vms_motion::builtin::generate(spec, robot)?);
     }
     let mut m = vms_motion::load_file(

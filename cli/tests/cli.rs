@@ -192,6 +192,58 @@ fn builtin_import_and_list() {
     assert_eq!(clips.as_array().unwrap().len(), 10);
     let list = vms(&["motion", "list", ds.to_str().unwrap()]);
     assert!(String::from_utf8_lossy(&list.stdout).contains("walk_forward"));
+    // `inspect` reads a built-in clip by name and a dataset's own clip file: the same series.
+    let manifest: Value =
+        serde_json::from_str(&std::fs::read_to_string(ds.join("manifest.json")).unwrap()).unwrap();
+    let entry = manifest["clips"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|c| c["name"] == "squat")
+        .unwrap();
+    let stored = ds.join(entry["file"].as_str().unwrap());
+    let a = stdout_json(&vms(&["motion", "inspect", "builtin:squat", "--json"]));
+    let b = stdout_json(&vms(&[
+        "motion",
+        "inspect",
+        stored.to_str().unwrap(),
+        "--json",
+    ]));
+    assert_eq!(a["frames"], 401);
+    assert_eq!(a["format"], b["format"]);
+    for key in ["frames", "fps", "name"] {
+        assert_eq!(a[key], b[key], "{key}");
+    }
+    let close = |x: &Value, y: &Value| {
+        let (x, y) = (x.as_array().unwrap(), y.as_array().unwrap());
+        x.len() == y.len()
+            && x.iter().zip(y).all(|(u, v)| {
+                let (u, v) = (u.as_array().unwrap(), v.as_array().unwrap());
+                u.iter()
+                    .zip(v)
+                    .all(|(p, q)| (p.as_f64().unwrap() - q.as_f64().unwrap()).abs() < 1e-6)
+            })
+    };
+    for key in ["root_pos", "root_quat_xyzw", "q"] {
+        assert!(
+            close(&a[key], &b[key]),
+            "{key}: builtin and stored clip differ"
+        );
+    }
+    let o = vms(&["motion", "inspect", "builtin:nope"]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("nope") && err.contains("squat"),
+        "{err}"
+    );
+    let loose = dir.path().join("loose.safetensors");
+    std::fs::copy(&stored, &loose).unwrap();
+    let o = vms(&["motion", "inspect", loose.to_str().unwrap()]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        !o.status.success() && err.contains("loose.safetensors"),
+        "{err}"
+    );
     // import real clips; a bad file fails the whole import
     let Some(src) = vms_testutil::reference("motions/TeleHuman_PBHC") else {
         return;

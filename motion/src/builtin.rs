@@ -108,6 +108,21 @@ pub fn catalog() -> &'static [BuiltinSpec] {
     &CATALOG
 }
 
+/// A name that is not one of the built-in clips.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("unknown built-in motion `{name}` (one of: {})", catalog().iter().map(|s| s.name).collect::<Vec<_>>().join(", "))]
+pub struct UnknownBuiltin {
+    pub name: String,
+}
+
+/// The built-in clip called `name` (as in `builtin:NAME`).
+pub fn find(name: &str) -> Result<&'static BuiltinSpec, UnknownBuiltin> {
+    catalog()
+        .iter()
+        .find(|s| s.name == name)
+        .ok_or_else(|| UnknownBuiltin { name: name.into() })
+}
+
 /// Height of the sole (box bottom) below the ankle-roll frame [m].
 fn sole_depth(robot: &Robot) -> f64 {
     let foot = &robot.model.links[robot.feet[0]];

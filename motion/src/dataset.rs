@@ -22,6 +22,7 @@ use vms_robot::{Robot, G1_DOF, G1_JOINT_NAMES};
 use crate::clip::{MotionClip, MotionFormat};
 use crate::error::{Warning, WarningKind};
 use crate::loaded::LoadedMotion;
+use crate::track::MotionTrack;
 
 pub const MANIFEST: &str = "manifest.json";
 pub const MANIFEST_VERSION: u32 = 1;
@@ -305,6 +306,39 @@ impl Dataset {
         })
     }
 
+    /// The dataset that a clip file belongs to (`DIR/clips/ID.safetensors` of the dataset at
+    /// `DIR`) and the file's entry in its manifest.
+    pub fn of_clip_file(file: &Path) -> Result<(Dataset, ClipEntry), DatasetError> {
+        let not_a_clip = |message: &str| DatasetError::Corrupt {
+            path: file.to_path_buf(),
+            message: message.into(),
+        };
+        let dir = file
+            .parent()
+            .and_then(Path::parent)
+            .filter(|d| d.join(MANIFEST).is_file())
+            .ok_or_else(|| {
+                not_a_clip("not a dataset's clip file (no manifest.json two folders up)")
+            })?;
+        let ds = Dataset::open(dir)?;
+        let same = |e: &ClipEntry| {
+            let listed = ds.dir.join(&e.file);
+            listed == file
+                || matches!(
+                    (listed.canonicalize(), file.canonicalize()),
+                    (Ok(a), Ok(b)) if a == b
+                )
+        };
+        let entry = ds
+            .manifest
+            .clips
+            .iter()
+            .find(|e| same(e))
+            .cloned()
+            .ok_or_else(|| not_a_clip("not listed in its dataset's manifest.json"))?;
+        Ok((ds, entry))
+    }
+
     /// Opens `dir` if it holds a dataset, or starts an empty one there.
     pub fn open_or_new(dir: &Path, robot: &Robot) -> Result<Dataset, DatasetError> {
         if dir.join(MANIFEST).exists() {
@@ -440,6 +474,26 @@ impl Dataset {
         Ok(Dataset {
             dir: out.to_path_buf(),
             manifest,
+        })
+    }
+
+    /// A stored clip as the import left it: the clip, its derived tracks, where it came from
+    /// and the warnings recorded at import.
+    pub fn load_motion(
+        &self,
+        entry: &ClipEntry,
+        robot: &Robot,
+    ) -> Result<LoadedMotion, DatasetError> {
+        let clip = self.load_clip(entry)?;
+        Ok(LoadedMotion {
+            source_path: PathBuf::from(&entry.source_path),
+            format: entry.format,
+            source_fps: entry.source_fps,
+            source_frames: entry.source_frames,
+            source_dof: entry.source_dof,
+            track: MotionTrack::new(&clip, robot),
+            clip,
+            warnings: entry.warnings.clone(),
         })
     }
 
