@@ -19,15 +19,16 @@
 //! | `vms.effort_limit` | JSON list [N m] |
 //! | `vms.control_hz`, `vms.physics_hz` | 50, 200 |
 //! | `vms.keybodies` | JSON list of keybody names (order of the keybody blocks) |
-//! | `vms.quaternion` | `xyzw` |
+//! | `vms.armature` | JSON list [kg m²], the joints' reflected rotor inertia the engine simulates (not in the URDF) |
+//! | `vms.obs_spec` | JSON, [`crate::obs_spec`]: every input field's meaning, frame and time, the reference's derivation, keybody offsets, the action and PD law, start and termination (versioned) |
 
 use vms_config::obs::Layout;
-use vms_config::GainSet;
 use vms_robot::Robot;
-use vms_sim::actuation::Gains;
 
 use crate::error::ActorError;
+use crate::evaluate::Observation;
 use crate::loaded::LoadedPolicy;
+use crate::obs_spec::{obs_spec, Actuation};
 
 fn layout_json(l: &Layout) -> serde_json::Value {
     serde_json::Value::Array(
@@ -42,13 +43,7 @@ fn layout_json(l: &Layout) -> serde_json::Value {
 pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
     let cfg = &loaded.config;
     let layouts = vms_config::g1_layouts(&cfg.env);
-    let gains = match cfg.env.gains {
-        GainSet::Robot => Gains::from_robot(robot),
-        GainSet::Stand => vms_sim::stand_gains(robot),
-    };
-    let effort: Vec<f64> = (0..vms_robot::G1_DOF)
-        .map(|j| robot.model.dof_joint(j).limit.effort)
-        .collect();
+    let act = Actuation::of(&cfg.env, robot);
     let s = |v: serde_json::Value| v.to_string();
     let obs = serde_json::json!({
         "horizon": layouts.params.horizon,
@@ -62,10 +57,7 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
     let physics_hz = (1.0 / vms_sim::PHYSICS_DT).round();
     let kind = loaded.kind().name();
     let shape = &loaded.policy.shape;
-    let observation = match (loaded.kind(), &shape.encoder) {
-        (vms_policy::PolicyKind::Teacher, Some(_)) => "teacher+history",
-        _ => kind,
-    };
+    let observation = Observation::of(loaded);
     let mut out: Vec<(String, String)> = vec![
         ("vms.policy_kind".into(), kind.into()),
         (
@@ -76,7 +68,7 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
             "vms.training_step".into(),
             loaded.meta.training_step.to_string(),
         ),
-        ("vms.observation".into(), observation.into()),
+        ("vms.observation".into(), observation.name().into()),
         ("vms.obs_layout".into(), s(obs)),
         ("vms.obs_layout_hash".into(), layouts.hash()),
         ("vms.obs_dim".into(), shape.row_dim().to_string()),
@@ -94,9 +86,16 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
             robot.config.action_scale.to_string(),
         ),
         ("vms.action_mode".into(), cfg.env.action.name().into()),
-        ("vms.kp".into(), s(serde_json::json!(gains.kp.to_vec()))),
-        ("vms.kd".into(), s(serde_json::json!(gains.kd.to_vec()))),
-        ("vms.effort_limit".into(), s(serde_json::json!(effort))),
+        ("vms.kp".into(), s(serde_json::json!(act.kp.to_vec()))),
+        ("vms.kd".into(), s(serde_json::json!(act.kd.to_vec()))),
+        (
+            "vms.effort_limit".into(),
+            s(serde_json::json!(act.effort.to_vec())),
+        ),
+        (
+            "vms.armature".into(),
+            s(serde_json::json!(act.armature.to_vec())),
+        ),
         (
             "vms.control_hz".into(),
             (physics_hz / cfg.env.decimation as f64).to_string(),
@@ -111,7 +110,10 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
                 .map(|k| k.name.clone())
                 .collect::<Vec<_>>())),
         ),
-        ("vms.quaternion".into(), "xyzw".into()),
+        (
+            "vms.obs_spec".into(),
+            s(obs_spec(&cfg.env, observation, robot)),
+        ),
     ];
     if let Some(e) = &shape.encoder {
         let enc = serde_json::json!({

@@ -22,6 +22,7 @@ pub mod fetch;
 pub mod loaded;
 pub mod metrics;
 pub mod motions;
+pub mod obs_spec;
 pub mod weights;
 pub mod worker;
 

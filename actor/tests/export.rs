@@ -239,5 +239,15 @@ fn exported_policies_match_the_project_inference_and_carry_their_metadata() {
         let layout: serde_json::Value = serde_json::from_str(&props["vms.obs_layout"]).unwrap();
         assert_eq!(layout["teacher_state"][0]["name"], "q");
         assert_eq!(layout["horizon"], cfg.env.horizon);
+        // The spec a runtime builds the row from (`obs_spec.rs` checks its content).
+        let spec: serde_json::Value = serde_json::from_str(&props["vms.obs_spec"]).unwrap();
+        assert_eq!(spec["version"], vms_actor::obs_spec::OBS_SPEC_VERSION);
+        assert_eq!(spec["observation"], observation);
+        assert_eq!(spec["dim"], d);
+        assert_eq!(spec["action"]["mode"], mode);
+        let armature: Vec<f64> = serde_json::from_str(&props["vms.armature"]).unwrap();
+        assert_eq!(armature.len(), G1_DOF);
+        assert!(armature.iter().all(|&a| a > 0.0), "{armature:?}");
+        assert!(!props.contains_key("vms.quaternion"));
     }
 }

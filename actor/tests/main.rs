@@ -4,5 +4,6 @@
 
 mod evaluate;
 mod export;
+mod obs_spec;
 mod screen;
 mod view;
