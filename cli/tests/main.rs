@@ -3,4 +3,5 @@
 //! `cargo test -p vms --test cli MODULE::`.
 
 mod cli;
+mod sim2sim;
 mod view;

@@ -62,7 +62,8 @@ pub const G1_ISAACLAB29_TO_23: [usize; G1_DOF] = [
     0, 3, 6, 9, 13, 17, 1, 4, 7, 10, 14, 18, 2, 5, 8, 11, 15, 19, 21, 12, 16, 20, 22,
 ];
 
-const G1_URDF: &str = include_str!("../g1_23dof.urdf");
+/// The G1 URDF (23 DoF, wrists locked) the project simulates and exports policies for.
+pub const G1_URDF: &str = include_str!("../g1_23dof.urdf");
 const G1_CONFIG: &str = include_str!("../g1_23dof.toml");
 
 /// Per-joint actuation: default pose q_default [rad], PD gains kp [N m/rad], kd [N m s/rad], armature [kg m²].
