@@ -121,6 +121,13 @@ pub struct EvalArgs {
     /// index.json) for `vms view --eval DIR` and `vms render --eval DIR`.
     #[arg(long, requires = "out")]
     record: bool,
+    /// With --out: also runs the checkpoint, exported, in MuJoCo on the same clips (`vms
+    /// sim2sim`) and writes DIR/sim2sim/{sim2sim.json,table.md}.
+    #[arg(long, requires = "out")]
+    sim2sim: bool,
+    /// The Python interpreter of --sim2sim (default: $VMS_PYTHON, else python3).
+    #[arg(long, requires = "sim2sim")]
+    python: Option<String>,
     /// Prints the report as one JSON object.
     #[arg(long)]
     json: bool,
@@ -155,6 +162,15 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
                 &mut recordings,
             )?;
         }
+        if a.sim2sim {
+            let (Some(loaded), DriverKind::Policy) = (&spec.policy, spec.kind) else {
+                bail!("--sim2sim compares a checkpoint's policy (not --replay or --pd-baseline)");
+            };
+            let name = spec.checkpoint.clone().unwrap_or_else(|| "policy".into());
+            let python = crate::sim2sim_cmd::python(a.python.as_deref());
+            let out = crate::sim2sim_cmd::compare(loaded, &name, spec.refs.clone(), &python, 4)?;
+            crate::sim2sim_cmd::write(&dir.join("sim2sim"), &out)?;
+        }
     }
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -162,9 +178,10 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
         print!("{}", report.markdown());
         if let Some(dir) = &a.out {
             println!(
-                "\nwrote {}/{{eval.json,clips.csv,table.md,errors_vs_duration.png,success.png,best.gif,worst.gif}}{}",
+                "\nwrote {}/{{eval.json,clips.csv,table.md,errors_vs_duration.png,success.png,best.gif,worst.gif}}{}{}",
                 dir.display(),
-                if a.record { " and rollouts/" } else { "" }
+                if a.record { " and rollouts/" } else { "" },
+                if a.sim2sim { " and sim2sim/" } else { "" }
             );
         }
     }

@@ -17,8 +17,9 @@ use clap::Args;
 use serde_json::{json, Value};
 use vms_actor::eval_run::{run_eval, DriverKind};
 use vms_actor::evaluate::{EvalOptions, Observation};
-use vms_actor::loaded::load_policy;
+use vms_actor::loaded::{load_policy, LoadedPolicy};
 use vms_robot::Robot;
+use vms_sim::env::Reference;
 
 /// The MuJoCo runner, as committed in `bench/`.
 const SCRIPT: &str = include_str!("../../bench/sim2sim_mujoco.py");
@@ -117,19 +118,26 @@ fn mujoco(
     Ok((read(&report)?, read(&trace)?))
 }
 
-pub fn run(a: Sim2SimArgs) -> anyhow::Result<()> {
-    let robot = Robot::g1();
-    let loaded = load_policy(&a.checkpoint)?;
-    let motions = loaded.motions_or(&a.motions);
-    let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
-    let python = a
-        .python
-        .clone()
+/// The Python interpreter `vms sim2sim` runs: `--python`, else $VMS_PYTHON, else python3.
+pub fn python(given: Option<&str>) -> String {
+    given
+        .map(str::to_string)
         .or_else(|| std::env::var("VMS_PYTHON").ok())
-        .unwrap_or_else(|| "python3".into());
+        .unwrap_or_else(|| "python3".into())
+}
 
+/// The comparison of `loaded` (reports name it `name`) on `refs` in both engines, the first
+/// `trace_steps` control steps' rows and actions compared.
+pub fn compare(
+    loaded: &LoadedPolicy,
+    name: &str,
+    refs: Arc<Vec<Reference>>,
+    python: &str,
+    trace_steps: usize,
+) -> anyhow::Result<Value> {
+    let robot = Robot::g1();
     // The project's engine, recording the first steps' rows of rollout 0 of every clip.
-    let observation = Observation::of(&loaded);
+    let observation = Observation::of(loaded);
     let opts = EvalOptions {
         env: loaded.config.env.clone(),
         rollouts: 1,
@@ -139,19 +147,18 @@ pub fn run(a: Sim2SimArgs) -> anyhow::Result<()> {
     };
     let mut rows: Vec<Vec<Vec<f32>>> = vec![Vec::new(); refs.len()];
     let clips: Vec<usize> = (0..refs.len()).collect();
-    let name = a.checkpoint.display().to_string();
     let report = run_eval(
         robot,
         refs.clone(),
         &clips,
-        Some(&loaded),
-        Some(&name),
+        Some(loaded),
+        Some(name),
         DriverKind::Policy,
         &opts,
         &mut |_| true,
         &mut |o| {
             let r = &mut rows[o.clip];
-            if o.rollout == 0 && !o.ended && r.len() < a.trace_steps {
+            if o.rollout == 0 && !o.ended && r.len() < trace_steps {
                 let mut row = Vec::new();
                 match observation {
                     Observation::Teacher => o.env.teacher_obs(&mut row),
@@ -172,13 +179,13 @@ pub fn run(a: Sim2SimArgs) -> anyhow::Result<()> {
     }
 
     // MuJoCo, from the export and the clips alone.
-    let onnx = vms_actor::export::onnx(&loaded, robot)?;
+    let onnx = vms_actor::export::onnx(loaded, robot)?;
     let series: Vec<Value> = refs
         .iter()
         .map(|r| crate::motion_cmd::series_json(&r.clip))
         .collect();
     let tmp = tempfile::tempdir().context("a temporary folder")?;
-    let (mj, mj_trace) = mujoco(&python, tmp.path(), &onnx, &series, a.trace_steps)?;
+    let (mj, mj_trace) = mujoco(python, tmp.path(), &onnx, &series, trace_steps)?;
 
     let vms = serde_json::to_value(&report)?;
     let mut per_clip = Vec::new();
@@ -214,34 +221,58 @@ pub fn run(a: Sim2SimArgs) -> anyhow::Result<()> {
             "action_max_diff": action_diff,
         }));
     }
-    let out = json!({
+    Ok(json!({
         "checkpoint": name,
         "engines": ["vms", mj["engine"]],
         "vms": vms,
         "mujoco": mj,
         "clips": per_clip,
-    });
-    let table = table(&out);
+    }))
+}
+
+/// Writes `sim2sim.json` and `table.md` of a comparison into `dir`.
+pub fn write(dir: &Path, out: &Value) -> anyhow::Result<()> {
+    std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+    let files = [
+        ("sim2sim.json", serde_json::to_string_pretty(out)?),
+        ("table.md", table(out)),
+    ];
+    for (f, text) in files {
+        let p = dir.join(f);
+        std::fs::write(&p, text).with_context(|| format!("writing {}", p.display()))?;
+    }
+    Ok(())
+}
+
+pub fn run(a: Sim2SimArgs) -> anyhow::Result<()> {
+    let loaded = load_policy(&a.checkpoint)?;
+    let motions = loaded.motions_or(&a.motions);
+    let refs = Arc::new(vms_actor::motions::references(
+        &motions,
+        Robot::g1(),
+        &|_| None,
+    )?);
+    let name = a.checkpoint.display().to_string();
+    let out = compare(
+        &loaded,
+        &name,
+        refs,
+        &python(a.python.as_deref()),
+        a.trace_steps,
+    )?;
     if let Some(dir) = &a.out {
-        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
-        std::fs::write(
-            dir.join("sim2sim.json"),
-            serde_json::to_string_pretty(&out)?,
-        )
-        .with_context(|| format!("writing {}", dir.join("sim2sim.json").display()))?;
-        std::fs::write(dir.join("table.md"), &table)
-            .with_context(|| format!("writing {}", dir.join("table.md").display()))?;
+        write(dir, &out)?;
     }
     if a.json {
         println!("{out}");
     } else {
-        print!("{table}");
+        print!("{}", table(&out));
     }
     Ok(())
 }
 
 /// The comparison as a Markdown table, clips in order, then the largest disagreements.
-fn table(out: &Value) -> String {
+pub fn table(out: &Value) -> String {
     let f = |v: &Value| v.as_f64().unwrap_or(f64::NAN);
     let mut s = format!(
         "sim2sim of {}: vms vs {}\n\n| clip | frames | vms success | vms frames | vms E_mpkpe mm | \

@@ -80,6 +80,24 @@ fn sim2sim_agrees_with_the_project_engine_on_the_first_step_and_within_a_band_af
     let table = std::fs::read_to_string(out.join("table.md")).unwrap();
     assert!(table.contains("| squat |"), "{table}");
     assert!(out.join("sim2sim.json").is_file());
+    // `vms eval --out DIR --sim2sim` records the same comparison beside its report.
+    let ev = dir.path().join("eval");
+    let o = vms(&[
+        "eval",
+        ckpt.to_str().unwrap(),
+        "--motions",
+        "builtin:stand",
+        "--out",
+        ev.to_str().unwrap(),
+        "--sim2sim",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let s: Value =
+        serde_json::from_str(&std::fs::read_to_string(ev.join("sim2sim/sim2sim.json")).unwrap())
+            .unwrap();
+    assert_eq!(s["clips"][0]["name"], "stand");
+    assert!(s["clips"][0]["action_max_diff"][0].as_f64().unwrap() < 1e-4);
+    assert!(ev.join("eval.json").is_file() && ev.join("sim2sim/table.md").is_file());
     // A checkpoint that is not there is named.
     let o = vms(&["sim2sim", dir.path().join("nope").to_str().unwrap()]);
     assert!(!o.status.success());
