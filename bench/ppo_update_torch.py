@@ -8,7 +8,10 @@ clipped surrogate, clipped value loss, entropy bonus, two Adam optimizers (actor
 separate global-norm clipping. Data are random, as in the Rust benchmark.
 
     pip install torch numpy
-    python bench/ppo_update_torch.py --arch omoe [--threads 2] [--envs 4096 --steps 24 ...] [--json]
+    python bench/ppo_update_torch.py --arch omoe [--threads 2] [--envs 4096 --steps 24 ...] [--bf16] [--json]
+
+--bf16 runs the actor's and the critic's forward passes under CPU bf16 autocast (the backward
+follows them), PyTorch's mixed-precision mode; fp32 otherwise.
 """
 import argparse
 import json
@@ -77,6 +80,7 @@ def main():
     p.add_argument("--minibatch", type=int, default=4096)
     p.add_argument("--threads", type=int, default=2)
     p.add_argument("--json", action="store_true")
+    p.add_argument("--bf16", action="store_true", help="bf16 autocast of the forward passes (CPU)")
     a = p.parse_args()
     torch.set_num_threads(a.threads)
     torch.manual_seed(1)
@@ -102,7 +106,9 @@ def main():
         perm = torch.randperm(n)
         for k in range(n // a.minibatch):
             idx = perm[k * a.minibatch : (k + 1) * a.minibatch]
-            mean = actor(obs[idx])
+            with torch.autocast("cpu", dtype=torch.bfloat16, enabled=a.bf16):
+                mean = actor(obs[idx]).float()
+                v = critic(cobs[idx]).squeeze(1).float()
             ls = log_std.clamp(-5.0, 2.0)
             sigma = ls.exp()
             with torch.no_grad():  # KL of the behaviour policy (the adaptive schedule's input)
@@ -111,7 +117,6 @@ def main():
             lp = -0.5 * (z * z).sum(1) - ls.sum() - 0.5 * ACT * math.log(2 * math.pi)
             ratio = torch.exp(lp - old_lp[idx])
             surr = -torch.min(ratio * adv[idx], ratio.clamp(1 - clip, 1 + clip) * adv[idx]).mean()
-            v = critic(cobs[idx]).squeeze(1)
             vc = old_v[idx] + (v - old_v[idx]).clamp(-clip, clip)
             vloss = torch.max((v - ret[idx]) ** 2, (vc - ret[idx]) ** 2).mean()
             ent = ls.sum() + 0.5 * ACT * math.log(2 * math.pi * math.e)
@@ -128,7 +133,7 @@ def main():
     secs = time.perf_counter() - t0
     params = sum(x.numel() for x in actor_params) + sum(x.numel() for x in critic.parameters())
     out = {
-        "framework": f"torch {torch.__version__}",
+        "framework": f"torch {torch.__version__}" + (" bf16 autocast" if a.bf16 else " fp32"),
         "arch": a.arch,
         "parameters": params,
         "batch_transitions": n,
