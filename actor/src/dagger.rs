@@ -39,7 +39,7 @@ impl DaggerCollector {
         source: ChunkSource,
         seed: u64,
     ) -> Result<DaggerCollector, ActorError> {
-        let l = &env.0.envs[0].layouts;
+        let l = env.0.envs[0].layouts();
         let (td, sd) = (l.teacher_dim(), l.student_dim());
         if teacher.shape.actor_dim != td {
             return Err(ActorError::Config(format!(

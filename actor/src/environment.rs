@@ -83,16 +83,16 @@ impl Environment for SimEnv {
         self.0.len()
     }
     fn actor_dim(&self) -> usize {
-        self.0.envs[0].layouts.teacher_dim()
+        self.0.envs[0].layouts().teacher_dim()
     }
     fn critic_dim(&self) -> usize {
-        self.0.envs[0].layouts.critic_dim()
+        self.0.envs[0].layouts().critic_dim()
     }
     fn action_dim(&self) -> usize {
         G1_DOF
     }
     fn layout_hash(&self) -> String {
-        self.0.envs[0].layouts.hash()
+        self.0.envs[0].layouts().hash()
     }
     fn critic_obs(&self) -> Vec<f32> {
         self.0.critic_obs()

@@ -10,7 +10,6 @@
 //! exactly. Frame alignment: after policy step k the robot is compared with reference frame
 //! start + k (the reset state is frame start).
 
-use std::collections::VecDeque;
 use std::sync::Arc;
 
 use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
@@ -23,8 +22,9 @@ use vms_robot::{Robot, G1_DOF};
 
 use crate::actuation::{Gains, PdController};
 use crate::obs::{LayoutParams, ObsLayouts};
+use crate::obs_builder::{ObsBuilder, Writer};
 use crate::reward::{regularizers, tracking_terms, RegInputs, RewardTerms};
-use crate::state::{rot6d, KinState};
+use crate::state::KinState;
 use crate::world::{G1World, WorldConfig};
 
 /// A reference clip with its derived tracks.
@@ -178,7 +178,6 @@ pub struct TrackingEnv {
     robot: &'static Robot,
     refs: Arc<Vec<Reference>>,
     pub config: EnvConfig,
-    pub layouts: ObsLayouts,
     world: G1World,
     pd: PdController,
     rng: ChaCha8Rng,
@@ -187,11 +186,11 @@ pub struct TrackingEnv {
     pub step_count: usize,
     next_push: usize,
     default_pos: [f64; G1_DOF],
-    last_action: [f64; G1_DOF],
     last_q_vel: [f64; G1_DOF],
     last_torques: [f64; G1_DOF],
     state: KinState,
-    history: VecDeque<Vec<f32>>,
+    /// a_{t−1}, the K-step history and the observation rows.
+    obs: ObsBuilder,
     fk_buf: Vec<Isometry3<f64>>,
 }
 
@@ -232,7 +231,6 @@ impl TrackingEnv {
             robot,
             refs,
             config,
-            layouts,
             world,
             pd,
             rng: ChaCha8Rng::seed_from_u64(seed),
@@ -249,11 +247,10 @@ impl TrackingEnv {
             step_count: 0,
             next_push: usize::MAX,
             default_pos: robot.default_pose(),
-            last_action: [0.0; G1_DOF],
             last_q_vel: [0.0; G1_DOF],
             last_torques: [0.0; G1_DOF],
             state,
-            history: VecDeque::new(),
+            obs: ObsBuilder::new(layouts),
             fk_buf: vec![Isometry3::identity(); robot.model.links.len()],
         };
         env.reset(seed);
@@ -373,15 +370,11 @@ impl TrackingEnv {
         root.translation.vector.z += clearance - lowest;
         self.world
             .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &r.q_vel);
-        self.last_action = [0.0; G1_DOF];
         self.last_torques = [0.0; G1_DOF];
         self.state = self.read_state();
         self.last_q_vel = self.state.q_vel;
-        self.history.clear();
-        let first = self.student_step_features();
-        for _ in 0..self.config.history {
-            self.history.push_back(first.clone());
-        }
+        let r = &self.refs[motion];
+        self.obs.reset(&self.state, r, start_frame);
     }
 
     fn push_delay(&mut self) -> usize {
@@ -527,7 +520,7 @@ impl TrackingEnv {
             &self.state,
             &RegInputs {
                 action,
-                last_action: &self.last_action,
+                last_action: self.obs.last_action(),
                 torques: &self.last_torques,
                 effort: &effort,
                 lower: &lo,
@@ -541,11 +534,13 @@ impl TrackingEnv {
         let r = &self.config.reward;
         let reward = terms.total(r) * if r.scale_by_dt { dt } else { 1.0 };
         let errors = TrackingErrors::between(&self.state, &refs[0]);
-        self.last_action = *action;
         self.last_q_vel = self.state.q_vel;
-        let feat = self.student_step_features();
-        self.history.pop_front();
-        self.history.push_back(feat);
+        self.obs.push(
+            &self.state,
+            &self.refs[self.episode.motion],
+            self.frame(),
+            action,
+        );
         let fall = self.fall_causes(&refs[0]);
         let terminated = fall.any();
         let truncated = !terminated && self.frame() + 1 >= self.reference().clip.frames();
@@ -588,72 +583,15 @@ impl TrackingEnv {
         }
     }
 
-    fn student_step_features(&self) -> Vec<f32> {
-        let s = &self.state;
-        let r = self.reference().frame(self.frame());
-        let w_local = s.root_rot.inverse() * s.root_ang_vel;
-        let mut out = Vec::with_capacity(78);
-        out.extend(s.q.iter().map(|&x| x as f32));
-        out.extend(s.q_vel.iter().map(|&x| x as f32));
-        out.extend(w_local.iter().map(|&x| x as f32));
-        out.extend(
-            rot6d(&(s.root_rot.inverse() * r.root_rot))
-                .iter()
-                .map(|&x| x as f32),
-        );
-        out.extend(self.last_action.iter().map(|&x| x as f32));
-        out
+    /// The observation layouts of this env.
+    pub fn layouts(&self) -> &ObsLayouts {
+        self.obs.layouts()
     }
 
     /// Writes the teacher observation [s_tea, g_tea] into `out` (cleared first).
     pub fn teacher_obs(&self, out: &mut Vec<f32>) {
-        out.clear();
-        let s = &self.state;
-        let r = self.reference().frame(self.frame());
-        let inv = s.root_rot.inverse();
-        let mut w = Writer {
-            out,
-            layout: &self.layouts.teacher_state,
-            i: 0,
-        };
-        w.put("q", s.q.iter().copied());
-        w.put("q_vel", s.q_vel.iter().copied());
-        w.put("root_lin_vel", (inv * s.root_lin_vel).iter().copied());
-        w.put("root_ang_vel", (inv * s.root_ang_vel).iter().copied());
-        w.put(
-            "keybody_pos",
-            s.keybody_pos_local.iter().flat_map(|p| [p.x, p.y, p.z]),
-        );
-        w.put("keybody_rot6d", s.keybody_rot_local.iter().flat_map(rot6d));
-        w.put(
-            "root_pos_error",
-            (inv * (r.root_pos - s.root_pos)).iter().copied(),
-        );
-        w.put("root_rot_error6d", rot6d(&(inv * r.root_rot)));
-        w.put("last_action", self.last_action.iter().copied());
-        w.done();
-        let mut w = Writer {
-            out,
-            layout: &self.layouts.teacher_goal,
-            i: 0,
-        };
-        let rf = self.reference();
-        for (h, t) in (1..).zip(self.goal_frames()) {
-            let g = rf.frame(t);
-            w.put_future(h, "q_ref", g.q.iter().copied());
-            w.put_future(h, "q_vel_ref", g.q_vel.iter().copied());
-            w.put_future(
-                h,
-                "keybody_pos_ref",
-                g.keybody_pos_local.iter().flat_map(|p| [p.x, p.y, p.z]),
-            );
-            w.put_future(
-                h,
-                "keybody_rot6d_ref",
-                g.keybody_rot_local.iter().flat_map(rot6d),
-            );
-        }
-        w.done();
+        self.obs
+            .teacher_obs(&self.state, self.reference(), self.frame(), out);
     }
 
     /// Writes the critic observation [s_tea, g_tea, privileged] into `out`.
@@ -661,11 +599,7 @@ impl TrackingEnv {
         self.teacher_obs(out);
         let e = &self.episode;
         let contacts = self.foot_contacts();
-        let mut w = Writer {
-            out,
-            layout: &self.layouts.critic_privileged,
-            i: 0,
-        };
+        let mut w = Writer::new(out, &self.layouts().critic_privileged);
         w.put("friction", [e.friction]);
         w.put("base_mass_offset", [e.base_mass_offset]);
         w.put("motor_strength", e.motor_strength);
@@ -678,42 +612,19 @@ impl TrackingEnv {
     /// Writes the K-step proprioceptive history [s_{t−K+1} … s_t] (oldest first; the student
     /// state, what the history encoder reads) into `out` (cleared first).
     pub fn history_obs(&self, out: &mut Vec<f32>) {
-        out.clear();
-        for h in &self.history {
-            out.extend_from_slice(h);
-        }
-        debug_assert_eq!(out.len(), self.layouts.student_state.dim());
+        self.obs.history_obs(out);
     }
 
     /// Writes the teacher observation with the K-step history behind it, [s_tea, g_tea, h]
     /// (the row of a teacher with a history encoder), into `out`.
     pub fn teacher_history_obs(&self, out: &mut Vec<f32>) {
-        self.teacher_obs(out);
-        for h in &self.history {
-            out.extend_from_slice(h);
-        }
+        self.obs
+            .teacher_history_obs(&self.state, self.reference(), self.frame(), out);
     }
 
     /// Writes the student observation [s_stu (K steps, oldest first), g_stu] into `out`.
     pub fn student_obs(&self, out: &mut Vec<f32>) {
-        self.history_obs(out);
-        let rf = self.reference();
-        let mut w = Writer {
-            out,
-            layout: &self.layouts.student_goal,
-            i: 0,
-        };
-        for (h, t) in (1..).zip(self.goal_frames()) {
-            let g = rf.frame(t);
-            w.put_future(h, "q_ref", g.q.iter().copied());
-            w.put_future(h, "q_vel_ref", g.q_vel.iter().copied());
-            w.put_future(
-                h,
-                "keybody_rot6d_ref",
-                g.keybody_rot_local.iter().flat_map(rot6d),
-            );
-        }
-        w.done();
+        self.obs.student_obs(self.reference(), self.frame(), out);
     }
 
     /// The simulated world (for tools and tests).
@@ -724,59 +635,5 @@ impl TrackingEnv {
     /// Applied torques of the last physics step.
     pub fn last_torques(&self) -> &[f64; G1_DOF] {
         &self.last_torques
-    }
-}
-
-/// Appends fields in layout order; a name or size that disagrees with the layout is a bug.
-struct Writer<'a> {
-    out: &'a mut Vec<f32>,
-    layout: &'a crate::obs::Layout,
-    i: usize,
-}
-
-impl Writer<'_> {
-    fn put(&mut self, name: &str, values: impl IntoIterator<Item = f64>) {
-        let f = &self.layout.fields[self.i];
-        assert_eq!(
-            f.name, name,
-            "observation field order disagrees with layout {}",
-            self.layout.name
-        );
-        self.fill(name, values);
-    }
-    /// `put` for the field `t+{h}/{name}` of the reference window (checked without formatting).
-    fn put_future(&mut self, h: usize, name: &str, values: impl IntoIterator<Item = f64>) {
-        let f = &self.layout.fields[self.i];
-        let matches = f
-            .name
-            .strip_prefix("t+")
-            .and_then(|r| r.split_once('/'))
-            .is_some_and(|(k, n)| k.parse::<usize>() == Ok(h) && n == name);
-        assert!(
-            matches,
-            "observation field order disagrees with layout {}: t+{h}/{name} where it has {}",
-            self.layout.name, f.name
-        );
-        self.fill(name, values);
-    }
-    fn fill(&mut self, name: &str, values: impl IntoIterator<Item = f64>) {
-        let f = &self.layout.fields[self.i];
-        let before = self.out.len();
-        self.out.extend(values.into_iter().map(|x| x as f32));
-        assert_eq!(
-            self.out.len() - before,
-            f.dim,
-            "field {name} of {} has the wrong size",
-            self.layout.name
-        );
-        self.i += 1;
-    }
-    fn done(self) {
-        assert_eq!(
-            self.i,
-            self.layout.fields.len(),
-            "layout {} not filled",
-            self.layout.name
-        );
     }
 }

@@ -14,6 +14,7 @@ pub mod env;
 pub mod error;
 pub mod hold;
 pub mod obs;
+pub mod obs_builder;
 pub mod replay;
 pub mod reward;
 pub mod sampling;

@@ -209,7 +209,7 @@ impl VecEnv {
         let Some(first) = self.envs.first() else {
             return Vec::new();
         };
-        let dim = first.layouts.teacher_dim();
+        let dim = first.layouts().teacher_dim();
         let mut out = Vec::with_capacity(dim * self.envs.len());
         for row in &self.critic_rows {
             out.extend_from_slice(&row[..dim]);

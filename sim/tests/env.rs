@@ -138,11 +138,11 @@ fn observations_fill_their_layouts() {
     let e = env(1);
     let mut o = Vec::new();
     e.teacher_obs(&mut o);
-    assert_eq!(o.len(), e.layouts.teacher_dim());
+    assert_eq!(o.len(), e.layouts().teacher_dim());
     e.critic_obs(&mut o);
-    assert_eq!(o.len(), e.layouts.critic_dim());
+    assert_eq!(o.len(), e.layouts().critic_dim());
     e.student_obs(&mut o);
-    assert_eq!(o.len(), e.layouts.student_dim());
+    assert_eq!(o.len(), e.layouts().student_dim());
     assert!(o.iter().all(|x| x.is_finite()));
 }
 
@@ -239,7 +239,7 @@ fn vec_env_is_deterministic_across_thread_counts() {
     assert_eq!(a, b);
     let obs = &a[0].2;
     let e = env(0);
-    assert_eq!(obs.len(), 3 * e.layouts.teacher_dim());
+    assert_eq!(obs.len(), 3 * e.layouts().teacher_dim());
 }
 
 #[test]
