@@ -15,6 +15,7 @@ pub mod error;
 pub mod hold;
 pub mod obs;
 pub mod obs_builder;
+pub mod reference;
 pub mod replay;
 pub mod reward;
 pub mod sampling;

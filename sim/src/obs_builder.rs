@@ -9,8 +9,8 @@ use std::collections::VecDeque;
 
 use vms_robot::G1_DOF;
 
-use crate::env::Reference;
 use crate::obs::{Layout, ObsLayouts};
+use crate::reference::Reference;
 use crate::state::{rot6d, KinState};
 
 /// An episode's observation state and its row writers.
