@@ -262,7 +262,8 @@ pub fn obs_spec(env: &EnvConfig, observation: Observation, robot: &Robot) -> Val
             "root_lin_vel": "as joint_vel, of the root position (world)",
             "root_ang_vel": "the rotation vector of R(b) R(a)ᵀ over (b − a) Δt with (a, b) as for \
                              joint_vel (world)",
-            "keybodies": "forward kinematics of the exported URDF at each frame",
+            "keybodies": "forward kinematics of the robot's URDF at each frame (`vms export \
+                          --urdf FILE` writes it)",
             "frame": "after control step k of an episode that started at frame s the robot is \
                       compared with frame t = s + k",
             "clamp": "a frame index past the clip's last frame reads the last frame",

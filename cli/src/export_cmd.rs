@@ -1,7 +1,8 @@
 //! `vms export CHECKPOINT --onnx FILE`: the checkpoint's deterministic policy as one ONNX file
 //! (observation normalization inside the graph) with the metadata a robot runtime needs: the
 //! observation layout, joint order, default pose, action scale, PD gains, control rate and the
-//! policy version (`vms_actor::export` lists the keys).
+//! policy version (`vms_actor::export` lists the keys); `--urdf FILE` writes the robot model
+//! beside it.
 
 use std::path::PathBuf;
 
@@ -17,6 +18,10 @@ pub struct ExportArgs {
     /// The ONNX file to write.
     #[arg(long)]
     onnx: PathBuf,
+    /// Also writes the robot's URDF here: the kinematics the policy was trained on (keybody
+    /// frames, collision geometry), which the observation spec's forward kinematics refers to.
+    #[arg(long)]
+    urdf: Option<PathBuf>,
 }
 
 pub fn run(a: ExportArgs) -> anyhow::Result<()> {
@@ -35,5 +40,10 @@ pub fn run(a: ExportArgs) -> anyhow::Result<()> {
         loaded.policy.shape.action_dim,
         loaded.meta.policy_version
     );
+    if let Some(u) = &a.urdf {
+        std::fs::write(u, vms_robot::g1::G1_URDF)
+            .with_context(|| format!("writing {}", u.display()))?;
+        println!("wrote {} (the robot model of the policy)", u.display());
+    }
     Ok(())
 }

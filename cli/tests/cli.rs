@@ -840,6 +840,21 @@ fn a_banked_model_continues_the_same_on_every_clone_and_evaluates() {
     assert!(dir.path().join("eval").join("eval.json").is_file());
     let props = export_props(&m, &dir.path().join("tiny.onnx"));
     assert_eq!(props["vms.policy_version"], "1");
+    // `--urdf` writes the robot model the spec's kinematics refer to.
+    let urdf = dir.path().join("g1.urdf");
+    let o = vms(&[
+        "export",
+        m.to_str().unwrap(),
+        "--onnx",
+        dir.path().join("tiny2.onnx").to_str().unwrap(),
+        "--urdf",
+        urdf.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert_eq!(
+        std::fs::read_to_string(&urdf).unwrap(),
+        vms_robot::g1::G1_URDF
+    );
 }
 
 #[test]
