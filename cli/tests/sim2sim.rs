@@ -1,10 +1,10 @@
 //! `vms sim2sim`: a checkpoint trained here runs in the project's engine and, exported, in MuJoCo
 //! (`bench/sim2sim_mujoco.py`, which rebuilds the observation from the export's `vms.obs_spec`
 //! alone). From the same start state the first observation and action agree to float precision
-//! (a drift of the layout, a frame or a sign would show here); the rollouts agree within a band
-//! (the engines differ in contact details, so later steps are compared by their outcome). Where
-//! mujoco or onnxruntime is not installed the test is skipped with a printed reason, except
-//! under CI (`CI` set), where that is a failure.
+//! (a drift of the layout, a frame or a sign would show here), for a teacher and a student; the
+//! teacher's rollouts agree within a band (the engines differ in contact details, so later steps
+//! are compared by their outcome). Where mujoco or onnxruntime is not installed the test is
+//! skipped with a printed reason, except under CI (`CI` set), where that is a failure.
 
 use serde_json::Value;
 
@@ -98,6 +98,37 @@ fn sim2sim_agrees_with_the_project_engine_on_the_first_step_and_within_a_band_af
     assert_eq!(s["clips"][0]["name"], "stand");
     assert!(s["clips"][0]["action_max_diff"][0].as_f64().unwrap() < 1e-4);
     assert!(ev.join("eval.json").is_file() && ev.join("sim2sim/table.md").is_file());
+    // A student (the history block, what a robot runs) rebuilds as well.
+    let st = dir.path().join("student");
+    let o = vms(&[
+        "distill",
+        "--teacher",
+        ckpt.to_str().unwrap(),
+        "--iterations",
+        "1",
+        "--num-envs",
+        "4",
+        "--threads",
+        "1",
+        "--out",
+        st.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let o = vms(&[
+        "sim2sim",
+        st.join("model_1").to_str().unwrap(),
+        "--motions",
+        "builtin:squat",
+        "--json",
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let v: Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["mujoco"]["policy_kind"], "student");
+    let c = &v["clips"][0];
+    for key in ["obs_max_diff", "action_max_diff"] {
+        let d = c[key][0].as_f64().unwrap();
+        assert!(d < 1e-4, "student, squat: first {key} {d}");
+    }
     // A checkpoint that is not there is named.
     let o = vms(&["sim2sim", dir.path().join("nope").to_str().unwrap()]);
     assert!(!o.status.success());
