@@ -317,14 +317,7 @@ impl TrackingEnv {
         let w =
             r.root_ang_vel + Vector3::new(g(n.root_ang_vel), g(n.root_ang_vel), g(n.root_ang_vel));
         let mut root = Isometry3::from_parts(Translation3::from(pos), rot);
-        // The noised body's lowest point goes where the reference means it to be: on the floor
-        // in contact frames (a clip that floats or sinks starts standing, not dropping or
-        // buried), at the frame's clearance above the clip's own floor in flight.
-        vms_robot::forward_kinematics_into(&self.robot.model, &root, &q, &mut self.fk_buf)
-            .expect("23 joints");
-        let lowest = vms_robot::lowest_point_z(&self.robot.model, &self.fk_buf);
-        let clearance = self.refs[motion].clearance(start_frame);
-        root.translation.vector.z += clearance - lowest;
+        self.refs[motion].place(start_frame, self.robot, &mut root, &q, &mut self.fk_buf);
         self.world
             .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &r.q_vel);
         self.last_torques = [0.0; G1_DOF];

@@ -2,8 +2,9 @@
 //! keybody poses), its frames as kinematic states, and where its start frames belong above the
 //! ground.
 
+use nalgebra::Isometry3;
 use vms_motion::{MotionClip, MotionTrack};
-use vms_robot::Robot;
+use vms_robot::{Robot, G1_DOF};
 
 use crate::state::KinState;
 
@@ -44,6 +45,23 @@ impl Reference {
         } else {
             0.0
         }
+    }
+
+    /// Moves `root` vertically so that the body at joints `q` has its lowest point where frame
+    /// `t` means it to be: on the floor in contact frames (a clip that floats or sinks starts
+    /// standing, not dropping or buried), at the frame's clearance above the clip's own floor in
+    /// flight. `buf` holds one pose per link.
+    pub fn place(
+        &self,
+        t: usize,
+        robot: &Robot,
+        root: &mut Isometry3<f64>,
+        q: &[f64; G1_DOF],
+        buf: &mut [Isometry3<f64>],
+    ) {
+        vms_robot::forward_kinematics_into(&robot.model, root, q, buf).expect("23 joints");
+        let lowest = vms_robot::lowest_point_z(&robot.model, buf);
+        root.translation.vector.z += self.clearance(t) - lowest;
     }
 }
 
