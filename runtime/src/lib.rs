@@ -13,10 +13,12 @@ pub mod action_spec;
 pub mod control;
 pub mod error;
 pub mod io;
+pub mod onnx_policy;
 pub mod sim_robot;
 
 pub use action_spec::{ActionBase, ActionSpec, ObservationKind};
 pub use control::{ControlConfig, Controller, DampingReason, Phase, Policy, Tick};
 pub use error::RuntimeError;
 pub use io::{CommandMode, JointCommand, RobotIo, RobotState};
+pub use onnx_policy::OnnxPolicy;
 pub use sim_robot::SimRobot;

@@ -294,3 +294,154 @@ fn a_spec_it_cannot_follow_is_refused_naming_the_field() {
     refuse(&|s| s["dim"] = 7.into(), "dim");
     refuse(&|s| s["observation"] = "oracle".into(), "observation");
 }
+
+/// `net`'s ONNX export with the spec of `observation` (what `vms export` writes, less the keys the
+/// runtime does not read), in `dir`.
+fn export(
+    dir: &std::path::Path,
+    net: &Net,
+    env: &EnvConfig,
+    observation: Observation,
+) -> std::path::PathBuf {
+    let spec = obs_spec(env, observation, Robot::g1());
+    let meta = vec![
+        ("vms.obs_dim".to_string(), net.0.shape.row_dim().to_string()),
+        ("vms.obs_spec".to_string(), spec.to_string()),
+        ("vms.policy_kind".to_string(), "teacher".to_string()),
+    ];
+    let bytes = vms_policy::onnx::export(&net.0, &meta).unwrap();
+    let path = dir.join(format!("{}.onnx", observation.name()));
+    std::fs::write(&path, bytes).unwrap();
+    path
+}
+
+#[test]
+fn the_onnx_policy_drives_the_controller_as_the_project_inference_does() {
+    let robot = Robot::g1();
+    let dir = tempfile::tempdir().unwrap();
+    for (kind, observation) in [
+        (PolicyKind::Teacher, Observation::Teacher),
+        (PolicyKind::Student, Observation::Student),
+    ] {
+        let (_, env_cfg, mut net) = setup(kind);
+        let path = export(dir.path(), &net, &env_cfg, observation);
+        let mut onnx = vms_runtime::OnnxPolicy::load(&path).unwrap();
+        let reference = clip("squat");
+        let spec = onnx.obs_spec().unwrap();
+        let mut ctl = Controller::new(robot, &spec, reference.clone(), no_ramp()).unwrap();
+        let mut sim = SimRobot::at_reference(robot, &env_cfg, &reference, 0);
+        for k in 0..20 {
+            let t = ctl.tick(&mut sim, &mut onnx).unwrap();
+            let row = t.observation.unwrap();
+            let ours = t.action.unwrap();
+            let theirs = net.act(&row).unwrap();
+            let worst = ours
+                .iter()
+                .zip(&theirs)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0f32, f32::max);
+            assert!(
+                worst < 1e-5,
+                "{kind:?} tick {k}: tract and the project differ by {worst}"
+            );
+        }
+        assert!(vms_runtime::OnnxPolicy::load(&dir.path().join("nope.onnx"))
+            .err()
+            .unwrap()
+            .to_string()
+            .contains("nope.onnx"));
+    }
+}
+
+fn lines(path: &std::path::Path) -> Vec<Value> {
+    std::fs::read_to_string(path)
+        .unwrap()
+        .lines()
+        .map(|l| serde_json::from_str(l).unwrap())
+        .collect()
+}
+
+#[test]
+fn the_binary_tracks_then_stops_in_damping_also_on_sigterm() {
+    let dir = tempfile::tempdir().unwrap();
+    let (_, env_cfg, net) = setup(PolicyKind::Teacher);
+    let onnx = export(dir.path(), &net, &env_cfg, Observation::Teacher);
+    let log = dir.path().join("ticks.jsonl");
+    let bin = env!("CARGO_BIN_EXE_vms-runtime");
+    let o = std::process::Command::new(bin)
+        .args([
+            "--onnx",
+            onnx.to_str().unwrap(),
+            "--motion",
+            "builtin:stand",
+        ])
+        .args([
+            "--seconds",
+            "1",
+            "--ramp-s",
+            "0.2",
+            "--log",
+            log.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let l = lines(&log);
+    assert_eq!(l.len(), 51, "50 ticks and the stop");
+    assert!(l[..10].iter().all(|t| t["phase"] == "ramp"));
+    assert_eq!(l[10]["phase"], "track");
+    assert_eq!(l[50]["phase"], "damping");
+    assert_eq!(l[50]["reason"], "Stopped");
+    // Paced in real time, a SIGTERM ends it within a tick or two, in damping.
+    let mut child = std::process::Command::new(bin)
+        .args([
+            "--onnx",
+            onnx.to_str().unwrap(),
+            "--motion",
+            "builtin:stand",
+        ])
+        .args([
+            "--seconds",
+            "60",
+            "--ramp-s",
+            "0",
+            "--realtime",
+            "--log",
+            log.to_str().unwrap(),
+        ])
+        .stderr(std::process::Stdio::piped())
+        .spawn()
+        .unwrap();
+    std::thread::sleep(Duration::from_millis(700));
+    let killed = std::process::Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(killed.success());
+    let t0 = std::time::Instant::now();
+    let status = loop {
+        if let Some(s) = child.try_wait().unwrap() {
+            break s;
+        }
+        assert!(
+            t0.elapsed() < Duration::from_secs(5),
+            "no exit after SIGTERM"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success(), "{status:?}");
+    let l = lines(&log);
+    assert!(l.len() < 200, "{} ticks in 0.7 s of real time", l.len());
+    assert_eq!(l.last().unwrap()["reason"], "Stopped");
+    // A missing file and an unknown clip are named.
+    let o = std::process::Command::new(bin)
+        .args(["--onnx", "/nonexistent/p.onnx", "--motion", "builtin:stand"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("p.onnx"));
+    let o = std::process::Command::new(bin)
+        .args(["--onnx", onnx.to_str().unwrap(), "--motion", "builtin:nope"])
+        .output()
+        .unwrap();
+    assert!(!o.status.success() && String::from_utf8_lossy(&o.stderr).contains("nope"));
+}
