@@ -4,9 +4,10 @@
 //! was trained with, and send them. Around it, what a robot needs:
 //! - **start-up ramp**: from the measured pose to the clip's first frame over `ramp_s` (PD on the
 //!   interpolated targets) before the policy takes over;
-//! - **watchdog**: no state, or one older than `stale_after`, puts the motors into damping, and so
-//!   does a tilt beyond `max_tilt` (a fall), a policy error or a non-finite action; damping latches
-//!   until the controller is rebuilt;
+//! - **watchdog**: before the first state the motors are damped while the controller waits; after
+//!   it, no state or one older than `stale_after` puts them into damping, and so does a tilt beyond
+//!   `max_tilt` (a fall), a policy error or a non-finite action; that damping latches until the
+//!   controller is rebuilt;
 //! - **stop**: [`Controller::stop`] sends damping (what Ctrl-C and SIGTERM call before exit);
 //! - **hold**: past the clip's last frame the robot holds that frame's joints;
 //! - **tick log**: one JSON line per tick (phase, frame, joint state, the observation's SHA-256,
@@ -319,6 +320,17 @@ impl Controller {
         let now = io.now();
         let Some(s) = state.filter(|s| now.saturating_sub(s.stamp) <= self.config.stale_after)
         else {
+            if self.phase == Phase::Waiting {
+                // Before the first state: damping, and still waiting for one.
+                let tick = Tick {
+                    phase: Phase::Waiting,
+                    frame: 0,
+                    command: JointCommand::damping(self.config.damping_kd),
+                    observation: None,
+                    action: None,
+                };
+                return self.finish(io, None, tick);
+            }
             return self.damp(io, None, DampingReason::Stale);
         };
         if let Phase::Damping(r) = &self.phase {

@@ -1,8 +1,8 @@
 //! The controller in the project's engine (`SimRobot`): with no ramp it retraces the training
 //! environment step for step (the same rows, so the same actions and states) for a teacher and a
-//! student; the ramp interpolates from the measured pose to the clip's first frame; a stale
-//! state, a fall, a non-finite action and a stop each put the motors into damping, which
-//! latches; targets stay within the joint limits; the tick log has a line per tick; a spec it
+//! student; the ramp interpolates from the measured pose to the clip's first frame; before the
+//! first state it damps and waits; after it a stale state, a fall, a non-finite action and a
+//! stop each put the motors into damping, which latches; targets stay within the joint limits; the tick log has a line per tick; a spec it
 //! cannot follow is refused naming the field.
 
 use std::io::Write;
@@ -211,6 +211,49 @@ fn a_stale_state_a_fall_a_bad_action_and_a_stop_each_damp() {
     assert_eq!(sim.last_command().unwrap().mode, CommandMode::Damping);
     let t = ctl.tick(&mut sim, &mut net).unwrap();
     assert_eq!(t.phase, Phase::Damping(DampingReason::Stopped));
+}
+
+/// A robot whose first `silent` reads have no state yet (a link still coming up).
+struct Late {
+    sim: SimRobot,
+    silent: usize,
+}
+
+impl RobotIo for Late {
+    fn read(&mut self) -> Result<Option<vms_runtime::RobotState>, vms_runtime::RuntimeError> {
+        if self.silent > 0 {
+            self.silent -= 1;
+            return Ok(None);
+        }
+        self.sim.read()
+    }
+    fn send(&mut self, c: &vms_runtime::JointCommand) -> Result<(), vms_runtime::RuntimeError> {
+        self.sim.send(c)
+    }
+    fn now(&self) -> Duration {
+        self.sim.now()
+    }
+}
+
+#[test]
+fn before_the_first_state_the_controller_damps_and_waits() {
+    let robot = Robot::g1();
+    let (_, env_cfg, mut net) = setup(PolicyKind::Teacher);
+    let reference = clip("stand");
+    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let mut ctl = Controller::new(robot, &spec, reference.clone(), no_ramp()).unwrap();
+    let mut io = Late {
+        sim: SimRobot::at_reference(robot, &env_cfg, &reference, 0),
+        silent: 3,
+    };
+    for _ in 0..3 {
+        let t = ctl.tick(&mut io, &mut net).unwrap();
+        assert_eq!(t.phase, Phase::Waiting);
+        assert_eq!(t.command.mode, CommandMode::Damping);
+    }
+    let t = ctl.tick(&mut io, &mut net).unwrap();
+    assert_eq!(t.phase, Phase::Track);
+    assert_eq!(t.frame, 0);
 }
 
 /// A log sink the test can read back.
