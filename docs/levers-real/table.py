@@ -2,8 +2,8 @@
 """The lever rows of docs/levers-real: per run, the evaluation (success, E_mpkpe, frames per
 rollout, on each clip and in all) and the training's last 100 iterations (episode length,
 E_mpkpe of the training episodes). Usage: table.py NAME... (eval/NAME.json and
-runs/NAME/metrics.csv beside this file: every 10th iteration of the run's metrics). Prints
-Markdown rows."""
+runs/NAME/metrics.csv beside this file: every 10th iteration of the run's metrics; the training
+columns average the run's last 307,200 samples). Prints Markdown rows."""
 import csv, json, os, sys
 
 HERE = os.path.dirname(os.path.abspath(__file__))
@@ -14,7 +14,7 @@ def short(name):
     return SHORT.get(name, "walk" if "walk" in name else name)
 
 def main(names):
-    print("| run | samples | success | E_mpkpe (mm) | frames per rollout | stance: frames, mm | walk: frames, mm | punch: frames, mm | train: ep. len, E_mpkpe (last 100 its) |")
+    print("| run | samples | success | E_mpkpe (mm) | frames per rollout | stance: frames, mm | walk: frames, mm | punch: frames, mm | train: ep. len, E_mpkpe (last 307 k samples) |")
     print("|---|---:|---:|---:|---:|---|---|---|---|")
     for n in names:
         e = json.load(open(f"{HERE}/eval/{n}.json"))
@@ -28,7 +28,10 @@ def main(names):
         if os.path.exists(m):
             rows = list(csv.DictReader(open(m)))
             end = int(rows[-1]["iteration"])
-            last = [r for r in rows if int(r["iteration"]) > end - 100]
+            # The last 307,200 samples (100 iterations of 128 envs × 24 steps), whatever the batch.
+            cfg = open(f"{HERE}/{n}.toml").read()
+            batch = int(cfg.split("num_envs = ")[1].split()[0]) * 24
+            last = [r for r in rows if int(r["iteration"]) > end - 307200 // batch]
             ep = sum(float(r["mean_episode_length"]) for r in last) / len(last)
             mp = sum(float(r["error_mpkpe_mm"]) for r in last) / len(last)
             train = f"{ep:.1f}, {mp:.1f}"
