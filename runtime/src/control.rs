@@ -9,6 +9,8 @@
 //!   `max_tilt` (a fall), a policy error or a non-finite action; that damping latches until the
 //!   controller is rebuilt;
 //! - **stop**: [`Controller::stop`] sends damping (what Ctrl-C and SIGTERM call before exit);
+//! - **heading alignment**: when tracking starts, the robot's yaw and ground position are mapped
+//!   onto the clip's first frame, so a robot facing elsewhere tracks the clip in its own frame;
 //! - **hold**: past the clip's last frame the robot holds that frame's joints;
 //! - **tick log**: one JSON line per tick (phase, frame, joint state, the observation's SHA-256,
 //!   the action and the targets), for replay.
@@ -16,7 +18,7 @@
 use std::io::Write;
 use std::time::Duration;
 
-use nalgebra::{Isometry3, Translation3, Vector3};
+use nalgebra::{Isometry3, Translation3, UnitQuaternion, Vector3};
 use sha2::{Digest, Sha256};
 use vms_config::obs::{LayoutParams, ObsLayouts};
 use vms_robot::{Robot, G1_DOF};
@@ -46,6 +48,10 @@ pub struct ControlConfig {
     /// The pelvis tilt (angle between its z axis and the world's) beyond which the controller
     /// damps [rad].
     pub max_tilt: f64,
+    /// When tracking starts, map the robot's heading and ground position onto the clip's first
+    /// frame (a yaw about z and a horizontal shift, applied to every later state): a robot that
+    /// starts facing elsewhere, or whose IMU's yaw has drifted, tracks the clip in its own frame.
+    pub align_heading: bool,
 }
 
 impl Default for ControlConfig {
@@ -55,6 +61,7 @@ impl Default for ControlConfig {
             stale_after: Duration::from_millis(60),
             damping_kd: 3.0,
             max_tilt: 1.0,
+            align_heading: true,
         }
     }
 }
@@ -124,6 +131,8 @@ pub struct Controller {
     tracking: bool,
     frame: usize,
     last_action: [f64; G1_DOF],
+    /// The heading alignment (a yaw about z and a horizontal shift) fixed when tracking starts.
+    align: Isometry3<f64>,
     buf: Vec<Isometry3<f64>>,
     log: Option<Box<dyn Write + Send>>,
     ticks: u64,
@@ -192,6 +201,7 @@ impl Controller {
             tracking: false,
             frame: 0,
             last_action: [0.0; G1_DOF],
+            align: Isometry3::identity(),
             buf: vec![Isometry3::identity(); robot.model.links.len()],
             log: None,
             ticks: 0,
@@ -213,17 +223,43 @@ impl Controller {
         (self.config.ramp_s * self.spec.control_hz).round() as usize
     }
 
-    /// The robot's kinematic state from a report (the root at the origin where the back end
-    /// does not know it: the student's observation does not read it).
-    fn kin(&mut self, s: &RobotState) -> KinState {
+    /// The robot's root pose as reported (the root at the origin where the back end does not
+    /// know its position: the student's observation does not read it).
+    fn measured_root(s: &RobotState) -> Isometry3<f64> {
         let p = s.root_pos.unwrap_or_else(Vector3::zeros);
-        let root = Isometry3::from_parts(Translation3::from(p), s.root_rot);
-        let v = s.root_lin_vel.unwrap_or_else(Vector3::zeros);
+        Isometry3::from_parts(Translation3::from(p), s.root_rot)
+    }
+
+    /// The alignment that maps the measured root's heading and ground position onto the clip's
+    /// first frame: a rotation about z and a horizontal translation.
+    fn alignment(&self, s: &RobotState) -> Isometry3<f64> {
+        if !self.config.align_heading {
+            return Isometry3::identity();
+        }
+        let yaw = |r: &UnitQuaternion<f64>| {
+            let m = r.to_rotation_matrix();
+            m[(1, 0)].atan2(m[(0, 0)])
+        };
+        let r0 = self.reference.frame(0);
+        let turn = UnitQuaternion::from_axis_angle(
+            &Vector3::z_axis(),
+            yaw(&r0.root_rot) - yaw(&s.root_rot),
+        );
+        let p = turn * Self::measured_root(s).translation.vector;
+        let shift = Vector3::new(r0.root_pos.x - p.x, r0.root_pos.y - p.y, 0.0);
+        Isometry3::from_parts(Translation3::from(shift), turn)
+    }
+
+    /// The robot's kinematic state from a report, in the clip's frame (after the alignment).
+    fn kin(&mut self, s: &RobotState) -> KinState {
+        let root = self.align * Self::measured_root(s);
+        let turn = self.align.rotation;
+        let v = turn * s.root_lin_vel.unwrap_or_else(Vector3::zeros);
         KinState::from_robot(
             self.robot,
             &root,
             v,
-            s.root_rot * s.gyro,
+            root.rotation * s.gyro,
             s.q,
             s.q_vel,
             &mut self.buf,
@@ -373,6 +409,9 @@ impl Controller {
                 self.finish(io, Some(&s), tick)
             }
             Phase::Track => {
+                if !self.tracking {
+                    self.align = self.alignment(&s);
+                }
                 let kin = self.kin(&s);
                 if self.tracking {
                     self.obs

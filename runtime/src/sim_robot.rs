@@ -68,6 +68,21 @@ impl SimRobot {
         }
     }
 
+    /// Turns the whole robot by `yaw` [rad] about the vertical through its root and moves it by
+    /// `shift` on the ground (its joints and velocities turned with it): the same start, facing
+    /// elsewhere.
+    pub fn turn(&mut self, yaw: f64, shift: nalgebra::Vector2<f64>) {
+        let r = nalgebra::UnitQuaternion::from_axis_angle(&nalgebra::Vector3::z_axis(), yaw);
+        let pose = self.world.root_pose();
+        let (v, w) = self.world.root_twist();
+        let (q, qd) = self.world.joint_state();
+        let p = pose.translation.vector + nalgebra::Vector3::new(shift.x, shift.y, 0.0);
+        let root = Isometry3::from_parts(Translation3::from(p), r * pose.rotation);
+        let (v, w) = (r * v, r * w);
+        self.world
+            .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &qd);
+    }
+
     /// The simulated world.
     pub fn world(&self) -> &G1World {
         &self.world

@@ -256,6 +256,43 @@ fn before_the_first_state_the_controller_damps_and_waits() {
     assert_eq!(t.frame, 0);
 }
 
+#[test]
+fn a_robot_facing_elsewhere_tracks_the_clip_in_its_own_frame() {
+    let robot = Robot::g1();
+    let (_, env_cfg, mut net) = setup(PolicyKind::Teacher);
+    let reference = clip("walk_forward");
+    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let rows = |yaw: f64, align: bool, net: &mut Net| {
+        let cfg = ControlConfig {
+            ramp_s: 0.0,
+            align_heading: align,
+            ..ControlConfig::default()
+        };
+        let mut ctl = Controller::new(robot, &spec, reference.clone(), cfg).unwrap();
+        let mut sim = SimRobot::at_reference(robot, &env_cfg, &reference, 0);
+        sim.turn(yaw, nalgebra::Vector2::new(1.5, -0.7));
+        (0..15)
+            .map(|_| ctl.tick(&mut sim, net).unwrap().observation.unwrap())
+            .collect::<Vec<_>>()
+    };
+    let straight = rows(0.0, true, &mut net);
+    let turned = rows(1.2, true, &mut net);
+    let unaligned = rows(1.2, false, &mut net);
+    let worst = |a: &[Vec<f32>], b: &[Vec<f32>]| {
+        a.iter()
+            .flatten()
+            .zip(b.iter().flatten())
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max)
+    };
+    // The physics does not care where the robot faces: aligned, the rows are the same.
+    let d = worst(&straight, &turned);
+    assert!(d < 1e-3, "aligned rows differ by {d}");
+    // Without the alignment the root errors see the turn and the shift.
+    let d = worst(&straight, &unaligned);
+    assert!(d > 0.5, "unaligned rows differ by only {d}");
+}
+
 /// A log sink the test can read back.
 #[derive(Clone, Default)]
 struct Shared(Arc<Mutex<Vec<u8>>>);
