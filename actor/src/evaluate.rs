@@ -30,6 +30,17 @@ pub enum Observation {
     Student,
 }
 
+impl Observation {
+    /// Writes `env`'s row of this observation into `out` (cleared first).
+    pub fn write(self, env: &TrackingEnv, out: &mut Vec<f32>) {
+        match self {
+            Observation::Teacher => env.teacher_obs(out),
+            Observation::TeacherHistory => env.teacher_history_obs(out),
+            Observation::Student => env.student_obs(out),
+        }
+    }
+}
+
 /// A policy's deterministic action from its observation rows (n × dim → n × 23).
 pub type ActFn<'a> = dyn Fn(&[f32], usize) -> Result<Vec<f32>, ActorError> + Sync + 'a;
 
@@ -182,13 +193,7 @@ pub fn evaluate_observed(
                         .par_iter()
                         .map(|&i| {
                             let mut row = Vec::new();
-                            match observation {
-                                Observation::Teacher => envs[i].teacher_obs(&mut row),
-                                Observation::TeacherHistory => {
-                                    envs[i].teacher_history_obs(&mut row)
-                                }
-                                Observation::Student => envs[i].student_obs(&mut row),
-                            }
+                            observation.write(&envs[i], &mut row);
                             row
                         })
                         .collect();

@@ -131,11 +131,7 @@ fn rebuild(spec: &Value, steps: &[Step], reference: &Reference) -> Vec<f32> {
 
 fn env_row(env: &TrackingEnv, observation: Observation) -> Vec<f32> {
     let mut row = Vec::new();
-    match observation {
-        Observation::Teacher => env.teacher_obs(&mut row),
-        Observation::TeacherHistory => env.teacher_history_obs(&mut row),
-        Observation::Student => env.student_obs(&mut row),
-    }
+    observation.write(env, &mut row);
     row
 }
 

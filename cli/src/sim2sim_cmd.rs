@@ -160,11 +160,7 @@ pub fn compare(
             let r = &mut rows[o.clip];
             if o.rollout == 0 && !o.ended && r.len() < trace_steps {
                 let mut row = Vec::new();
-                match observation {
-                    Observation::Teacher => o.env.teacher_obs(&mut row),
-                    Observation::TeacherHistory => o.env.teacher_history_obs(&mut row),
-                    Observation::Student => o.env.student_obs(&mut row),
-                }
+                observation.write(o.env, &mut row);
                 r.push(row);
             }
         },
