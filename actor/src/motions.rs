@@ -40,6 +40,16 @@ pub fn references(
     Ok(out)
 }
 
+/// The references a checkpoint runs on in one process: `given` where given, else the motions
+/// it was trained on (built-in clips and dataset directories; no artifacts).
+pub fn of_checkpoint(
+    loaded: &crate::loaded::LoadedPolicy,
+    given: &[String],
+    robot: &'static Robot,
+) -> Result<Vec<Reference>, ActorError> {
+    references(&loaded.motions_or(given), robot, &|_| None)
+}
+
 /// The `artifact_dir` of [`references`] for datasets fetched into local directories
 /// ((NAME, directory) pairs).
 pub fn fetched(datasets: &[(String, PathBuf)]) -> impl Fn(&str) -> Option<PathBuf> + '_ {

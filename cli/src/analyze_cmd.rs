@@ -34,11 +34,10 @@ pub struct ExpertsArgs {
 pub fn run(cmd: AnalyzeCmd) -> anyhow::Result<()> {
     let AnalyzeCmd::Experts(a) = cmd;
     let loaded = load_policy(&a.checkpoint)?;
-    let motions = loaded.motions_or(&a.motions);
-    let refs = Arc::new(vms_actor::motions::references(
-        &motions,
+    let refs = Arc::new(vms_actor::motions::of_checkpoint(
+        &loaded,
+        &a.motions,
         Robot::g1(),
-        &|_| None,
     )?);
     let report = analyze(&loaded, refs)?;
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;

@@ -242,11 +242,10 @@ pub fn write(dir: &Path, out: &Value) -> anyhow::Result<()> {
 
 pub fn run(a: Sim2SimArgs) -> anyhow::Result<()> {
     let loaded = load_policy(&a.checkpoint)?;
-    let motions = loaded.motions_or(&a.motions);
-    let refs = Arc::new(vms_actor::motions::references(
-        &motions,
+    let refs = Arc::new(vms_actor::motions::of_checkpoint(
+        &loaded,
+        &a.motions,
         Robot::g1(),
-        &|_| None,
     )?);
     let name = a.checkpoint.display().to_string();
     let out = compare(
