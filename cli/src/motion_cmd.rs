@@ -98,19 +98,6 @@ pub fn run(cmd: MotionCmd) -> anyhow::Result<()> {
     }
 }
 
-/// A clip's 50 Hz series as `vms motion inspect --json` prints them (and `vms sim2sim` hands
-/// them to MuJoCo): `name`, `fps`, `root_pos` (T × 3, world, m), `root_quat_xyzw` (T × 4) and
-/// `q` (T × 23, rad, the 23-DoF order).
-pub fn series_json(c: &vms_motion::MotionClip) -> serde_json::Value {
-    json!({
-        "name": c.name,
-        "fps": c.fps,
-        "root_pos": c.root_pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
-        "root_quat_xyzw": c.root_rot.iter().map(|q| [q.i, q.j, q.k, q.w]).collect::<Vec<_>>(),
-        "q": c.q,
-    })
-}
-
 /// The motions `vms motion inspect` reads from `file`: a motion file, `builtin:NAME`, or a
 /// dataset's clip file (`DIR/clips/ID.safetensors`, as stored; `--quat-order` does not apply to
 /// either, `--ground` is refused).
@@ -165,7 +152,7 @@ fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result
             "warnings": m.warnings,
             "lowest_z": m.track.lowest_z,
         });
-        if let (Some(o), serde_json::Value::Object(series)) = (v.as_object_mut(), series_json(c)) {
+        if let (Some(o), serde_json::Value::Object(series)) = (v.as_object_mut(), c.series_json()) {
             o.extend(series);
         }
         println!("{}", serde_json::to_string(&v)?);

@@ -176,10 +176,7 @@ pub fn compare(
 
     // MuJoCo, from the export and the clips alone.
     let onnx = vms_actor::export::onnx(loaded, robot)?;
-    let series: Vec<Value> = refs
-        .iter()
-        .map(|r| crate::motion_cmd::series_json(&r.clip))
-        .collect();
+    let series: Vec<Value> = refs.iter().map(|r| r.clip.series_json()).collect();
     let tmp = tempfile::tempdir().context("a temporary folder")?;
     let (mj, mj_trace) = mujoco(python, tmp.path(), &onnx, &series, trace_steps)?;
 

@@ -172,6 +172,19 @@ impl MotionClip {
     pub fn frames(&self) -> usize {
         self.q.len()
     }
+
+    /// The clip's 50 Hz series as `vms motion inspect --json` prints them (and `vms sim2sim` and
+    /// the SDK2 peer hand them to MuJoCo): `name`, `fps`, `root_pos` (T × 3, world, m),
+    /// `root_quat_xyzw` (T × 4) and `q` (T × 23, rad, the 23-DoF order).
+    pub fn series_json(&self) -> serde_json::Value {
+        serde_json::json!({
+            "name": self.name,
+            "fps": self.fps,
+            "root_pos": self.root_pos.iter().map(|p| [p.x, p.y, p.z]).collect::<Vec<_>>(),
+            "root_quat_xyzw": self.root_rot.iter().map(|q| [q.i, q.j, q.k, q.w]).collect::<Vec<_>>(),
+            "q": self.q,
+        })
+    }
     /// Duration (frames − 1) / fps [s].
     pub fn duration(&self) -> f64 {
         (self.frames().saturating_sub(1)) as f64 / self.fps
