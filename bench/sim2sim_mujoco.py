@@ -12,7 +12,8 @@ independently of the Rust code, so a layout drift shows as a different action.
 
 Prints (or writes with --json) a report with the keys of `vms eval --json` (success_rate,
 e_mpkpe_mm, …, scored_frames, terminations, clips[…]) plus `engine`; --trace writes, per clip,
-the observation rows and actions of the first --trace-steps control steps. Exit status 3: a
+the observation rows and actions of the first --trace-steps control steps, and the root
+position and joints after every step. Exit status 3: a
 Python package is missing; 2: bad input (a spec version this script does not know, a clip
 without the 23 joints).
 """
@@ -237,10 +238,9 @@ def observation(spec, steps, ref):
     return row
 
 
-def rollout(robot, spec, sess, ref, trace_steps, max_steps):
-    m, act, term = robot.m, spec["action"], spec["termination"]
-    d = mujoco.MjData(m)
-    # Start: the reference's frame 0, moved vertically onto the floor (or to its clearance).
+def start(robot, spec, ref, d):
+    """The spec's start: the reference's frame 0 (pose, twist, joint velocities), moved
+    vertically onto the floor (or to its clearance)."""
     robot.set_pose(d, ref.pos[0], ref.quat[0], ref.q[0])
     above = ref.lowest[0] - min(ref.lowest)
     clearance = above if np.isfinite(above) and above > spec["start"]["contact_z"] else 0.0
@@ -248,7 +248,35 @@ def rollout(robot, spec, sess, ref, trace_steps, max_steps):
     d.qvel[:3] = ref.vel[0]
     d.qvel[3:6] = ref.rot[0].T @ ref.ang_vel[0]  # MuJoCo: the free joint's ω in the body frame
     d.qvel[robot.dadr] = ref.q_vel[0]
-    mujoco.mj_kinematics(m, d)
+    mujoco.mj_kinematics(robot.m, d)
+
+
+def load_spec(path):
+    """The ONNX session and its observation spec (fails on a spec this script does not know)."""
+    opts = ort.SessionOptions()
+    opts.intra_op_num_threads = 1
+    sess = ort.InferenceSession(path, opts, providers=["CPUExecutionProvider"])
+    meta = sess.get_modelmeta().custom_metadata_map
+    if "vms.obs_spec" not in meta:
+        fail(f"{path}: no vms.obs_spec in its metadata (exported by an older vms?)")
+    spec = json.loads(meta["vms.obs_spec"])
+    if spec.get("version") != SPEC_VERSION:
+        fail(f"{path}: observation spec version {spec.get('version')}, this script reads {SPEC_VERSION}")
+    return sess, meta, spec
+
+
+def load_clip(path, robot, spec):
+    try:
+        clip = json.load(open(path))
+    except (OSError, ValueError) as e:
+        fail(f"{path}: {e}")
+    return Reference(clip, robot, spec["reference"]["fps"])
+
+
+def rollout(robot, spec, sess, ref, trace_steps, max_steps):
+    m, act, term = robot.m, spec["action"], spec["termination"]
+    d = mujoco.MjData(m)
+    start(robot, spec, ref, d)
     kp, kd = np.array(act["kp"]), np.array(act["kd"])
     effort, scale = np.array(act["effort_limit"]), act["action_scale"]
     default = np.array(act["default_pos"])
@@ -257,7 +285,9 @@ def rollout(robot, spec, sess, ref, trace_steps, max_steps):
                               maxlen=hist + 1)
     input_name = sess.get_inputs()[0].name
     sums = np.zeros(4)
-    frames, success, causes, trace = 0, False, {}, {"obs": [], "actions": []}
+    frames, success, causes = 0, False, {}
+    # The first steps' observations and actions; every step's root position and joints.
+    trace = {"obs": [], "actions": [], "root_pos": [], "q": []}
     t = 0
     while True:
         obs = observation(spec, list(steps), ref)
@@ -275,6 +305,8 @@ def rollout(robot, spec, sess, ref, trace_steps, max_steps):
         t += 1
         s = state_of(robot, d)
         steps.append({"state": s, "frame": t, "last_action": a})
+        trace["root_pos"].append(s["p"].tolist())
+        trace["q"].append(s["q"].tolist())
         f = ref.at(t)
         rp, _ = local_keybodies(s["p"], s["R"], s["kp"], s["kr"])
         fp, _ = local_keybodies(ref.pos[f], ref.rot[f], ref.kb_pos[f], ref.kb_rot[f])
@@ -325,29 +357,18 @@ def main():
     ap.add_argument("--motions", nargs="+", required=True, help="clip JSON files (vms motion inspect --json)")
     ap.add_argument("--urdf", default=os.path.join(os.path.dirname(HERE), "robot", "g1_23dof.urdf"))
     ap.add_argument("--json", help="write the report here (default: print it)")
-    ap.add_argument("--trace", help="write the first control steps' observations and actions here")
+    ap.add_argument("--trace", help="write the first control steps' observations and actions (and every "
+                    "step's root position and joints) here")
     ap.add_argument("--trace-steps", type=int, default=4)
     ap.add_argument("--max-steps", type=int, default=0, help="stop each rollout after N steps (0: the clip)")
     args = ap.parse_args()
 
-    opts = ort.SessionOptions()
-    opts.intra_op_num_threads = 1
-    sess = ort.InferenceSession(args.onnx, opts, providers=["CPUExecutionProvider"])
-    meta = sess.get_modelmeta().custom_metadata_map
-    if "vms.obs_spec" not in meta:
-        fail(f"{args.onnx}: no vms.obs_spec in its metadata (exported by an older vms?)")
-    spec = json.loads(meta["vms.obs_spec"])
-    if spec.get("version") != SPEC_VERSION:
-        fail(f"{args.onnx}: observation spec version {spec.get('version')}, this script reads {SPEC_VERSION}")
+    sess, meta, spec = load_spec(args.onnx)
     robot = Robot(args.urdf, spec)
     fps = spec["reference"]["fps"]
     clips, traces, all_rollouts = [], [], []
     for path in args.motions:
-        try:
-            clip = json.load(open(path))
-        except (OSError, ValueError) as e:
-            fail(f"{path}: {e}")
-        ref = Reference(clip, robot, fps)
+        ref = load_clip(path, robot, spec)
         r, trace = rollout(robot, spec, sess, ref, args.trace_steps, args.max_steps)
         all_rollouts.append(r)
         clips.append({"name": ref.name, "frames": ref.n, "duration_s": (ref.n - 1) / fps, **metrics([r])})

@@ -380,6 +380,14 @@ impl Controller {
         if !tilt.is_finite() || tilt > self.config.max_tilt {
             return self.damp(io, Some(&s), DampingReason::Fell);
         }
+        let privileged = self.spec.observation != ObservationKind::Student;
+        if privileged && (s.root_pos.is_none() || s.root_lin_vel.is_none()) {
+            // A teacher observes the root's position and velocity: never guess them.
+            let why = "the policy's observation needs the root position and velocity, and the \
+                       robot reports none (a state estimator, or a simulator's \
+                       rt/sportmodestate: --sport-state)";
+            return self.damp(io, Some(&s), DampingReason::Policy(why.into()));
+        }
         if self.phase == Phase::Waiting {
             self.phase = if self.ramp_ticks() > 0 {
                 Phase::Ramp { k: 0, from: s.q }

@@ -6,8 +6,9 @@
 //! ramp, the joint-limit clamp, the stale-state and fall watchdog, damping on stop, the hold past
 //! the clip's end and a per-tick JSON log.
 //!
-//! Back ends: [`SimRobot`] (the project's engine, in process, lockstep). The ONNX policy (tract)
-//! and Unitree SDK2's DDS back end are the next steps of the issue.
+//! Back ends: [`SimRobot`] (the project's engine, in process, lockstep) and [`UnitreeDds`]
+//! (Unitree SDK2's `rt/lowstate` / `rt/lowcmd` over DDS: the real G1, Unitree's MuJoCo
+//! simulator, any SDK2 peer). The policy runs in tract ([`OnnxPolicy`]).
 
 pub mod action_spec;
 pub mod control;
@@ -15,6 +16,7 @@ pub mod error;
 pub mod io;
 pub mod onnx_policy;
 pub mod sim_robot;
+pub mod unitree;
 
 pub use action_spec::{ActionBase, ActionSpec, ObservationKind};
 pub use control::{ControlConfig, Controller, DampingReason, Phase, Policy, Tick};
@@ -22,3 +24,4 @@ pub use error::RuntimeError;
 pub use io::{CommandMode, JointCommand, RobotIo, RobotState};
 pub use onnx_policy::OnnxPolicy;
 pub use sim_robot::SimRobot;
+pub use unitree::{UnitreeDds, UnitreeDdsConfig};

@@ -1,8 +1,10 @@
 //! `vms-runtime`: an exported policy (`vms export --onnx`) tracking a clip through a robot back
-//! end, with nothing from training but the ONNX file and the clip. Back end today: `sim` (the
-//! project's engine, in process, lockstep; `--realtime` paces it at the policy's rate). Ctrl-C
-//! and SIGTERM put the motors into damping before the process exits. Its own binary: the ONNX
-//! runtime (tract) stays out of `vms`'s build.
+//! end, with nothing from training but the ONNX file and the clip. Back ends: `sim` (the
+//! project's engine, in process, lockstep; `--realtime` paces it at the policy's rate) and
+//! `unitree` (Unitree SDK2 over DDS: `rt/lowstate` in, `rt/lowcmd` out, on `--domain` and
+//! `--network`; paced at the policy's rate, or in `--lockstep-ms` with a simulator). Ctrl-C and
+//! SIGTERM put the motors into damping before the process exits. Its own binary: the ONNX
+//! runtime (tract) and DDS stay out of `vms`'s build.
 
 use std::path::{Path, PathBuf};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -12,13 +14,17 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context};
 use clap::{Parser, ValueEnum};
 use vms_robot::Robot;
-use vms_runtime::{ControlConfig, Controller, OnnxPolicy, Phase, SimRobot};
+use vms_runtime::{
+    ControlConfig, Controller, OnnxPolicy, Phase, RobotIo, SimRobot, UnitreeDds, UnitreeDdsConfig,
+};
 use vms_sim::env::Reference;
 
 #[derive(Clone, Copy, PartialEq, Eq, ValueEnum)]
 enum Backend {
     /// The project's engine, in process.
     Sim,
+    /// Unitree SDK2 over DDS: the real G1, Unitree's MuJoCo simulator, any SDK2 peer.
+    Unitree,
 }
 
 #[derive(Parser)]
@@ -53,6 +59,68 @@ struct Args {
     /// With the `sim` back end: the robot starts at this frame of the clip (default 0).
     #[arg(long, default_value_t = 0)]
     start_frame: usize,
+    /// With `unitree`: the DDS domain id (the G1: 0; Unitree's MuJoCo simulator: 1).
+    #[arg(long, default_value_t = 0)]
+    domain: u16,
+    /// With `unitree`: the network DDS uses, as the local interface's name (e.g. `enp3s0`, the
+    /// one on the robot's 192.168.123.0/24) or address (`127.0.0.1` for a local simulator).
+    /// Default: every interface.
+    #[arg(long)]
+    network: Option<String>,
+    /// With `unitree`: also read `rt/sportmodestate` for the root's position and velocity (a
+    /// simulator or state estimator publishes it; a teacher's observation needs it).
+    #[arg(long)]
+    sport_state: bool,
+    /// With `unitree`: lockstep with a simulator that advances one control period per command;
+    /// each tick waits up to this long for the next state [ms].
+    #[arg(long)]
+    lockstep_ms: Option<u64>,
+}
+
+/// The local address of `--network` (an address, or an interface's name).
+fn network(name: &str) -> anyhow::Result<std::net::IpAddr> {
+    if let Ok(a) = name.parse() {
+        return Ok(a);
+    }
+    let ifs = netdev::get_interfaces();
+    let i = ifs.iter().find(|i| i.name == name).with_context(|| {
+        let names: Vec<&str> = ifs.iter().map(|i| i.name.as_str()).collect();
+        format!(
+            "--network {name}: no such interface (here: {})",
+            names.join(", ")
+        )
+    })?;
+    let a = i
+        .ipv4
+        .first()
+        .with_context(|| format!("--network {name}: the interface has no IPv4 address"))?;
+    Ok(std::net::IpAddr::V4(a.addr()))
+}
+
+enum Io {
+    Sim(Box<SimRobot>),
+    Unitree(Box<UnitreeDds>),
+}
+
+impl RobotIo for Io {
+    fn read(&mut self) -> Result<Option<vms_runtime::RobotState>, vms_runtime::RuntimeError> {
+        match self {
+            Io::Sim(r) => r.read(),
+            Io::Unitree(r) => r.read(),
+        }
+    }
+    fn send(&mut self, c: &vms_runtime::JointCommand) -> Result<(), vms_runtime::RuntimeError> {
+        match self {
+            Io::Sim(r) => r.send(c),
+            Io::Unitree(r) => r.send(c),
+        }
+    }
+    fn now(&self) -> Duration {
+        match self {
+            Io::Sim(r) => r.now(),
+            Io::Unitree(r) => r.now(),
+        }
+    }
 }
 
 fn clip(motion: &str, robot: &'static Robot) -> anyhow::Result<Reference> {
@@ -72,7 +140,8 @@ fn main() -> anyhow::Result<()> {
     tracing_subscriber::fmt()
         .with_env_filter(
             tracing_subscriber::EnvFilter::try_from_env("VMS_LOG")
-                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info")),
+                // rustdds logs its discovery chatter at info and warn: errors only unless asked.
+                .unwrap_or_else(|_| tracing_subscriber::EnvFilter::new("info,rustdds=error")),
         )
         .with_writer(std::io::stderr)
         .init();
@@ -103,8 +172,33 @@ fn main() -> anyhow::Result<()> {
         ..Default::default()
     };
     let mut io = match a.backend {
-        Backend::Sim => SimRobot::at_reference(robot, &env, &reference, a.start_frame),
+        Backend::Sim => Io::Sim(Box::new(SimRobot::at_reference(
+            robot,
+            &env,
+            &reference,
+            a.start_frame,
+        ))),
+        Backend::Unitree => {
+            let networks = a
+                .network
+                .as_deref()
+                .map(network)
+                .transpose()?
+                .map(|n| vec![n]);
+            Io::Unitree(Box::new(UnitreeDds::new(
+                robot,
+                UnitreeDdsConfig {
+                    domain_id: a.domain,
+                    networks,
+                    sport_state: a.sport_state,
+                    lockstep: a.lockstep_ms.map(Duration::from_millis),
+                    ..UnitreeDdsConfig::default()
+                },
+            )?))
+        }
     };
+    // A robot runs at the policy's rate; a lockstep simulator paces itself.
+    let realtime = a.realtime || (a.backend == Backend::Unitree && a.lockstep_ms.is_none());
     let hz = spec["action"]["control_hz"].as_f64().unwrap_or(50.0);
     let period = Duration::from_secs_f64(1.0 / hz);
     let seconds = a
@@ -137,12 +231,24 @@ fn main() -> anyhow::Result<()> {
             tracing::info!("tick {k}: {:?} (frame {})", t.phase, t.frame);
             last = t.phase.clone();
         }
-        if a.realtime {
+        if realtime {
             let next = start + period * (k as u32 + 1);
             std::thread::sleep(next.saturating_duration_since(Instant::now()));
         }
     }
     ctl.stop(&mut io)?;
+    if let Io::Unitree(r) = &io {
+        // The damping command goes out on DDS's own thread: give it time before the process
+        // (and the participant) ends.
+        std::thread::sleep(Duration::from_millis(100));
+        let s = r.stats();
+        tracing::info!(
+            "unitree: {} states ({} dropped for a wrong CRC), {} commands",
+            s.states,
+            s.bad_crc,
+            s.commands
+        );
+    }
     tracing::info!("done: {:?}", ctl.phase());
     Ok(())
 }

@@ -2,3 +2,4 @@
 //! Run one file's tests with `cargo test -p vms-runtime --test runtime MODULE::`.
 
 mod control;
+mod unitree;
