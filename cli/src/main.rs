@@ -20,6 +20,7 @@ mod render_cmd;
 mod robot_cmd;
 mod role_cmd;
 mod router_cmd;
+mod runtime_cmd;
 mod sim2sim_cmd;
 mod sim_cmd;
 mod train_cmd;
@@ -86,6 +87,9 @@ enum Command {
     /// A checkpoint in the project's engine and, exported, in MuJoCo: per-clip success, frames
     /// and E_mpkpe side by side (needs `pip install -r bench/sim2sim-requirements.txt`).
     Sim2sim(sim2sim_cmd::Sim2SimArgs),
+    /// The deployable loop: an exported policy driving a G1 (the engine, or Unitree SDK2 over
+    /// DDS); runs the `vms-runtime` binary (`cargo build --release -p vms-runtime`).
+    Runtime(runtime_cmd::RuntimeArgs),
     /// Curate a dataset: static filters, then an oracle policy on every clip; writes the kept clips.
     Curate(curate_cmd::CurateArgs),
     /// Plot columns of a metrics CSV against the iteration (PNG).
@@ -132,6 +136,7 @@ fn main() -> std::process::ExitCode {
         Command::Curate(a) => curate_cmd::run(a),
         Command::Export(a) => export_cmd::run(a),
         Command::Sim2sim(a) => sim2sim_cmd::run(a),
+        Command::Runtime(a) => runtime_cmd::run(a),
         Command::Analyze(c) => analyze_cmd::run(c),
         Command::Plot(a) => plot_cmd::run(a),
         Command::Render(a) => render_cmd::run(a),

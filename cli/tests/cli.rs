@@ -1,6 +1,7 @@
 //! The `vms` command-line contracts that other tools and tests rely on.
 
 use std::io::Write;
+use std::path::Path;
 use std::process::{Command, Output, Stdio};
 
 use serde_json::Value;
@@ -1107,4 +1108,28 @@ fn distill_writes_a_student_that_eval_and_export_read_and_resumes() {
     let o = distill("1", None);
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("distill.epochs"));
+}
+
+#[test]
+fn vms_runtime_runs_the_runtime_binary_or_says_how_to_build_it() {
+    let out = vms(&["runtime", "--version"]);
+    let beside = Path::new(env!("CARGO_BIN_EXE_vms"))
+        .with_file_name("vms-runtime")
+        .is_file();
+    if out.status.success() {
+        // Found (`cargo test --workspace` builds it beside vms): the arguments reach it.
+        assert!(
+            String::from_utf8_lossy(&out.stdout).starts_with("vms-runtime "),
+            "{out:?}"
+        );
+    } else {
+        assert!(
+            !beside,
+            "vms-runtime is beside vms but did not run: {out:?}"
+        );
+        assert!(
+            String::from_utf8_lossy(&out.stderr).contains("cargo build --release -p vms-runtime"),
+            "{out:?}"
+        );
+    }
 }
