@@ -3,8 +3,9 @@
 //! Unitree's G1 motor slots. Then `vms-runtime --backend unitree` against a real SDK2 peer
 //! (`bench/sdk2_peer_mujoco.py`: Unitree's Python SDK on cyclonedds, a MuJoCo G1), the two
 //! inside a network namespace of their own that has only loopback (so DDS reaches nothing
-//! else, whatever it binds): the campaign's teacher, exported, tracks a clip in lockstep and
-//! its trajectory equals `bench/sim2sim_mujoco.py`'s on the same ONNX; with the peer running
+//! else, whatever it binds): the campaign's teacher and its student, exported, track a clip in
+//! lockstep and their trajectories equal `bench/sim2sim_mujoco.py`'s on the same ONNX (the
+//! teacher's root state from `rt/sportmodestate`, refused without it); with the peer running
 //! free at 500 Hz (the pelvis on a gantry, so that only the safety logic is under test), states
 //! with a wrong CRC, a state stream that stops, and Ctrl-C each end in damping commands that the
 //! peer receives.
@@ -78,18 +79,27 @@ fn peer_missing() -> Option<String> {
     }
 }
 
-/// The exported campaign teacher and the clip's series (`vms motion inspect --json`).
-fn fixture(dir: &Path) -> (PathBuf, PathBuf) {
+/// `models/NAME` exported to ONNX in `dir`.
+fn export(dir: &Path, name: &str) -> PathBuf {
+    let loaded = vms_actor::loaded::load_policy(&root().join("models").join(name))
+        .unwrap_or_else(|e| panic!("models/{name}: {e}"));
+    let onnx = dir.join(format!("{name}.onnx"));
+    std::fs::write(
+        &onnx,
+        vms_actor::export::onnx(&loaded, Robot::g1()).unwrap(),
+    )
+    .unwrap();
+    onnx
+}
+
+/// The clip's series (`vms motion inspect --json`).
+fn clip_json(dir: &Path) -> PathBuf {
     let robot = Robot::g1();
-    let loaded = vms_actor::loaded::load_policy(&root().join("models/teacher-targets-residual"))
-        .expect("the campaign's teacher in models/");
-    let onnx = dir.join("teacher.onnx");
-    std::fs::write(&onnx, vms_actor::export::onnx(&loaded, robot).unwrap()).unwrap();
     let spec = vms_motion::builtin::find("squat").unwrap();
     let clip = vms_motion::builtin::generate(spec, robot).unwrap();
     let json = dir.join("squat.json");
     std::fs::write(&json, clip.series_json().to_string()).unwrap();
-    (onnx, json)
+    json
 }
 
 struct Run {
@@ -119,7 +129,7 @@ ip link set lo up
 python3 {peer} {onnx} --motion {clip} --domain 1 --interface lo --out {d}/peer.json {peer_args} 2> {d}/peer.err &
 P=$!
 {runtime} --onnx {onnx} --motion builtin:squat --backend unitree --domain 1 --network 127.0.0.1 \
-  --sport-state --log {d}/log.jsonl {runtime_args} 2> {d}/runtime.err &
+  --log {d}/log.jsonl {runtime_args} 2> {d}/runtime.err &
 R=$!
 {interrupt}
 wait $R; echo $? > {d}/runtime.rc
@@ -202,44 +212,29 @@ fn damped_after_tracking(r: &Run, name: &str, before: &str, reason: &str) {
     assert_eq!(r.peer["commands_bad_crc"], 0, "{name}: {}", r.peer);
 }
 
-#[test]
-fn the_runtime_drives_an_sdk2_peer() {
-    if let Some(why) = peer_missing() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must run the SDK2 peer: {why} (pip install -r tests/python-requirements.txt; \
-             pip install --no-deps -r bench/sdk2-nodeps-requirements.txt; root for unshare)"
-        );
-        println!(
-            "SKIP: SDK2 peer ({why}; pip install -r tests/python-requirements.txt; \
-             pip install --no-deps -r bench/sdk2-nodeps-requirements.txt)"
-        );
-        return;
-    }
-    let dir = tempfile::tempdir().unwrap();
-    let (onnx, clip) = fixture(dir.path());
-
-    // Lockstep: the same trajectory as sim2sim_mujoco.py's.
+/// `vms-runtime` in lockstep with the peer: its first actions and the trajectory equal
+/// `sim2sim_mujoco.py`'s on the same ONNX file and clip.
+fn lockstep_equals_sim2sim(dir: &Path, name: &str, onnx: &Path, clip: &Path, extra: &str) {
     let r = run(
-        dir.path(),
-        "lockstep",
-        &onnx,
-        &clip,
+        dir,
+        name,
+        onnx,
+        clip,
         "--lockstep --wait-s 3",
-        "--lockstep-ms 3000 --ramp-s 0 --seconds 1.4",
+        &format!("--lockstep-ms 3000 --ramp-s 0 --seconds 1.4 {extra}"),
         None,
     );
-    assert_eq!(r.runtime_rc, 0, "lockstep runtime: {}", r.stderr);
-    assert_eq!(r.peer["commands_bad_crc"], 0, "{}", r.peer);
-    assert_eq!(r.peer["mode_machine_echoed"], true, "{}", r.peer);
-    let trace = dir.path().join("s2s-trace.json");
+    assert_eq!(r.runtime_rc, 0, "{name} runtime: {}", r.stderr);
+    assert_eq!(r.peer["commands_bad_crc"], 0, "{name}: {}", r.peer);
+    assert_eq!(r.peer["mode_machine_echoed"], true, "{name}: {}", r.peer);
+    let trace = dir.join(format!("{name}-s2s-trace.json"));
     let s2s = Command::new("python3")
         .arg(root().join("bench/sim2sim_mujoco.py"))
-        .arg(&onnx)
+        .arg(onnx)
         .arg("--motions")
-        .arg(&clip)
+        .arg(clip)
         .arg("--json")
-        .arg(dir.path().join("s2s.json"))
+        .arg(dir.join(format!("{name}-s2s.json")))
         .arg("--trace")
         .arg(&trace)
         .args(["--max-steps", "60"])
@@ -247,7 +242,7 @@ fn the_runtime_drives_an_sdk2_peer() {
         .unwrap();
     assert!(
         s2s.status.success(),
-        "sim2sim: {}",
+        "{name} sim2sim: {}",
         String::from_utf8_lossy(&s2s.stderr)
     );
     let t: Value = serde_json::from_str(&std::fs::read_to_string(&trace).unwrap()).unwrap();
@@ -259,7 +254,7 @@ fn the_runtime_drives_an_sdk2_peer() {
     let n = 40.min(sq.len().saturating_sub(1)).min(pq.len());
     assert!(
         n >= 10,
-        "too short to compare: peer {} steps, sim2sim {}",
+        "{name}: too short to compare: peer {} steps, sim2sim {}",
         pq.len(),
         sq.len()
     );
@@ -275,10 +270,10 @@ fn the_runtime_drives_an_sdk2_peer() {
                 .sqrt()
         })
         .fold(0.0, f64::max);
-    println!("lockstep vs sim2sim over {n} steps: |Δq| ≤ {max_dq:.2e} rad, |Δp| ≤ {max_dp:.2e} m");
+    println!("{name} vs sim2sim over {n} steps: |Δq| ≤ {max_dq:.2e} rad, |Δp| ≤ {max_dp:.2e} m");
     // The messages carry float32: the rounding, not a drift, is what may differ.
-    assert!(max_dq < 1e-3, "joints differ by {max_dq} rad");
-    assert!(max_dp < 1e-3, "root differs by {max_dp} m");
+    assert!(max_dq < 1e-3, "{name}: joints differ by {max_dq} rad");
+    assert!(max_dp < 1e-3, "{name}: root differs by {max_dp} m");
     let tracked: Vec<&Value> = r.log.iter().filter(|l| l["phase"] == "track").collect();
     for k in 0..4 {
         let a: Vec<f64> = serde_json::from_value(tracked[k]["action"].clone()).unwrap();
@@ -288,8 +283,38 @@ fn the_runtime_drives_an_sdk2_peer() {
             .zip(&b)
             .map(|(x, y)| (x - y).abs())
             .fold(0.0, f64::max);
-        assert!(d < 1e-4, "action {k} differs by {d}");
+        assert!(d < 1e-4, "{name}: action {k} differs by {d}");
     }
+}
+
+#[test]
+fn the_runtime_drives_an_sdk2_peer() {
+    if let Some(why) = peer_missing() {
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must run the SDK2 peer: {why} (pip install -r tests/python-requirements.txt; \
+             pip install --no-deps -r bench/sdk2-nodeps-requirements.txt; root for unshare)"
+        );
+        println!(
+            "SKIP: SDK2 peer ({why}; pip install -r tests/python-requirements.txt; \
+             pip install --no-deps -r bench/sdk2-nodeps-requirements.txt)"
+        );
+        return;
+    }
+    let dir = tempfile::tempdir().unwrap();
+    let clip = clip_json(dir.path());
+    let onnx = export(dir.path(), "teacher-targets-residual");
+    // Lockstep: the same trajectory as sim2sim_mujoco.py's, for the teacher (its root position
+    // and velocity from rt/sportmodestate) and the student (the low level alone).
+    lockstep_equals_sim2sim(
+        dir.path(),
+        "lockstep-teacher",
+        &onnx,
+        &clip,
+        "--sport-state",
+    );
+    let student = export(dir.path(), "student-targets-residual");
+    lockstep_equals_sim2sim(dir.path(), "lockstep-student", &student, &clip, "");
 
     // Free-running at 500 Hz: a corrupted state stream, a dead one, Ctrl-C.
     let r = run(
@@ -298,7 +323,7 @@ fn the_runtime_drives_an_sdk2_peer() {
         &onnx,
         &clip,
         "--band --seconds 6 --corrupt-crc-after 2.5",
-        "--ramp-s 4 --seconds 5",
+        "--sport-state --ramp-s 4 --seconds 5",
         None,
     );
     damped_after_tracking(&r, "bad-crc", "ramp", "Stale");
@@ -322,7 +347,7 @@ fn the_runtime_drives_an_sdk2_peer() {
         &onnx,
         &clip,
         "--band --seconds 6 --mute-after 2.5",
-        "--ramp-s 4 --seconds 5",
+        "--sport-state --ramp-s 4 --seconds 5",
         None,
     );
     damped_after_tracking(&r, "stale", "ramp", "Stale");
@@ -333,8 +358,29 @@ fn the_runtime_drives_an_sdk2_peer() {
         &onnx,
         &clip,
         "--band --seconds 6",
-        "--ramp-s 4 --seconds 30",
+        "--sport-state --ramp-s 4 --seconds 30",
         Some(3.0),
     );
     damped_after_tracking(&r, "ctrl-c", "ramp", "Stopped");
+
+    // A teacher without the root's position and velocity: damping, naming what is missing.
+    let r = run(
+        dir.path(),
+        "no-sport-state",
+        &onnx,
+        &clip,
+        "--band --seconds 4",
+        "--ramp-s 0 --seconds 2",
+        None,
+    );
+    let p = phases(&r.log);
+    let why = p
+        .iter()
+        .find_map(|(ph, why)| (ph == "damping").then_some(why.clone()).flatten())
+        .unwrap_or_else(|| panic!("no-sport-state: never damped: {p:?}"));
+    assert!(why.contains("--sport-state"), "no-sport-state: {why}");
+    assert!(
+        p.iter().all(|(ph, _)| ph != "track"),
+        "no-sport-state tracked: {p:?}"
+    );
 }
