@@ -1,13 +1,13 @@
 //! `vms motion inspect | import | list | builtin`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 use anyhow::{bail, Context};
 use clap::Subcommand;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde_json::json;
 use vms_motion::import::import_paths;
-use vms_motion::{load_file, Dataset, LoadedMotion, QuatOrder, ReadOptions};
+use vms_motion::{Dataset, LoadedMotion, QuatOrder, ReadOptions};
 use vms_robot::Robot;
 
 #[derive(Subcommand)]
@@ -98,38 +98,9 @@ pub fn run(cmd: MotionCmd) -> anyhow::Result<()> {
     }
 }
 
-/// The motions `vms motion inspect` reads from `file`: a motion file, `builtin:NAME`, or a
-/// dataset's clip file (`DIR/clips/ID.safetensors`, as stored; `--quat-order` does not apply to
-/// either, `--ground` is refused).
-fn inspected(
-    file: &Path,
-    options: &ReadOptions,
-    robot: &'static Robot,
-) -> anyhow::Result<Vec<LoadedMotion>> {
-    let text = file.to_string_lossy();
-    let stored =
-        text.starts_with("builtin:") || file.extension().is_some_and(|e| e == "safetensors");
-    if stored && options.ground {
-        bail!(
-            "{text}: --ground applies to motion files (built-in clips are generated on the floor, \
-             a dataset's clips are read as they were imported)"
-        );
-    }
-    if let Some(name) = text.strip_prefix("builtin:") {
-        let spec = vms_motion::builtin::find(name)?;
-        let clip = vms_motion::builtin::generate(spec, robot)?;
-        return Ok(vec![vms_motion::builtin::to_loaded(clip, robot)]);
-    }
-    if stored {
-        let (ds, entry) = Dataset::of_clip_file(file)?;
-        return Ok(vec![ds.load_motion(&entry, robot)?]);
-    }
-    Ok(load_file(file, options, robot)?)
-}
-
 fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result<()> {
     let robot = Robot::g1();
-    let motions = inspected(&file, &options, robot)?;
+    let motions = vms_motion::open(&file.to_string_lossy(), &options, robot)?;
     if motions.len() > 1 {
         tracing::warn!(
             "{} holds {} clips; showing the first ({})",

@@ -42,19 +42,11 @@ fn load_reference(
     quat_order: vms_motion::QuatOrder,
     robot: &'static Robot,
 ) -> anyhow::Result<vms_motion::MotionClip> {
-    if let Some(name) = motion.strip_prefix("builtin:") {
-        let spec = vms_motion::builtin::find(name)?;
-        return Ok(vms_motion::builtin::generate(spec, robot)?);
-    }
-    let mut m = vms_motion::load_file(
-        std::path::Path::new(motion),
-        &vms_motion::ReadOptions {
-            quat_order,
-            ..Default::default()
-        },
-        robot,
-    )?;
-    Ok(m.remove(0).clip)
+    let options = vms_motion::ReadOptions {
+        quat_order,
+        ..Default::default()
+    };
+    Ok(vms_motion::open_clip(motion, &options, robot)?)
 }
 
 fn replay(

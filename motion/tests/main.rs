@@ -5,6 +5,7 @@
 mod builtin;
 mod curate;
 mod dataset;
+mod open;
 mod pickle_fixtures;
 mod readers;
 mod resample;

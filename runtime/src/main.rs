@@ -6,7 +6,7 @@
 //! SIGTERM put the motors into damping before the process exits. Its own binary: the ONNX
 //! runtime (tract) and DDS stay out of `vms`'s build.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::Arc;
 use std::time::{Duration, Instant};
@@ -124,15 +124,7 @@ impl RobotIo for Io {
 }
 
 fn clip(motion: &str, robot: &'static Robot) -> anyhow::Result<Reference> {
-    let clip = if let Some(name) = motion.strip_prefix("builtin:") {
-        vms_motion::builtin::generate(vms_motion::builtin::find(name)?, robot)?
-    } else if motion.ends_with(".safetensors") {
-        let (ds, entry) = vms_motion::Dataset::of_clip_file(Path::new(motion))?;
-        ds.load_clip(&entry)?
-    } else {
-        let mut m = vms_motion::load_file(Path::new(motion), &Default::default(), robot)?;
-        m.remove(0).clip
-    };
+    let clip = vms_motion::open_clip(motion, &Default::default(), robot)?;
     Ok(Reference::new(clip, robot))
 }
 
