@@ -14,7 +14,6 @@
 //! lost) gets the last command again.
 
 use std::net::IpAddr;
-use std::sync::atomic::{AtomicBool, Ordering};
 use std::sync::{Arc, Condvar, Mutex};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
@@ -83,7 +82,6 @@ struct Shared {
     inbox: Mutex<Inbox>,
     arrived: Condvar,
     start: Instant,
-    stop: AtomicBool,
 }
 
 /// Counters of the link, for logs and tests.
@@ -157,7 +155,6 @@ impl UnitreeDds {
             inbox: Mutex::new(Inbox::default()),
             arrived: Condvar::new(),
             start: Instant::now(),
-            stop: AtomicBool::new(false),
         });
         let mut threads = Vec::new();
         let reader = subscriber
@@ -290,9 +287,6 @@ where
                         }
                         futures::future::Either::Right(_) => break,
                     }
-                    if shared.stop.load(Ordering::SeqCst) {
-                        break;
-                    }
                 }
             });
         })
@@ -387,7 +381,6 @@ impl RobotIo for UnitreeDds {
 
 impl Drop for UnitreeDds {
     fn drop(&mut self) {
-        self.shared.stop.store(true, Ordering::SeqCst);
         for (h, tx) in self.threads.drain(..) {
             let _ = tx.send(());
             let _ = h.join();
