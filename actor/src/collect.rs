@@ -90,6 +90,8 @@ pub struct Collector<E: Environment> {
     pub sequence: u64,
     /// Penalty scale s of the current policy version.
     pub penalty_scale: f64,
+    /// Assist scale of the root wrench with the current policy version (0: none).
+    pub assist_scale: f64,
     rng: ChaCha8Rng,
     layout_hash: String,
     tally: EpisodeTally,
@@ -173,6 +175,7 @@ impl<E: Environment> Collector<E> {
             source,
             sequence: 0,
             penalty_scale: 1.0,
+            assist_scale: 0.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             tally: EpisodeTally::new(n),
             reference_actions: true,
@@ -206,6 +209,7 @@ impl<E: Environment> Collector<E> {
     pub fn apply_weights(&mut self, w: &PolicyWeights) -> Result<(), ActorError> {
         crate::weights::apply(&mut self.policy, w, &self.layout_hash)?;
         self.penalty_scale = w.penalty_scale;
+        self.assist_scale = w.assist_scale;
         Ok(())
     }
 
@@ -220,6 +224,7 @@ impl<E: Environment> Collector<E> {
             env.action_dim(),
         );
         env.set_penalty_scale(self.penalty_scale);
+        env.set_assist_scale(self.assist_scale);
         let mut c = TrajectoryChunk {
             header: Some(self.source.header(
                 self.sequence,
@@ -232,6 +237,7 @@ impl<E: Environment> Collector<E> {
             critic_dim: cd as u32,
             action_dim: a as u32,
             penalty_scale: self.penalty_scale,
+            assist_scale: self.assist_scale,
             ..TrajectoryChunk::default()
         };
         c.critic_obs.reserve(steps * n * cd);

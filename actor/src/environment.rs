@@ -48,6 +48,8 @@ pub trait Environment {
     fn step(&mut self, actions: &[f32]) -> StepBatch;
     /// Sets the factor s on the regularization penalties.
     fn set_penalty_scale(&mut self, scale: f64);
+    /// Sets the scale s of the assistive root wrench (tasks without one ignore it).
+    fn set_assist_scale(&mut self, _scale: f64) {}
     /// Per clip, the probability that an episode starts in it (empty where not known).
     fn sampling(&self) -> Vec<(String, f64)> {
         Vec::new()
@@ -99,6 +101,9 @@ impl Environment for SimEnv {
     }
     fn set_penalty_scale(&mut self, scale: f64) {
         self.0.set_penalty_scale(scale);
+    }
+    fn set_assist_scale(&mut self, scale: f64) {
+        self.0.set_assist_scale(scale);
     }
     fn step(&mut self, actions: &[f32]) -> StepBatch {
         let phases = self.0.step(actions);

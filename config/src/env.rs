@@ -284,6 +284,9 @@ pub struct EnvConfig {
     pub sampling: MotionSampling,
     /// The action's base (`absolute`, the default, or `residual`).
     pub action: ActionMode,
+    /// The assistive root wrench's spring–damper (used only while the learner's assist scale
+    /// is above 0: `runner.assist`).
+    pub assist: crate::AssistGains,
 }
 
 /// How episodes pick their clip and start frame. Uniform (the default): a clip uniformly, then
@@ -343,6 +346,7 @@ impl Default for EnvConfig {
             pgs_sweeps: 20,
             gains: GainSet::Robot,
             action: ActionMode::Absolute,
+            assist: crate::AssistGains::default(),
             sampling: MotionSampling::default(),
         }
     }

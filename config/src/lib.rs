@@ -4,6 +4,7 @@
 //! coordinator validates a submitted job with this crate alone, without linking any of them.
 
 pub mod actor;
+pub mod assist;
 pub mod curate;
 pub mod distill;
 pub mod encoder;
@@ -18,6 +19,7 @@ pub mod toml_text;
 pub mod train;
 
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
+pub use assist::{AssistCurriculum, AssistGains};
 pub use distill::{BetaSchedule, DistillConfig, DistillJob};
 pub use encoder::EncoderConfig;
 pub use env::{

@@ -27,6 +27,8 @@ pub struct RunnerConfig {
     /// update of batch k runs, so that both proceed at once. PPO's ratio uses the behaviour
     /// policy's log-probabilities either way. At most 4.
     pub max_lag: u32,
+    /// The assistive root wrench's annealing rule (off by default; `vms_config::assist`).
+    pub assist: crate::AssistCurriculum,
 }
 
 impl Default for RunnerConfig {
@@ -39,6 +41,7 @@ impl Default for RunnerConfig {
             penalty_curriculum: PenaltyCurriculum::default(),
             device: "cpu".into(),
             max_lag: 0,
+            assist: crate::AssistCurriculum::default(),
         }
     }
 }

@@ -273,6 +273,8 @@ impl TrainConfig {
                 format!("{} is above timeout_up {}", pc.timeout_down, pc.timeout_up),
             ));
         }
+        self.runner.assist.validate("runner.assist")?;
+        self.env.assist.validate("env.assist")?;
         let c = self.ppo.imitation_coef;
         if !(c.is_finite() && c >= 0.0) {
             return Err(ConfigError::new(

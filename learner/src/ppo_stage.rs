@@ -33,6 +33,8 @@ pub struct PpoStage {
     pub iteration: usize,
     /// Current penalty scale s.
     pub penalty_scale: f64,
+    /// Current assist scale of the root wrench (`runner.assist`; 0 when off).
+    pub assist_scale: f64,
     /// Transitions learned from so far.
     pub samples: u64,
     /// (return, length, ended by time-out) of the last 100 finished episodes.
@@ -57,6 +59,9 @@ struct TrainerState {
     recent_timeout: Vec<bool>,
     /// `NAME.optim.safetensors` beside the weights (fused backend).
     optimizer: bool,
+    /// The assist scale (absent in older checkpoints and where the assist is off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    assist_scale: Option<f64>,
 }
 
 /// Where a stage is when it broadcasts: iterations done, the lag it allows, whether this is
@@ -69,7 +74,7 @@ pub(crate) struct Broadcast {
 }
 
 /// A policy's parameters, normalizer statistics and version as a broadcast for `layout_hash`
-/// (penalty scale 1 unless the stage sets it).
+/// (penalty scale 1 and no assist unless the stage sets them).
 pub(crate) fn broadcast(
     p: &Policy,
     job_id: &str,
@@ -94,6 +99,7 @@ pub(crate) fn broadcast(
         critic_normalizer: Some(state_of(&p.critic_norm)),
         history_normalizer: p.encoder.is_some().then(|| state_of(&p.history_norm)),
         penalty_scale: 1.0,
+        assist_scale: 0.0,
         max_lag: at.max_lag,
         iteration: at.iteration as u64,
         last: at.last,
@@ -213,6 +219,7 @@ impl PpoStage {
         Ok(PpoStage {
             ppo,
             penalty_scale: config.penalty_curriculum.initial,
+            assist_scale: config.assist.start(),
             config,
             actor_cfg,
             iteration: 0,
@@ -356,6 +363,7 @@ impl Stage for PpoStage {
         };
         let mut w = broadcast(&self.ppo.policy, job_id, &self.spec.layout_hash, at)?;
         w.penalty_scale = self.penalty_scale;
+        w.assist_scale = self.assist_scale;
         Ok(w)
     }
 
@@ -415,6 +423,8 @@ impl Stage for PpoStage {
             .config
             .penalty_curriculum
             .next(self.penalty_scale, timeouts);
+        let assist_scale = self.assist_scale;
+        self.assist_scale = self.config.assist.next(self.assist_scale, timeouts);
         Ok(IterationStats {
             iteration: self.iteration,
             transitions: transitions as u64,
@@ -426,6 +436,7 @@ impl Stage for PpoStage {
             update,
             mean_std: std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
             penalty_scale,
+            assist_scale,
             collect_s: 0.0,
             learn_s: start.elapsed().as_secs_f64(),
             storage_s: t_storage.as_secs_f64(),
@@ -467,6 +478,7 @@ impl Stage for PpoStage {
                 .collect(),
             recent_timeout: self.recent.iter().map(|e| e.timeout).collect(),
             optimizer: optim.is_some(),
+            assist_scale: self.config.assist.enabled.then_some(self.assist_scale),
         };
         let stage = StageMeta {
             kind: PolicyKind::Teacher,
@@ -525,6 +537,13 @@ impl Stage for PpoStage {
         if let Some((t, word_pos, optim)) = trainer {
             self.ppo.set_rng_state(t.rng_seed, t.rng_stream, word_pos);
             self.samples = t.samples;
+            // A run that turns the assist on at a resume starts it at s0; one that turns it
+            // off has none.
+            self.assist_scale = match (self.config.assist.enabled, t.assist_scale) {
+                (true, Some(s)) => s,
+                (true, None) => self.config.assist.start(),
+                (false, _) => 0.0,
+            };
             // Older checkpoints did not record how episodes ended: counted as terminations.
             self.recent = EpisodeWindow::of(t.recent.iter().enumerate().map(|(i, x)| Episode {
                 episode_return: x.0,

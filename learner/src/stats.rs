@@ -29,6 +29,8 @@ pub struct IterationStats {
     pub mean_std: f64,
     /// Penalty scale s used during this iteration's rollout.
     pub penalty_scale: f64,
+    /// Assist scale of the root wrench during this iteration's rollout (0: none).
+    pub assist_scale: f64,
     /// Wall time of the rollout (acting + stepping) and of the PPO update [s].
     pub collect_s: f64,
     pub learn_s: f64,
@@ -66,6 +68,7 @@ impl IterationStats {
             ("Loss/imitation_coef", u.imitation_coef),
             ("Policy/mean_noise_std", self.mean_std),
             ("Train/penalty_scale", self.penalty_scale),
+            ("Train/assist_scale", self.assist_scale),
             ("Perf/samples_per_s", self.samples_per_s),
             ("Perf/collection_time", self.collect_s),
             ("Perf/learning_time", self.learn_s),
@@ -149,7 +152,7 @@ impl MetricsCsv {
             .into_iter()
             .map(String::from)
             .collect::<Vec<_>>();
-            h.extend(["imitation_coef", "imitation_loss"].map(String::from));
+            h.extend(["imitation_coef", "imitation_loss", "assist_scale"].map(String::from));
             h.extend(s.terms.iter().map(|(n, _)| format!("term_{n}")));
             h.extend(s.errors.iter().map(|(n, _)| format!("error_{n}")));
             if let Some(e) = &s.encoder {
@@ -181,6 +184,7 @@ impl MetricsCsv {
         ];
         row.push(format!("{:.5}", s.update.imitation_coef));
         row.push(format!("{:.6}", s.update.imitation_loss));
+        row.push(format!("{:.4}", s.assist_scale));
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
         row.extend(s.errors.iter().map(|(_, v)| format!("{v:.5}")));
         if let Some(e) = &s.encoder {

@@ -509,6 +509,8 @@ struct Clock {
     t: Vec<usize>,
     len: usize,
     terminate: bool,
+    /// The assist scale the collector last set.
+    assist: f64,
 }
 
 impl Environment for Clock {
@@ -534,6 +536,9 @@ impl Environment for Clock {
             .collect()
     }
     fn set_penalty_scale(&mut self, _: f64) {}
+    fn set_assist_scale(&mut self, scale: f64) {
+        self.assist = scale;
+    }
     fn step(&mut self, _actions: &[f32]) -> StepBatch {
         let mut b = StepBatch::default();
         for t in &mut self.t {
@@ -550,54 +555,67 @@ impl Environment for Clock {
     }
 }
 
+/// A small MLP stage under `cfg` (48 steps per env) on the clock task, and a collector of 16
+/// envs whose 40-step episodes all end by time-out or all by termination.
+fn clock_stage(cfg: RunnerConfig, terminate: bool) -> (PpoStage, Collector<Clock>, ChunkSpec) {
+    let actor = ActorConfig {
+        kind: ActorKind::Mlp,
+        experts: 2,
+        expert_hidden: vec![8],
+        feature_dim: 8,
+        router_hidden: vec![8],
+        head_hidden: vec![8],
+        init_std: 1.0,
+        output_init_scale: 1.0,
+    };
+    let spec = ChunkSpec {
+        layout_hash: "clock".into(),
+        actor_dim: 4,
+        critic_dim: 4,
+        action_dim: 2,
+        steps: 48,
+        history: None,
+        reference_actions: false,
+    };
+    let learn = PpoStage::new(
+        spec.clone(),
+        actor,
+        PpoConfig {
+            critic_hidden: vec![8],
+            ..PpoConfig::default()
+        },
+        RunnerConfig {
+            steps_per_env: 48,
+            ..cfg
+        },
+        serde_json::Value::Null,
+    )
+    .unwrap();
+    let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let env = Clock {
+        t: (0..16).map(|e| e % 40).collect(),
+        len: 40,
+        terminate,
+        assist: f64::NAN,
+    };
+    (
+        learn,
+        Collector::new(env, policy, ChunkSource::default(), 5),
+        spec,
+    )
+}
+
 /// The penalty curriculum follows how episodes end, not how long they are: on 40-step
 /// episodes (far below the 150-step level it once had) that all end by time-out, the scale
 /// rises every iteration; when every episode is a termination it falls.
 #[test]
 fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
     for terminate in [false, true] {
-        let actor = ActorConfig {
-            kind: ActorKind::Mlp,
-            experts: 2,
-            expert_hidden: vec![8],
-            feature_dim: 8,
-            router_hidden: vec![8],
-            head_hidden: vec![8],
-            init_std: 1.0,
-            output_init_scale: 1.0,
-        };
         let cfg = RunnerConfig {
-            steps_per_env: 48,
             penalty_curriculum: PenaltyCurriculum::default(),
             ..RunnerConfig::default()
         };
-        let spec = ChunkSpec {
-            layout_hash: "clock".into(),
-            actor_dim: 4,
-            critic_dim: 4,
-            action_dim: 2,
-            steps: cfg.steps_per_env,
-            history: None,
-            reference_actions: false,
-        };
-        let mut learn = PpoStage::new(
-            spec.clone(),
-            actor,
-            PpoConfig {
-                critic_hidden: vec![8],
-                ..PpoConfig::default()
-            },
-            cfg,
-            serde_json::Value::Null,
-        )
-        .unwrap();
-        let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
-        let env = Clock {
-            t: (0..16).map(|e| e % 40).collect(),
-            len: 40,
-            terminate,
-        };
-        let mut collector = Collector::new(env, policy, ChunkSource::default(), 5);
+        let (mut learn, mut collector, spec) = clock_stage(cfg, terminate);
         let mut batches = BatchAssembler::new(spec, 1, 0);
         let s0 = learn.penalty_scale;
         for _ in 0..3 {
@@ -619,5 +637,72 @@ fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
             "terminate {terminate}: {} vs {want}",
             learn.penalty_scale
         );
+    }
+}
+
+/// The assist curriculum (`runner.assist`): the learner's scale s reaches the envs with the
+/// weights, falls by δ per iteration while episodes end by time-out and rises while they fail,
+/// is reported per iteration, saved in the checkpoint and restored on resume; off, it is 0.
+#[test]
+fn the_assist_scale_anneals_reaches_the_envs_and_survives_a_resume() {
+    use vms_config::AssistCurriculum;
+    for terminate in [false, true] {
+        let cfg = RunnerConfig {
+            assist: AssistCurriculum {
+                enabled: true,
+                initial: 0.5,
+                step: 0.1,
+                ..AssistCurriculum::default()
+            },
+            ..RunnerConfig::default()
+        };
+        let (mut learn, mut collector, spec) = clock_stage(cfg.clone(), terminate);
+        assert_eq!(learn.assist_scale, 0.5);
+        let mut batches = BatchAssembler::new(spec, 1, 0);
+        let mut seen = Vec::new();
+        for _ in 0..3 {
+            collector
+                .apply_weights(&learn.weights("clock", 0, false).unwrap())
+                .unwrap();
+            let chunk = collector.collect(48).unwrap();
+            assert_eq!(collector.env.assist, learn.assist_scale);
+            assert_eq!(chunk.assist_scale, learn.assist_scale);
+            batches.offer(chunk, learn.version()).unwrap();
+            let s = learn
+                .update(&batches.take(learn.version()).unwrap())
+                .unwrap();
+            seen.push(s.assist_scale);
+        }
+        // Time-outs take help away (0.5, 0.4, 0.3 → 0.2); failures give it back up to s0.
+        let want: Vec<f64> = if terminate {
+            vec![0.5, 0.5, 0.5]
+        } else {
+            vec![0.5, 0.4, 0.3]
+        };
+        for (a, b) in seen.iter().zip(&want) {
+            assert!(
+                (a - b).abs() < 1e-12,
+                "terminate {terminate}: {seen:?} vs {want:?}"
+            );
+        }
+        let now = learn.assist_scale;
+        assert!(
+            (now - if terminate { 0.5 } else { 0.2 }).abs() < 1e-12,
+            "{now}"
+        );
+        let dir = tempfile::tempdir().unwrap();
+        let (base, _) = learn.save(dir.path()).unwrap();
+        let mut resumed = clock_stage(cfg.clone(), terminate).0;
+        resumed.resume(&base).unwrap();
+        assert_eq!(resumed.assist_scale, now);
+        // A run resumed with the assist off has none.
+        let off_cfg = RunnerConfig {
+            assist: AssistCurriculum::default(),
+            ..cfg.clone()
+        };
+        let mut off = clock_stage(off_cfg, terminate).0;
+        off.resume(&base).unwrap();
+        assert_eq!(off.assist_scale, 0.0);
+        assert_eq!(off.weights("clock", 0, false).unwrap().assist_scale, 0.0);
     }
 }

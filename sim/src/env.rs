@@ -149,6 +149,12 @@ pub struct TrackingEnv {
     /// a_{t−1}, the K-step history and the observation rows.
     obs: ObsBuilder,
     fk_buf: Vec<Isometry3<f64>>,
+    /// s of the assistive root wrench (`vms_config::assist`): set by the learner's curriculum
+    /// during training, 0 (off) otherwise.
+    pub assist_scale: f64,
+    /// How far the episode's start was moved up to stand on the floor [m]: the assist's height
+    /// target moves with it.
+    start_lift: f64,
 }
 
 fn uniform(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
@@ -209,6 +215,8 @@ impl TrackingEnv {
             state,
             obs: ObsBuilder::new(layouts),
             fk_buf: vec![Isometry3::identity(); robot.model.links.len()],
+            assist_scale: 0.0,
+            start_lift: 0.0,
         };
         env.reset(seed);
         env
@@ -318,6 +326,7 @@ impl TrackingEnv {
             r.root_ang_vel + Vector3::new(g(n.root_ang_vel), g(n.root_ang_vel), g(n.root_ang_vel));
         let mut root = Isometry3::from_parts(Translation3::from(pos), rot);
         self.refs[motion].place(start_frame, self.robot, &mut root, &q, &mut self.fk_buf);
+        self.start_lift = root.translation.z - pos.z;
         self.world
             .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &r.q_vel);
         self.last_torques = [0.0; G1_DOF];
@@ -409,6 +418,19 @@ impl TrackingEnv {
         }
     }
 
+    /// Where the assist pulls the pelvis during the next policy step: the root of the next
+    /// reference frame (clamped to the clip), lifted as the episode's start was.
+    fn assist_target(&self) -> crate::assist::RootTarget {
+        let r = self.reference();
+        let t = (self.frame() + 1).min(r.clip.frames() - 1);
+        crate::assist::RootTarget {
+            pos: r.clip.root_pos[t] + Vector3::new(0.0, 0.0, self.start_lift),
+            rot: r.clip.root_rot[t],
+            lin_vel: r.track.root_lin_vel[t],
+            ang_vel: r.track.root_ang_vel[t],
+        }
+    }
+
     /// One policy step with action a (23 values).
     pub fn step(&mut self, action: &[f64; G1_DOF]) -> StepResult {
         if self.step_count == self.next_push {
@@ -434,11 +456,24 @@ impl TrackingEnv {
         let scale = self.robot.config.action_scale;
         let base = self.action_base();
         let target: [f64; G1_DOF] = std::array::from_fn(|i| base[i] + scale * action[i]);
+        let assist = (self.assist_scale > 0.0).then(|| self.assist_target());
         let t0 = std::time::Instant::now();
         for _ in 0..self.config.decimation {
             let (q, qd) = self.world.joint_state();
             let tau = self.pd.torques(&target, &q, &qd);
             self.world.apply_joint_torques(&tau);
+            if let Some(goal) = &assist {
+                let (v, w) = self.world.root_twist();
+                let (f, t) = crate::assist::root_wrench(
+                    &self.config.assist,
+                    self.assist_scale,
+                    goal,
+                    &self.world.root_pose(),
+                    &v,
+                    &w,
+                );
+                self.world.apply_root_wrench(f, t);
+            }
             self.world.step();
             self.last_torques = tau;
         }

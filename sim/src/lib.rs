@@ -9,6 +9,7 @@ pub(crate) use rapier3d_f64 as rapier;
 
 pub mod actuation;
 pub mod articulated;
+pub mod assist;
 pub mod bodies;
 pub mod env;
 pub mod error;

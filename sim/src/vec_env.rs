@@ -99,6 +99,13 @@ impl VecEnv {
         }
     }
 
+    /// Sets the assist scale s of every env's root wrench (see `vms_config::assist`; 0: off).
+    pub fn set_assist_scale(&mut self, scale: f64) {
+        for e in &mut self.envs {
+            e.assist_scale = scale;
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.envs.len()
     }

@@ -84,26 +84,32 @@ fn free_flight_matches_mujoco() {
     assert_eq!(checked, states.len());
 }
 
-/// Independently of MuJoCo: in free flight with no torques, gravity is the only external force,
-/// so the linear momentum falls by m g t and the angular momentum about the centre of mass stays
-/// (up to the first-order integrator's drift).
-#[test]
-fn free_flight_keeps_momentum() {
-    let robot = Robot::g1();
-    let mut world = G1World::new(
+/// A world of the articulated engine without joint limits, and a pose 5 m above the ground.
+fn in_the_air(robot: &'static Robot) -> (G1World, Isometry3<f64>) {
+    let world = G1World::new(
         robot,
         &WorldConfig {
             joint_limits: false,
             ..articulated()
         },
     );
-    let (lo, hi) = robot.joint_limits();
-    let q: [f64; G1_DOF] = std::array::from_fn(|i| 0.5 * (lo[i] + hi[i]));
-    let qd: [f64; G1_DOF] = std::array::from_fn(|i| ((i * 5) % 7) as f64 * 0.3 - 0.9);
     let root = Isometry3::from_parts(
         Translation3::new(0.0, 0.0, 5.0),
         UnitQuaternion::from_euler_angles(0.1, -0.2, 0.7),
     );
+    (world, root)
+}
+
+/// Independently of MuJoCo: in free flight with no torques, gravity is the only external force,
+/// so the linear momentum falls by m g t and the angular momentum about the centre of mass stays
+/// (up to the first-order integrator's drift).
+#[test]
+fn free_flight_keeps_momentum() {
+    let robot = Robot::g1();
+    let (mut world, root) = in_the_air(robot);
+    let (lo, hi) = robot.joint_limits();
+    let q: [f64; G1_DOF] = std::array::from_fn(|i| 0.5 * (lo[i] + hi[i]));
+    let qd: [f64; G1_DOF] = std::array::from_fn(|i| ((i * 5) % 7) as f64 * 0.3 - 0.9);
     world.set_state(&root, &q, &[0.5, -0.3, 1.0, 0.4, -0.8, 0.3], &qd);
     let a = world.articulated().unwrap();
     let (p0, l0, _) = a.momentum();
@@ -251,4 +257,49 @@ fn a_diverged_state_stays_non_finite_without_panicking() {
         .vector
         .iter()
         .all(|x| x.is_finite()));
+}
+
+/// An external root wrench changes the momenta by its impulse: in free flight, the joints held
+/// near their pose by stiff PD (internal torques: no change of momentum), Δp = (F − m g e_z) t
+/// and, for a couple (F = 0), ΔL_c = τ t, while the wrench lasts; then only gravity acts.
+#[test]
+fn a_root_wrench_changes_the_momenta_by_its_impulse() {
+    use nalgebra::Vector3;
+    use vms_sim::PdController;
+    let robot = Robot::g1();
+    let (mut world, root) = in_the_air(robot);
+    let q0 = robot.default_pose();
+    let pd = PdController::new(robot, stand_gains(robot));
+    let mass = world.mass();
+    let n = 40;
+    let run = |world: &mut G1World, force: Vector3<f64>, torque: Vector3<f64>, steps| {
+        for _ in 0..steps {
+            let (q, qd) = world.joint_state();
+            world.apply_joint_torques(&pd.torques(&q0, &q, &qd));
+            world.apply_root_wrench(force, torque);
+            world.step();
+        }
+        let (p, l, _) = world.articulated().unwrap().momentum();
+        (p, l)
+    };
+    world.set_state(&root, &q0, &[0.0; 6], &[0.0; G1_DOF]);
+    let force = Vector3::new(40.0, -25.0, 100.0);
+    let (p, _) = run(&mut world, force, Vector3::zeros(), n);
+    let want = (force - Vector3::new(0.0, 0.0, mass * 9.81)) * (n as f64 * 0.005);
+    assert!((p - want).norm() < 5e-3 * want.norm(), "p {p} vs {want}");
+    world.set_state(&root, &q0, &[0.0; 6], &[0.0; G1_DOF]);
+    let couple = Vector3::new(3.0, -2.0, 5.0);
+    let (p, l) = run(&mut world, Vector3::zeros(), couple, n);
+    let want = couple * (n as f64 * 0.005);
+    assert!((l - want).norm() < 0.02 * want.norm(), "L {l} vs {want}");
+    assert!(
+        p.xy().norm() < 1e-3 * p.norm(),
+        "a couple pushes no centre of mass: {p}"
+    );
+    // The wrench lasts one step: stepping on without it, only gravity acts.
+    let (_, l2) = run(&mut world, Vector3::zeros(), Vector3::zeros(), 20);
+    assert!(
+        (l2 - l).norm() < 0.02 * l.norm(),
+        "L {l} -> {l2} without a wrench"
+    );
 }

@@ -320,6 +320,43 @@ fn stand_gains_keep_zero_actions_up_where_the_training_gains_fall() {
     );
 }
 
+/// The assistive root wrench (`runner.assist`) holds up a robot that the training gains alone
+/// let fall: zero actions on `stand` fall within ~1.2 s unassisted and stand the whole 3 s at
+/// s = 1, the root near the reference; envs start with no assist (evaluation never sets it).
+#[test]
+fn the_assist_holds_up_what_the_training_gains_let_fall() {
+    let run = |scale: f64| {
+        let mut e = nominal_stand(EnvConfig::default());
+        assert_eq!(e.assist_scale, 0.0, "an env never assists unless told");
+        e.assist_scale = scale;
+        let mut n = 0;
+        let mut worst: f64 = 0.0;
+        loop {
+            let r = e.step(&[0.0; G1_DOF]);
+            n += 1;
+            let (s, g) = (e.robot_state(), e.reference().frame(e.frame()));
+            worst = worst.max((s.root_pos - g.root_pos).norm());
+            if r.terminated() || r.truncated || n == 150 {
+                return (n, r.terminated(), worst);
+            }
+        }
+    };
+    let (unassisted, fell, _) = run(0.0);
+    assert!(
+        fell && unassisted < 100,
+        "unassisted: {unassisted} steps, fell {fell}"
+    );
+    let (assisted, fell, worst) = run(1.0);
+    assert!(
+        !fell && assisted > unassisted,
+        "assisted: {assisted} steps, fell {fell}"
+    );
+    assert!(
+        worst < 0.1,
+        "assisted root within {worst} m of the reference"
+    );
+}
+
 /// The segment reward after a step looks at exactly the frames the observation before it
 /// previewed; the push interval is in seconds of policy steps (Δt = decimation · 5 ms).
 #[test]

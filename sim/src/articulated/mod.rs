@@ -89,6 +89,9 @@ pub struct ArticulatedWorld {
     nu: [f64; NV],
     /// Generalized joint forces τ for the next step [N m].
     tau: [f64; NV],
+    /// External wrench on the pelvis for the next step only, about the pelvis origin in world
+    /// axes: [τ (N m); F (N)] (the assistive root wrench).
+    root_wrench: [f64; 6],
     /// World pose of each body.
     poses: Vec<Isometry3<f64>>,
     // Per-step buffers.
@@ -159,6 +162,7 @@ impl ArticulatedWorld {
             q: [0.0; NV],
             nu: [0.0; NV],
             tau: [0.0; NV],
+            root_wrench: [0.0; 6],
             poses: vec![Isometry3::identity(); nb],
             s: vec![Spatial::ZERO; nb],
             vel: vec![Spatial::ZERO; nb],
@@ -265,6 +269,13 @@ impl ArticulatedWorld {
         for (i, &t) in tau.iter().enumerate() {
             self.tau[dof(self.tree.joint_body[i])] = t;
         }
+    }
+
+    /// An external force F [N] and torque τ [N m] on the pelvis, about its origin, world axes,
+    /// for the next step only (the assistive root wrench).
+    pub fn apply_root_wrench(&mut self, force: Vector3<f64>, torque: Vector3<f64>) {
+        self.root_wrench[..3].copy_from_slice(torque.as_slice());
+        self.root_wrench[3..].copy_from_slice(force.as_slice());
     }
 
     /// Linear momentum p [kg m/s], angular momentum L about the centre of mass [kg m²/s] and
@@ -377,6 +388,11 @@ impl ArticulatedWorld {
         let mut rhs = [0.0; NV];
         rhs[..3].copy_from_slice((-self.force[0].ang).as_slice());
         rhs[3..6].copy_from_slice((-self.force[0].lin).as_slice());
+        // The base rows are the wrench about the pelvis origin: an external one adds to them.
+        for k in 0..6 {
+            rhs[k] += self.root_wrench[k];
+        }
+        self.root_wrench = [0.0; 6];
         for b in 1..nb {
             rhs[dof(b)] = self.tau[dof(b)] - self.s[b].dot(&self.force[b]);
         }

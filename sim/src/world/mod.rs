@@ -127,6 +127,12 @@ impl G1World {
         each!(self, w => w.apply_joint_torques(tau))
     }
 
+    /// An external force F [N] and torque τ [N m] on the pelvis, τ about the pelvis origin,
+    /// world axes, for the next step only (the assistive root wrench).
+    pub fn apply_root_wrench(&mut self, force: Vector3<f64>, torque: Vector3<f64>) {
+        each!(self, w => w.apply_root_wrench(force, torque))
+    }
+
     /// Advances the physics by one step (dt = 5 ms).
     pub fn step(&mut self) {
         each!(self, w => w.step())

@@ -27,6 +27,8 @@ pub struct RapierWorld {
     link_ids: [usize; G1_DOF],
     /// Index of each joint in the multibody's generalized coordinates.
     dof_ids: [usize; G1_DOF],
+    /// The pelvis's external force and torque (about its centre of mass) for the next step.
+    root_wrench: Option<(Vector, Vector)>,
 }
 
 fn v(x: &Vector3<f64>) -> Vector {
@@ -157,6 +159,7 @@ impl RapierWorld {
             multibody,
             link_ids: [0; G1_DOF],
             dof_ids: [0; G1_DOF],
+            root_wrench: None,
         };
         let mbj = &g.world.multibody_joints;
         g.link_ids = std::array::from_fn(|i| {
@@ -348,8 +351,29 @@ impl RapierWorld {
         }
     }
 
+    /// An external force F [N] and torque τ [N m] on the pelvis, τ about its origin, world
+    /// axes, for the next step only (the assistive root wrench). rapier applies forces at the
+    /// centre of mass c: τ_c = τ + (o − c) × F.
+    pub fn apply_root_wrench(&mut self, force: Vector3<f64>, torque: Vector3<f64>) {
+        let root = self.root_pose();
+        let arm = -(root.rotation * self.tree.bodies[0].com);
+        self.root_wrench = Some((v(&force), v(&(torque + arm.cross(&force)))));
+    }
+
     /// Advances the physics by one step (dt = 5 ms).
     pub fn step(&mut self) {
+        let wrench = self.root_wrench.take();
+        if let Some((f, t)) = wrench {
+            let rb = &mut self.world.bodies[self.bodies[0]];
+            rb.add_force(f, true);
+            rb.add_torque(t, true);
+        }
         self.world.step();
+        if let Some((_, t)) = wrench {
+            // The pelvis also carries the joints' reaction torques: take back only the wrench.
+            let rb = &mut self.world.bodies[self.bodies[0]];
+            rb.reset_forces(false);
+            rb.add_torque(-t, false);
+        }
     }
 }
