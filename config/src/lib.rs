@@ -15,6 +15,7 @@ pub mod obs;
 pub mod oracle;
 pub mod ppo;
 pub mod runner;
+pub mod symmetry;
 pub mod toml_text;
 pub mod train;
 

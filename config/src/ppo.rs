@@ -43,6 +43,11 @@ pub struct PpoConfig {
     /// K_im: c_im(k) = c_im · max(0, 1 − k / K_im) at iteration k (linear anneal to 0; 0 keeps
     /// the term at c_im for the whole run).
     pub imitation_iterations: usize,
+    /// Left–right symmetry augmentation (rsl_rl's symmetry module, data augmentation; not in the
+    /// paper): every batch also holds each transition's mirror (`vms_config::symmetry`: the
+    /// mirrored observation and action, with the transition's log π_old, value, return and
+    /// advantage), so that each update learns from twice the transitions per sample collected.
+    pub symmetry: bool,
 }
 
 impl Default for PpoConfig {
@@ -65,6 +70,7 @@ impl Default for PpoConfig {
             backend: Backend::Fused,
             imitation_coef: 0.0,
             imitation_iterations: 0,
+            symmetry: false,
         }
     }
 }

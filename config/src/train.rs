@@ -273,6 +273,12 @@ impl TrainConfig {
                 format!("{} is above timeout_up {}", pc.timeout_down, pc.timeout_up),
             ));
         }
+        if self.ppo.symmetry && self.encoder.enabled {
+            return Err(ConfigError::new(
+                "ppo.symmetry",
+                "the history encoder's windows have no mirror yet: turn one of them off",
+            ));
+        }
         self.runner.assist.validate("runner.assist")?;
         self.env.assist.validate("env.assist")?;
         let c = self.ppo.imitation_coef;
@@ -368,6 +374,13 @@ mod tests {
         assert_eq!(ok.runner.iterations, 7);
         let e = TrainConfig::resolve(None, Some("[env]\naction = \"delta\""), None).unwrap_err();
         assert_eq!(e.field, "env.action", "{e}");
+        let both = "[ppo]\nsymmetry = true\n[encoder]\nenabled = true";
+        let e = TrainConfig::resolve(None, Some(both), None).unwrap_err();
+        assert_eq!(e.field, "ppo.symmetry", "{e}");
+        let e = TrainConfig::resolve(None, Some("[runner.assist]\nstep = -1.0"), None).unwrap_err();
+        assert_eq!(e.field, "runner.assist.step", "{e}");
+        let e = TrainConfig::resolve(None, Some("[env.assist]\nkp_pos = inf"), None).unwrap_err();
+        assert_eq!(e.field, "env.assist.kp_pos", "{e}");
     }
 
     #[test]

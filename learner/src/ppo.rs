@@ -63,12 +63,22 @@ pub fn gaussian_kl(
     mu: &Tensor,
     sigma: &Tensor,
 ) -> Result<Tensor> {
+    gaussian_kl_rows(mu_old, sigma_old, mu, sigma)?.mean_all()
+}
+
+/// KL(N(μ_old, σ_old) ‖ N(μ, σ)) summed over action dims, per row (b).
+pub fn gaussian_kl_rows(
+    mu_old: &Tensor,
+    sigma_old: &Tensor,
+    mu: &Tensor,
+    sigma: &Tensor,
+) -> Result<Tensor> {
     // log(σ/σ_old) + (σ_old² + (μ_old − μ)²) / (2σ²) − ½
     let log_ratio = sigma.broadcast_div(sigma_old)?.log()?;
     let num = (sigma_old.sqr()? + (mu_old - mu)?.sqr()?)?;
     let den = (sigma.sqr()? * 2.0)?;
     let term = ((log_ratio + num.broadcast_div(&den)?)? - 0.5)?;
-    term.sum(1)?.mean_all()
+    term.sum(1)
 }
 
 /// Statistics of one update.
@@ -450,13 +460,21 @@ impl Ppo {
 
         let mean = self.policy.actor.mean(&obs)?;
         let sigma = self.policy.actor.std()?;
-        let kl = gaussian_kl(
+        let kl_rows = gaussian_kl_rows(
             &mu_old,
             &sigma_old,
             &mean,
             &sigma.unsqueeze(0)?.broadcast_as(mean.shape())?,
         )?
-        .to_scalar::<f32>()? as f64;
+        .to_vec1::<f32>()?;
+        // Only the behaviour policy's own transitions where the batch holds mirrors too.
+        let counted: Vec<f32> = chunk
+            .iter()
+            .zip(&kl_rows)
+            .filter(|(&i, _)| s.kl_rows.is_none_or(|k| i < k))
+            .map(|(_, &x)| x)
+            .collect();
+        let kl = counted.iter().map(|&x| x as f64).sum::<f64>() / counted.len().max(1) as f64;
         let lp = self.policy.actor.log_prob(&mean, &actions)?;
         let ratio = (lp - old_lp)?.exp()?;
         let l_clip = surrogate_loss(&ratio, &adv, self.config.clip)?;

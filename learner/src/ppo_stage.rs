@@ -9,6 +9,7 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 use serde::{Deserialize, Serialize};
+use vms_config::symmetry::SignedPermutation;
 use vms_config::{ActorConfig, PpoConfig, RunnerConfig, TrainConfig};
 use vms_policy::stage_checkpoint::{self, StageMeta};
 use vms_policy::{Normalizer, Policy, PolicyKind, PolicyShape};
@@ -44,6 +45,15 @@ pub struct PpoStage {
     pub full_config: serde_json::Value,
     /// The history encoder's optimizer, where the policy has one.
     pub encoder: Option<EncoderTrainer>,
+    /// The mirrors of critic rows and actions, where the batch is augmented by symmetry.
+    symmetry: Option<Mirror>,
+}
+
+/// Left–right mirrors of a batch's rows (`ppo.symmetry`).
+#[derive(Debug, Clone)]
+struct Mirror {
+    critic: SignedPermutation,
+    action: SignedPermutation,
 }
 
 /// What a checkpoint adds to `CheckpointMeta` for an exact resume.
@@ -181,13 +191,51 @@ impl PpoStage {
     pub fn from_config(cfg: &TrainConfig) -> Result<PpoStage, LearnerError> {
         let full = serde_json::to_value(cfg).expect("plain data");
         let shape = vms_policy::shape_of(cfg, PolicyKind::Teacher);
-        Self::build(
+        let mut stage = Self::build(
             chunk_spec(cfg),
             shape,
             cfg.ppo.clone(),
             cfg.runner.clone(),
             full,
-        )
+        )?;
+        if cfg.ppo.symmetry {
+            if cfg.encoder.enabled {
+                return Err(LearnerError::Batch(
+                    "ppo.symmetry: the history encoder's windows have no mirror yet; turn one off"
+                        .into(),
+                ));
+            }
+            let critic = vms_config::symmetry::critic_mirror(&vms_config::g1_layouts(&cfg.env))
+                .map_err(|e| LearnerError::Batch(e.to_string()))?;
+            stage.set_symmetry(critic, vms_config::symmetry::g1_joint_mirror())?;
+        }
+        Ok(stage)
+    }
+
+    /// Augments every batch with its transitions' mirrors: `critic` maps a critic row (its
+    /// first `actor_dim` values the actor row), `action` an action. Refused where the sizes
+    /// differ from the chunks' or the policy has a history encoder.
+    pub fn set_symmetry(
+        &mut self,
+        critic: SignedPermutation,
+        action: SignedPermutation,
+    ) -> Result<(), LearnerError> {
+        if critic.len() != self.spec.critic_dim || action.len() != self.spec.action_dim {
+            return Err(LearnerError::Batch(format!(
+                "ppo.symmetry: mirrors of {} / {} values for critic rows of {} and actions of {}",
+                critic.len(),
+                action.len(),
+                self.spec.critic_dim,
+                self.spec.action_dim
+            )));
+        }
+        if self.spec.history.is_some() {
+            return Err(LearnerError::Batch(
+                "ppo.symmetry: the history encoder's windows have no mirror yet".into(),
+            ));
+        }
+        self.symmetry = Some(Mirror { critic, action });
+        Ok(())
     }
 
     fn build(
@@ -228,6 +276,7 @@ impl PpoStage {
             spec,
             full_config,
             encoder,
+            symmetry: None,
         })
     }
 
@@ -251,6 +300,8 @@ impl PpoStage {
         let mut st = RolloutStorage::new(t_len, n, input_dim, cd, a);
         let mut reward_sum = 0.0f64;
         let mut c_rows = Vec::with_capacity(n * cd);
+        // The raw critic rows of the whole batch, for their mirrors.
+        let mut raw = Vec::new();
         let mut replays: Vec<HistoryReplay> = match s.history {
             Some(h) => chunks.iter().map(|c| HistoryReplay::new(c, h)).collect(),
             None => Vec::new(),
@@ -290,6 +341,9 @@ impl PpoStage {
                         .zip(&c.truncated[r])
                         .map(|(&a, &b)| a != 0 || b != 0),
                 );
+            }
+            if self.symmetry.is_some() {
+                raw.extend_from_slice(&c_rows);
             }
             let mut a_rows: Vec<f32> = c_rows
                 .chunks_exact(cd)
@@ -336,7 +390,57 @@ impl PpoStage {
         policy.critic_norm.normalize(&mut last);
         let last_values = policy.values_normalized(&last, n)?;
         st.compute_returns(&last_values, gamma, self.ppo.config.lambda);
+        if let Some(m) = &self.symmetry {
+            self.mirror_into(&mut st, &raw, m);
+        }
         Ok((st, reward_sum / (n * t_len) as f64, enc))
+    }
+
+    /// Appends the mirror of every transition of `st` (raw critic rows `raw`): the mirrored
+    /// rows normalized as the originals are, the mirrored actions, means and labels, σ
+    /// permuted, and the original's log π_old, V_old, return and advantage (rsl_rl's data
+    /// augmentation; exact for a policy and value that are themselves symmetric). The batch is
+    /// then 2T steps of the same N envs.
+    fn mirror_into(&self, st: &mut RolloutStorage, raw: &[f32], m: &Mirror) {
+        let policy = &self.ppo.policy;
+        let (ad, cd) = (self.spec.actor_dim, self.spec.critic_dim);
+        let mut mc = Vec::with_capacity(raw.len());
+        m.critic.apply_rows(raw, &mut mc);
+        let mut ma: Vec<f32> = mc
+            .chunks_exact(cd)
+            .flat_map(|row| row[..ad].iter().copied())
+            .collect();
+        policy.actor_norm.normalize(&mut ma);
+        policy.critic_norm.normalize(&mut mc);
+        st.actor_obs.extend(ma);
+        st.critic_obs.extend(mc);
+        let a = &m.action;
+        let mirrored = |v: &mut Vec<f32>| {
+            let mut out = Vec::with_capacity(v.len());
+            a.apply_rows(v, &mut out);
+            v.extend(out);
+        };
+        mirrored(&mut st.actions);
+        mirrored(&mut st.means);
+        mirrored(&mut st.reference_actions);
+        let stds: Vec<f32> = st
+            .stds
+            .chunks_exact(a.len())
+            .flat_map(|row| a.index.iter().map(|&i| row[i]))
+            .collect();
+        st.stds.extend(stds);
+        for v in [
+            &mut st.log_probs,
+            &mut st.values,
+            &mut st.rewards,
+            &mut st.advantages,
+            &mut st.returns,
+        ] {
+            v.extend_from_within(..);
+        }
+        st.dones.extend_from_within(..);
+        st.kl_rows = Some(st.steps * st.envs);
+        st.steps *= 2;
     }
 }
 

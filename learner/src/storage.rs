@@ -60,6 +60,10 @@ pub struct RolloutStorage {
     pub returns: Vec<f32>,
     /// a_ref, the imitation term's labels (rows × action_dim; empty without the term).
     pub reference_actions: Vec<f32>,
+    /// Where only the first rows are the behaviour policy's own transitions (the rest their
+    /// mirrors, `ppo.symmetry`): how many. The KL that adapts the learning rate is theirs alone
+    /// (rsl_rl), since the mirrors' μ_old is the mirror of another state's mean. None: all.
+    pub kl_rows: Option<usize>,
 }
 
 impl RolloutStorage {

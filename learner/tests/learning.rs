@@ -706,3 +706,75 @@ fn the_assist_scale_anneals_reaches_the_envs_and_survives_a_resume() {
         assert_eq!(off.weights("clock", 0, false).unwrap().assist_scale, 0.0);
     }
 }
+
+/// Symmetry augmentation (`ppo.symmetry`): with the reach task's mirror (y ↦ −y, exact for
+/// this task) every batch holds each transition and, after it, its mirror — the mirrored
+/// observation normalized as the original is, the mirrored action and mean, σ permuted, the
+/// same log π_old, value, return and advantage; the KL that adapts the rate is the originals'
+/// alone (over the mirrors, whose μ_old is another state's, it would pin the rate at its floor)
+/// — and the run learns.
+#[test]
+fn symmetry_augmentation_appends_each_transitions_mirror_and_learns() {
+    use vms_config::symmetry::SignedPermutation;
+    let (mut learn, mut collector, spec) = reach_setup();
+    let critic = SignedPermutation {
+        index: vec![0, 1, 2, 3],
+        sign: vec![1.0, -1.0, 1.0, -1.0],
+    };
+    let action = SignedPermutation {
+        index: vec![0, 1],
+        sign: vec![1.0, -1.0],
+    };
+    let err = learn
+        .set_symmetry(action.clone(), action.clone())
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("ppo.symmetry"), "{err}");
+    learn.set_symmetry(critic.clone(), action.clone()).unwrap();
+    let mut batches = BatchAssembler::new(spec, 1, 0);
+    let mut rewards = Vec::new();
+    for k in 0..40 {
+        collector
+            .apply_weights(&learn.weights("reach", 0, false).unwrap())
+            .unwrap();
+        let chunk = collector.collect(24).unwrap();
+        if k == 3 {
+            let (st, _, _) = learn.storage(std::slice::from_ref(&chunk)).unwrap();
+            let n = 24 * 32;
+            assert_eq!((st.len(), st.steps, st.envs), (2 * n, 48, 32));
+            // The learning rate adapts on the behaviour policy's own transitions only.
+            assert_eq!(st.kl_rows, Some(n));
+            let halves = |v: &[f32], d: usize| (v[..n * d].to_vec(), v[n * d..].to_vec());
+            for (v, d) in [(&st.actions, 2), (&st.means, 2)] {
+                let (a, b) = halves(v, d);
+                let mut m = Vec::new();
+                action.apply_rows(&a, &mut m);
+                assert_eq!(m, b);
+            }
+            for v in [&st.log_probs, &st.values, &st.advantages, &st.returns] {
+                let (a, b) = halves(v, 1);
+                assert_eq!(a, b);
+            }
+            let mut want = Vec::new();
+            critic.apply_rows(&chunk.critic_obs, &mut want);
+            learn.ppo.policy.actor_norm.normalize(&mut want);
+            assert_eq!(&st.actor_obs[n * 4..], &want[..]);
+            assert_eq!(&st.stds[n * 2..], &st.stds[..n * 2]);
+        }
+        batches.offer(chunk, learn.version()).unwrap();
+        rewards.push(
+            learn
+                .update(&batches.take(learn.version()).unwrap())
+                .unwrap()
+                .mean_reward,
+        );
+    }
+    let (r0, r1) = (
+        rewards[..5].iter().sum::<f64>() / 5.0,
+        rewards[35..].iter().sum::<f64>() / 5.0,
+    );
+    assert!(
+        r1 > 2.0 * r0 && r1 > r0 + 0.02,
+        "reward did not rise: {r0:.3} -> {r1:.3}"
+    );
+}

@@ -656,3 +656,79 @@ fn an_episode_starts_on_the_floor_whatever_height_the_clip_has_and_a_hop_stays_a
         }
     }
 }
+
+/// The G1's left–right mirror (`vms_config::symmetry`) is the simulator's: the mirror tables
+/// name the robot's joints in order, and an env on the mirrored clip (root y and the rotation
+/// mirrored, joints by the joint mirror), driven by the mirrored actions, observes the mirror of
+/// what the env on the clip observes — at the start and after 25 policy steps of physics.
+#[test]
+fn the_mirror_maps_an_episode_onto_the_mirrored_episode() {
+    use nalgebra::{Matrix3, Rotation3, UnitQuaternion};
+    use vms_config::symmetry::{critic_mirror, g1_joint_mirror};
+    let robot = Robot::g1();
+    let names = robot.model.dof_names();
+    let j = g1_joint_mirror();
+    for (i, n) in names.iter().enumerate() {
+        let m = names[j.index[i]];
+        let flipped = n
+            .replace("left", "L")
+            .replace("right", "left")
+            .replace('L', "right");
+        assert_eq!(m, flipped, "joint {i} mirrors to {m}");
+        let sign = if n.contains("roll") || n.contains("yaw") {
+            -1.0
+        } else {
+            1.0
+        };
+        assert_eq!(j.sign[i], sign, "{n}");
+    }
+    let clip = reference("kick").clip;
+    let mm = Matrix3::from_diagonal(&nalgebra::Vector3::new(1.0, -1.0, 1.0));
+    let mirror_rot = |r: &UnitQuaternion<f64>| {
+        let m = mm * r.to_rotation_matrix().matrix() * mm;
+        UnitQuaternion::from_rotation_matrix(&Rotation3::from_matrix_unchecked(m))
+    };
+    let mirror_q = |q: &[f64; G1_DOF]| -> [f64; G1_DOF] {
+        std::array::from_fn(|i| j.sign[i] as f64 * q[j.index[i]])
+    };
+    let mut mirrored = clip.clone();
+    mirrored.name = "kick_mirrored".into();
+    mirrored.root_pos = clip.root_pos.iter().map(|p| mm * p).collect();
+    mirrored.root_rot = clip.root_rot.iter().map(mirror_rot).collect();
+    mirrored.q = clip.q.iter().map(mirror_q).collect();
+    let env_of = |c: vms_motion::MotionClip| {
+        let mut cfg = EnvConfig {
+            rsi: vms_sim::env::RsiNoise::off(),
+            ..EnvConfig::default()
+        };
+        cfg.randomization.enabled = false;
+        let mut e = TrackingEnv::new(robot, Arc::new(vec![Reference::new(c, robot)]), cfg, 5);
+        e.reset_at(3, 0, 0).unwrap();
+        e
+    };
+    let (mut a, mut b) = (env_of(clip), env_of(mirrored));
+    let cm = critic_mirror(a.layouts()).unwrap();
+    let (mut oa, mut ob, mut want) = (Vec::new(), Vec::new(), Vec::new());
+    for step in 0..=25 {
+        a.critic_obs(&mut oa);
+        b.critic_obs(&mut ob);
+        want.clear();
+        cm.apply_rows(&oa, &mut want);
+        let worst = want
+            .iter()
+            .zip(&ob)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0f32, f32::max);
+        // Exact at the start; then up to the robot model's own small asymmetries and the
+        // physics' rounding (measured ≤ 8.5e-3, mostly joint velocities).
+        let bound = if step == 0 { 1e-4 } else { 0.02 };
+        assert!(
+            worst < bound,
+            "step {step}: |mirror(obs) − obs(mirrored)| = {worst}"
+        );
+        let act: [f64; G1_DOF] =
+            std::array::from_fn(|i| 0.3 * ((i as f64) * 0.7 + step as f64 * 0.1).sin());
+        a.step(&act);
+        b.step(&mirror_q(&act));
+    }
+}

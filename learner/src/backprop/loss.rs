@@ -21,6 +21,8 @@ pub struct Targets {
     pub values_old: Vec<f32>,
     /// a_ref, the imitation term's labels (rows × A; read only with c_im > 0).
     pub reference_actions: Vec<f32>,
+    /// Per row, whether its KL counts (empty: every row's does; see `RolloutStorage::kl_rows`).
+    pub kl_mask: Vec<bool>,
 }
 
 /// Coefficients of the loss.
@@ -69,6 +71,7 @@ pub fn ppo_loss(
     let log_norm: f32 =
         ls.iter().sum::<f32>() + 0.5 * a_dim as f32 * (2.0 * std::f32::consts::PI).ln();
     let mut st = LossStats::default();
+    let mut kl_count = 0usize;
     let mut d_ls = vec![0.0f64; a_dim];
     let (eps, lo, hi) = (cfg.clip, 1.0 - cfg.clip, 1.0 + cfg.clip);
     for r in 0..rows {
@@ -84,7 +87,10 @@ pub fn ppo_loss(
             kl += (sigma[a] / so[a]).ln() + (so[a] * so[a] + dm * dm) / (2.0 * sigma[a] * sigma[a])
                 - 0.5;
         }
-        st.kl += kl as f64;
+        if t.kl_mask.is_empty() || t.kl_mask[r] {
+            st.kl += kl as f64;
+            kl_count += 1;
+        }
         let log_prob = -0.5 * quad - log_norm;
         let ratio = (log_prob - t.log_prob_old[r]).exp();
         let adv = t.advantages[r];
@@ -151,7 +157,7 @@ pub fn ppo_loss(
     }
     st.surrogate /= rows as f64;
     st.value /= rows as f64;
-    st.kl /= rows as f64;
+    st.kl /= kl_count.max(1) as f64;
     st.clip_fraction /= rows as f64;
     st.imitation /= rows as f64;
     st.entropy = entropy as f64;

@@ -196,6 +196,10 @@ impl BackpropUpdate {
         if cfg.imitation_coef > 0.0 {
             gather(&mut t.reference_actions, &s.reference_actions, a, idx);
         }
+        t.kl_mask.clear();
+        if let Some(k) = s.kl_rows {
+            t.kl_mask.extend(idx.iter().map(|&i| i < k));
+        }
         self.actor
             .prog
             .forward(&self.actor.theta, &mut self.actor.ex);
