@@ -166,7 +166,13 @@ fn a_restarted_coordinator_keeps_the_job_and_the_workers_reconnect() {
             .await
             .unwrap()
             .into_inner();
-        assert_eq!(state(&after), JobState::Running);
+        // Kept: still running, or already done where the learner finished its 40 iterations
+        // while the coordinator was down (a fast machine) — never lost or failed.
+        assert!(
+            matches!(state(&after), JobState::Running | JobState::Succeeded),
+            "after the restart: {:?}",
+            state(&after)
+        );
         assert!(
             progress(&after).iteration >= progress(&mid).iteration,
             "progress survives the restart"
