@@ -107,58 +107,39 @@ impl AssistCurriculum {
 
     /// Checks the rule's numbers; the error names the field under `prefix` (`runner.assist`).
     pub fn validate(&self, prefix: &str) -> Result<(), crate::ConfigError> {
-        for (name, f) in [
-            ("timeout_down", self.timeout_down),
-            ("timeout_up", self.timeout_up),
-        ] {
-            if !(0.0..=1.0).contains(&f) {
-                return Err(crate::ConfigError::new(
-                    format!("{prefix}.{name}"),
-                    format!("{f} is not a fraction of episodes in [0, 1]"),
-                ));
-            }
-        }
-        if self.timeout_down > self.timeout_up {
-            return Err(crate::ConfigError::new(
-                format!("{prefix}.timeout_down"),
-                format!(
-                    "{} is above timeout_up {}",
-                    self.timeout_down, self.timeout_up
-                ),
-            ));
-        }
-        for (name, x) in [("initial", self.initial), ("step", self.step)] {
-            if !(x.is_finite() && x >= 0.0) {
-                return Err(crate::ConfigError::new(
-                    format!("{prefix}.{name}"),
-                    format!("must be zero or positive and finite, got {x}"),
-                ));
-            }
-        }
-        Ok(())
+        crate::runner::check_timeout_band(prefix, self.timeout_down, self.timeout_up)?;
+        non_negative(prefix, &[("initial", self.initial), ("step", self.step)])
     }
 }
 
 impl AssistGains {
     /// Checks the gains; the error names the field under `prefix` (`env.assist`).
     pub fn validate(&self, prefix: &str) -> Result<(), crate::ConfigError> {
-        for (name, x) in [
-            ("kp_pos", self.kp_pos),
-            ("kd_pos", self.kd_pos),
-            ("kp_rot", self.kp_rot),
-            ("kd_rot", self.kd_rot),
-            ("max_force", self.max_force),
-            ("max_torque", self.max_torque),
-        ] {
-            if !(x.is_finite() && x >= 0.0) {
-                return Err(crate::ConfigError::new(
-                    format!("{prefix}.{name}"),
-                    format!("must be zero or positive and finite, got {x}"),
-                ));
-            }
-        }
-        Ok(())
+        non_negative(
+            prefix,
+            &[
+                ("kp_pos", self.kp_pos),
+                ("kd_pos", self.kd_pos),
+                ("kp_rot", self.kp_rot),
+                ("kd_rot", self.kd_rot),
+                ("max_force", self.max_force),
+                ("max_torque", self.max_torque),
+            ],
+        )
     }
+}
+
+/// Every `(name, x)` zero or positive and finite; the error names `prefix.name`.
+fn non_negative(prefix: &str, fields: &[(&str, f64)]) -> Result<(), crate::ConfigError> {
+    for &(name, x) in fields {
+        if !(x.is_finite() && x >= 0.0) {
+            return Err(crate::ConfigError::new(
+                format!("{prefix}.{name}"),
+                format!("must be zero or positive and finite, got {x}"),
+            ));
+        }
+    }
+    Ok(())
 }
 
 #[cfg(test)]

@@ -256,23 +256,11 @@ impl TrainConfig {
             }
         }
         let pc = &self.runner.penalty_curriculum;
-        for (field, f) in [
-            ("runner.penalty_curriculum.timeout_down", pc.timeout_down),
-            ("runner.penalty_curriculum.timeout_up", pc.timeout_up),
-        ] {
-            if !(0.0..=1.0).contains(&f) {
-                return Err(ConfigError::new(
-                    field,
-                    format!("{f} is not a fraction of episodes in [0, 1]"),
-                ));
-            }
-        }
-        if pc.timeout_down > pc.timeout_up {
-            return Err(ConfigError::new(
-                "runner.penalty_curriculum.timeout_down",
-                format!("{} is above timeout_up {}", pc.timeout_down, pc.timeout_up),
-            ));
-        }
+        crate::runner::check_timeout_band(
+            "runner.penalty_curriculum",
+            pc.timeout_down,
+            pc.timeout_up,
+        )?;
         if self.ppo.symmetry && self.encoder.enabled {
             return Err(ConfigError::new(
                 "ppo.symmetry",

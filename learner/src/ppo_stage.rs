@@ -199,12 +199,6 @@ impl PpoStage {
             full,
         )?;
         if cfg.ppo.symmetry {
-            if cfg.encoder.enabled {
-                return Err(LearnerError::Batch(
-                    "ppo.symmetry: the history encoder's windows have no mirror yet; turn one off"
-                        .into(),
-                ));
-            }
             let critic = vms_config::symmetry::critic_mirror(&vms_config::g1_layouts(&cfg.env))
                 .map_err(|e| LearnerError::Batch(e.to_string()))?;
             stage.set_symmetry(critic, vms_config::symmetry::g1_joint_mirror())?;
