@@ -107,7 +107,7 @@ impl AssistCurriculum {
 
     /// Checks the rule's numbers; the error names the field under `prefix` (`runner.assist`).
     pub fn validate(&self, prefix: &str) -> Result<(), crate::ConfigError> {
-        crate::runner::check_timeout_band(prefix, self.timeout_down, self.timeout_up)?;
+        crate::timeout_band::check_timeout_band(prefix, self.timeout_down, self.timeout_up)?;
         non_negative(prefix, &[("initial", self.initial), ("step", self.step)])
     }
 }

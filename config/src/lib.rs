@@ -16,6 +16,7 @@ pub mod oracle;
 pub mod ppo;
 pub mod runner;
 pub mod symmetry;
+mod timeout_band;
 pub mod toml_text;
 pub mod train;
 

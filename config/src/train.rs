@@ -256,7 +256,7 @@ impl TrainConfig {
             }
         }
         let pc = &self.runner.penalty_curriculum;
-        crate::runner::check_timeout_band(
+        crate::timeout_band::check_timeout_band(
             "runner.penalty_curriculum",
             pc.timeout_down,
             pc.timeout_up,
