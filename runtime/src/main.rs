@@ -47,7 +47,9 @@ struct Args {
     /// Damping when the newest state is older than this [ms].
     #[arg(long, default_value_t = 60)]
     stale_ms: u64,
-    /// Stop after this long [s] (default: the ramp and the clip, then one second of hold).
+    /// Stop after this long [s] from the first state (default: the ramp and the clip, then one
+    /// second of hold); the wait for the robot's (or the simulator's) first state does not
+    /// count, so a slow start does not eat the time of the ramp or the clip.
     #[arg(long)]
     seconds: Option<f64>,
     /// Pace the ticks at the policy's rate (a simulator otherwise runs as fast as it can).
@@ -213,18 +215,25 @@ fn main() -> anyhow::Result<()> {
     );
     let start = Instant::now();
     let mut last = Phase::Waiting;
-    for k in 0..ticks {
+    let mut since_first_state = 0u64;
+    for k in 0u64.. {
+        if since_first_state >= ticks {
+            break;
+        }
         if stop.load(Ordering::SeqCst) {
             tracing::info!("stopping: damping");
             break;
         }
         let t = ctl.tick(&mut io, &mut policy)?;
+        if since_first_state > 0 || t.phase != Phase::Waiting {
+            since_first_state += 1;
+        }
         if std::mem::discriminant(&t.phase) != std::mem::discriminant(&last) {
             tracing::info!("tick {k}: {:?} (frame {})", t.phase, t.frame);
             last = t.phase.clone();
         }
         if realtime {
-            let next = start + period * (k as u32 + 1);
+            let next = start + period.mul_f64((k + 1) as f64);
             std::thread::sleep(next.saturating_duration_since(Instant::now()));
         }
     }
