@@ -26,6 +26,12 @@ pub struct EncoderConfig {
     pub epochs: usize,
     /// Minibatches per pass.
     pub minibatches: usize,
+    /// Past iterations' (history, physics) pairs kept for E's regression besides the fresh
+    /// batch (0: E learns from the fresh batch alone). Physics is drawn once per episode, so one
+    /// batch holds only about as many distinct draws as envs; with a replay each step's
+    /// minibatch is drawn from `replay + 1` batches' draws (the same number of steps and rows per
+    /// step as without). Memory: `replay` × rows × K × F × 4 bytes (rows = envs × steps).
+    pub replay: usize,
 }
 
 impl Default for EncoderConfig {
@@ -38,11 +44,16 @@ impl Default for EncoderConfig {
             learning_rate: 1e-3,
             epochs: 2,
             minibatches: 4,
+            replay: 0,
         }
     }
 }
 
 impl EncoderConfig {
+    /// The largest `replay` accepted (1,000 batches of the smoke preset's 1,536 ten-step
+    /// histories are ~4.8 GB).
+    pub const MAX_REPLAY: usize = 1000;
+
     /// Output length L = ⌊(K − kernel) / stride⌋ + 1 of the convolution over K steps.
     pub fn conv_len(&self, history: usize) -> usize {
         (history.saturating_sub(self.kernel)) / self.stride.max(1) + 1
@@ -70,6 +81,16 @@ impl EncoderConfig {
                 format!(
                     "{} steps is wider than the history (env.history = {history})",
                     self.kernel
+                ),
+            ));
+        }
+        if self.replay > Self::MAX_REPLAY {
+            return Err(ConfigError::new(
+                "encoder.replay",
+                format!(
+                    "{} past batches is more than {} (each holds a whole batch of histories)",
+                    self.replay,
+                    Self::MAX_REPLAY
                 ),
             ));
         }
@@ -116,5 +137,13 @@ mod tests {
         .validate(10)
         .unwrap_err();
         assert_eq!(e.field, "encoder.learning_rate");
+        let e = EncoderConfig {
+            enabled: true,
+            replay: EncoderConfig::MAX_REPLAY + 1,
+            ..EncoderConfig::default()
+        }
+        .validate(10)
+        .unwrap_err();
+        assert_eq!(e.field, "encoder.replay");
     }
 }

@@ -3,7 +3,11 @@
 //! (the leading fields of the privileged block), `epochs` × `minibatches` Adam steps on
 //! L_enc = mean ‖E(ĥ) − z‖². Before the steps, the latents ẑ the batch was acted with are
 //! scored against z per physics field, beside the best constant predictor (the batch mean of
-//! z): a held-out figure, since the batch is fresh.
+//! z): a held-out figure, since the batch is fresh. With `replay` > 0 the steps draw their
+//! minibatches from the fresh batch and the last `replay` batches (raw histories and raw
+//! physics, normalized with today's statistics at each step).
+
+use std::collections::VecDeque;
 
 use candle_core::{Module, Tensor};
 use candle_nn::{AdamW, Optimizer, ParamsAdamW};
@@ -74,10 +78,20 @@ pub struct EncoderBatch {
     pub targets: Vec<f32>,
 }
 
+/// One batch kept for the replay: raw histories (rows × K·F) and raw physics (rows × |z|).
+struct Replayed {
+    rows: usize,
+    histories: Vec<f32>,
+    physics: Vec<f32>,
+}
+
 pub struct EncoderTrainer {
     pub config: EncoderConfig,
     opt: AdamW,
     rng: ChaCha8Rng,
+    /// The fresh batch and up to `config.replay` past ones, oldest first (empty without a
+    /// replay; not saved in checkpoints: a resume starts it afresh, as E's Adam moments).
+    replay: VecDeque<Replayed>,
 }
 
 impl EncoderTrainer {
@@ -105,7 +119,13 @@ impl EncoderTrainer {
             config,
             opt,
             rng: ChaCha8Rng::seed_from_u64(seed ^ 0x0065_6e63_6f64_6572),
+            replay: VecDeque::new(),
         })
+    }
+
+    /// Rows (fresh batch included) the replay holds now.
+    pub fn replay_rows(&self) -> usize {
+        self.replay.iter().map(|r| r.rows).sum()
     }
 
     /// Scores the batch's latents, then takes the steps; returns the figures. `physics_at` is
@@ -131,9 +151,26 @@ impl EncoderTrainer {
             )));
         }
         let fields = field_errors(&policy.critic_norm, physics_at, &b.latents, &b.targets, p);
+        let loss = if self.config.replay == 0 {
+            self.fresh_steps(policy, b, hd, p)?
+        } else {
+            self.replay_steps(policy, b, physics_at, hd, p)?
+        };
+        Ok(EncoderStats { loss, fields })
+    }
+
+    /// `epochs` passes over the fresh batch in `minibatches` shuffled parts; L_enc of the last
+    /// pass.
+    fn fresh_steps(
+        &mut self,
+        policy: &Policy,
+        b: &EncoderBatch,
+        hd: usize,
+        p: usize,
+    ) -> Result<f64, LearnerError> {
+        let rows = b.targets.len() / p;
         let mut h = b.histories.clone();
         policy.history_norm.normalize(&mut h);
-        let dev = policy.device().clone();
         let mb = rows.div_ceil(self.config.minibatches).max(1);
         let mut order: Vec<usize> = (0..rows).collect();
         let mut loss = 0.0;
@@ -146,17 +183,113 @@ impl EncoderTrainer {
                         .flat_map(|&i| v[i * w..(i + 1) * w].iter().copied())
                         .collect()
                 };
-                let x = Tensor::from_slice(&pick(&h, hd), (idx.len(), hd), &dev)?;
-                let y = Tensor::from_slice(&pick(&b.targets, p), (idx.len(), p), &dev)?;
-                let l = (enc.forward(&x)? - y)?.sqr()?.mean_all()?;
-                let grads = l.backward()?;
-                self.opt.step(&grads)?;
-                sum += l.to_scalar::<f32>()? as f64;
+                sum += self.step(policy, pick(&h, hd), pick(&b.targets, p), idx.len())?;
                 count += 1;
             }
             loss = sum / count.max(1) as f64;
         }
-        Ok(EncoderStats { loss, fields })
+        Ok(loss)
+    }
+
+    /// The same number of steps and rows per step as [`Self::fresh_steps`], each minibatch
+    /// drawn without replacement from the fresh batch and the kept ones; the fresh batch goes
+    /// into the replay (raw: z back through the critic's normalizer) and the oldest beyond
+    /// `replay` leaves it. L_enc of the last `minibatches` steps.
+    fn replay_steps(
+        &mut self,
+        policy: &Policy,
+        b: &EncoderBatch,
+        physics_at: usize,
+        hd: usize,
+        p: usize,
+    ) -> Result<f64, LearnerError> {
+        let rows = b.targets.len() / p;
+        let norm = &policy.critic_norm;
+        let (mean, sd): (Vec<f64>, Vec<f64>) = (0..p)
+            .map(|i| {
+                let m = norm.mean.get(physics_at + i).copied().unwrap_or(0.0);
+                let v = norm.var.get(physics_at + i).copied().unwrap_or(1.0);
+                (m, v.sqrt() + vms_policy::Normalizer::EPS)
+            })
+            .unzip();
+        let physics: Vec<f32> = b
+            .targets
+            .chunks_exact(p)
+            .flat_map(|r| {
+                r.iter()
+                    .enumerate()
+                    .map(|(i, &z)| (z as f64 * sd[i] + mean[i]) as f32)
+                    .collect::<Vec<_>>()
+            })
+            .collect();
+        self.replay.push_back(Replayed {
+            rows,
+            histories: b.histories.clone(),
+            physics,
+        });
+        while self.replay.len() > self.config.replay + 1 {
+            self.replay.pop_front();
+        }
+        // (batch, row) of every pooled row.
+        let pool: Vec<(usize, usize)> = self
+            .replay
+            .iter()
+            .enumerate()
+            .flat_map(|(k, r)| (0..r.rows).map(move |i| (k, i)))
+            .collect();
+        let mb = rows
+            .div_ceil(self.config.minibatches)
+            .max(1)
+            .min(pool.len());
+        let steps = self.config.epochs * self.config.minibatches;
+        let (mut sum, mut count) = (0.0, 0usize);
+        for s in 0..steps {
+            let picked = rand::seq::index::sample(&mut self.rng, pool.len(), mb);
+            let mut h = Vec::with_capacity(mb * hd);
+            let mut z = Vec::with_capacity(mb * p);
+            for j in picked.iter() {
+                let (k, i) = pool[j];
+                let r = &self.replay[k];
+                h.extend_from_slice(&r.histories[i * hd..(i + 1) * hd]);
+                z.extend(
+                    r.physics[i * p..(i + 1) * p]
+                        .iter()
+                        .enumerate()
+                        .map(|(c, &x)| {
+                            (((x as f64 - mean[c]) / sd[c]).clamp(-norm.clip, norm.clip)) as f32
+                        }),
+                );
+            }
+            policy.history_norm.normalize(&mut h);
+            let l = self.step(policy, h, z, mb)?;
+            if s + self.config.minibatches >= steps {
+                sum += l;
+                count += 1;
+            }
+        }
+        Ok(sum / count.max(1) as f64)
+    }
+
+    /// One Adam step on L_enc of `n` normalized histories and targets; the loss before it.
+    fn step(
+        &mut self,
+        policy: &Policy,
+        h: Vec<f32>,
+        z: Vec<f32>,
+        n: usize,
+    ) -> Result<f64, LearnerError> {
+        let enc = policy
+            .encoder
+            .as_ref()
+            .ok_or_else(|| LearnerError::Batch("the policy has no history encoder".into()))?;
+        let (hd, p) = (enc.shape.history_dim(), enc.shape.latent);
+        let dev = policy.device().clone();
+        let x = Tensor::from_vec(h, (n, hd), &dev)?;
+        let y = Tensor::from_vec(z, (n, p), &dev)?;
+        let l = (enc.forward(&x)? - y)?.sqr()?.mean_all()?;
+        let grads = l.backward()?;
+        self.opt.step(&grads)?;
+        Ok(l.to_scalar::<f32>()? as f64)
     }
 }
 
@@ -296,6 +429,66 @@ mod tests {
             first.loss,
             last.loss
         );
+    }
+
+    /// A batch of `rows` histories with only `draws` distinct physics, as an iteration of
+    /// envs whose physics is drawn once per episode.
+    fn few_draws(policy: &Policy, rows: usize, draws: usize, rng: &mut ChaCha8Rng) -> EncoderBatch {
+        let zs: Vec<[f32; 2]> = (0..draws)
+            .map(|_| [StandardNormal.sample(rng), StandardNormal.sample(rng)])
+            .collect();
+        let mut b = EncoderBatch::default();
+        for r in 0..rows {
+            let z = zs[r % draws];
+            // A nuisance of the row's own (its pose, say) that hides z₀ unless it is subtracted.
+            let u: f32 = StandardNormal.sample(rng);
+            for k in 0..4 {
+                let noise: f32 = StandardNormal.sample(rng);
+                b.histories
+                    .extend([0.3 * z[0] + u, z[1] * k as f32, u + 0.01 * noise]);
+            }
+            b.targets.extend(z);
+        }
+        b.latents = policy.latents(&b.histories, rows).unwrap();
+        b
+    }
+
+    const DRAWS: usize = 1;
+
+    /// E's relative error on fresh many-draw batches (scored, not trained on), averaged over
+    /// the last 10 of `iterations` batches of `DRAWS` draws each; the rows its replay then holds.
+    fn after_few_draw_batches(replay: usize, iterations: usize) -> (f64, usize) {
+        let p = policy();
+        let config = EncoderConfig {
+            replay,
+            ..p.shape.encoder.clone().unwrap().config
+        };
+        let mut trainer = EncoderTrainer::new(&p, config, 3).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut held_out = 0.0;
+        for it in 0..iterations {
+            trainer
+                .update(&p, &few_draws(&p, 256, DRAWS, &mut rng), 0)
+                .unwrap();
+            if it + 10 >= iterations {
+                let t = few_draws(&p, 1024, 1024, &mut rng);
+                held_out +=
+                    field_errors(&p.critic_norm, 0, &t.latents, &t.targets, 2)[0].relative() / 10.0;
+            }
+        }
+        (held_out, trainer.replay_rows())
+    }
+
+    #[test]
+    fn a_replay_of_past_batches_learns_what_few_draws_per_batch_do_not() {
+        let (without, kept) = after_few_draw_batches(0, 120);
+        assert_eq!(kept, 0);
+        let (with, kept) = after_few_draw_batches(30, 120);
+        // The fresh batch and 30 past ones.
+        assert_eq!(kept, 31 * 256);
+        eprintln!("relative mse after 120 batches of one draw each: {without:.3} fresh only, {with:.3} with a replay of 30");
+        assert!(with < 0.1, "{with}");
+        assert!(with < 0.5 * without, "{with} vs {without}");
     }
 
     #[test]
