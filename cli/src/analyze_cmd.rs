@@ -3,6 +3,10 @@
 //! points), `experts_heatmap.png` (clips × experts, darker = more weight) and `experts_pca.png`
 //! (the mixed expert feature of every step on its first two principal components, one colour
 //! per clip).
+//!
+//! `vms analyze physics --config FILE [--motions …] [--episodes N] [--json]`: how
+//! far each randomized physics field moves the history window the encoder reads
+//! (`vms_sim::sensitivity`): a table per field and feature group, or JSON.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -18,6 +22,63 @@ use vms_robot::Robot;
 pub enum AnalyzeCmd {
     /// Expert activation per clip (heat map) and a PCA of the expert features.
     Experts(ExpertsArgs),
+    /// How much each randomized physics field changes the encoder's history window.
+    Physics(PhysicsArgs),
+}
+
+#[derive(Args)]
+pub struct PhysicsArgs {
+    /// A training config (TOML): its env (randomization ranges, pushes, action mode, history
+    /// length) and motions.
+    #[arg(long)]
+    config: PathBuf,
+    /// Motions (default: the config's).
+    #[arg(long, num_args = 1..)]
+    motions: Vec<String>,
+    /// Starts (seeds 0, 1, …: clip, frame and start noise as in training) per field.
+    #[arg(long, default_value_t = 256)]
+    episodes: usize,
+    /// Print JSON instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Instead of the table, write (window, physics) pairs under the config's full
+    /// randomization to DIR (`histories.npy` rows × K·F, `physics.npy` rows × 48,
+    /// `episode.npy`), for fitting an estimator offline (`docs/encoder/fit.py`).
+    #[arg(long)]
+    dump: Option<PathBuf>,
+    /// With `--dump`: policy steps per episode at most.
+    #[arg(long, default_value_t = 60)]
+    steps: usize,
+    /// With `--dump`: a window every this many steps.
+    #[arg(long, default_value_t = 5)]
+    every: usize,
+}
+
+/// Writes `data` (rows × `width`) as a little-endian `.npy` array.
+fn write_npy<T: npyz::Serialize + npyz::AutoSerialize + Copy>(
+    path: &Path,
+    data: &[T],
+    width: Option<usize>,
+) -> anyhow::Result<()> {
+    let shape: Vec<u64> = match width {
+        Some(w) => vec![(data.len() / w.max(1)) as u64, w as u64],
+        None => vec![data.len() as u64],
+    };
+    let file = std::io::BufWriter::new(
+        std::fs::File::create(path).with_context(|| format!("creating {}", path.display()))?,
+    );
+    use npyz::WriterBuilder;
+    let mut w = npyz::WriteOptions::<T>::new()
+        .default_dtype()
+        .shape(&shape)
+        .writer(file)
+        .begin_nd()
+        .with_context(|| format!("writing {}", path.display()))?;
+    w.extend(data.iter().copied())
+        .with_context(|| format!("writing {}", path.display()))?;
+    w.finish()
+        .with_context(|| format!("writing {}", path.display()))?;
+    Ok(())
 }
 
 #[derive(Args)]
@@ -32,7 +93,96 @@ pub struct ExpertsArgs {
 }
 
 pub fn run(cmd: AnalyzeCmd) -> anyhow::Result<()> {
-    let AnalyzeCmd::Experts(a) = cmd;
+    match cmd {
+        AnalyzeCmd::Experts(a) => experts(a),
+        AnalyzeCmd::Physics(a) => physics(a),
+    }
+}
+
+fn physics(a: PhysicsArgs) -> anyhow::Result<()> {
+    let text = std::fs::read_to_string(&a.config)
+        .with_context(|| format!("reading {}", a.config.display()))?;
+    let config = vms_config::TrainConfig::from_toml(&text)
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
+    config
+        .validate()
+        .map_err(|e| anyhow::anyhow!("{}: {e}", a.config.display()))?;
+    let motions = if a.motions.is_empty() {
+        config.motions.clone()
+    } else {
+        a.motions.clone()
+    };
+    let robot = Robot::g1();
+    let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
+    if let Some(dir) = &a.dump {
+        let d = vms_sim::sensitivity::physics_dataset(
+            robot,
+            refs,
+            &config.env,
+            a.episodes,
+            a.steps,
+            a.every,
+        )?;
+        std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
+        write_npy(
+            &dir.join("histories.npy"),
+            &d.histories,
+            Some(d.history_dim),
+        )?;
+        let p = d.physics.len() / d.episode.len().max(1);
+        write_npy(&dir.join("physics.npy"), &d.physics, Some(p))?;
+        let ep: Vec<i64> = d.episode.iter().map(|&e| e as i64).collect();
+        write_npy(&dir.join("episode.npy"), &ep, None)?;
+        println!(
+            "wrote {} windows of {} values from {} episodes to {}/{{histories,physics,episode}}.npy",
+            d.episode.len(),
+            d.history_dim,
+            d.episode.iter().collect::<std::collections::BTreeSet<_>>().len(),
+            dir.display()
+        );
+        return Ok(());
+    }
+    let report = vms_sim::sensitivity::physics_sensitivity(robot, refs, &config.env, a.episodes)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    let groups: Vec<&str> = report
+        .first()
+        .map(|r| r.groups.iter().map(|(g, _)| g.as_str()).collect())
+        .unwrap_or_default();
+    println!(
+        "RMS of (h_hi - h_lo) / sigma of the {}-step window after a common start, the field at the two ends of its range:",
+        config.env.history
+    );
+    println!(
+        "{:<20} {:>15} {:>8} {:>8} {}",
+        "field",
+        "range",
+        "episodes",
+        "window",
+        groups
+            .iter()
+            .map(|g| format!(" {g:>16}"))
+            .collect::<String>()
+    );
+    for r in &report {
+        println!(
+            "{:<20} {:>15} {:>8} {:>8.4} {}",
+            r.field,
+            format!("[{}, {}]", r.low, r.high),
+            r.episodes,
+            r.window,
+            r.groups
+                .iter()
+                .map(|(_, v)| format!(" {v:>16.4}"))
+                .collect::<String>()
+        );
+    }
+    Ok(())
+}
+
+fn experts(a: ExpertsArgs) -> anyhow::Result<()> {
     let loaded = load_policy(&a.checkpoint)?;
     let refs = Arc::new(vms_actor::motions::of_checkpoint(
         &loaded,

@@ -5,4 +5,7 @@
 pub enum SimError {
     #[error("no such episode: {0}")]
     Episode(String),
+    /// An analysis asked for with nothing to analyse (no clip, no step).
+    #[error("invalid request: {0}")]
+    Request(String),
 }

@@ -20,6 +20,7 @@ pub mod reference;
 pub mod replay;
 pub mod reward;
 pub mod sampling;
+pub mod sensitivity;
 pub mod state;
 pub mod vec_env;
 pub mod world;

@@ -5,4 +5,5 @@
 mod articulated;
 mod env;
 mod hold;
+mod sensitivity;
 mod world;
