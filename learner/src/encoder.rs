@@ -136,10 +136,7 @@ impl EncoderTrainer {
         b: &EncoderBatch,
         physics_at: usize,
     ) -> Result<EncoderStats, LearnerError> {
-        let enc = policy
-            .encoder
-            .as_ref()
-            .ok_or_else(|| LearnerError::Batch("the policy has no history encoder".into()))?;
+        let enc = encoder_of(policy)?;
         let (hd, p) = (enc.shape.history_dim(), enc.shape.latent);
         let rows = b.targets.len() / p.max(1);
         if rows == 0 || b.histories.len() != rows * hd || b.latents.len() != rows * p {
@@ -278,10 +275,7 @@ impl EncoderTrainer {
         z: Vec<f32>,
         n: usize,
     ) -> Result<f64, LearnerError> {
-        let enc = policy
-            .encoder
-            .as_ref()
-            .ok_or_else(|| LearnerError::Batch("the policy has no history encoder".into()))?;
+        let enc = encoder_of(policy)?;
         let (hd, p) = (enc.shape.history_dim(), enc.shape.latent);
         let dev = policy.device().clone();
         let x = Tensor::from_vec(h, (n, hd), &dev)?;
@@ -291,6 +285,14 @@ impl EncoderTrainer {
         self.opt.step(&grads)?;
         Ok(l.to_scalar::<f32>()? as f64)
     }
+}
+
+/// The policy's history encoder, or the error that it has none.
+fn encoder_of(policy: &Policy) -> Result<&vms_policy::HistoryEncoder, LearnerError> {
+    policy
+        .encoder
+        .as_ref()
+        .ok_or_else(|| LearnerError::Batch("the policy has no history encoder".into()))
 }
 
 /// Per physics field, the error of `latents` and of the batch-mean constant against `targets`
