@@ -52,6 +52,10 @@ pub struct PhysicsArgs {
     /// With `--dump`: a window every this many steps.
     #[arg(long, default_value_t = 5)]
     every: usize,
+    /// With `--dump`: Gaussian noise of this σ added to every action (a training rollout's
+    /// exploration, in action units).
+    #[arg(long, default_value_t = 0.0)]
+    action_noise: f64,
 }
 
 /// Writes `data` (rows × `width`) as a little-endian `.npy` array.
@@ -122,6 +126,7 @@ fn physics(a: PhysicsArgs) -> anyhow::Result<()> {
             a.episodes,
             a.steps,
             a.every,
+            a.action_noise,
         )?;
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         write_npy(

@@ -4,9 +4,9 @@ given as many distinct physics draws as one likes? Fits offline on the pairs tha
 `vms analyze physics --config FILE --dump DIR` writes, held out by episode (every fifth
 episode), and prints per physics field the relative MSE mse(estimate) / mse(constant) — the
 figure the learner logs for its online encoder E (`encoder_<field>_relative_mse`; the constant
-is the held-out set's own mean) — for ridge regression and for an MLP (2 × 256, ELU, Adam).
+is the held-out set's own mean) — for ridge regression, for an MLP (2 × 256, ELU, Adam) and for a net of E's own shape.
 
-Usage: docs/encoder/fit.py DIR [--epochs N] [--threads N]   (needs numpy and torch)
+Usage: docs/encoder/fit.py DIR [--epochs N] [--history K] [--threads N] [--json]   (numpy, torch)
 """
 import argparse
 import json
@@ -34,11 +34,47 @@ def relative(pred, y):
     return out
 
 
+class EShaped(torch.nn.Module):
+    """The project's history encoder E (policy/src/encoder.rs) in PyTorch."""
+
+    def __init__(self, k, f, out, c=32, kernel=4, stride=2):
+        super().__init__()
+        self.k, self.f = k, f
+        self.embed = torch.nn.Linear(f, c)
+        self.conv = torch.nn.Conv1d(c, c, kernel, stride)
+        length = (k - kernel) // stride + 1
+        self.out = torch.nn.Linear(c * length, out)
+
+    def forward(self, x):
+        e = torch.nn.functional.elu(self.embed(x.view(-1, self.k, self.f)))  # B × K × C
+        h = torch.nn.functional.elu(self.conv(e.transpose(1, 2)))  # B × C × L
+        return self.out(h.flatten(1))
+
+
+def train(net, xt, yt, xv, yte, epochs):
+    """Adam (1e-3) in minibatches of 256; the held-out figures every 10 epochs."""
+    opt = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-5)
+    curve = []
+    for epoch in range(epochs):
+        perm = torch.randperm(len(xt))
+        for i in range(0, len(xt), 256):
+            idx = perm[i:i + 256]
+            loss = ((net(xt[idx]) - yt[idx]) ** 2).mean()
+            opt.zero_grad()
+            loss.backward()
+            opt.step()
+        if (epoch + 1) % 10 == 0 or epoch + 1 == epochs:
+            with torch.no_grad():
+                curve.append({"epoch": epoch + 1, **relative(net(xv).numpy(), yte)})
+    return curve
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("dir")
     ap.add_argument("--epochs", type=int, default=60)
     ap.add_argument("--threads", type=int, default=1)
+    ap.add_argument("--history", type=int, default=10, help="K, the window's steps (env.history)")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args()
     torch.set_num_threads(a.threads)
@@ -66,28 +102,20 @@ def main():
             best = (score, lam, r)
     report["ridge"] = {"lambda": best[1], **best[2]}
 
-    # An MLP, far larger than E, trained to convergence on every draw at once.
+    # An MLP far larger than E, and a net of E's own shape (per-step linear 78 → 32, ELU,
+    # Conv1d 32 → 32 of kernel 4 and stride 2 over the K steps, ELU, linear → 48), each
+    # trained on every draw at once.
     xt, yt = torch.tensor(xtr, dtype=torch.float32), torch.tensor(ytr, dtype=torch.float32)
     xv = torch.tensor(xte, dtype=torch.float32)
-    net = torch.nn.Sequential(torch.nn.Linear(x.shape[1], 256), torch.nn.ELU(),
+    k = a.history
+    f = x.shape[1] // k
+    mlp = torch.nn.Sequential(torch.nn.Linear(x.shape[1], 256), torch.nn.ELU(),
                               torch.nn.Linear(256, 256), torch.nn.ELU(),
                               torch.nn.Linear(256, y.shape[1]))
-    opt = torch.optim.Adam(net.parameters(), lr=1e-3, weight_decay=1e-5)
-    curve = []
-    for epoch in range(a.epochs):
-        perm = torch.randperm(len(xt))
-        for i in range(0, len(xt), 256):
-            idx = perm[i:i + 256]
-            loss = ((net(xt[idx]) - yt[idx]) ** 2).mean()
-            opt.zero_grad()
-            loss.backward()
-            opt.step()
-        if (epoch + 1) % 10 == 0 or epoch + 1 == a.epochs:
-            with torch.no_grad():
-                r = relative(net(xv).numpy(), yte)
-            curve.append({"epoch": epoch + 1, **r})
-    report["mlp"] = curve[-1]
-    report["mlp_curve"] = curve
+    report["mlp_curve"] = train(mlp, xt, yt, xv, yte, a.epochs)
+    report["mlp"] = report["mlp_curve"][-1]
+    report["e_shaped_curve"] = train(EShaped(k, f, y.shape[1]), xt, yt, xv, yte, a.epochs)
+    report["e_shaped"] = report["e_shaped_curve"][-1]
     if a.json:
         print(json.dumps(report, indent=2))
         return
@@ -95,7 +123,8 @@ def main():
           f"{report['test_episodes']} held-out episodes (physics draws)")
     print(f"{'estimator':<22}" + "".join(f"{n:>20}" for n in COLUMNS))
     rows = [(f"ridge (λ = {report['ridge']['lambda']:g})", report["ridge"])]
-    rows += [(f"MLP, epoch {c['epoch']}", c) for c in curve]
+    rows += [(f"MLP, epoch {c['epoch']}", c) for c in report["mlp_curve"]]
+    rows += [(f"E-shaped, epoch {c['epoch']}", c) for c in report["e_shaped_curve"]]
     for label, r in rows:
         print(f"{label:<22}" + "".join(f"{r[n]:>20.3f}" for n in COLUMNS))
 

@@ -16,6 +16,9 @@
 
 use std::sync::Arc;
 
+use rand::SeedableRng;
+use rand_chacha::ChaCha8Rng;
+use rand_distr::{Distribution, Normal};
 use serde::Serialize;
 use vms_config::obs::PHYSICS_FIELDS;
 use vms_config::EnvConfig;
@@ -212,9 +215,10 @@ fn nominal_reference_action(env: &TrackingEnv, scale: f64) -> [f64; G1_DOF] {
 }
 
 /// `episodes` episodes (seeds 0, 1, …) under `config.randomization` as training draws it, each
-/// driven open-loop by the nominal reference action for at most `steps` policy steps (stopping
-/// at a fall or the clip's end); the window after every `every`-th step from step K on, with
-/// the episode's physics.
+/// driven open-loop by the nominal reference action plus Gaussian noise of σ `action_noise`
+/// per joint and step (a training rollout's exploration; the window holds the executed action)
+/// for at most `steps` policy steps (stopping at a fall or the clip's end); the window after
+/// every `every`-th step from step K on, with the episode's physics.
 pub fn physics_dataset(
     robot: &'static Robot,
     refs: Arc<Vec<Reference>>,
@@ -222,6 +226,7 @@ pub fn physics_dataset(
     episodes: usize,
     steps: usize,
     every: usize,
+    action_noise: f64,
 ) -> Result<PhysicsDataset, SimError> {
     if refs.is_empty() {
         return Err(SimError::Request("no reference motion given".into()));
@@ -231,14 +236,29 @@ pub fn physics_dataset(
             "the dataset needs at least one episode and a positive step interval".into(),
         ));
     }
+    let bad_noise = || {
+        SimError::Request(format!(
+            "action noise {action_noise} is not a standard deviation"
+        ))
+    };
+    if !(action_noise.is_finite() && action_noise >= 0.0) {
+        return Err(bad_noise());
+    }
+    let noise = Normal::new(0.0, action_noise).map_err(|_| bad_noise())?;
     let k = config.history.max(1);
     let scale = robot.config.action_scale;
     let mut out = PhysicsDataset::default();
     let mut h = Vec::new();
     for e in 0..episodes as u64 {
         let mut env = TrackingEnv::new(robot, refs.clone(), config.clone(), e);
+        let mut rng = ChaCha8Rng::seed_from_u64(e ^ 0x6e6f_6973_6500);
         for t in 1..=steps {
-            let a = nominal_reference_action(&env, scale);
+            let mut a = nominal_reference_action(&env, scale);
+            if action_noise > 0.0 {
+                for x in &mut a {
+                    *x += noise.sample(&mut rng);
+                }
+            }
             let r = env.step(&a);
             if r.terminated() || r.truncated {
                 break;

@@ -51,7 +51,7 @@ fn a_field_held_at_one_value_moves_nothing_and_the_others_move_the_window() {
 #[test]
 fn the_dataset_pairs_windows_with_their_episodes_physics() {
     let c = EnvConfig::default();
-    let d = physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5).unwrap();
+    let d = physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5, 0.0).unwrap();
     let rows = d.episode.len();
     assert!(rows >= 6, "{rows} rows");
     assert_eq!(d.history_dim, c.history * 78);
@@ -77,4 +77,12 @@ fn the_dataset_pairs_windows_with_their_episodes_physics() {
         }
     }
     assert!(d.histories.iter().all(|x| x.is_finite()));
+    // Exploration noise reaches the window's actions; a negative σ is refused.
+    let noisy = physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5, 0.3).unwrap();
+    assert_eq!(noisy.physics[..p], d.physics[..p]);
+    assert_ne!(
+        noisy.histories[..d.history_dim],
+        d.histories[..d.history_dim]
+    );
+    assert!(physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5, -1.0).is_err());
 }
