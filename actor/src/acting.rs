@@ -107,6 +107,12 @@ impl Acting for TeacherActing {
     }
 }
 
+/// The frozen teachers of a distillation and the teacher of each reference motion.
+pub struct Teachers {
+    pub policies: Vec<Policy>,
+    pub teacher_of: Vec<usize>,
+}
+
 /// A student unit: DAgger rollouts, the student acting on (s_stu, g_stu) and the teacher's
 /// action executed with probability β (from the followed version's iteration), every state
 /// labelled by the frozen teacher.
@@ -129,6 +135,25 @@ impl StudentActing {
         seeds: Seeds,
         source: ChunkSource,
     ) -> Result<StudentActing, ActorError> {
+        let motions = refs.len();
+        let teachers = Teachers {
+            policies: vec![teacher],
+            teacher_of: vec![0; motions],
+        };
+        Self::with_teachers(distill, tc, teachers, refs, num_envs, seeds, source)
+    }
+
+    /// The same with one teacher per motion cluster (`teachers.teacher_of[m]` labels
+    /// reference m of `refs`).
+    pub fn with_teachers(
+        distill: &DistillConfig,
+        tc: &TrainConfig,
+        teachers: Teachers,
+        refs: Arc<Vec<Reference>>,
+        num_envs: usize,
+        seeds: Seeds,
+        source: ChunkSource,
+    ) -> Result<StudentActing, ActorError> {
         let env = SimEnv(VecEnv::new(
             Robot::g1(),
             refs,
@@ -137,7 +162,14 @@ impl StudentActing {
             seeds.envs,
         ));
         let student = Policy::new(vms_policy::shape_of(tc, PolicyKind::Student), device())?;
-        let collector = DaggerCollector::new(env, teacher, student, source, seeds.actions)?;
+        let collector = DaggerCollector::with_teachers(
+            env,
+            teachers.policies,
+            teachers.teacher_of,
+            student,
+            source,
+            seeds.actions,
+        )?;
         Ok(StudentActing {
             collector,
             steps: distill.steps_per_env,

@@ -6,6 +6,9 @@
 //! regression (`vms_learner::distill`) needs, plus what replays each episode. With a history
 //! encoder the teacher reads its K-step history too, and the student the frozen encoder's
 //! latent of its own (the history is its state, so its raw observation is still all it needs).
+//! With several teachers (the many-teacher route, `vms_config::teachers`) each env's state is
+//! labelled by the teacher of the clip its episode runs, and that teacher's action is the one
+//! executed under β.
 
 use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -18,8 +21,10 @@ use crate::error::ActorError;
 
 pub struct DaggerCollector {
     pub env: SimEnv,
-    /// The frozen teacher (actor on the teacher observation).
-    pub teacher: Policy,
+    /// The frozen teachers (actors on the teacher observation): one, or one per motion cluster.
+    pub teachers: Vec<Policy>,
+    /// The teacher of each of the envs' reference motions (an index into `teachers`).
+    teacher_of: Vec<usize>,
     /// The student being distilled (actor on the student observation), version
     /// `student.version`.
     pub student: Policy,
@@ -39,13 +44,28 @@ impl DaggerCollector {
         source: ChunkSource,
         seed: u64,
     ) -> Result<DaggerCollector, ActorError> {
+        let motions = env.0.envs[0].motions();
+        Self::with_teachers(env, vec![teacher], vec![0; motions], student, source, seed)
+    }
+
+    /// Several teachers: `teacher_of[m]` labels the envs' reference motion m.
+    pub fn with_teachers(
+        env: SimEnv,
+        teachers: Vec<Policy>,
+        teacher_of: Vec<usize>,
+        student: Policy,
+        source: ChunkSource,
+        seed: u64,
+    ) -> Result<DaggerCollector, ActorError> {
         let l = env.0.envs[0].layouts();
         let (td, sd) = (l.teacher_dim(), l.student_dim());
-        if teacher.shape.actor_dim != td {
-            return Err(ActorError::Config(format!(
-                "teacher reads {} observation values, the teacher observation has {td}",
-                teacher.shape.actor_dim
-            )));
+        for (k, t) in teachers.iter().enumerate() {
+            if t.shape.actor_dim != td {
+                return Err(ActorError::Config(format!(
+                    "teacher {k} reads {} observation values, the teacher observation has {td}",
+                    t.shape.actor_dim
+                )));
+            }
         }
         if student.shape.actor_dim != sd {
             return Err(ActorError::Config(format!(
@@ -53,16 +73,59 @@ impl DaggerCollector {
                 student.shape.actor_dim
             )));
         }
+        let motions = env.0.envs[0].motions();
+        if teacher_of.len() != motions || teacher_of.iter().any(|&k| k >= teachers.len()) {
+            return Err(ActorError::Config(format!(
+                "{} teacher labels for {motions} motions and {} teachers",
+                teacher_of.len(),
+                teachers.len()
+            )));
+        }
         let n = env.num_envs();
         Ok(DaggerCollector {
             env,
-            teacher,
+            teachers,
+            teacher_of,
             student,
             source,
             sequence: 0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             tally: EpisodeTally::new(n),
         })
+    }
+
+    /// Every env's label μ_tea (envs × actions): from the teacher of the clip its episode runs,
+    /// on that teacher's observation (with its history where it has an encoder).
+    fn labels(&self) -> Result<Vec<f32>, ActorError> {
+        let n = self.env.num_envs();
+        let obs_for = |t: &Policy| match t.encoder {
+            Some(_) => self.env.0.teacher_history_obs(),
+            None => self.env.0.teacher_obs(),
+        };
+        if let [t] = self.teachers.as_slice() {
+            return Ok(t.mean_action(&obs_for(t), n)?);
+        }
+        let a = self.env.action_dim();
+        let mut out = vec![0.0f32; n * a];
+        for (k, t) in self.teachers.iter().enumerate() {
+            let rows: Vec<usize> = (0..n)
+                .filter(|&e| self.teacher_of[self.env.0.envs[e].episode.motion] == k)
+                .collect();
+            if rows.is_empty() {
+                continue;
+            }
+            let obs = obs_for(t);
+            let w = obs.len() / n;
+            let sub: Vec<f32> = rows
+                .iter()
+                .flat_map(|&e| obs[e * w..(e + 1) * w].iter().copied())
+                .collect();
+            let l = t.mean_action(&sub, rows.len())?;
+            for (j, &e) in rows.iter().enumerate() {
+                out[e * a..(e + 1) * a].copy_from_slice(&l[j * a..(j + 1) * a]);
+            }
+        }
+        Ok(out)
     }
 
     /// Follows the learner's student version `w` (its parameters, normalizers and version).
@@ -102,11 +165,7 @@ impl DaggerCollector {
             .collect();
         for t in 0..steps {
             let sobs = self.env.0.student_obs();
-            let tobs = match self.teacher.encoder {
-                Some(_) => self.env.0.teacher_history_obs(),
-                None => self.env.0.teacher_obs(),
-            };
-            let labels = self.teacher.mean_action(&tobs, n)?;
+            let labels = self.labels()?;
             let coins: Vec<bool> = (0..n).map(|_| self.rng.random_bool(beta)).collect();
             let exec = if coins.iter().all(|&x| x) {
                 labels.clone()

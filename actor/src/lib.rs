@@ -23,6 +23,7 @@ pub mod loaded;
 pub mod metrics;
 pub mod motions;
 pub mod obs_spec;
+pub mod teachers;
 pub mod weights;
 pub mod worker;
 

@@ -40,6 +40,23 @@ pub fn references(
     Ok(out)
 }
 
+/// The references of several motion clusters, in order, and the cluster of each reference
+/// (the many-teacher route: cluster k's clips are labelled by teacher k).
+pub fn clustered_references(
+    clusters: &[Vec<String>],
+    robot: &'static Robot,
+    artifact_dir: &dyn Fn(&str) -> Option<PathBuf>,
+) -> Result<(Vec<Reference>, Vec<usize>), ActorError> {
+    let (mut refs, mut cluster_of) = (Vec::new(), Vec::new());
+    for (k, motions) in clusters.iter().enumerate() {
+        let r = references(motions, robot, artifact_dir)
+            .map_err(|e| ActorError::Motion(format!("cluster {k}: {e}")))?;
+        cluster_of.extend(std::iter::repeat_n(k, r.len()));
+        refs.extend(r);
+    }
+    Ok((refs, cluster_of))
+}
+
 /// The references a checkpoint runs on in one process: `given` where given, else the motions
 /// it was trained on (built-in clips and dataset directories; no artifacts).
 pub fn of_checkpoint(

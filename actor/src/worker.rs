@@ -26,7 +26,7 @@ use vms_worker::{CancellationToken, Connection, Lease, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use crate::acting::{Seeds, StudentActing, TeacherActing};
+use crate::acting::{Seeds, StudentActing, TeacherActing, Teachers};
 use crate::collect::ChunkSource;
 use crate::error::ActorError;
 use crate::fetch::{fetch_checkpoint, fetch_datasets};
@@ -145,7 +145,8 @@ pub(crate) enum Prepared {
     },
     Student {
         job: Box<DistillJob>,
-        teacher: Box<LoadedPolicy>,
+        /// The teacher, or each cluster's (the first's env and config are the student's).
+        teachers: Vec<LoadedPolicy>,
         datasets: Vec<(String, PathBuf)>,
     },
 }
@@ -159,15 +160,23 @@ async fn prepare(
     let bad = |e: serde_json::Error| ActorError::Config(format!("job {}: {e}", a.job_id));
     if JobKind::try_from(a.kind) == Ok(JobKind::DistillStudent) {
         let job: DistillJob = serde_json::from_str(&a.config_json).map_err(bad)?;
-        let base = fetch_checkpoint(client, &job.teacher, worker).await?;
-        let teacher = crate::loaded::load_policy(&base)?;
-        let motions = teacher.motions_or(&job.motions);
+        let teachers = if job.clusters.is_empty() {
+            let base = fetch_checkpoint(client, &job.teacher, worker).await?;
+            vec![crate::loaded::load_policy(&base)?]
+        } else {
+            let mut bases = Vec::new();
+            for c in &job.clusters {
+                bases.push(fetch_checkpoint(client, &c.teacher, worker).await?);
+            }
+            crate::teachers::load(&job.clusters, &bases)?
+        };
+        let motions = teachers[0].motions_or(&job.motions);
         let datasets = fetch_datasets(client, &motions, worker)
             .await
             .map_err(|e| ActorError::Motion(format!("the unit's datasets: {e}")))?;
         return Ok(Prepared::Student {
             job: Box::new(job),
-            teacher: Box::new(teacher),
+            teachers,
             datasets,
         });
     }
@@ -215,19 +224,33 @@ impl Unit<'_> {
             }
             Prepared::Student {
                 job,
-                teacher,
+                mut teachers,
                 datasets,
             } => {
-                let tc = job.distill.student_config(&teacher.config, &job.motions);
-                let refs = Arc::new(crate::motions::references(
-                    &tc.motions,
-                    robot,
-                    &crate::motions::fetched(&datasets),
-                )?);
-                self.follow(StudentActing::new(
+                let tc = job
+                    .distill
+                    .student_config(&teachers[0].config, &job.motions);
+                let fetched = crate::motions::fetched(&datasets);
+                let (refs, teachers) = if job.clusters.is_empty() {
+                    let refs = Arc::new(crate::motions::references(&tc.motions, robot, &fetched)?);
+                    let teacher = teachers.remove(0);
+                    let labels = Teachers {
+                        teacher_of: vec![0; refs.len()],
+                        policies: vec![teacher.policy],
+                    };
+                    (refs, labels)
+                } else {
+                    crate::teachers::references_and_teachers(
+                        &job.clusters,
+                        teachers,
+                        robot,
+                        &fetched,
+                    )?
+                };
+                self.follow(StudentActing::with_teachers(
                     &job.distill,
                     &tc,
-                    teacher.policy,
+                    teachers,
                     refs,
                     n,
                     seeds,

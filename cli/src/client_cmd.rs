@@ -53,10 +53,8 @@ pub enum SubmitCmd {
 pub struct DistillSubmitArgs {
     #[command(flatten)]
     conn: Conn,
-    /// The teacher: `JOB_ID/model_N` (a training job's checkpoint artifact) or a checkpoint
-    /// path every worker reads.
-    #[arg(long)]
-    teacher: String,
+    #[command(flatten)]
+    teachers: crate::distill_cmd::TeacherChoice,
     /// TOML with any of the distillation settings (the `vms distill --config` file; sent as
     /// text, the coordinator validates it).
     #[arg(long)]
@@ -251,9 +249,15 @@ pub fn submit(c: SubmitCmd) -> anyhow::Result<()> {
                     .with_context(|| format!("reading {}", p.display()))?,
                 None => String::new(),
             };
+            let teachers_toml = match &a.teachers.teachers {
+                Some(p) => std::fs::read_to_string(p)
+                    .with_context(|| format!("reading {}", p.display()))?,
+                None => String::new(),
+            };
             let spec = JobSpec {
                 kind: JobKind::DistillStudent as i32,
-                checkpoint: a.teacher,
+                checkpoint: a.teachers.teacher.unwrap_or_default(),
+                teachers_toml,
                 config_toml,
                 iterations: a.iterations.unwrap_or(0),
                 motions: a.motions,

@@ -10,7 +10,7 @@ use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
-use vms_actor::acting::{Seeds, StudentActing};
+use vms_actor::acting::{Seeds, StudentActing, Teachers};
 use vms_actor::collect::ChunkSource;
 use vms_actor::loaded::load_policy;
 use vms_config::DistillConfig;
@@ -18,11 +18,29 @@ use vms_learner::in_process::InProcess;
 use vms_learner::{Distill, DistillStats};
 use vms_robot::Robot;
 
+/// One teacher for every clip, or one per motion cluster (`vms distill`, `vms submit distill`).
+#[derive(Args)]
+pub struct TeacherChoice {
+    /// The teacher: a checkpoint path (without extension, or its .json); for `vms submit`
+    /// also `JOB_ID/model_N`, a training job's checkpoint artifact.
+    #[arg(
+        long,
+        required_unless_present = "teachers",
+        conflicts_with = "teachers"
+    )]
+    pub teacher: Option<String>,
+    /// The many-teacher route: a TOML of `[[cluster]]` tables (name, teacher checkpoint,
+    /// motions; `vms_config::teachers`): each cluster's clips are labelled by its own teacher
+    /// and the student learns all of them (`vms submit` sends the file as text, and the
+    /// coordinator checks every teacher and clip).
+    #[arg(long, conflicts_with = "motions")]
+    pub teachers: Option<PathBuf>,
+}
+
 #[derive(Args)]
 pub struct DistillArgs {
-    /// The teacher checkpoint (path without extension, or its .json).
-    #[arg(long)]
-    teacher: PathBuf,
+    #[command(flatten)]
+    pub teachers: TeacherChoice,
     /// TOML with any of the distillation settings (iterations, num_envs, steps_per_env,
     /// epochs, minibatches, learning_rate, max_grad_norm, buffer_iterations, save_every, seed,
     /// [beta] start/end/hold/decay, [actor] …).
@@ -82,29 +100,65 @@ fn log_distill(s: &DistillStats) {
 
 pub fn run(a: DistillArgs) -> anyhow::Result<()> {
     let cfg = load_config(&a)?;
-    let teacher = load_policy(&a.teacher)?;
-    let mut distill = Distill::from_teacher(
-        &teacher,
-        teacher.base.display().to_string(),
-        cfg.clone(),
-        &a.motions,
-    )
-    .with_context(|| format!("--teacher {}", a.teacher.display()))?;
-    let tc = cfg.student_config(&teacher.config, &a.motions);
     let robot = Robot::g1();
-    let refs = Arc::new(vms_actor::motions::references(&tc.motions, robot, &|_| {
-        None
-    })?);
+    // One teacher for every clip, or one per cluster of the teachers file.
+    let (teacher, teachers, refs, motions, name) = match (&a.teachers.teacher, &a.teachers.teachers)
+    {
+        (_, Some(file)) => {
+            let text = std::fs::read_to_string(file)
+                .with_context(|| format!("reading {}", file.display()))?;
+            let clusters = vms_config::TeachersFile::from_toml(&text)
+                .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?
+                .cluster;
+            let bases: Vec<PathBuf> = clusters.iter().map(|c| PathBuf::from(&c.teacher)).collect();
+            let mut loaded = vms_actor::teachers::load(&clusters, &bases)
+                .with_context(|| format!("--teachers {}", file.display()))?;
+            let first = load_policy(&loaded[0].base)?;
+            let (refs, teachers) = vms_actor::teachers::references_and_teachers(
+                &clusters,
+                std::mem::take(&mut loaded),
+                robot,
+                &|_| None,
+            )?;
+            let motions: Vec<String> = clusters.iter().flat_map(|c| c.motions.clone()).collect();
+            (
+                first,
+                Some(teachers),
+                Some(refs),
+                motions,
+                file.display().to_string(),
+            )
+        }
+        (Some(t), None) => {
+            let teacher = load_policy(std::path::Path::new(t))?;
+            let name = teacher.base.display().to_string();
+            (teacher, None, None, a.motions.clone(), name)
+        }
+        (None, None) => anyhow::bail!("give --teacher CHECKPOINT or --teachers FILE"),
+    };
+    let mut distill = Distill::from_teacher(&teacher, name.clone(), cfg.clone(), &motions)
+        .with_context(|| format!("the teacher {name}"))?;
+    let tc = cfg.student_config(&teacher.config, &motions);
+    let refs = match refs {
+        Some(r) => r,
+        None => Arc::new(vms_actor::motions::references(&tc.motions, robot, &|_| {
+            None
+        })?),
+    };
+    let teachers = teachers.unwrap_or_else(|| Teachers {
+        teacher_of: vec![0; refs.len()],
+        policies: vec![teacher.policy],
+    });
     if let Some(r) = &a.resume {
         crate::train_cmd::resume(&mut distill, r)?;
     }
     std::fs::create_dir_all(&a.out).with_context(|| format!("creating {}", a.out.display()))?;
     std::fs::write(a.out.join("distill.toml"), toml::to_string_pretty(&cfg)?)?;
     crate::train_cmd::pool(a.threads)?.install(|| -> anyhow::Result<()> {
-        let acting = StudentActing::new(
+        let acting = StudentActing::with_teachers(
             &cfg,
             &tc,
-            teacher.policy,
+            teachers,
             refs,
             cfg.num_envs,
             Seeds::of(cfg.seed, distill.iteration as u64),

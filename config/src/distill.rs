@@ -98,8 +98,13 @@ pub struct DistillJob {
     /// path every worker reads.
     pub teacher: String,
     /// The clips (`builtin:NAME`, `artifact:NAME`, a dataset directory); empty: the teacher's.
+    /// With clusters: every cluster's clips, in order.
     pub motions: Vec<String>,
     pub distill: DistillConfig,
+    /// The many-teacher route: each cluster's clips labelled by its own teacher (`teacher` is
+    /// then the first cluster's, whose env the student takes). Empty: one teacher for all.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub clusters: Vec<crate::teachers::TeacherCluster>,
 }
 
 impl DistillConfig {

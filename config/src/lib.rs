@@ -16,6 +16,7 @@ pub mod oracle;
 pub mod ppo;
 pub mod runner;
 pub mod symmetry;
+pub mod teachers;
 mod timeout_band;
 pub mod toml_text;
 pub mod train;
@@ -32,6 +33,7 @@ pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};
 pub use ppo::{Backend, PpoConfig, Schedule};
 pub use runner::{PenaltyCurriculum, RunnerConfig};
+pub use teachers::{TeacherCluster, TeachersFile};
 pub use train::{MotionSource, TrainConfig, BUILTIN_MOTIONS, PRESETS};
 
 /// Controlled joints of the G1 (the action dimension); equal to `vms_robot::G1_DOF` (tested in

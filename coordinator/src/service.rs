@@ -216,12 +216,37 @@ impl CoordinatorService {
     /// (`spec.motions`, the teacher's where empty); actor units that split the envs and a
     /// learner unit, as for training.
     fn plan_distill(&self, spec: &JobSpec) -> Result<Plan, Status> {
-        if spec.checkpoint.is_empty() {
-            return Err(Status::invalid_argument(
-                "spec.checkpoint: give the teacher (`JOB_ID/model_N` or a checkpoint path)",
-            ));
+        let clusters = if spec.teachers_toml.is_empty() {
+            Vec::new()
+        } else {
+            vms_config::TeachersFile::from_toml(&spec.teachers_toml)
+                .map_err(|e| {
+                    Status::invalid_argument(format!(
+                        "spec.teachers_toml: {}: {}",
+                        e.field, e.message
+                    ))
+                })?
+                .cluster
+        };
+        if clusters.is_empty() {
+            if spec.checkpoint.is_empty() {
+                return Err(Status::invalid_argument(
+                    "spec.checkpoint: give the teacher (`JOB_ID/model_N` or a checkpoint path) or spec.teachers_toml",
+                ));
+            }
+            self.check_checkpoint(&spec.checkpoint, "spec.checkpoint")?;
+        } else {
+            if !spec.checkpoint.is_empty() || !spec.motions.is_empty() {
+                return Err(Status::invalid_argument(
+                    "spec.teachers_toml: the teachers and the clips come from its clusters; leave spec.checkpoint and spec.motions empty",
+                ));
+            }
+            for (i, c) in clusters.iter().enumerate() {
+                let field = format!("spec.teachers_toml: cluster[{i}]");
+                self.check_checkpoint(&c.teacher, &format!("{field}.teacher"))?;
+                self.check_motions(&c.motions, &format!("{field}.motions"))?;
+            }
         }
-        self.check_checkpoint(&spec.checkpoint)?;
         if !spec.preset.is_empty() {
             return Err(Status::invalid_argument(
                 "spec.preset: a distillation takes its settings from spec.config_toml",
@@ -241,9 +266,16 @@ impl CoordinatorService {
         }
         self.check_motions(&spec.motions, "spec.motions")?;
         let job = vms_config::DistillJob {
-            teacher: spec.checkpoint.clone(),
-            motions: spec.motions.clone(),
+            teacher: clusters
+                .first()
+                .map_or_else(|| spec.checkpoint.clone(), |c| c.teacher.clone()),
+            motions: if clusters.is_empty() {
+                spec.motions.clone()
+            } else {
+                clusters.iter().flat_map(|c| c.motions.clone()).collect()
+            },
             distill,
+            clusters,
         };
         Ok(Plan {
             config_json: serde_json::to_string(&job)
@@ -290,7 +322,7 @@ impl CoordinatorService {
                 "spec.checkpoint: give the policy (`JOB_ID/model_N` or a checkpoint path)",
             ));
         }
-        self.check_checkpoint(&spec.checkpoint)?;
+        self.check_checkpoint(&spec.checkpoint, "spec.checkpoint")?;
         self.check_motions(&spec.motions, "spec.motions")?;
         let units = Self::work_units(spec)?;
         if units > 256 {
@@ -369,7 +401,7 @@ impl CoordinatorService {
 
     /// A checkpoint is `JOB_ID/NAME` with `NAME.json` among the job's artifacts, or a path
     /// with a `.json` beside it.
-    fn check_checkpoint(&self, c: &str) -> Result<(), Status> {
+    fn check_checkpoint(&self, c: &str, field: &str) -> Result<(), Status> {
         if let Some((job, name)) = c.split_once('/') {
             if let Ok(list) = self.with_store(|s| s.artifacts(job)) {
                 if list.iter().any(|a| a.name == format!("{name}.json")) {
@@ -382,7 +414,7 @@ impl CoordinatorService {
             return Ok(());
         }
         Err(Status::invalid_argument(format!(
-            "spec.checkpoint: `{c}` is neither a checkpoint artifact (JOB_ID/model_N with model_N.json) nor a checkpoint path with a .json"
+            "{field}: `{c}` is neither a checkpoint artifact (JOB_ID/model_N with model_N.json) nor a checkpoint path with a .json"
         )))
     }
 

@@ -259,12 +259,12 @@ impl JobRun {
         let job: DistillJob = serde_json::from_str(&self.a.config_json)
             .map_err(|e| LearnerError::Batch(format!("job config: {e}")))?;
         let teacher = vms_policy::load(&self.checkpoint(&job.teacher)?)?;
-        let mut distill = Distill::from_teacher(
-            &teacher,
-            job.teacher.clone(),
-            job.distill.clone(),
-            &job.motions,
-        )?;
+        let name = if job.clusters.is_empty() {
+            job.teacher.clone()
+        } else {
+            vms_config::teachers::label(&job.clusters)
+        };
+        let mut distill = Distill::from_teacher(&teacher, name, job.distill.clone(), &job.motions)?;
         self.resume(&mut distill)?;
         let spec = distill.spec().clone();
         self.stage(

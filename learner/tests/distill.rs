@@ -178,3 +178,74 @@ fn foreign_and_corrupt_dagger_chunks_are_refused_with_the_field_named() {
     distill.update(&[good]).unwrap();
     assert_eq!(distill.iteration, 1);
 }
+
+/// A policy with `p`'s parameters times `sign` (and its normalizer).
+fn copy_of(p: &Policy, sign: f32) -> Policy {
+    let mut q = Policy::new(p.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let params: Vec<vms_policy::NamedParam> = p
+        .named_params()
+        .unwrap()
+        .into_iter()
+        .map(|(n, s, v)| (n, s, v.into_iter().map(|x| sign * x).collect()))
+        .collect();
+    q.set_params(&params).unwrap();
+    q.actor_norm = p.actor_norm.clone();
+    q
+}
+
+/// The many-teacher route: with a teacher per clip, every env's state is labelled (and, under
+/// β = 1, driven) by the teacher of the clip its episode runs.
+#[test]
+fn each_env_is_labelled_by_the_teacher_of_its_clip() {
+    let (_, collector, _) = setup();
+    // A second teacher: the first with every parameter negated (other actions for any state).
+    let (a, b) = (
+        copy_of(&collector.teachers[0], 1.0),
+        copy_of(&collector.teachers[0], -1.0),
+    );
+    let mut two = DaggerCollector::with_teachers(
+        collector.env,
+        vec![a, b],
+        vec![0, 1],
+        collector.student,
+        ChunkSource::default(),
+        3,
+    )
+    .unwrap();
+    let n = two.env.0.len();
+    let motions: Vec<usize> = (0..n).map(|e| two.env.0.envs[e].episode.motion).collect();
+    assert!(motions.contains(&0) && motions.contains(&1), "{motions:?}");
+    let tobs = two.env.0.teacher_obs();
+    let by = [
+        two.teachers[0].mean_action(&tobs, n).unwrap(),
+        two.teachers[1].mean_action(&tobs, n).unwrap(),
+    ];
+    let chunk = two.collect(1, 1.0).unwrap();
+    // The labels of an env's rows, computed in a smaller batch: equal to float rounding.
+    let gap = |x: &[f32], y: &[f32]| {
+        x.iter()
+            .zip(y)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f32::max)
+    };
+    for (e, &m) in motions.iter().enumerate() {
+        let r = e * G1_DOF..(e + 1) * G1_DOF;
+        let row = &chunk.teacher_actions[r.clone()];
+        assert!(gap(row, &by[m][r.clone()]) < 1e-5, "env {e} on clip {m}");
+        assert!(gap(row, &by[1 - m][r]) > 1e-2, "env {e} on clip {m}");
+    }
+    // A label per motion, each naming an existing teacher.
+    let (_, c, _) = setup();
+    let t = copy_of(&c.teachers[0], 1.0);
+    let err = DaggerCollector::with_teachers(
+        c.env,
+        vec![t],
+        vec![0, 1],
+        c.student,
+        ChunkSource::default(),
+        3,
+    )
+    .err()
+    .unwrap();
+    assert!(err.to_string().contains("teacher labels"), "{err}");
+}

@@ -226,6 +226,11 @@ impl TrackingEnv {
         &self.refs[self.episode.motion]
     }
 
+    /// How many reference motions the env draws its episodes from.
+    pub fn motions(&self) -> usize {
+        self.refs.len()
+    }
+
     /// The reference frame the robot is compared with now.
     pub fn frame(&self) -> usize {
         self.episode.start_frame + self.step_count

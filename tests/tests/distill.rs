@@ -3,7 +3,8 @@
 //! encoder: the chunks carry the histories, the broadcasts the encoder), then
 //! DISTILL_STUDENT from its checkpoint over both actors (each rolls out its share of the envs
 //! under the β-mixed student, the job's teacher labelling every state; the learner regresses
-//! the student), then EVALUATE of the student checkpoint. Bad distillation requests are
+//! the student), the same with a teachers file of two clusters (the many-teacher route), then
+//! EVALUATE of the student checkpoint. Bad distillation requests are
 //! refused with the field named; a student given as the teacher fails the job with the reason.
 
 use std::time::Duration;
@@ -75,8 +76,35 @@ fn train_then_distill_over_two_actors_then_evaluate_the_student() {
             "{tcsv}"
         );
 
-        // Bad requests are refused with the field named.
+        let file = |second: &str, name: &str| {
+            format!(
+                "[[cluster]]\nname = \"stand\"\nteacher = \"{teacher}\"\nmotions = [\"builtin:stand\"]\n\
+                 [[cluster]]\nname = \"{name}\"\nteacher = \"{second}\"\nmotions = [\"builtin:squat\"]\n"
+            )
+        };
+        let teachers = file(&teacher, "squat");
+        let many = |toml: &str| JobSpec {
+            teachers_toml: toml.into(),
+            ..distill_spec("", TINY_DISTILL, 2)
+        };
+        let missing = format!("{}/model_99", train.id);
+        // Bad requests are refused with the field named, bad teachers files too.
         for (spec, field) in [
+            (
+                many(&file(&missing, "squat")),
+                "spec.teachers_toml: cluster[1].teacher",
+            ),
+            (
+                many(&file(&teacher, "stand")),
+                "spec.teachers_toml: cluster[1].name",
+            ),
+            (
+                JobSpec {
+                    checkpoint: teacher.clone(),
+                    ..many(&teachers)
+                },
+                "spec.teachers_toml",
+            ),
             (distill_spec(&teacher, "epochs = 0", 2), "distill.epochs"),
             (distill_spec(&teacher, "epoch = 3", 2), "distill.epoch"),
             (
@@ -85,7 +113,7 @@ fn train_then_distill_over_two_actors_then_evaluate_the_student() {
             ),
             (distill_spec(&teacher, TINY_DISTILL, 9), "spec.work_units"),
             (
-                distill_spec(&format!("{}/model_99", train.id), TINY_DISTILL, 2),
+                distill_spec(&missing, TINY_DISTILL, 2),
                 "spec.checkpoint",
             ),
         ] {
@@ -149,6 +177,24 @@ fn train_then_distill_over_two_actors_then_evaluate_the_student() {
             .map(|r| r.split(',').nth(2).unwrap().parse().unwrap())
             .collect();
         assert_eq!(beta, [1.0, 0.5, 0.0, 0.0], "β follows the schedule: {csv}");
+
+        // The many-teacher route: a teachers file of two clusters (here both of this
+        // teacher's checkpoint), their clips the student's.
+        let clustered = submit(&mut c, many(&teachers)).await;
+        let done = cl.wait_success(&mut c, &clustered.id, 240).await;
+        let p = progress(&done);
+        assert_eq!((p.iteration, p.chunks_consumed), (4, 8), "{p:?}");
+        let meta = artifact_json(&mut c, &clustered.id, "model_4.json").await;
+        assert_eq!(meta["kind"], "student");
+        assert_eq!(
+            meta["config"]["motions"],
+            serde_json::json!(["builtin:stand", "builtin:squat"]),
+            "the student learns every cluster's clips"
+        );
+        assert_eq!(
+            meta["trainer"]["teacher"],
+            format!("stand={teacher}, squat={teacher}").as_str()
+        );
 
         // EVALUATE reads the student's kind and drives it with the student observation.
         let eval = submit(
