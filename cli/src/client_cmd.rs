@@ -1,4 +1,4 @@
-//! Client commands: `vms submit train-teacher|distill|evaluate|curate`, `vms jobs`, `vms watch`, `vms cancel`,
+//! Client commands: `vms submit train-teacher|distill|many-teacher|evaluate|curate`, `vms jobs`, `vms watch`, `vms cancel`,
 //! `vms fetch`. Each talks to `--coordinator URL` (with `--token-file F` when the coordinator
 //! requires a token).
 
@@ -47,6 +47,9 @@ pub enum SubmitCmd {
     /// actors (the teacher labels every state), regressed by the learner; student
     /// checkpoints `model_N` of the job.
     Distill(DistillSubmitArgs),
+    /// The many-teacher route as a pipeline: a TRAIN_TEACHER job per motion cluster (all at
+    /// once), then a DISTILL_STUDENT job labelled by their final checkpoints.
+    ManyTeacher(crate::many_teacher_cmd::ManyTeacherArgs),
 }
 
 #[derive(Args)]
@@ -216,6 +219,7 @@ fn status(e: tonic::Status) -> anyhow::Error {
 
 pub fn submit(c: SubmitCmd) -> anyhow::Result<()> {
     let (conn, json, spec) = match c {
+        SubmitCmd::ManyTeacher(a) => return crate::many_teacher_cmd::run(a),
         SubmitCmd::TrainTeacher(a) => {
             anyhow::ensure!(
                 a.preset.is_some() || a.config.is_some(),

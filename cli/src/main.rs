@@ -13,6 +13,7 @@ mod distill_cmd;
 mod eval_cmd;
 mod export_cmd;
 mod local_cmd;
+mod many_teacher_cmd;
 mod motion_cmd;
 mod plot_cmd;
 mod process_tuning;

@@ -28,7 +28,9 @@ use crate::error::ConfigError;
 pub struct TeacherCluster {
     /// The cluster's name (unique in the file; in logs and errors).
     pub name: String,
-    /// The teacher checkpoint: `JOB_ID/model_N` or a checkpoint path every worker reads.
+    /// The teacher checkpoint: `JOB_ID/model_N` or a checkpoint path every worker reads
+    /// (absent in a clusters file, whose teachers are still to be trained).
+    #[serde(default, skip_serializing_if = "String::is_empty")]
     pub teacher: String,
     /// The cluster's clips: `builtin:NAME`, `artifact:NAME` or dataset directories.
     pub motions: Vec<String>,
@@ -59,8 +61,20 @@ impl TeachersFile {
         Ok(f)
     }
 
+    /// A clusters file: the same tables without teachers (`vms submit many-teacher` trains
+    /// them); a `teacher` given anyway is refused.
+    pub fn clusters_from_toml(text: &str) -> Result<TeachersFile, ConfigError> {
+        let f: TeachersFile = crate::toml_text::parse(text, "")?;
+        f.check(false)?;
+        Ok(f)
+    }
+
     /// At least one cluster; each with a name of its own, a teacher and a clip.
     pub fn validate(&self) -> Result<(), ConfigError> {
+        self.check(true)
+    }
+
+    fn check(&self, teachers: bool) -> Result<(), ConfigError> {
         if self.cluster.is_empty() {
             return Err(ConfigError::new(
                 "cluster",
@@ -78,8 +92,15 @@ impl TeachersFile {
                     format!("`{}` names two clusters", c.name),
                 ));
             }
-            if c.teacher.trim().is_empty() {
-                return Err(ConfigError::new(field("teacher"), "empty"));
+            match (teachers, c.teacher.trim().is_empty()) {
+                (true, true) => return Err(ConfigError::new(field("teacher"), "empty")),
+                (false, false) => {
+                    return Err(ConfigError::new(
+                        field("teacher"),
+                        "a clusters file names no teacher (each is trained)",
+                    ))
+                }
+                _ => {}
             }
             if c.motions.is_empty() {
                 return Err(ConfigError::new(field("motions"), "no clip"));
@@ -146,6 +167,17 @@ motions = ["builtin:arm_swing"]
         );
         assert!(
             field(&TWO.replace("name = \"arms\"", "name = \"arms\"\nseed = 3")).contains("seed")
+        );
+        // A clusters file: the same without teachers.
+        let bare = "[[cluster]]\nname = \"a\"\nmotions = [\"builtin:stand\"]\n";
+        assert_eq!(
+            TeachersFile::clusters_from_toml(bare).unwrap().cluster[0].teacher,
+            ""
+        );
+        assert_eq!(field(bare), "cluster[0].teacher");
+        assert_eq!(
+            TeachersFile::clusters_from_toml(TWO).unwrap_err().field,
+            "cluster[0].teacher"
         );
     }
 }

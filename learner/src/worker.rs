@@ -185,16 +185,8 @@ impl JobRun {
         .map_err(gerr)?;
         let has = |n: &str| job.artifacts.iter().any(|a| a.name == n);
         // Checkpoints whose JSON (uploaded last) and weights are in the store, newest first.
-        let mut ks: Vec<u64> = job
-            .artifacts
-            .iter()
-            .filter_map(|a| {
-                a.name
-                    .strip_prefix("model_")?
-                    .strip_suffix(".json")?
-                    .parse::<u64>()
-                    .ok()
-            })
+        let mut ks: Vec<u64> = vms_proto::job_artifacts::checkpoint_iterations(&job)
+            .into_iter()
             .filter(|k| has(&format!("model_{k}.safetensors")))
             .collect();
         ks.sort_unstable_by(|a, b| b.cmp(a));

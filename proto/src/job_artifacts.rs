@@ -6,6 +6,21 @@ use std::path::Path;
 use crate::dataset_transfer::TransferError;
 use crate::net::{get_artifact, Client};
 
+/// The iterations N of a job's checkpoints, from its `model_N.json` artifacts (the JSON is
+/// uploaded after the weights), in the order the job lists them.
+pub fn checkpoint_iterations(job: &crate::Job) -> Vec<u64> {
+    job.artifacts
+        .iter()
+        .filter_map(|a| {
+            a.name
+                .strip_prefix("model_")?
+                .strip_suffix(".json")?
+                .parse::<u64>()
+                .ok()
+        })
+        .collect()
+}
+
 /// Downloads every artifact of `job` into `out` (names with `/` become subfolders); returns
 /// their names.
 pub async fn pull_job(

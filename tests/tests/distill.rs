@@ -234,3 +234,107 @@ fn train_then_distill_over_two_actors_then_evaluate_the_student() {
         );
     });
 }
+
+/// The many-teacher route as a pipeline through the coordinator (`vms submit many-teacher`):
+/// a TRAIN_TEACHER job per cluster, both at once over the two actors, then a DISTILL_STUDENT
+/// job labelled by their final checkpoints; the student learns both clusters' clips.
+#[test]
+fn the_many_teacher_pipeline_trains_a_teacher_per_cluster_then_distils_them() {
+    let _serial = vms_e2e::one_at_a_time();
+    let cl = Cluster::started(3000, &["actor-a", "actor-b"]);
+    let dir = cl.path().to_path_buf();
+    let write = |name: &str, text: &str| {
+        let p = dir.join(name);
+        std::fs::write(&p, text).unwrap();
+        p.to_string_lossy().into_owned()
+    };
+    let clusters = write(
+        "clusters.toml",
+        "[[cluster]]\nname = \"stand\"\nmotions = [\"builtin:stand\"]\n\
+         [[cluster]]\nname = \"squat\"\nmotions = [\"builtin:squat\"]\n",
+    );
+    let config = write("tiny.toml", TINY);
+    let distill = write("distill.toml", TINY_DISTILL);
+    let teachers_out = dir.join("teachers.toml");
+    rt().block_on(async {
+        cl.ready(None).await;
+    });
+    let out = std::process::Command::new(vms_e2e::vms_bin())
+        .args(["submit", "many-teacher", "--coordinator", &cl.url()])
+        .args([
+            "--clusters",
+            &clusters,
+            "--config",
+            &config,
+            "--iterations",
+            "2",
+        ])
+        .args(["--distill-config", &distill, "--work-units", "1"])
+        .arg("--teachers-out")
+        .arg(&teachers_out)
+        .env("VMS_LOG", "warn")
+        .output()
+        .unwrap();
+    let stdout = String::from_utf8_lossy(&out.stdout).into_owned();
+    assert!(
+        out.status.success(),
+        "{stdout}\n{}\n{}",
+        String::from_utf8_lossy(&out.stderr),
+        cl.all_logs()
+    );
+    let id_after = |prefix: &str| -> String {
+        stdout
+            .lines()
+            .find_map(|l| l.strip_prefix(prefix))
+            .unwrap_or_else(|| panic!("no `{prefix}` in {stdout}"))
+            .trim()
+            .to_string()
+    };
+    let (stand, squat) = (
+        id_after("cluster stand: TRAIN_TEACHER "),
+        id_after("cluster squat: TRAIN_TEACHER "),
+    );
+    let student = id_after("student ");
+    let file =
+        vms_config::TeachersFile::from_toml(&std::fs::read_to_string(&teachers_out).unwrap())
+            .unwrap();
+    let mapped: Vec<(&str, &str)> = file
+        .cluster
+        .iter()
+        .map(|c| (c.name.as_str(), c.teacher.as_str()))
+        .collect();
+    let (ts, tq) = (format!("{stand}/model_2"), format!("{squat}/model_2"));
+    assert_eq!(mapped, [("stand", ts.as_str()), ("squat", tq.as_str())]);
+    rt().block_on(async {
+        let mut c = cl.client(None);
+        // Each teacher trained on its own cluster's clips.
+        for (job, clip) in [(&stand, "builtin:stand"), (&squat, "builtin:squat")] {
+            let m = artifact_json(&mut c, job, "model_2.json").await;
+            assert_eq!(m["config"]["motions"], serde_json::json!([clip]), "{job}");
+        }
+        let (job, name) = student.split_once('/').unwrap();
+        let meta = artifact_json(&mut c, job, &format!("{name}.json")).await;
+        assert_eq!(meta["kind"], "student");
+        assert_eq!(
+            meta["config"]["motions"],
+            serde_json::json!(["builtin:stand", "builtin:squat"])
+        );
+        assert_eq!(
+            meta["trainer"]["teacher"],
+            format!("stand={ts}, squat={tq}").as_str()
+        );
+    });
+    // A clusters file that names a teacher is refused before anything is submitted.
+    let named = write(
+        "named.toml",
+        "[[cluster]]\nname = \"stand\"\nteacher = \"x/model_1\"\nmotions = [\"builtin:stand\"]\n",
+    );
+    let out = std::process::Command::new(vms_e2e::vms_bin())
+        .args(["submit", "many-teacher", "--coordinator", &cl.url()])
+        .args(["--clusters", &named, "--config", &config])
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("cluster[0].teacher"), "{err}");
+}
