@@ -110,7 +110,7 @@ struct Run {
 }
 
 /// The peer and the runtime in a fresh network namespace (loopback only), on domain 1;
-/// `interrupt_s`: SIGINT to the runtime after that long.
+/// `interrupt_s`: SIGINT to the runtime that long after its first tick past waiting.
 fn run(
     dir: &Path,
     name: &str,
@@ -122,7 +122,16 @@ fn run(
 ) -> Run {
     let d = dir.join(name);
     std::fs::create_dir_all(&d).unwrap();
-    let interrupt = interrupt_s.map_or(String::new(), |s| format!("sleep {s}; kill -INT $R"));
+    // The interrupt counts from the runtime's first tick past waiting, not from its start: a
+    // peer that starts slowly (MuJoCo's import on a loaded machine) must not turn the test
+    // into one of Ctrl-C while waiting.
+    let interrupt = interrupt_s.map_or(String::new(), |s| {
+        format!(
+            r#"until grep -Eq '"phase": ?"(ramp|track)"' {d}/log.jsonl 2>/dev/null || ! kill -0 $R 2>/dev/null; do sleep 0.05; done
+sleep {s}; kill -INT $R"#,
+            d = d.display()
+        )
+    });
     let script = format!(
         r#"set -u
 ip link set lo up
