@@ -6,33 +6,12 @@ use std::path::{Path, PathBuf};
 
 use anyhow::Context;
 use clap::{Args, Subcommand};
-use futures::StreamExt;
-use vms_proto::net::Client;
 use vms_proto::{
     CancelJobRequest, Job, JobKind, JobSpec, JobState, ListJobsRequest, SubmitJobRequest,
-    WatchJobRequest,
 };
 
-#[derive(Args, Clone)]
-pub struct Conn {
-    /// Coordinator URL, e.g. http://127.0.0.1:50051.
-    #[arg(long, default_value = "http://127.0.0.1:50051")]
-    pub coordinator: String,
-    #[arg(long)]
-    pub token_file: Option<PathBuf>,
-    /// `--tls-ca` for an `https://` coordinator; `--tls-cert/--tls-key` where it requires
-    /// client certificates.
-    #[command(flatten)]
-    pub tls: crate::role_cmd::TlsArgs,
-}
-
-impl Conn {
-    pub fn client(&self) -> anyhow::Result<Client> {
-        let token = crate::role_cmd::read_token(self.token_file.as_deref())?;
-        let tls = self.tls.files(&Default::default())?;
-        Ok(vms_proto::net::client(&self.coordinator, token, &tls)?)
-    }
-}
+use crate::coordinator_conn::status;
+use crate::coordinator_conn::{follow, state_name, Conn};
 
 #[derive(Subcommand)]
 pub enum SubmitCmd {
@@ -207,16 +186,6 @@ fn finite(x: f64) -> serde_json::Value {
     }
 }
 
-pub fn state_name(s: i32) -> &'static str {
-    JobState::try_from(s)
-        .map(|s| s.as_str_name())
-        .unwrap_or("UNKNOWN")
-}
-
-fn status(e: tonic::Status) -> anyhow::Error {
-    anyhow::anyhow!("{:?}: {}", e.code(), e.message())
-}
-
 pub fn submit(c: SubmitCmd) -> anyhow::Result<()> {
     let (conn, json, spec) = match c {
         SubmitCmd::ManyTeacher(a) => return crate::many_teacher_cmd::run(a),
@@ -353,30 +322,6 @@ pub struct JobArgs {
     #[command(flatten)]
     conn: Conn,
     job: String,
-}
-
-/// Follows a job until it ends; Ok(state).
-pub async fn follow(
-    client: &mut Client,
-    job: &str,
-    mut on_event: impl FnMut(&Job),
-) -> anyhow::Result<JobState> {
-    let mut s = client
-        .watch_job(WatchJobRequest {
-            job_id: job.to_string(),
-        })
-        .await
-        .map_err(status)?
-        .into_inner();
-    let mut last = JobState::Unspecified;
-    while let Some(ev) = s.next().await {
-        let Some(j) = ev.map_err(status)?.job else {
-            continue;
-        };
-        last = JobState::try_from(j.state).unwrap_or(JobState::Unspecified);
-        on_event(&j);
-    }
-    Ok(last)
 }
 
 pub fn watch(a: JobArgs) -> anyhow::Result<()> {

@@ -167,7 +167,7 @@ pub fn run(a: LocalArgs) -> anyhow::Result<()> {
         bar.set_style(ProgressStyle::with_template("{bar:40} {pos}/{len} iterations, eta {eta}  {msg}").expect("valid template"));
         let mut watch_client = client.clone();
         let job_id = job.id.clone();
-        let follow = crate::client_cmd::follow(&mut watch_client, &job_id, |j| {
+        let follow = crate::coordinator_conn::follow(&mut watch_client, &job_id, |j| {
             let p = j.progress.unwrap_or_default();
             bar.set_position(p.iteration);
             bar.set_message(format!("v{} reward {:.4} ep len {:.1} {:.0} samples/s", p.policy_version, p.mean_reward, p.mean_episode_length, p.samples_per_s));

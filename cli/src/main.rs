@@ -8,6 +8,7 @@ mod bench_learner;
 mod bench_scale;
 mod bench_train;
 mod client_cmd;
+mod coordinator_conn;
 mod curate_cmd;
 mod distill_cmd;
 mod eval_cmd;

@@ -13,7 +13,7 @@ use vms_config::{TeachersFile, TrainConfig};
 use vms_proto::net::Client;
 use vms_proto::{GetJobRequest, Job, JobKind, JobSpec, JobState, SubmitJobRequest};
 
-use crate::client_cmd::{follow, state_name, Conn};
+use crate::coordinator_conn::{follow, state_name, Conn};
 
 #[derive(Args)]
 pub struct ManyTeacherArgs {

@@ -27,7 +27,7 @@ pub struct ViewArgs {
     #[arg(long, conflicts_with_all = ["checkpoint", "replay", "pd_baseline", "eval"])]
     job: Option<String>,
     #[command(flatten)]
-    conn: crate::client_cmd::Conn,
+    conn: crate::coordinator_conn::Conn,
     /// zenoh endpoint to connect to for --job (repeatable).
     #[arg(long = "zenoh-connect")]
     zenoh_connect: Vec<String>,
