@@ -119,15 +119,20 @@ fn physics(a: PhysicsArgs) -> anyhow::Result<()> {
     let robot = Robot::g1();
     let refs = Arc::new(vms_actor::motions::references(&motions, robot, &|_| None)?);
     if let Some(dir) = &a.dump {
+        let bar = crate::eval_cmd::rollout_bar(a.episodes, "episodes", false);
         let d = vms_sim::sensitivity::physics_dataset(
             robot,
             refs,
             &config.env,
-            a.episodes,
-            a.steps,
-            a.every,
-            a.action_noise,
+            vms_sim::sensitivity::DatasetOptions {
+                episodes: a.episodes,
+                steps: a.steps,
+                every: a.every,
+                action_noise: a.action_noise,
+            },
+            &|| bar.inc(1),
         )?;
+        bar.finish_and_clear();
         std::fs::create_dir_all(dir).with_context(|| format!("creating {}", dir.display()))?;
         write_npy(
             &dir.join("histories.npy"),

@@ -214,20 +214,36 @@ fn nominal_reference_action(env: &TrackingEnv, scale: f64) -> [f64; G1_DOF] {
     std::array::from_fn(|i| a[i] + d[i] / scale)
 }
 
-/// `episodes` episodes (seeds 0, 1, …) under `config.randomization` as training draws it, each
-/// driven open-loop by the nominal reference action plus Gaussian noise of σ `action_noise`
-/// per joint and step (a training rollout's exploration; the window holds the executed action)
-/// for at most `steps` policy steps (stopping at a fall or the clip's end); the window after
-/// every `every`-th step from step K on, with the episode's physics.
+/// What [`physics_dataset`] rolls out.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct DatasetOptions {
+    /// Episodes, seeds 0, 1, ….
+    pub episodes: usize,
+    /// Policy steps per episode at most (an episode also stops at a fall or the clip's end).
+    pub steps: usize,
+    /// A window after every this many steps, from step K on.
+    pub every: usize,
+    /// σ of the Gaussian noise added to every action per joint and step (a training rollout's
+    /// exploration; the window holds the executed action).
+    pub action_noise: f64,
+}
+
+/// Episodes under `config.randomization` as training draws it, each driven open-loop by the
+/// nominal reference action (plus `o.action_noise`), and their windows with each episode's
+/// physics. `done` is called after each episode (a progress bar).
 pub fn physics_dataset(
     robot: &'static Robot,
     refs: Arc<Vec<Reference>>,
     config: &EnvConfig,
-    episodes: usize,
-    steps: usize,
-    every: usize,
-    action_noise: f64,
+    o: DatasetOptions,
+    done: &dyn Fn(),
 ) -> Result<PhysicsDataset, SimError> {
+    let DatasetOptions {
+        episodes,
+        steps,
+        every,
+        action_noise,
+    } = o;
     if refs.is_empty() {
         return Err(SimError::Request("no reference motion given".into()));
     }
@@ -277,6 +293,7 @@ pub fn physics_dataset(
                 out.episode.push(e);
             }
         }
+        done();
     }
     Ok(out)
 }

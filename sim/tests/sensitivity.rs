@@ -7,7 +7,7 @@ use std::sync::Arc;
 use vms_motion::builtin;
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::{EnvConfig, Reference};
-use vms_sim::sensitivity::{physics_dataset, physics_sensitivity};
+use vms_sim::sensitivity::{physics_dataset, physics_sensitivity, DatasetOptions};
 
 fn refs() -> Arc<Vec<Reference>> {
     let robot = Robot::g1();
@@ -48,10 +48,20 @@ fn a_field_held_at_one_value_moves_nothing_and_the_others_move_the_window() {
     assert!(physics_sensitivity(Robot::g1(), refs(), &c, 0).is_err());
 }
 
+/// Six episodes of at most 30 steps, a window every 5th.
+fn options(action_noise: f64) -> DatasetOptions {
+    DatasetOptions {
+        episodes: 6,
+        steps: 30,
+        every: 5,
+        action_noise,
+    }
+}
+
 #[test]
 fn the_dataset_pairs_windows_with_their_episodes_physics() {
     let c = EnvConfig::default();
-    let d = physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5, 0.0).unwrap();
+    let d = physics_dataset(Robot::g1(), refs(), &c, options(0.0), &|| {}).unwrap();
     let rows = d.episode.len();
     assert!(rows >= 6, "{rows} rows");
     assert_eq!(d.history_dim, c.history * 78);
@@ -78,11 +88,11 @@ fn the_dataset_pairs_windows_with_their_episodes_physics() {
     }
     assert!(d.histories.iter().all(|x| x.is_finite()));
     // Exploration noise reaches the window's actions; a negative σ is refused.
-    let noisy = physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5, 0.3).unwrap();
+    let noisy = physics_dataset(Robot::g1(), refs(), &c, options(0.3), &|| {}).unwrap();
     assert_eq!(noisy.physics[..p], d.physics[..p]);
     assert_ne!(
         noisy.histories[..d.history_dim],
         d.histories[..d.history_dim]
     );
-    assert!(physics_dataset(Robot::g1(), refs(), &c, 6, 30, 5, -1.0).is_err());
+    assert!(physics_dataset(Robot::g1(), refs(), &c, options(-1.0), &|| {}).is_err());
 }
