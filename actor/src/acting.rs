@@ -113,6 +113,16 @@ pub struct Teachers {
     pub teacher_of: Vec<usize>,
 }
 
+impl Teachers {
+    /// One teacher labelling all `motions` reference motions.
+    pub fn one(teacher: Policy, motions: usize) -> Teachers {
+        Teachers {
+            policies: vec![teacher],
+            teacher_of: vec![0; motions],
+        }
+    }
+}
+
 /// A student unit: DAgger rollouts, the student acting on (s_stu, g_stu) and the teacher's
 /// action executed with probability β (from the followed version's iteration), every state
 /// labelled by the frozen teacher.
@@ -135,11 +145,7 @@ impl StudentActing {
         seeds: Seeds,
         source: ChunkSource,
     ) -> Result<StudentActing, ActorError> {
-        let motions = refs.len();
-        let teachers = Teachers {
-            policies: vec![teacher],
-            teacher_of: vec![0; motions],
-        };
+        let teachers = Teachers::one(teacher, refs.len());
         Self::with_teachers(distill, tc, teachers, refs, num_envs, seeds, source)
     }
 

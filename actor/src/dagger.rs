@@ -98,13 +98,24 @@ impl DaggerCollector {
     /// on that teacher's observation (with its history where it has an encoder).
     fn labels(&self) -> Result<Vec<f32>, ActorError> {
         let n = self.env.num_envs();
-        let obs_for = |t: &Policy| match t.encoder {
-            Some(_) => self.env.0.teacher_history_obs(),
-            None => self.env.0.teacher_obs(),
-        };
         if let [t] = self.teachers.as_slice() {
-            return Ok(t.mean_action(&obs_for(t), n)?);
+            let obs = match t.encoder {
+                Some(_) => self.env.0.teacher_history_obs(),
+                None => self.env.0.teacher_obs(),
+            };
+            return Ok(t.mean_action(&obs, n)?);
         }
+        // Each kind of teacher observation built once per step, for the teachers that read it.
+        let plain = self
+            .teachers
+            .iter()
+            .any(|t| t.encoder.is_none())
+            .then(|| self.env.0.teacher_obs());
+        let history = self
+            .teachers
+            .iter()
+            .any(|t| t.encoder.is_some())
+            .then(|| self.env.0.teacher_history_obs());
         let a = self.env.action_dim();
         let mut out = vec![0.0f32; n * a];
         for (k, t) in self.teachers.iter().enumerate() {
@@ -114,7 +125,11 @@ impl DaggerCollector {
             if rows.is_empty() {
                 continue;
             }
-            let obs = obs_for(t);
+            let obs = match t.encoder {
+                Some(_) => history.as_deref(),
+                None => plain.as_deref(),
+            }
+            .expect("built above for every teacher that reads it");
             let w = obs.len() / n;
             let sub: Vec<f32> = rows
                 .iter()

@@ -55,6 +55,13 @@ pub fn load(
     clusters: &[TeacherCluster],
     bases: &[PathBuf],
 ) -> Result<Vec<LoadedPolicy>, ActorError> {
+    if bases.len() != clusters.len() {
+        return Err(ActorError::Config(format!(
+            "{} checkpoints for {} clusters",
+            bases.len(),
+            clusters.len()
+        )));
+    }
     let loaded = clusters
         .iter()
         .zip(bases)
@@ -63,24 +70,29 @@ pub fn load(
                 .map_err(|e| ActorError::Config(format!("cluster `{}`: {e}", c.name)))
         })
         .collect::<Result<Vec<_>, _>>()?;
-    if loaded.len() != clusters.len() {
-        return Err(ActorError::Config(format!(
-            "{} checkpoints for {} clusters",
-            bases.len(),
-            clusters.len()
-        )));
-    }
     check(clusters, &loaded)?;
     Ok(loaded)
 }
 
-/// The student's references (every cluster's clips, in order) and the teachers labelling them.
+/// The student's references and the teachers labelling them: with clusters, every cluster's
+/// clips in order, each labelled by its cluster's teacher (`loaded[k]`); without, `motions`
+/// (the student config's) labelled by the one teacher `loaded[0]`.
 pub fn references_and_teachers(
     clusters: &[TeacherCluster],
+    motions: &[String],
     loaded: Vec<LoadedPolicy>,
     robot: &'static Robot,
     artifact_dir: &dyn Fn(&str) -> Option<PathBuf>,
 ) -> Result<(Arc<Vec<Reference>>, Teachers), ActorError> {
+    if clusters.is_empty() {
+        let teacher = loaded
+            .into_iter()
+            .next()
+            .ok_or_else(|| ActorError::Config("no teacher".into()))?;
+        let refs = crate::motions::references(motions, robot, artifact_dir)?;
+        let teachers = Teachers::one(teacher.policy, refs.len());
+        return Ok((Arc::new(refs), teachers));
+    }
     let motions: Vec<Vec<String>> = clusters.iter().map(|c| c.motions.clone()).collect();
     let (refs, teacher_of) = crate::motions::clustered_references(&motions, robot, artifact_dir)?;
     Ok((

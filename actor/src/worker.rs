@@ -26,7 +26,7 @@ use vms_worker::{CancellationToken, Connection, Lease, LeaseEnd, Outcome, Role};
 use zenoh::qos::CongestionControl;
 use zenoh::Wait;
 
-use crate::acting::{Seeds, StudentActing, TeacherActing, Teachers};
+use crate::acting::{Seeds, StudentActing, TeacherActing};
 use crate::collect::ChunkSource;
 use crate::error::ActorError;
 use crate::fetch::{fetch_checkpoint, fetch_datasets};
@@ -224,29 +224,19 @@ impl Unit<'_> {
             }
             Prepared::Student {
                 job,
-                mut teachers,
+                teachers,
                 datasets,
             } => {
                 let tc = job
                     .distill
                     .student_config(&teachers[0].config, &job.motions);
-                let fetched = crate::motions::fetched(&datasets);
-                let (refs, teachers) = if job.clusters.is_empty() {
-                    let refs = Arc::new(crate::motions::references(&tc.motions, robot, &fetched)?);
-                    let teacher = teachers.remove(0);
-                    let labels = Teachers {
-                        teacher_of: vec![0; refs.len()],
-                        policies: vec![teacher.policy],
-                    };
-                    (refs, labels)
-                } else {
-                    crate::teachers::references_and_teachers(
-                        &job.clusters,
-                        teachers,
-                        robot,
-                        &fetched,
-                    )?
-                };
+                let (refs, teachers) = crate::teachers::references_and_teachers(
+                    &job.clusters,
+                    &tc.motions,
+                    teachers,
+                    robot,
+                    &crate::motions::fetched(&datasets),
+                )?;
                 self.follow(StudentActing::with_teachers(
                     &job.distill,
                     &tc,

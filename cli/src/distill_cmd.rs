@@ -6,11 +6,10 @@
 //! `vms_learner::outputs`).
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use anyhow::Context;
 use clap::Args;
-use vms_actor::acting::{Seeds, StudentActing, Teachers};
+use vms_actor::acting::{Seeds, StudentActing};
 use vms_actor::collect::ChunkSource;
 use vms_actor::loaded::load_policy;
 use vms_config::DistillConfig;
@@ -102,8 +101,7 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
     let cfg = load_config(&a)?;
     let robot = Robot::g1();
     // One teacher for every clip, or one per cluster of the teachers file.
-    let (teacher, teachers, refs, motions, name) = match (&a.teachers.teacher, &a.teachers.teachers)
-    {
+    let (loaded, clusters, motions, name) = match (&a.teachers.teacher, &a.teachers.teachers) {
         (_, Some(file)) => {
             let text = std::fs::read_to_string(file)
                 .with_context(|| format!("reading {}", file.display()))?;
@@ -111,44 +109,30 @@ pub fn run(a: DistillArgs) -> anyhow::Result<()> {
                 .map_err(|e| anyhow::anyhow!("{}: {e}", file.display()))?
                 .cluster;
             let bases: Vec<PathBuf> = clusters.iter().map(|c| PathBuf::from(&c.teacher)).collect();
-            let mut loaded = vms_actor::teachers::load(&clusters, &bases)
+            let loaded = vms_actor::teachers::load(&clusters, &bases)
                 .with_context(|| format!("--teachers {}", file.display()))?;
-            let first = load_policy(&loaded[0].base)?;
-            let (refs, teachers) = vms_actor::teachers::references_and_teachers(
-                &clusters,
-                std::mem::take(&mut loaded),
-                robot,
-                &|_| None,
-            )?;
             let motions: Vec<String> = clusters.iter().flat_map(|c| c.motions.clone()).collect();
-            (
-                first,
-                Some(teachers),
-                Some(refs),
-                motions,
-                file.display().to_string(),
-            )
+            let name = vms_config::teachers::label(&clusters);
+            (loaded, clusters, motions, name)
         }
         (Some(t), None) => {
             let teacher = load_policy(std::path::Path::new(t))?;
             let name = teacher.base.display().to_string();
-            (teacher, None, None, a.motions.clone(), name)
+            (vec![teacher], Vec::new(), a.motions.clone(), name)
         }
         (None, None) => anyhow::bail!("give --teacher CHECKPOINT or --teachers FILE"),
     };
-    let mut distill = Distill::from_teacher(&teacher, name.clone(), cfg.clone(), &motions)
+    // The first (or only) teacher's env and config are the student's.
+    let mut distill = Distill::from_teacher(&loaded[0], name.clone(), cfg.clone(), &motions)
         .with_context(|| format!("the teacher {name}"))?;
-    let tc = cfg.student_config(&teacher.config, &motions);
-    let refs = match refs {
-        Some(r) => r,
-        None => Arc::new(vms_actor::motions::references(&tc.motions, robot, &|_| {
-            None
-        })?),
-    };
-    let teachers = teachers.unwrap_or_else(|| Teachers {
-        teacher_of: vec![0; refs.len()],
-        policies: vec![teacher.policy],
-    });
+    let tc = cfg.student_config(&loaded[0].config, &motions);
+    let (refs, teachers) = vms_actor::teachers::references_and_teachers(
+        &clusters,
+        &tc.motions,
+        loaded,
+        robot,
+        &|_| None,
+    )?;
     if let Some(r) = &a.resume {
         crate::train_cmd::resume(&mut distill, r)?;
     }
