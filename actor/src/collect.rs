@@ -92,6 +92,8 @@ pub struct Collector<E: Environment> {
     pub penalty_scale: f64,
     /// Assist scale of the root wrench with the current policy version (0: none).
     pub assist_scale: f64,
+    /// Termination slack s with the current policy version (0: the thresholds as configured).
+    pub termination_slack: f64,
     rng: ChaCha8Rng,
     layout_hash: String,
     tally: EpisodeTally,
@@ -176,6 +178,7 @@ impl<E: Environment> Collector<E> {
             sequence: 0,
             penalty_scale: 1.0,
             assist_scale: 0.0,
+            termination_slack: 0.0,
             rng: ChaCha8Rng::seed_from_u64(seed),
             tally: EpisodeTally::new(n),
             reference_actions: true,
@@ -210,6 +213,7 @@ impl<E: Environment> Collector<E> {
         crate::weights::apply(&mut self.policy, w, &self.layout_hash)?;
         self.penalty_scale = w.penalty_scale;
         self.assist_scale = w.assist_scale;
+        self.termination_slack = w.termination_slack;
         Ok(())
     }
 
@@ -225,6 +229,7 @@ impl<E: Environment> Collector<E> {
         );
         env.set_penalty_scale(self.penalty_scale);
         env.set_assist_scale(self.assist_scale);
+        env.set_termination_slack(self.termination_slack);
         let mut c = TrajectoryChunk {
             header: Some(self.source.header(
                 self.sequence,
@@ -238,6 +243,7 @@ impl<E: Environment> Collector<E> {
             action_dim: a as u32,
             penalty_scale: self.penalty_scale,
             assist_scale: self.assist_scale,
+            termination_slack: self.termination_slack,
             ..TrajectoryChunk::default()
         };
         c.critic_obs.reserve(steps * n * cd);

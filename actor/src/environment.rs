@@ -50,6 +50,9 @@ pub trait Environment {
     fn set_penalty_scale(&mut self, scale: f64);
     /// Sets the scale s of the assistive root wrench (tasks without one ignore it).
     fn set_assist_scale(&mut self, _scale: f64) {}
+    /// Sets the termination curriculum's slack s: thresholds × (1 + s) (tasks without
+    /// terminations ignore it).
+    fn set_termination_slack(&mut self, _slack: f64) {}
     /// Per clip, the probability that an episode starts in it (empty where not known).
     fn sampling(&self) -> Vec<(String, f64)> {
         Vec::new()
@@ -104,6 +107,9 @@ impl Environment for SimEnv {
     }
     fn set_assist_scale(&mut self, scale: f64) {
         self.0.set_assist_scale(scale);
+    }
+    fn set_termination_slack(&mut self, slack: f64) {
+        self.0.set_termination_slack(slack);
     }
     fn step(&mut self, actions: &[f32]) -> StepBatch {
         let phases = self.0.step(actions);

@@ -47,7 +47,7 @@ pub struct TrainArgs {
 
 pub fn log_iteration(s: &IterationStats) {
     tracing::info!(
-        "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  E_mpkpe {:>5.1} mm  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}{}  | {}",
+        "it {:>5}  {:>6.0} samples/s (collect {:.2} s, learn {:.2} s)  reward {:>7.4}  ep len {:>6.1}  E_mpkpe {:>5.1} mm  kl {:.4}  lr {:.1e}  std {:.3}  pen {:.3}{}{}  | {}",
         s.iteration,
         s.samples_per_s,
         s.collect_s,
@@ -64,6 +64,11 @@ pub fn log_iteration(s: &IterationStats) {
         s.penalty_scale,
         if s.assist_scale > 0.0 {
             format!("  assist {:.3}", s.assist_scale)
+        } else {
+            String::new()
+        },
+        if s.termination_slack > 0.0 {
+            format!("  slack {:.3}", s.termination_slack)
         } else {
             String::new()
         },

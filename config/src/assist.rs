@@ -48,74 +48,14 @@ impl Default for AssistGains {
     }
 }
 
-/// The annealing rule of the assist scale (`[runner.assist]`); off by default (s = 0).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(default, deny_unknown_fields)]
-pub struct AssistCurriculum {
-    /// Off: no assist at all (s = 0).
-    pub enabled: bool,
-    /// s₀, the first and largest scale.
-    pub initial: f64,
-    /// f_up: above this fraction of recent episodes ending by time-out, s decreases.
-    pub timeout_up: f64,
-    /// f_down: below this fraction, s increases.
-    pub timeout_down: f64,
-    /// δ, the change of s per iteration.
-    pub step: f64,
-}
-
-impl Default for AssistCurriculum {
-    fn default() -> Self {
-        AssistCurriculum {
-            enabled: false,
-            initial: 1.0,
-            timeout_up: 0.5,
-            timeout_down: 0.25,
-            step: 0.005,
-        }
-    }
-}
-
-impl AssistCurriculum {
-    /// The scale a run starts with: s₀ when enabled, else 0.
-    pub fn start(&self) -> f64 {
-        if self.enabled {
-            self.initial
-        } else {
-            0.0
-        }
-    }
-
-    /// The next scale given the current one and the fraction of recent episodes that ended by
-    /// time-out (NaN: no episode ended yet, the scale is kept).
-    pub fn next(&self, scale: f64, timeout_fraction: f64) -> f64 {
-        if !self.enabled {
-            return 0.0;
-        }
-        if timeout_fraction.is_nan() {
-            return scale;
-        }
-        let s = if timeout_fraction > self.timeout_up {
-            scale - self.step
-        } else if timeout_fraction < self.timeout_down {
-            scale + self.step
-        } else {
-            scale
-        };
-        s.clamp(0.0, self.initial)
-    }
-
-    /// Checks the rule's numbers; the error names the field under `prefix` (`runner.assist`).
-    pub fn validate(&self, prefix: &str) -> Result<(), crate::ConfigError> {
-        crate::timeout_band::check_timeout_band(prefix, self.timeout_down, self.timeout_up)?;
-        non_negative(prefix, &[("initial", self.initial), ("step", self.step)])
-    }
-}
+/// The annealing rule of the assist scale (`[runner.assist]`; off by default, s = 0): the
+/// time-out–following scale of [`crate::annealed_scale`].
+pub type AssistCurriculum = crate::AnnealedScale;
 
 impl AssistGains {
     /// Checks the gains; the error names the field under `prefix` (`env.assist`).
     pub fn validate(&self, prefix: &str) -> Result<(), crate::ConfigError> {
-        non_negative(
+        crate::annealed_scale::non_negative(
             prefix,
             &[
                 ("kp_pos", self.kp_pos),
@@ -129,50 +69,9 @@ impl AssistGains {
     }
 }
 
-/// Every `(name, x)` zero or positive and finite; the error names `prefix.name`.
-fn non_negative(prefix: &str, fields: &[(&str, f64)]) -> Result<(), crate::ConfigError> {
-    for &(name, x) in fields {
-        if !(x.is_finite() && x >= 0.0) {
-            return Err(crate::ConfigError::new(
-                format!("{prefix}.{name}"),
-                format!("must be zero or positive and finite, got {x}"),
-            ));
-        }
-    }
-    Ok(())
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn the_scale_anneals_to_exactly_zero_and_comes_back_when_the_policy_fails() {
-        let c = AssistCurriculum {
-            enabled: true,
-            ..AssistCurriculum::default()
-        };
-        assert_eq!(c.start(), 1.0);
-        assert_eq!(c.next(0.5, 0.9), 0.5 - c.step);
-        assert_eq!(c.next(0.5, 0.1), 0.5 + c.step);
-        assert_eq!(c.next(0.5, 0.4), 0.5);
-        assert_eq!(c.next(0.5, f64::NAN), 0.5);
-        let mut s = c.start();
-        for _ in 0..1000 {
-            s = c.next(s, 1.0);
-        }
-        assert_eq!(
-            s, 0.0,
-            "a policy that always succeeds ends with no assist at all"
-        );
-        for _ in 0..1000 {
-            s = c.next(s, 0.0);
-        }
-        assert_eq!(s, c.initial, "never above s0");
-        let off = AssistCurriculum::default();
-        assert_eq!(off.start(), 0.0);
-        assert_eq!(off.next(0.7, 0.0), 0.0);
-    }
 
     #[test]
     fn bad_numbers_name_their_field() {

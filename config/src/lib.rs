@@ -4,6 +4,7 @@
 //! coordinator validates a submitted job with this crate alone, without linking any of them.
 
 pub mod actor;
+pub mod annealed_scale;
 pub mod assist;
 pub mod curate;
 pub mod distill;
@@ -22,6 +23,7 @@ pub mod toml_text;
 pub mod train;
 
 pub use actor::{ActorConfig, ActorKind, LOG_STD_MAX, LOG_STD_MIN};
+pub use annealed_scale::AnnealedScale;
 pub use assist::{AssistCurriculum, AssistGains};
 pub use distill::{BetaSchedule, DistillConfig, DistillJob};
 pub use encoder::EncoderConfig;
@@ -32,7 +34,7 @@ pub use env::{
 pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};
 pub use ppo::{Backend, PpoConfig, Schedule};
-pub use runner::{PenaltyCurriculum, RunnerConfig};
+pub use runner::{PenaltyCurriculum, RunnerConfig, TerminationCurriculum};
 pub use teachers::{TeacherCluster, TeachersFile};
 pub use train::{MotionSource, TrainConfig, BUILTIN_MOTIONS, PRESETS};
 

@@ -29,7 +29,17 @@ pub struct RunnerConfig {
     pub max_lag: u32,
     /// The assistive root wrench's annealing rule (off by default; `vms_config::assist`).
     pub assist: crate::AssistCurriculum,
+    /// The termination curriculum (off by default): the env's termination thresholds
+    /// (`[env.termination]`) widened by the factor 1 + s, s annealed toward 0 as the policy
+    /// completes its clips. Evaluation, curation, export and deployment use the thresholds as
+    /// they are.
+    pub termination_curriculum: TerminationCurriculum,
 }
+
+/// The termination curriculum's rule (`[runner.termination_curriculum]`): the leniency s of the
+/// termination thresholds, which the env multiplies by 1 + s (s₀ = `initial` = 1 by default:
+/// twice as lenient at the start).
+pub type TerminationCurriculum = crate::AnnealedScale;
 
 impl Default for RunnerConfig {
     fn default() -> Self {
@@ -42,6 +52,7 @@ impl Default for RunnerConfig {
             device: "cpu".into(),
             max_lag: 0,
             assist: crate::AssistCurriculum::default(),
+            termination_curriculum: TerminationCurriculum::default(),
         }
     }
 }

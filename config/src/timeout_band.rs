@@ -1,6 +1,7 @@
 //! The band of a curriculum that follows the time-out fraction of the recent episodes
-//! (f_timeout): the penalty curriculum (`[runner.penalty_curriculum]`) and the assist curriculum
-//! (`[runner.assist]`) both move their scale while f_timeout is outside [f_down, f_up].
+//! (f_timeout): the penalty curriculum (`[runner.penalty_curriculum]`), the assist curriculum
+//! (`[runner.assist]`) and the termination curriculum (`[runner.termination_curriculum]`) move
+//! their scale while f_timeout is outside [f_down, f_up].
 
 /// The band of a curriculum that follows the time-out fraction: `PREFIX.timeout_down` and
 /// `PREFIX.timeout_up` are fractions of episodes in [0, 1], the first not above the second; the

@@ -268,6 +268,9 @@ impl TrainConfig {
             ));
         }
         self.runner.assist.validate("runner.assist")?;
+        self.runner
+            .termination_curriculum
+            .validate("runner.termination_curriculum")?;
         self.env.assist.validate("env.assist")?;
         let c = self.ppo.imitation_coef;
         if !(c.is_finite() && c >= 0.0) {
@@ -367,6 +370,13 @@ mod tests {
         assert_eq!(e.field, "ppo.symmetry", "{e}");
         let e = TrainConfig::resolve(None, Some("[runner.assist]\nstep = -1.0"), None).unwrap_err();
         assert_eq!(e.field, "runner.assist.step", "{e}");
+        let e = TrainConfig::resolve(
+            None,
+            Some("[runner.termination_curriculum]\ntimeout_up = 2.0"),
+            None,
+        )
+        .unwrap_err();
+        assert_eq!(e.field, "runner.termination_curriculum.timeout_up", "{e}");
         let e = TrainConfig::resolve(None, Some("[env.assist]\nkp_pos = inf"), None).unwrap_err();
         assert_eq!(e.field, "env.assist.kp_pos", "{e}");
     }

@@ -36,6 +36,9 @@ pub struct PpoStage {
     pub penalty_scale: f64,
     /// Current assist scale of the root wrench (`runner.assist`; 0 when off).
     pub assist_scale: f64,
+    /// Current termination slack s (`runner.termination_curriculum`; thresholds × (1 + s), 0
+    /// when off).
+    pub termination_slack: f64,
     /// Transitions learned from so far.
     pub samples: u64,
     /// (return, length, ended by time-out) of the last 100 finished episodes.
@@ -72,6 +75,9 @@ struct TrainerState {
     /// The assist scale (absent in older checkpoints and where the assist is off).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     assist_scale: Option<f64>,
+    /// The termination slack (absent in older checkpoints and where the curriculum is off).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    termination_slack: Option<f64>,
 }
 
 /// Where a stage is when it broadcasts: iterations done, the lag it allows, whether this is
@@ -110,6 +116,7 @@ pub(crate) fn broadcast(
         history_normalizer: p.encoder.is_some().then(|| state_of(&p.history_norm)),
         penalty_scale: 1.0,
         assist_scale: 0.0,
+        termination_slack: 0.0,
         max_lag: at.max_lag,
         iteration: at.iteration as u64,
         last: at.last,
@@ -262,6 +269,7 @@ impl PpoStage {
             ppo,
             penalty_scale: config.penalty_curriculum.initial,
             assist_scale: config.assist.start(),
+            termination_slack: config.termination_curriculum.start(),
             config,
             actor_cfg,
             iteration: 0,
@@ -462,6 +470,7 @@ impl Stage for PpoStage {
         let mut w = broadcast(&self.ppo.policy, job_id, &self.spec.layout_hash, at)?;
         w.penalty_scale = self.penalty_scale;
         w.assist_scale = self.assist_scale;
+        w.termination_slack = self.termination_slack;
         Ok(w)
     }
 
@@ -523,6 +532,11 @@ impl Stage for PpoStage {
             .next(self.penalty_scale, timeouts);
         let assist_scale = self.assist_scale;
         self.assist_scale = self.config.assist.next(self.assist_scale, timeouts);
+        let termination_slack = self.termination_slack;
+        self.termination_slack = self
+            .config
+            .termination_curriculum
+            .next(self.termination_slack, timeouts);
         Ok(IterationStats {
             iteration: self.iteration,
             transitions: transitions as u64,
@@ -535,6 +549,7 @@ impl Stage for PpoStage {
             mean_std: std.iter().map(|&x| x as f64).sum::<f64>() / std.len().max(1) as f64,
             penalty_scale,
             assist_scale,
+            termination_slack,
             collect_s: 0.0,
             learn_s: start.elapsed().as_secs_f64(),
             storage_s: t_storage.as_secs_f64(),
@@ -577,6 +592,11 @@ impl Stage for PpoStage {
             recent_timeout: self.recent.iter().map(|e| e.timeout).collect(),
             optimizer: optim.is_some(),
             assist_scale: self.config.assist.enabled.then_some(self.assist_scale),
+            termination_slack: self
+                .config
+                .termination_curriculum
+                .enabled
+                .then_some(self.termination_slack),
         };
         let stage = StageMeta {
             kind: PolicyKind::Teacher,
@@ -640,6 +660,12 @@ impl Stage for PpoStage {
             self.assist_scale = match (self.config.assist.enabled, t.assist_scale) {
                 (true, Some(s)) => s,
                 (true, None) => self.config.assist.start(),
+                (false, _) => 0.0,
+            };
+            let tc = &self.config.termination_curriculum;
+            self.termination_slack = match (tc.enabled, t.termination_slack) {
+                (true, Some(s)) => s,
+                (true, None) => tc.start(),
                 (false, _) => 0.0,
             };
             // Older checkpoints did not record how episodes ended: counted as terminations.

@@ -31,6 +31,8 @@ pub struct IterationStats {
     pub penalty_scale: f64,
     /// Assist scale of the root wrench during this iteration's rollout (0: none).
     pub assist_scale: f64,
+    /// Termination slack s during this iteration's rollout: thresholds × (1 + s) (0: none).
+    pub termination_slack: f64,
     /// Wall time of the rollout (acting + stepping) and of the PPO update [s].
     pub collect_s: f64,
     pub learn_s: f64,
@@ -69,6 +71,7 @@ impl IterationStats {
             ("Policy/mean_noise_std", self.mean_std),
             ("Train/penalty_scale", self.penalty_scale),
             ("Train/assist_scale", self.assist_scale),
+            ("Train/termination_slack", self.termination_slack),
             ("Perf/samples_per_s", self.samples_per_s),
             ("Perf/collection_time", self.collect_s),
             ("Perf/learning_time", self.learn_s),
@@ -152,7 +155,15 @@ impl MetricsCsv {
             .into_iter()
             .map(String::from)
             .collect::<Vec<_>>();
-            h.extend(["imitation_coef", "imitation_loss", "assist_scale"].map(String::from));
+            h.extend(
+                [
+                    "imitation_coef",
+                    "imitation_loss",
+                    "assist_scale",
+                    "termination_slack",
+                ]
+                .map(String::from),
+            );
             h.extend(s.terms.iter().map(|(n, _)| format!("term_{n}")));
             h.extend(s.errors.iter().map(|(n, _)| format!("error_{n}")));
             if let Some(e) = &s.encoder {
@@ -185,6 +196,7 @@ impl MetricsCsv {
         row.push(format!("{:.5}", s.update.imitation_coef));
         row.push(format!("{:.6}", s.update.imitation_loss));
         row.push(format!("{:.4}", s.assist_scale));
+        row.push(format!("{:.4}", s.termination_slack));
         row.extend(s.terms.iter().map(|(_, v)| format!("{v:.6}")));
         row.extend(s.errors.iter().map(|(_, v)| format!("{v:.5}")));
         if let Some(e) = &s.encoder {

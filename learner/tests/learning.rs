@@ -511,6 +511,8 @@ struct Clock {
     terminate: bool,
     /// The assist scale the collector last set.
     assist: f64,
+    /// The termination slack the collector last set.
+    slack: f64,
 }
 
 impl Environment for Clock {
@@ -538,6 +540,9 @@ impl Environment for Clock {
     fn set_penalty_scale(&mut self, _: f64) {}
     fn set_assist_scale(&mut self, scale: f64) {
         self.assist = scale;
+    }
+    fn set_termination_slack(&mut self, slack: f64) {
+        self.slack = slack;
     }
     fn step(&mut self, _actions: &[f32]) -> StepBatch {
         let mut b = StepBatch::default();
@@ -597,6 +602,7 @@ fn clock_stage(cfg: RunnerConfig, terminate: bool) -> (PpoStage, Collector<Clock
         len: 40,
         terminate,
         assist: f64::NAN,
+        slack: f64::NAN,
     };
     (
         learn,
@@ -640,12 +646,13 @@ fn penalty_curriculum_rises_on_short_episodes_that_end_by_time_out() {
     }
 }
 
-/// The assist curriculum (`runner.assist`): the learner's scale s reaches the envs with the
-/// weights, falls by δ per iteration while episodes end by time-out and rises while they fail,
-/// is reported per iteration, saved in the checkpoint and restored on resume; off, it is 0.
+/// The assist curriculum (`runner.assist`) and the termination curriculum
+/// (`runner.termination_curriculum`): each learner's scale s reaches the envs with the weights,
+/// falls by δ per iteration while episodes end by time-out and rises while they fail, is
+/// reported per iteration, saved in the checkpoint and restored on resume; off, it is 0.
 #[test]
-fn the_assist_scale_anneals_reaches_the_envs_and_survives_a_resume() {
-    use vms_config::AssistCurriculum;
+fn the_assist_and_termination_scales_anneal_reach_the_envs_and_survive_a_resume() {
+    use vms_config::{AssistCurriculum, TerminationCurriculum};
     for terminate in [false, true] {
         let cfg = RunnerConfig {
             assist: AssistCurriculum {
@@ -654,10 +661,16 @@ fn the_assist_scale_anneals_reaches_the_envs_and_survives_a_resume() {
                 step: 0.1,
                 ..AssistCurriculum::default()
             },
+            termination_curriculum: TerminationCurriculum {
+                enabled: true,
+                initial: 1.0,
+                step: 0.25,
+                ..TerminationCurriculum::default()
+            },
             ..RunnerConfig::default()
         };
         let (mut learn, mut collector, spec) = clock_stage(cfg.clone(), terminate);
-        assert_eq!(learn.assist_scale, 0.5);
+        assert_eq!((learn.assist_scale, learn.termination_slack), (0.5, 1.0));
         let mut batches = BatchAssembler::new(spec, 1, 0);
         let mut seen = Vec::new();
         for _ in 0..3 {
@@ -667,43 +680,49 @@ fn the_assist_scale_anneals_reaches_the_envs_and_survives_a_resume() {
             let chunk = collector.collect(48).unwrap();
             assert_eq!(collector.env.assist, learn.assist_scale);
             assert_eq!(chunk.assist_scale, learn.assist_scale);
+            assert_eq!(collector.env.slack, learn.termination_slack);
+            assert_eq!(chunk.termination_slack, learn.termination_slack);
             batches.offer(chunk, learn.version()).unwrap();
             let s = learn
                 .update(&batches.take(learn.version()).unwrap())
                 .unwrap();
-            seen.push(s.assist_scale);
+            seen.push((s.assist_scale, s.termination_slack));
         }
-        // Time-outs take help away (0.5, 0.4, 0.3 → 0.2); failures give it back up to s0.
-        let want: Vec<f64> = if terminate {
-            vec![0.5, 0.5, 0.5]
+        // Time-outs take help away (0.5, 0.4, 0.3 → 0.2 and 1, 0.75, 0.5 → 0.25); failures
+        // give it back up to s0.
+        let want: Vec<(f64, f64)> = if terminate {
+            vec![(0.5, 1.0); 3]
         } else {
-            vec![0.5, 0.4, 0.3]
+            vec![(0.5, 1.0), (0.4, 0.75), (0.3, 0.5)]
         };
         for (a, b) in seen.iter().zip(&want) {
             assert!(
-                (a - b).abs() < 1e-12,
+                (a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12,
                 "terminate {terminate}: {seen:?} vs {want:?}"
             );
         }
-        let now = learn.assist_scale;
+        let now = (learn.assist_scale, learn.termination_slack);
+        let end = if terminate { (0.5, 1.0) } else { (0.2, 0.25) };
         assert!(
-            (now - if terminate { 0.5 } else { 0.2 }).abs() < 1e-12,
-            "{now}"
+            (now.0 - end.0).abs() < 1e-12 && (now.1 - end.1).abs() < 1e-12,
+            "{now:?}"
         );
         let dir = tempfile::tempdir().unwrap();
         let (base, _) = learn.save(dir.path()).unwrap();
         let mut resumed = clock_stage(cfg.clone(), terminate).0;
         resumed.resume(&base).unwrap();
-        assert_eq!(resumed.assist_scale, now);
-        // A run resumed with the assist off has none.
+        assert_eq!((resumed.assist_scale, resumed.termination_slack), now);
+        // A run resumed with the curricula off has neither.
         let off_cfg = RunnerConfig {
             assist: AssistCurriculum::default(),
+            termination_curriculum: TerminationCurriculum::default(),
             ..cfg.clone()
         };
         let mut off = clock_stage(off_cfg, terminate).0;
         off.resume(&base).unwrap();
-        assert_eq!(off.assist_scale, 0.0);
-        assert_eq!(off.weights("clock", 0, false).unwrap().assist_scale, 0.0);
+        assert_eq!((off.assist_scale, off.termination_slack), (0.0, 0.0));
+        let w = off.weights("clock", 0, false).unwrap();
+        assert_eq!((w.assist_scale, w.termination_slack), (0.0, 0.0));
     }
 }
 

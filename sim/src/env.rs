@@ -152,6 +152,9 @@ pub struct TrackingEnv {
     /// s of the assistive root wrench (`vms_config::assist`): set by the learner's curriculum
     /// during training, 0 (off) otherwise.
     pub assist_scale: f64,
+    /// s of the termination curriculum (`runner.termination_curriculum`): the termination
+    /// thresholds are multiplied by 1 + s; set by the learner during training, 0 otherwise.
+    pub termination_slack: f64,
     /// How far the episode's start was moved up to stand on the floor [m]: the assist's height
     /// target moves with it.
     start_lift: f64,
@@ -216,6 +219,7 @@ impl TrackingEnv {
             obs: ObsBuilder::new(layouts),
             fk_buf: vec![Isometry3::identity(); robot.model.links.len()],
             assist_scale: 0.0,
+            termination_slack: 0.0,
             start_lift: 0.0,
         };
         env.reset(seed);
@@ -556,19 +560,21 @@ impl TrackingEnv {
         })
     }
 
-    /// The termination thresholds the current state exceeds against reference state `r`.
+    /// The termination thresholds (widened by 1 + `termination_slack`) the current state
+    /// exceeds against reference state `r`.
     fn fall_causes(&self, r: &KinState) -> FallCauses {
         let t = &self.config.termination;
+        let widen = 1.0 + self.termination_slack;
         let s = &self.state;
         let up = |q: &UnitQuaternion<f64>| (q.inverse() * Vector3::z()).z;
         FallCauses {
-            root_height: (s.root_pos.z - r.root_pos.z).abs() > t.root_height_dev,
-            tilt: (up(&s.root_rot) - up(&r.root_rot)).abs() > t.tilt_dev,
+            root_height: (s.root_pos.z - r.root_pos.z).abs() > widen * t.root_height_dev,
+            tilt: (up(&s.root_rot) - up(&r.root_rot)).abs() > widen * t.tilt_dev,
             keybody: s
                 .keybody_pos
                 .iter()
                 .zip(&r.keybody_pos)
-                .any(|(a, b)| (a - b).norm() > t.keybody_dev),
+                .any(|(a, b)| (a - b).norm() > widen * t.keybody_dev),
             non_finite: !s.root_pos.iter().all(|x| x.is_finite()),
         }
     }

@@ -106,6 +106,14 @@ impl VecEnv {
         }
     }
 
+    /// Sets the termination curriculum's s of every env: thresholds × (1 + s) (0: as
+    /// configured).
+    pub fn set_termination_slack(&mut self, slack: f64) {
+        for e in &mut self.envs {
+            e.termination_slack = slack;
+        }
+    }
+
     pub fn len(&self) -> usize {
         self.envs.len()
     }

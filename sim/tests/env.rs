@@ -357,6 +357,45 @@ fn the_assist_holds_up_what_the_training_gains_let_fall() {
     );
 }
 
+/// The termination curriculum's slack s widens every termination threshold by 1 + s: the robot
+/// that the training gains let fall is terminated later (its fall has to go twice as far at
+/// s = 1), and an env starts with no slack (evaluation never sets it).
+#[test]
+fn termination_slack_widens_the_thresholds() {
+    let run = |slack: f64| {
+        let mut e = nominal_stand(EnvConfig::default());
+        assert_eq!(
+            e.termination_slack, 0.0,
+            "an env is never lenient unless told"
+        );
+        e.termination_slack = slack;
+        let mut n = 0;
+        let mut drop: f64 = 0.0;
+        loop {
+            let r = e.step(&[0.0; G1_DOF]);
+            n += 1;
+            let (s, g) = (e.robot_state(), e.reference().frame(e.frame()));
+            drop = drop.max(g.root_pos.z - s.root_pos.z);
+            if r.terminated() || r.truncated || n == 150 {
+                return (n, r.terminated(), drop);
+            }
+        }
+    };
+    let t = EnvConfig::default().termination;
+    let (strict, fell, _) = run(0.0);
+    assert!(fell && strict < 100, "strict: {strict} steps, fell {fell}");
+    let (lenient, fell_lenient, drop) = run(1.0);
+    assert!(
+        lenient > strict,
+        "slack 1: {lenient} steps against {strict} strict (fell {fell_lenient})"
+    );
+    assert!(
+        drop > t.root_height_dev,
+        "the lenient episode outlived a {drop} m drop, beyond the strict {} m",
+        t.root_height_dev
+    );
+}
+
 /// The segment reward after a step looks at exactly the frames the observation before it
 /// previewed; the push interval is in seconds of policy steps (Δt = decimation · 5 ms).
 #[test]
