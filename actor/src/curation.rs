@@ -14,8 +14,9 @@ use vms_robot::Robot;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::evaluate::{evaluate, Driver, EvalOptions};
 use crate::loaded::load_policy;
+use crate::loaded::observation_of;
 
 /// How a curation runs.
 #[derive(Debug, Clone)]
@@ -64,7 +65,7 @@ pub fn curate_dataset(
     };
     let act = |obs: &[f32], n: usize| policy.act(obs, n).map_err(ActorError::from);
     let driver = Driver::Policy {
-        observation: Observation::of(&policy),
+        observation: observation_of(&policy),
         act: &act,
     };
     let total = indices.len() * o.rollouts;

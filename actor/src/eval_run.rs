@@ -9,7 +9,8 @@ use vms_robot::Robot;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate_observed, Driver, EvalOptions, Observation, Observed};
+use crate::evaluate::{evaluate_observed, Driver, EvalOptions, ObservationKind, Observed};
+use crate::loaded::observation_of;
 use crate::loaded::LoadedPolicy;
 
 /// What drives the robot.
@@ -58,7 +59,7 @@ pub fn run_eval(
         (DriverKind::Replay { shift }, _) => Driver::Replay { shift },
         (DriverKind::PdBaseline, _) => Driver::PdBaseline,
         (DriverKind::Policy, _) => Driver::Policy {
-            observation: driven.map_or(Observation::Teacher, Observation::of),
+            observation: driven.map_or(ObservationKind::Teacher, observation_of),
             act: &act,
         },
     };

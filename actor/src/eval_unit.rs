@@ -15,8 +15,9 @@ use vms_sim::env::Reference;
 use vms_worker::{Lease, LeaseEnd, Outcome};
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::evaluate::{evaluate, Driver, EvalOptions};
 use crate::loaded::load_policy;
+use crate::loaded::observation_of;
 
 /// Rollouts stepped together by an evaluation unit.
 const EVAL_BATCH: usize = 64;
@@ -89,7 +90,7 @@ async fn shard(
         };
         let act = |obs: &[f32], n: usize| loaded.act(obs, n).map_err(ActorError::from);
         let driver = Driver::Policy {
-            observation: Observation::of(&loaded),
+            observation: observation_of(&loaded),
             act: &act,
         };
         let result = evaluate(robot, refs.clone(), &indices, &opts, &driver, &mut |_| {

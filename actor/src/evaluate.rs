@@ -20,26 +20,8 @@ use vms_sim::vec_env::episode_seed;
 
 use crate::error::ActorError;
 
-/// Which observation the policy reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Observation {
-    Teacher,
-    /// The teacher's observation with its K-step history behind (a teacher with a history
-    /// encoder).
-    TeacherHistory,
-    Student,
-}
-
-impl Observation {
-    /// Writes `env`'s row of this observation into `out` (cleared first).
-    pub fn write(self, env: &TrackingEnv, out: &mut Vec<f32>) {
-        match self {
-            Observation::Teacher => env.teacher_obs(out),
-            Observation::TeacherHistory => env.teacher_history_obs(out),
-            Observation::Student => env.student_obs(out),
-        }
-    }
-}
+/// Which observation the policy reads (defined in vms-config, shared with the runtime).
+pub use vms_config::ObservationKind;
 
 /// A policy's deterministic action from its observation rows (n × dim → n × 23).
 pub type ActFn<'a> = dyn Fn(&[f32], usize) -> Result<Vec<f32>, ActorError> + Sync + 'a;
@@ -48,7 +30,7 @@ pub type ActFn<'a> = dyn Fn(&[f32], usize) -> Result<Vec<f32>, ActorError> + Syn
 pub enum Driver<'a> {
     /// A policy's deterministic action from its observation rows (n × dim → n × 23).
     Policy {
-        observation: Observation,
+        observation: ObservationKind,
         act: &'a ActFn<'a>,
     },
     /// Kinematic replay of the reference shifted by `shift` frames (`TrackingEnv::step_replay`):
@@ -193,7 +175,7 @@ pub fn evaluate_observed(
                         .par_iter()
                         .map(|&i| {
                             let mut row = Vec::new();
-                            observation.write(&envs[i], &mut row);
+                            envs[i].observation(*observation, &mut row);
                             row
                         })
                         .collect();

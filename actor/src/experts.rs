@@ -10,7 +10,8 @@ use serde::Serialize;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
-use crate::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use crate::evaluate::{evaluate, Driver, EvalOptions};
+use crate::loaded::observation_of;
 use crate::loaded::LoadedPolicy;
 
 /// One clip's expert usage.
@@ -73,7 +74,7 @@ pub fn analyze(
             Ok(a.means)
         };
         let driver = Driver::Policy {
-            observation: Observation::of(loaded),
+            observation: observation_of(loaded),
             act: &act,
         };
         evaluate(

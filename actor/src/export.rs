@@ -26,7 +26,7 @@ use vms_config::obs::Layout;
 use vms_robot::Robot;
 
 use crate::error::ActorError;
-use crate::evaluate::Observation;
+use crate::loaded::observation_of;
 use crate::loaded::LoadedPolicy;
 use crate::obs_spec::{obs_spec, Actuation};
 
@@ -57,7 +57,7 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
     let physics_hz = (1.0 / vms_sim::PHYSICS_DT).round();
     let kind = loaded.kind().name();
     let shape = &loaded.policy.shape;
-    let observation = Observation::of(loaded);
+    let observation = observation_of(loaded);
     let mut out: Vec<(String, String)> = vec![
         ("vms.policy_kind".into(), kind.into()),
         (

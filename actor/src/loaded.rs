@@ -5,25 +5,24 @@
 use std::path::Path;
 
 use vms_config::eval::EvalHeader;
+use vms_config::ObservationKind;
 pub use vms_policy::loaded::{checkpoint_base, LoadedPolicy};
 use vms_policy::PolicyKind;
 
 use crate::error::ActorError;
-use crate::evaluate::{EvalOptions, Observation};
+use crate::evaluate::EvalOptions;
 
 /// Loads the checkpoint at `path` onto the CPU.
 pub fn load_policy(path: &Path) -> Result<LoadedPolicy, ActorError> {
     Ok(vms_policy::load(path)?)
 }
 
-impl Observation {
-    /// The observation a checkpoint's actor reads.
-    pub fn of(policy: &LoadedPolicy) -> Observation {
-        match (policy.kind(), policy.policy.shape.encoder.is_some()) {
-            (PolicyKind::Teacher, false) => Observation::Teacher,
-            (PolicyKind::Teacher, true) => Observation::TeacherHistory,
-            (PolicyKind::Student, _) => Observation::Student,
-        }
+/// The observation a checkpoint's actor reads.
+pub fn observation_of(policy: &LoadedPolicy) -> ObservationKind {
+    match (policy.kind(), policy.policy.shape.encoder.is_some()) {
+        (PolicyKind::Teacher, false) => ObservationKind::Teacher,
+        (PolicyKind::Teacher, true) => ObservationKind::TeacherHistory,
+        (PolicyKind::Student, _) => ObservationKind::Student,
     }
 }
 

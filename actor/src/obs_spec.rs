@@ -23,11 +23,9 @@
 
 use serde_json::{json, Value};
 use vms_config::obs::{Layout, ROT6D};
-use vms_config::{ActionMode, EnvConfig, GainSet};
+use vms_config::{ActionMode, EnvConfig, GainSet, ObservationKind};
 use vms_robot::{JointKind, Robot, G1_DOF};
 use vms_sim::actuation::Gains;
-
-use crate::evaluate::Observation;
 
 /// Version of the spec's format; a runtime refuses a version it does not know.
 pub const OBS_SPEC_VERSION: u32 = 1;
@@ -97,17 +95,6 @@ impl Actuation {
             kd: gains.kd,
             effort: std::array::from_fn(|j| robot.model.dof_joint(j).limit.effort),
             armature: std::array::from_fn(|j| robot.config.joint[j].armature),
-        }
-    }
-}
-
-impl Observation {
-    /// `teacher`, `teacher+history` or `student` (`vms.observation`).
-    pub fn name(self) -> &'static str {
-        match self {
-            Observation::Teacher => "teacher",
-            Observation::TeacherHistory => "teacher+history",
-            Observation::Student => "student",
         }
     }
 }
@@ -196,7 +183,7 @@ fn keybodies(robot: &Robot) -> Vec<Value> {
 }
 
 /// The spec of the input row of a policy that reads `observation`, trained with `env` on `robot`.
-pub fn obs_spec(env: &EnvConfig, observation: Observation, robot: &Robot) -> Value {
+pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) -> Value {
     let layouts = vms_config::g1_layouts(env);
     let mut blocks = Vec::new();
     let mut out = Vec::new();
@@ -207,14 +194,14 @@ pub fn obs_spec(env: &EnvConfig, observation: Observation, robot: &Robot) -> Val
         at += layout.dim();
     };
     match observation {
-        Observation::Teacher | Observation::TeacherHistory => {
+        ObservationKind::Teacher | ObservationKind::TeacherHistory => {
             block("teacher_state", &layouts.teacher_state, &mut out);
             block("teacher_goal", &layouts.teacher_goal, &mut out);
-            if observation == Observation::TeacherHistory {
+            if observation == ObservationKind::TeacherHistory {
                 block("history", &layouts.student_state, &mut out);
             }
         }
-        Observation::Student => {
+        ObservationKind::Student => {
             block("history", &layouts.student_state, &mut out);
             block("student_goal", &layouts.student_goal, &mut out);
         }

@@ -4,7 +4,7 @@
 
 use std::sync::Arc;
 
-use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use vms_actor::evaluate::{evaluate, Driver, EvalOptions, ObservationKind};
 use vms_actor::ActorError;
 use vms_config::eval::{Metrics, TerminationCounts};
 use vms_config::TrainConfig;
@@ -125,7 +125,7 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
     let zero =
         |_obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> { Ok(vec![0.0; n * G1_DOF]) };
     let driver = Driver::Policy {
-        observation: Observation::Teacher,
+        observation: ObservationKind::Teacher,
         act: &zero,
     };
     let run = |batch: usize| {
@@ -166,7 +166,7 @@ fn policy_rollouts_are_deterministic_and_independent_of_batching() {
         &[0],
         &opts(false, 1, 1),
         &Driver::Policy {
-            observation: Observation::Student,
+            observation: ObservationKind::Student,
             act: &short,
         },
         &mut |_| true,
@@ -194,7 +194,7 @@ fn the_pd_baseline_tracks_the_reference_joints_better_than_holding_the_default_p
     };
     let pd = run(&Driver::PdBaseline);
     let hold = run(&Driver::Policy {
-        observation: Observation::Teacher,
+        observation: ObservationKind::Teacher,
         act: &zero,
     });
     assert!(pd.scored_frames > 0 && hold.scored_frames > 0);

@@ -10,7 +10,7 @@ use std::sync::Arc;
 use nalgebra::{Matrix3, UnitQuaternion, Vector3};
 use rand::{Rng, SeedableRng};
 use serde_json::Value;
-use vms_actor::evaluate::Observation;
+use vms_actor::evaluate::ObservationKind;
 use vms_actor::obs_spec::{obs_spec, OBS_SPEC_VERSION};
 use vms_config::TrainConfig;
 use vms_robot::{Robot, G1_DOF};
@@ -129,9 +129,9 @@ fn rebuild(spec: &Value, steps: &[Step], reference: &Reference) -> Vec<f32> {
     row
 }
 
-fn env_row(env: &TrackingEnv, observation: Observation) -> Vec<f32> {
+fn env_row(env: &TrackingEnv, observation: ObservationKind) -> Vec<f32> {
     let mut row = Vec::new();
-    observation.write(env, &mut row);
+    env.observation(observation, &mut row);
     row
 }
 
@@ -159,9 +159,9 @@ fn the_observation_spec_rebuilds_the_environments_rows() {
     cfg.horizon = 4;
     let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(5);
     for observation in [
-        Observation::Teacher,
-        Observation::TeacherHistory,
-        Observation::Student,
+        ObservationKind::Teacher,
+        ObservationKind::TeacherHistory,
+        ObservationKind::Student,
     ] {
         let spec = obs_spec(&cfg, observation, robot);
         assert_eq!(spec["version"], OBS_SPEC_VERSION);
@@ -201,7 +201,7 @@ fn the_observation_spec_rebuilds_the_environments_rows() {
 fn the_spec_carries_each_keybody_from_its_body_to_its_link() {
     let robot = Robot::g1();
     let cfg = TrainConfig::preset("smoke").unwrap().env;
-    let spec = obs_spec(&cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&cfg, ObservationKind::Teacher, robot);
     let root = nalgebra::Isometry3::from_parts(
         nalgebra::Translation3::new(0.3, -0.2, 0.8),
         UnitQuaternion::from_euler_angles(0.1, -0.2, 0.7),

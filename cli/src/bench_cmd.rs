@@ -1,7 +1,8 @@
 //! `vms bench motion`: motion import throughput (parse, check, resample, FK tracks, warnings;
 //! and a full import with dataset writes) and forward-kinematics evaluations per second.
 //! `vms bench sim`: tracking-environment throughput. `vms bench learner`: see `bench_learner`;
-//! `vms bench inference`: see `bench_inference`; `vms bench train`: see `bench_train`.
+//! `vms bench inference`: see `bench_inference`; `vms bench train`: see `bench_train`;
+//! `vms bench peak`: see `bench_peak`.
 
 use std::path::PathBuf;
 use std::time::{Duration, Instant};
@@ -40,6 +41,8 @@ pub enum BenchCmd {
     E2e(crate::bench_e2e::E2eBench),
     /// One learner and 8-512 actor hosts on paper, from rates measured here.
     Scale(crate::bench_scale::ScaleBench),
+    /// The f32 multiply-add throughput this CPU reaches (the ceiling of the network passes).
+    Peak(crate::bench_peak::PeakBench),
 }
 
 /// `vms bench sim` arguments.
@@ -88,6 +91,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
         BenchCmd::Train(b) => crate::bench_train::run(b),
         BenchCmd::E2e(b) => crate::bench_e2e::run(b),
         BenchCmd::Scale(b) => crate::bench_scale::run(b),
+        BenchCmd::Peak(b) => crate::bench_peak::run(b),
     }
 }
 

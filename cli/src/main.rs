@@ -5,6 +5,7 @@ mod bench_cmd;
 mod bench_e2e;
 mod bench_inference;
 mod bench_learner;
+mod bench_peak;
 mod bench_scale;
 mod bench_train;
 mod client_cmd;

@@ -16,7 +16,8 @@ use anyhow::{bail, Context};
 use clap::Args;
 use serde_json::{json, Value};
 use vms_actor::eval_run::{run_eval, DriverKind};
-use vms_actor::evaluate::{EvalOptions, Observation};
+use vms_actor::evaluate::EvalOptions;
+use vms_actor::loaded::observation_of;
 use vms_actor::loaded::{load_policy, LoadedPolicy};
 use vms_robot::Robot;
 use vms_sim::env::Reference;
@@ -137,7 +138,7 @@ pub fn compare(
 ) -> anyhow::Result<Value> {
     let robot = Robot::g1();
     // The project's engine, recording the first steps' rows of rollout 0 of every clip.
-    let observation = Observation::of(loaded);
+    let observation = observation_of(loaded);
     let opts = EvalOptions {
         env: loaded.config.env.clone(),
         rollouts: 1,
@@ -160,7 +161,7 @@ pub fn compare(
             let r = &mut rows[o.clip];
             if o.rollout == 0 && !o.ended && r.len() < trace_steps {
                 let mut row = Vec::new();
-                observation.write(o.env, &mut row);
+                o.env.observation(observation, &mut row);
                 r.push(row);
             }
         },

@@ -310,6 +310,39 @@ fn bench_motion_prints_figures() {
 }
 
 #[test]
+fn bench_peak_measures_the_vector_unit_it_detects() {
+    let v = stdout_json(&vms(&[
+        "bench",
+        "peak",
+        "--threads",
+        "2",
+        "--rounds",
+        "1",
+        "--json",
+    ]));
+    let lanes = v["f32_lanes"].as_u64().unwrap();
+    match v["vector"].as_str().unwrap() {
+        "avx512f" => assert_eq!(lanes, 16),
+        "avx2+fma" => assert_eq!(lanes, 8),
+        other => assert_eq!((other, lanes), ("sse", 1)),
+    }
+    assert_eq!(v["threads"], 2);
+    let one = v["gflops_one_thread"].as_f64().unwrap();
+    let all = v["gflops_all_threads"].as_f64().unwrap();
+    assert!(one > 0.0 && all > 0.0, "{v}");
+    // FLOPs counted right: one thread's rate is that of a core at a real clock (2 FMA units).
+    let ghz = v["effective_ghz_one_thread"].as_f64().unwrap();
+    if lanes > 1 {
+        assert!(ghz > 0.05 && ghz < 6.5, "{ghz} GHz: {v}");
+    }
+    let o = vms(&["bench", "peak", "--threads", "0"]);
+    assert!(!o.status.success());
+    assert!(
+        String::from_utf8_lossy(&o.stderr).contains("--threads and --rounds must be at least 1")
+    );
+}
+
+#[test]
 fn bench_learner_json_contract_for_both_backends() {
     for backend in ["fused", "autodiff"] {
         let v = stdout_json(&vms(&[

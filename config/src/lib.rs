@@ -13,6 +13,7 @@ pub mod env;
 pub mod error;
 pub mod eval;
 pub mod obs;
+pub mod observation_kind;
 pub mod oracle;
 pub mod ppo;
 pub mod runner;
@@ -33,6 +34,7 @@ pub use env::{
 };
 pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};
+pub use observation_kind::ObservationKind;
 pub use ppo::{Backend, PpoConfig, Schedule};
 pub use runner::{PenaltyCurriculum, RunnerConfig, TerminationCurriculum};
 pub use teachers::{TeacherCluster, TeachersFile};

@@ -10,8 +10,9 @@ use vms_proto::Headed;
 
 use vms_actor::collect::ChunkSource;
 use vms_actor::dagger::DaggerCollector;
-use vms_actor::evaluate::{evaluate, Driver, EvalOptions, Observation};
+use vms_actor::evaluate::{evaluate, Driver, EvalOptions, ObservationKind};
 use vms_actor::loaded::load_policy;
+use vms_actor::loaded::observation_of;
 use vms_actor::SimEnv;
 use vms_config::{BetaSchedule, DistillConfig, TrainConfig};
 use vms_learner::{Distill, DistillSpec};
@@ -113,7 +114,7 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
     let (base, _) = distill.save(dir.path()).unwrap();
     let loaded = load_policy(&base).unwrap();
     assert_eq!(loaded.kind(), PolicyKind::Student);
-    assert_eq!(Observation::of(&loaded), Observation::Student);
+    assert_eq!(observation_of(&loaded), ObservationKind::Student);
     assert_eq!(loaded.meta.policy_version, 8);
     let robot = Robot::g1();
     let refs = Arc::new(vms_actor::motions::references(&cfg.motions, robot, &|_| None).unwrap());
@@ -131,7 +132,7 @@ fn dagger_lowers_the_student_teacher_action_error_and_the_student_checkpoint_rea
         &[0, 1],
         &opts,
         &Driver::Policy {
-            observation: Observation::of(&loaded),
+            observation: observation_of(&loaded),
             act: &act,
         },
         &mut |_| true,

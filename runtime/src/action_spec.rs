@@ -3,20 +3,13 @@
 //! q* = b + scale · a, the PD gains and effort limits it was trained with, the control rate).
 
 use serde_json::Value;
+pub use vms_config::ObservationKind;
 use vms_robot::G1_DOF;
 
 use crate::error::RuntimeError;
 
 /// The version of the spec this runtime follows.
 pub const SPEC_VERSION: u64 = 1;
-
-/// The observation a policy reads.
-#[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum ObservationKind {
-    Teacher,
-    TeacherHistory,
-    Student,
-}
 
 /// The base b of the targets q* = b + scale · a.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -82,12 +75,15 @@ impl ActionSpec {
                 )))
             }
         }
-        let observation = match spec["observation"].as_str() {
-            Some("teacher") => ObservationKind::Teacher,
-            Some("teacher+history") => ObservationKind::TeacherHistory,
-            Some("student") => ObservationKind::Student,
-            o => return Err(RuntimeError::Spec(format!("observation {o:?} unknown"))),
-        };
+        let observation = spec["observation"]
+            .as_str()
+            .and_then(ObservationKind::from_name)
+            .ok_or_else(|| {
+                RuntimeError::Spec(format!(
+                    "observation {:?} unknown (one of: teacher, teacher+history, student)",
+                    spec["observation"].as_str()
+                ))
+            })?;
         let base = match spec["action"]["base"].as_str() {
             Some("default_pos") => ActionBase::DefaultPos,
             Some("q_ref(t+1)") => ActionBase::NextReference,

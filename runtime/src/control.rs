@@ -380,7 +380,7 @@ impl Controller {
         if !tilt.is_finite() || tilt > self.config.max_tilt {
             return self.damp(io, Some(&s), DampingReason::Fell);
         }
-        let privileged = self.spec.observation != ObservationKind::Student;
+        let privileged = self.spec.observation.privileged();
         if privileged && (s.root_pos.is_none() || s.root_lin_vel.is_none()) {
             // A teacher observes the root's position and velocity: never guess them.
             let why = "the policy's observation needs the root position and velocity, and the \

@@ -10,7 +10,7 @@ use std::sync::{Arc, Mutex};
 use std::time::Duration;
 
 use serde_json::Value;
-use vms_actor::evaluate::{EvalOptions, Observation};
+use vms_actor::evaluate::{EvalOptions, ObservationKind};
 use vms_actor::obs_spec::obs_spec;
 use vms_config::{EnvConfig, TrainConfig};
 use vms_policy::{shape_of, PolicyKind};
@@ -72,8 +72,8 @@ fn no_ramp() -> ControlConfig {
 fn with_no_ramp_the_controller_retraces_the_environment() {
     let robot = Robot::g1();
     for (kind, observation) in [
-        (PolicyKind::Teacher, Observation::Teacher),
-        (PolicyKind::Student, Observation::Student),
+        (PolicyKind::Teacher, ObservationKind::Teacher),
+        (PolicyKind::Student, ObservationKind::Student),
     ] {
         let (_, env_cfg, mut net) = setup(kind);
         let reference = clip("walk_forward");
@@ -89,7 +89,7 @@ fn with_no_ramp_the_controller_retraces_the_environment() {
             assert_eq!(tick.frame, env.frame(), "{kind:?} tick {k}");
             let mut row = Vec::new();
             match observation {
-                Observation::Student => env.student_obs(&mut row),
+                ObservationKind::Student => env.student_obs(&mut row),
                 _ => env.teacher_obs(&mut row),
             }
             let ours = tick.observation.unwrap();
@@ -116,7 +116,7 @@ fn the_ramp_goes_from_the_measured_pose_to_the_first_frame() {
     let robot = Robot::g1();
     let (_, env_cfg, mut net) = setup(PolicyKind::Teacher);
     let reference = clip("squat");
-    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&env_cfg, ObservationKind::Teacher, robot);
     let cfg = ControlConfig {
         ramp_s: 0.1,
         ..ControlConfig::default()
@@ -152,7 +152,7 @@ fn a_stale_state_a_fall_a_bad_action_and_a_stop_each_damp() {
     let robot = Robot::g1();
     let (_, env_cfg, mut net) = setup(PolicyKind::Teacher);
     let reference = clip("stand");
-    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&env_cfg, ObservationKind::Teacher, robot);
     // The link goes dead at 0.3 s: within the stale window the controller still tracks, then it
     // damps and stays damped.
     let mut sim = SimRobot::at_reference(robot, &env_cfg, &reference, 0);
@@ -240,7 +240,7 @@ fn before_the_first_state_the_controller_damps_and_waits() {
     let robot = Robot::g1();
     let (_, env_cfg, mut net) = setup(PolicyKind::Teacher);
     let reference = clip("stand");
-    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&env_cfg, ObservationKind::Teacher, robot);
     let mut ctl = Controller::new(robot, &spec, reference.clone(), no_ramp()).unwrap();
     let mut io = Late {
         sim: SimRobot::at_reference(robot, &env_cfg, &reference, 0),
@@ -261,7 +261,7 @@ fn a_robot_facing_elsewhere_tracks_the_clip_in_its_own_frame() {
     let robot = Robot::g1();
     let (_, env_cfg, mut net) = setup(PolicyKind::Teacher);
     let reference = clip("walk_forward");
-    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&env_cfg, ObservationKind::Teacher, robot);
     let rows = |yaw: f64, align: bool, net: &mut Net| {
         let cfg = ControlConfig {
             ramp_s: 0.0,
@@ -322,7 +322,7 @@ fn every_tick_is_logged_and_past_the_clip_the_robot_holds_its_last_frame() {
     short.root_rot.truncate(30);
     let reference = Reference::new(short, robot);
     let frames = reference.clip.frames();
-    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&env_cfg, ObservationKind::Teacher, robot);
     let log = Shared::default();
     let cfg = ControlConfig {
         ramp_s: 0.04,
@@ -358,7 +358,7 @@ fn every_tick_is_logged_and_past_the_clip_the_robot_holds_its_last_frame() {
 fn a_spec_it_cannot_follow_is_refused_naming_the_field() {
     let robot = Robot::g1();
     let (_, env_cfg, _) = setup(PolicyKind::Teacher);
-    let spec = obs_spec(&env_cfg, Observation::Teacher, robot);
+    let spec = obs_spec(&env_cfg, ObservationKind::Teacher, robot);
     let refuse = |edit: &dyn Fn(&mut Value), what: &str| {
         let mut s = spec.clone();
         edit(&mut s);
@@ -384,7 +384,7 @@ fn export(
     dir: &std::path::Path,
     net: &Net,
     env: &EnvConfig,
-    observation: Observation,
+    observation: ObservationKind,
 ) -> std::path::PathBuf {
     let spec = obs_spec(env, observation, Robot::g1());
     let meta = vec![
@@ -403,8 +403,8 @@ fn the_onnx_policy_drives_the_controller_as_the_project_inference_does() {
     let robot = Robot::g1();
     let dir = tempfile::tempdir().unwrap();
     for (kind, observation) in [
-        (PolicyKind::Teacher, Observation::Teacher),
-        (PolicyKind::Student, Observation::Student),
+        (PolicyKind::Teacher, ObservationKind::Teacher),
+        (PolicyKind::Student, ObservationKind::Student),
     ] {
         let (_, env_cfg, mut net) = setup(kind);
         let path = export(dir.path(), &net, &env_cfg, observation);
@@ -448,7 +448,7 @@ fn lines(path: &std::path::Path) -> Vec<Value> {
 fn the_binary_tracks_then_stops_in_damping_also_on_sigterm() {
     let dir = tempfile::tempdir().unwrap();
     let (_, env_cfg, net) = setup(PolicyKind::Teacher);
-    let onnx = export(dir.path(), &net, &env_cfg, Observation::Teacher);
+    let onnx = export(dir.path(), &net, &env_cfg, ObservationKind::Teacher);
     let log = dir.path().join("ticks.jsonl");
     let bin = env!("CARGO_BIN_EXE_vms-runtime");
     let o = std::process::Command::new(bin)

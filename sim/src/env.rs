@@ -17,6 +17,7 @@ use rand::{Rng, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 use serde::Serialize;
+use vms_config::ObservationKind;
 use vms_robot::{Robot, G1_DOF};
 
 use crate::actuation::{Gains, PdController};
@@ -621,6 +622,15 @@ impl TrackingEnv {
     /// Writes the student observation [s_stu (K steps, oldest first), g_stu] into `out`.
     pub fn student_obs(&self, out: &mut Vec<f32>) {
         self.obs.student_obs(self.reference(), self.frame(), out);
+    }
+
+    /// Writes the row of observation `kind` into `out` (cleared first).
+    pub fn observation(&self, kind: ObservationKind, out: &mut Vec<f32>) {
+        match kind {
+            ObservationKind::Teacher => self.teacher_obs(out),
+            ObservationKind::TeacherHistory => self.teacher_history_obs(out),
+            ObservationKind::Student => self.student_obs(out),
+        }
     }
 
     /// The simulated world (for tools and tests).
