@@ -15,8 +15,7 @@ use vms_sim::env::Reference;
 
 use crate::error::ActorError;
 use crate::evaluate::{evaluate, Driver, EvalOptions};
-use crate::loaded::load_policy;
-use crate::loaded::observation_of;
+use crate::loaded::{load_policy, observation_of};
 
 /// How a curation runs.
 #[derive(Debug, Clone)]

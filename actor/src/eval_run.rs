@@ -10,8 +10,7 @@ use vms_sim::env::Reference;
 
 use crate::error::ActorError;
 use crate::evaluate::{evaluate_observed, Driver, EvalOptions, ObservationKind, Observed};
-use crate::loaded::observation_of;
-use crate::loaded::LoadedPolicy;
+use crate::loaded::{observation_of, LoadedPolicy};
 
 /// What drives the robot.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]

@@ -16,8 +16,7 @@ use vms_worker::{Lease, LeaseEnd, Outcome};
 
 use crate::error::ActorError;
 use crate::evaluate::{evaluate, Driver, EvalOptions};
-use crate::loaded::load_policy;
-use crate::loaded::observation_of;
+use crate::loaded::{load_policy, observation_of};
 
 /// Rollouts stepped together by an evaluation unit.
 const EVAL_BATCH: usize = 64;

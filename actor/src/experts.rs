@@ -11,8 +11,7 @@ use vms_sim::env::Reference;
 
 use crate::error::ActorError;
 use crate::evaluate::{evaluate, Driver, EvalOptions};
-use crate::loaded::observation_of;
-use crate::loaded::LoadedPolicy;
+use crate::loaded::{observation_of, LoadedPolicy};
 
 /// One clip's expert usage.
 #[derive(Debug, Clone, PartialEq, Serialize)]

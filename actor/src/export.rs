@@ -26,8 +26,7 @@ use vms_config::obs::Layout;
 use vms_robot::Robot;
 
 use crate::error::ActorError;
-use crate::loaded::observation_of;
-use crate::loaded::LoadedPolicy;
+use crate::loaded::{observation_of, LoadedPolicy};
 use crate::obs_spec::{obs_spec, Actuation};
 
 fn layout_json(l: &Layout) -> serde_json::Value {

@@ -102,7 +102,7 @@ pub fn run(b: InferenceBench) -> anyhow::Result<()> {
     let flops = 2.0 * w_actor as f64;
     let (ext, width) = vector_width();
     let (model, mhz) = cpu_model_mhz();
-    let peak = mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * width as f64 * 2.0);
+    let peak = crate::bench_train::nominal_peak(threads, mhz, width);
     let per = |us: f64| us / rows as f64;
     let gflops = |us: f64| flops * rows as f64 / (us * 1e-6) / 1e9;
     let v = json!({

@@ -134,7 +134,9 @@ pub fn run(b: PeakBench) -> anyhow::Result<()> {
     };
     let one = measure(1);
     let all = measure(threads);
-    let nominal = mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * lanes as f64 * 2.0);
+    let nominal = crate::bench_train::nominal_peak(threads, mhz, lanes);
+    // The clock at which one thread's rate is 2 FMA per cycle.
+    let ghz = one / (2.0 * lanes as f64 * 2.0) / 1e9;
     let v = json!({
         "cpu": model,
         "cpu_mhz": mhz,
@@ -143,17 +145,16 @@ pub fn run(b: PeakBench) -> anyhow::Result<()> {
         "threads": threads,
         "gflops_one_thread": one / 1e9,
         "gflops_all_threads": all / 1e9,
-        "effective_ghz_one_thread": one / (2.0 * lanes as f64 * 2.0) / 1e9,
+        "effective_ghz_one_thread": ghz,
         "nominal_peak_gflops": nominal.map(|p| p / 1e9),
     });
     if b.json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{model}, {ext} ({lanes} f32 lanes): {:.1} GFLOP/s on 1 thread ({:.2} GHz at 2 FMA/cycle), \
+            "{model}, {ext} ({lanes} f32 lanes): {:.1} GFLOP/s on 1 thread ({ghz:.2} GHz at 2 FMA/cycle), \
              {:.1} GFLOP/s on {threads} threads; nominal peak from the listed clock {}",
             one / 1e9,
-            one / (2.0 * lanes as f64 * 2.0) / 1e9,
             all / 1e9,
             nominal.map_or("unknown".into(), |p| format!("{:.1} GFLOP/s", p / 1e9)),
         );

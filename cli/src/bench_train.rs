@@ -56,6 +56,12 @@ pub(crate) fn vector_width() -> (&'static str, usize) {
     ("unknown", 4)
 }
 
+/// The nominal f32 peak [FLOP/s] of `threads` cores at `mhz` with `lanes`-wide vectors: 2 FMA
+/// units per core, 2 FLOPs per lane and FMA (None where the clock is unknown).
+pub(crate) fn nominal_peak(threads: usize, mhz: Option<f64>, lanes: usize) -> Option<f64> {
+    mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * lanes as f64 * 2.0)
+}
+
 /// The CPU's model name and its current clock [MHz] from /proc/cpuinfo (None where absent).
 pub(crate) fn cpu_model_mhz() -> (String, Option<f64>) {
     let text = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
@@ -216,7 +222,7 @@ fn report(b: &TrainBench, cfg: &vms_config::TrainConfig, m: &Measured) -> anyhow
     let (ext, width) = vector_width();
     let (model, mhz) = cpu_model_mhz();
     // Two FMA pipes of `width` f32 lanes per core (Zen 2–4, Skylake-SP and later), 2 FLOPs each.
-    let peak = mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * width as f64 * 2.0);
+    let peak = nominal_peak(threads, mhz, width);
     let inference_flops_s = fwd_actor * samples / t.inference_s.max(1e-12);
     let update_flops_s = update_flops * learned / ppo_s.max(1e-12);
     let v = json!({

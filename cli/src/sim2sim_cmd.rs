@@ -17,8 +17,7 @@ use clap::Args;
 use serde_json::{json, Value};
 use vms_actor::eval_run::{run_eval, DriverKind};
 use vms_actor::evaluate::EvalOptions;
-use vms_actor::loaded::observation_of;
-use vms_actor::loaded::{load_policy, LoadedPolicy};
+use vms_actor::loaded::{load_policy, observation_of, LoadedPolicy};
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 

@@ -79,9 +79,11 @@ impl ActionSpec {
             .as_str()
             .and_then(ObservationKind::from_name)
             .ok_or_else(|| {
+                let names = ObservationKind::ALL.map(ObservationKind::name);
                 RuntimeError::Spec(format!(
-                    "observation {:?} unknown (one of: teacher, teacher+history, student)",
-                    spec["observation"].as_str()
+                    "observation {:?} unknown (one of: {})",
+                    spec["observation"].as_str(),
+                    names.join(", ")
                 ))
             })?;
         let base = match spec["action"]["base"].as_str() {
