@@ -55,6 +55,13 @@ COLUMNS = [
 ]
 
 
+def summary(rs):
+    """The means of COLUMNS over rows rs, and the share of them with the rate at its floor."""
+    out = {col: mean([num(r, key) for r in rs]) for key, col in COLUMNS}
+    out["lr_at_floor"] = mean([1.0 if num(r, "learning_rate") <= FLOOR else 0.0 for r in rs])
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser()
     ap.add_argument("name")
@@ -75,9 +82,7 @@ def main():
         rs = bins[b]
         it = mean([num(r, "iteration") for r in rs])
         row = {"iteration": round(it), "samples_m": it * a.samples_per_it / 1e6}
-        for key, col in COLUMNS:
-            row[col] = mean([num(r, key) for r in rs])
-        row["lr_at_floor"] = mean([1.0 if num(r, "learning_rate") <= FLOOR else 0.0 for r in rs])
+        row.update(summary(rs))
         out.append(row)
     cols = list(out[0].keys())
     with open(a.out, "w", newline="") as fh:
@@ -97,12 +102,10 @@ def main():
         rs = win[k]
         lo, hi = k * a.window, (k + 1) * a.window
         last = max(int(r["iteration"]) for r in rs) * a.samples_per_it / 1e6
-        print(f"| {lo:.0f}–{min(hi, last):.1f} | {mean([num(r, 'mean_episode_length') for r in rs]):.1f} | "
-              f"{mean([num(r, 'timeout_fraction') for r in rs]):.3f} | "
-              f"{mean([num(r, 'error_mpkpe_mm') for r in rs]):.1f} | "
-              f"{mean([num(r, 'mean_std') for r in rs]):.3f} | "
-              f"{100 * mean([1.0 if num(r, 'learning_rate') <= FLOOR else 0.0 for r in rs]):.0f} % | "
-              f"{mean([num(r, 'kl') for r in rs]):.4f} |")
+        m = summary(rs)
+        print(f"| {lo:.0f}–{min(hi, last):.1f} | {m['ep_len']:.1f} | {m['timeout_fraction']:.3f} | "
+              f"{m['train_mpkpe_mm']:.1f} | {m['sigma']:.3f} | {100 * m['lr_at_floor']:.0f} % | "
+              f"{m['kl']:.4f} |")
 
 
 if __name__ == "__main__":
