@@ -11,7 +11,9 @@
 //!    ([`factor`]);
 //! 3. ground contacts of the primitives ([`contact`]) and the joint limits that q would cross
 //!    this step become impulse rows J; the Delassus matrix A = J H⁻¹ Jᵀ = (L⁻ᵀJᵀ)ᵀ(L⁻ᵀJᵀ) keeps every row on its
-//!    branch; projected Gauss–Seidel ([`pgs`]) finds the impulses λ (Coulomb friction disk,
+//!    branch, and the rows of a body with several contact points share that body's six
+//!    columns L⁻ᵀX_b (one solve per column instead of per row, 6 × 6 blocks instead of a dot
+//!    per pair of rows); projected Gauss–Seidel ([`pgs`]) finds the impulses λ (Coulomb friction disk,
 //!    Baumgarte-stabilized penetration, warm-started from the previous step); joints that the
 //!    impulses push over a bound get their rows and the impulses are solved again;
 //! 4. ν ← ν_free + H⁻¹Jᵀλ, then q ← q + dt q̇ and the base pose from (ω, v).
@@ -59,11 +61,51 @@ struct ContactPoint {
     key: u32,
 }
 
-/// One impulse row: y = L⁻ᵀJᵀ (dense, zero off the row's branch).
+/// One impulse row: its Jacobian is y = L⁻ᵀJᵀ = Y_g f (the columns of its group combined by f).
 #[derive(Debug, Clone, Copy)]
 struct Row {
-    y: [f64; NV],
+    group: usize,
+    f: [f64; 6],
     key: u32,
+}
+
+/// Impulse rows whose Jacobians share columns. Every row of a contact point on body b pushes
+/// along d at p: Jᵀ = X_b (p × d, d), with X_b the Jᵀ of the six unit spatial forces on b; so a
+/// body with several points has Y_b = L⁻ᵀX_b solved once (six columns) and each row is y = Y_b f,
+/// and its Delassus blocks are fᵣᵀ (Y_bᵀY_c) f_c (6 × 6 products instead of one dot per pair of
+/// rows). A body with one point, and each joint limit, keeps its rows as its columns.
+#[derive(Debug, Clone, Copy)]
+struct Group {
+    /// The columns of Y_g = L⁻ᵀX_g (the first `k`).
+    y: [[f64; NV]; 6],
+    /// Each column's velocity X_gᵀ ν_free.
+    v: [f64; 6],
+    k: usize,
+}
+
+impl Group {
+    const EMPTY: Group = Group {
+        y: [[0.0; NV]; 6],
+        v: [0.0; 6],
+        k: 0,
+    };
+
+    /// Adds the column Jᵀ = x (zero outside the ancestors of DoF `from`): its velocity x·ν_free
+    /// and L⁻ᵀx. Returns its index.
+    fn push(
+        &mut self,
+        factor: &TreeFactor,
+        mut x: [f64; NV],
+        from: usize,
+        nu_f: &[f64; NV],
+    ) -> usize {
+        let j = self.k;
+        self.v[j] = dot(&x, nu_f);
+        factor.solve_lt_from(&mut x, from);
+        self.y[j] = x;
+        self.k += 1;
+        j
+    }
 }
 
 /// The G1 stepped by the articulated engine.
@@ -105,6 +147,16 @@ pub struct ArticulatedWorld {
     points: Vec<ContactPoint>,
     scratch: Vec<GroundContact>,
     rows: Vec<Row>,
+    groups: Vec<Group>,
+    /// Contact points per body this step, and the group of a body's basis columns.
+    body_points: Vec<usize>,
+    body_group: Vec<usize>,
+    /// Σ fᵣ λᵣ per group (the impulse on each group's columns).
+    group_impulse: Vec<[f64; 6]>,
+    /// Row indices ordered by group, where each group's start, and a cursor per group.
+    group_order: Vec<usize>,
+    group_start: Vec<usize>,
+    group_next: Vec<usize>,
     problem: Problem,
     lambda: Vec<f64>,
     warm: Vec<(u32, f64)>,
@@ -174,6 +226,13 @@ impl ArticulatedWorld {
             points: Vec::with_capacity(64),
             scratch: Vec::with_capacity(16),
             rows: Vec::with_capacity(96),
+            groups: Vec::with_capacity(32),
+            body_points: vec![0; nb],
+            body_group: vec![usize::MAX; nb],
+            group_impulse: Vec::with_capacity(32),
+            group_order: Vec::with_capacity(96),
+            group_start: Vec::with_capacity(33),
+            group_next: Vec::with_capacity(32),
             problem: Problem::default(),
             lambda: Vec::with_capacity(96),
             warm: Vec::with_capacity(96),
@@ -481,15 +540,49 @@ impl ArticulatedWorld {
             }
         }
         self.rows.clear();
+        self.groups.clear();
         self.problem.clear();
         self.lambda.clear();
+        self.body_points.fill(0);
+        self.body_group.fill(usize::MAX);
+        for p in &self.points {
+            self.body_points[p.body] += 1;
+        }
         let dirs = [Vector3::z(), Vector3::x(), Vector3::y()];
         for pi in 0..self.points.len() {
             let ContactPoint { contact, body, key } = self.points[pi];
             let at = contact.point - p0;
+            let from = branch_end(body);
+            // A body with several points: its six basis columns, once; else the point's rows.
+            let basis = self.body_points[body] >= 2;
+            let g = if basis && self.body_group[body] != usize::MAX {
+                self.body_group[body]
+            } else {
+                let mut group = Group::EMPTY;
+                if basis {
+                    for i in 0..6 {
+                        let mut e = [0.0; 6];
+                        e[i] = 1.0;
+                        let x = self.jacobian_column(body, &spatial_of(&e));
+                        group.push(&self.factor, x, from, nu_f);
+                    }
+                    self.body_group[body] = self.groups.len();
+                }
+                self.groups.push(group);
+                self.groups.len() - 1
+            };
             for (k, dir) in dirs.iter().enumerate() {
-                let x = self.jacobian_column(body, &Spatial::point_force(&at, dir));
-                let w = dot(&x, nu_f);
+                let force = Spatial::point_force(&at, dir);
+                let f = if basis {
+                    six_of(&force)
+                } else {
+                    let x = self.jacobian_column(body, &force);
+                    let j = self.groups[g].push(&self.factor, x, from, nu_f);
+                    let mut f = [0.0; 6];
+                    f[j] = 1.0;
+                    f
+                };
+                let w = dot6(&f, &self.groups[g].v);
                 let b = if k == 0 {
                     let mut b = gap_target(contact.distance, dt);
                     if self.restitution > 0.0 && w < -0.5 {
@@ -499,7 +592,7 @@ impl ArticulatedWorld {
                 } else {
                     0.0
                 };
-                self.push_row(x, body, w, b, key * 4 + k as u32);
+                self.push_row(g, f, w, b, key * 4 + k as u32);
             }
             self.problem.mu.push(self.friction);
             self.problem.contacts += 1;
@@ -547,7 +640,13 @@ impl ArticulatedWorld {
                 if gap + dt * sign * qd < 0.0 && !self.rows.iter().any(|r| r.key == key) {
                     let mut x = [0.0; NV];
                     x[d] = sign;
-                    self.push_row(x, b, sign * nu_f[d], gap_target(gap, dt), key);
+                    let mut group = Group::EMPTY;
+                    group.push(&self.factor, x, d, nu_f);
+                    let w = group.v[0];
+                    self.groups.push(group);
+                    let mut f = [0.0; 6];
+                    f[0] = 1.0;
+                    self.push_row(self.groups.len() - 1, f, w, gap_target(gap, dt), key);
                     added = true;
                 }
             }
@@ -555,17 +654,65 @@ impl ArticulatedWorld {
         added
     }
 
-    /// Builds A = YᵀY for the current rows, warm-starts λ and runs PGS: returns H⁻¹Jᵀλ.
+    /// Builds A = YᵀY for the current rows (block by block: A_rc = fᵣᵀ (Y_gᵀY_h) f_c for r in
+    /// group g, c in group h), warm-starts λ and runs PGS: returns H⁻¹Jᵀλ.
     fn solve_rows(&mut self) -> [f64; NV] {
         let n = self.rows.len();
         self.problem.n = n;
-        self.problem.a.resize(n * n, 0.0);
-        for r in 0..n {
-            for c in 0..=r {
-                let a = dot(&self.rows[r].y, &self.rows[c].y);
-                self.problem.a[r * n + c] = a;
-                self.problem.a[c * n + r] = a;
+        // Every entry is written below: grow the storage, never clear it.
+        if self.problem.a.len() < n * n {
+            self.problem.a.resize(n * n, 0.0);
+        }
+        // The rows of each group, in row order: group g's are order[start[g]..start[g + 1]].
+        let ng = self.groups.len();
+        self.group_start.clear();
+        self.group_start.resize(ng + 1, 0);
+        for row in &self.rows {
+            self.group_start[row.group + 1] += 1;
+        }
+        for g in 0..ng {
+            self.group_start[g + 1] += self.group_start[g];
+        }
+        self.group_order.resize(n, 0);
+        self.group_next.clear();
+        self.group_next.extend_from_slice(&self.group_start[..ng]);
+        for (r, row) in self.rows.iter().enumerate() {
+            let slot = &mut self.group_next[row.group];
+            self.group_order[*slot] = r;
+            *slot += 1;
+        }
+        let (groups, order, start) = (&self.groups, &self.group_order, &self.group_start);
+        for g in 0..ng {
+            for h in g..ng {
+                let (yg, yh) = (&groups[g], &groups[h]);
+                let mut m = [[0.0; 6]; 6];
+                for i in 0..yg.k {
+                    for j in 0..yh.k {
+                        m[i][j] = if g == h && j < i {
+                            m[j][i]
+                        } else {
+                            dot(&yg.y[i], &yh.y[j])
+                        };
+                    }
+                }
+                for &c in &order[start[h]..start[h + 1]] {
+                    let fc = &self.rows[c].f;
+                    let mut t = [0.0; 6];
+                    for i in 0..yg.k {
+                        t[i] = dot6(&m[i], fc);
+                    }
+                    for &r in &order[start[g]..start[g + 1]] {
+                        if g == h && r > c {
+                            break;
+                        }
+                        let a = dot6(&self.rows[r].f, &t);
+                        self.problem.a[r * n + c] = a;
+                        self.problem.a[c * n + r] = a;
+                    }
+                }
             }
+        }
+        for r in 0..n {
             self.problem.a[r * n + r] *= 1.0 + 1e-9;
             self.problem.a[r * n + r] += 1e-12;
         }
@@ -584,11 +731,24 @@ impl ArticulatedWorld {
         self.last_sweeps += self
             .problem
             .solve(&mut self.lambda, self.sweeps, IMPULSE_TOLERANCE);
-        let mut z = [0.0; NV];
+        // z = Σ_g Y_g (Σ_{r ∈ g} fᵣ λᵣ).
+        self.group_impulse.clear();
+        self.group_impulse.resize(self.groups.len(), [0.0; 6]);
         for (row, &l) in self.rows.iter().zip(&self.lambda) {
             if l != 0.0 {
-                for d in 0..NV {
-                    z[d] += row.y[d] * l;
+                let imp = &mut self.group_impulse[row.group];
+                for i in 0..6 {
+                    imp[i] += row.f[i] * l;
+                }
+            }
+        }
+        let mut z = [0.0; NV];
+        for (group, imp) in self.groups.iter().zip(&self.group_impulse) {
+            for i in 0..group.k {
+                if imp[i] != 0.0 {
+                    for d in 0..NV {
+                        z[d] += group.y[i][d] * imp[i];
+                    }
                 }
             }
         }
@@ -596,14 +756,38 @@ impl ArticulatedWorld {
         z
     }
 
-    /// Adds one impulse row with Jᵀ column `x` on body b's branch.
-    fn push_row(&mut self, mut x: [f64; NV], body: usize, w: f64, b: f64, key: u32) {
-        let from = if body == 0 { 5 } else { dof(body) };
-        self.factor.solve_lt_from(&mut x, from);
-        self.rows.push(Row { y: x, key });
+    /// Adds one impulse row y = Y_g f of group g.
+    fn push_row(&mut self, group: usize, f: [f64; 6], w: f64, b: f64, key: u32) {
+        self.rows.push(Row { group, f, key });
         self.problem.w.push(w);
         self.problem.b.push(b);
     }
+}
+
+/// The last DoF of body b's branch (its own joint; the base's for the pelvis).
+fn branch_end(body: usize) -> usize {
+    if body == 0 {
+        5
+    } else {
+        dof(body)
+    }
+}
+
+/// A spatial vector as [ang; lin].
+fn six_of(s: &Spatial) -> [f64; 6] {
+    [s.ang.x, s.ang.y, s.ang.z, s.lin.x, s.lin.y, s.lin.z]
+}
+
+/// [ang; lin] as a spatial vector.
+fn spatial_of(e: &[f64; 6]) -> Spatial {
+    Spatial::new(
+        Vector3::new(e[0], e[1], e[2]),
+        Vector3::new(e[3], e[4], e[5]),
+    )
+}
+
+fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Lower bound of the closing velocity of a gap φ: a positive gap may close within the step, a
@@ -616,6 +800,91 @@ fn gap_target(gap: f64, dt: f64) -> f64 {
     }
 }
 
+/// a·b in four interleaved partial sums (independent chains instead of one of NV additions).
 fn dot(a: &[f64; NV], b: &[f64; NV]) -> f64 {
-    a.iter().zip(b).map(|(x, y)| x * y).sum()
+    let mut s = [0.0; 4];
+    for (a, b) in a.chunks_exact(4).zip(b.chunks_exact(4)) {
+        for k in 0..4 {
+            s[k] += a[k] * b[k];
+        }
+    }
+    let tail: f64 = a[NV - NV % 4..]
+        .iter()
+        .zip(&b[NV - NV % 4..])
+        .map(|(x, y)| x * y)
+        .sum();
+    (s[0] + s[1]) + (s[2] + s[3]) + tail
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use nalgebra::Translation3;
+
+    /// Every entry of the grouped Delassus matrix against the row-by-row product: each row's Jᵀ
+    /// built from its own point force (or limit), solved alone, dotted with every other row's.
+    #[test]
+    fn grouped_delassus_equals_the_row_by_row_product() {
+        let robot = Robot::g1();
+        let mut w = ArticulatedWorld::new(robot, &WorldConfig::default());
+        // Dropped on its side: the feet land with several points, other bodies with one.
+        let root = Isometry3::from_parts(
+            Translation3::new(0.0, 0.0, 0.45),
+            UnitQuaternion::from_euler_angles(1.2, 0.2, 0.0),
+        );
+        w.set_state(&root, &robot.default_pose(), &[0.0; 6], &[0.0; G1_DOF]);
+        let dirs = [Vector3::z(), Vector3::x(), Vector3::y()];
+        let (mut basis, mut single, mut limits) = (0, 0, 0);
+        for _ in 0..400 {
+            w.advance_velocity();
+            let p0 = w.root.translation.vector;
+            let ys: Vec<[f64; NV]> = w
+                .rows
+                .iter()
+                .enumerate()
+                .map(|(r, row)| {
+                    let (mut x, from) = if row.key >= LIMIT_KEY {
+                        let d = ((row.key - LIMIT_KEY) / 2) as usize;
+                        let mut x = [0.0; NV];
+                        x[d] = if (row.key - LIMIT_KEY).is_multiple_of(2) {
+                            1.0
+                        } else {
+                            -1.0
+                        };
+                        (x, d)
+                    } else {
+                        let p = &w.points[r / 3];
+                        let f = Spatial::point_force(&(p.contact.point - p0), &dirs[r % 3]);
+                        (w.jacobian_column(p.body, &f), branch_end(p.body))
+                    };
+                    w.factor.solve_lt_from(&mut x, from);
+                    x
+                })
+                .collect();
+            let n = ys.len();
+            let scale = (0..n).map(|r| w.problem.a[r * n + r]).fold(0.0, f64::max);
+            for r in 0..n {
+                for c in 0..n {
+                    let mut want: f64 = ys[r].iter().zip(&ys[c]).map(|(a, b)| a * b).sum();
+                    if r == c {
+                        want = want * (1.0 + 1e-9) + 1e-12;
+                    }
+                    let got = w.problem.a[r * n + c];
+                    assert!(
+                        (got - want).abs() <= 1e-10 * scale,
+                        "A[{r}][{c}] = {got}, row by row {want} (n = {n})"
+                    );
+                }
+            }
+            basis += w.groups.iter().filter(|g| g.k == 6).count();
+            single += w.groups.iter().filter(|g| g.k == 3).count();
+            limits += w.rows.iter().filter(|r| r.key >= LIMIT_KEY).count();
+            w.advance_position();
+        }
+        // The drop exercised both kinds of contact group and the limit rows.
+        assert!(
+            basis > 100 && single > 10 && limits > 10,
+            "basis {basis}, single {single}, limits {limits}"
+        );
+    }
 }

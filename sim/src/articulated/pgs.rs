@@ -9,7 +9,7 @@
 pub struct Problem {
     /// Number of rows.
     pub n: usize,
-    /// Delassus matrix A, row-major n × n.
+    /// Delassus matrix A, row-major n × n (the first n² entries).
     pub a: Vec<f64>,
     /// Free velocity of each row w = J ν_free.
     pub w: Vec<f64>,
@@ -18,42 +18,57 @@ pub struct Problem {
     /// Friction coefficient μ of each contact.
     pub mu: Vec<f64>,
     pub contacts: usize,
+    /// Row velocities u = w + Aλ during a solve (scratch).
+    pub u: Vec<f64>,
 }
 
 impl Problem {
+    /// Empties the problem; `a` keeps its storage (the next problem writes every entry it reads).
     pub fn clear(&mut self) {
         self.n = 0;
-        self.a.clear();
         self.w.clear();
         self.b.clear();
         self.mu.clear();
         self.contacts = 0;
     }
 
-    fn velocity(&self, r: usize, lambda: &[f64]) -> f64 {
-        let row = &self.a[r * self.n..(r + 1) * self.n];
-        self.w[r] + row.iter().zip(lambda).map(|(a, l)| a * l).sum::<f64>()
-    }
-
     /// Runs up to `sweeps` sweeps from the warm start in `lambda`; stops early when no impulse
-    /// changes by more than `tol` [N s]. Returns the sweeps done.
-    pub fn solve(&self, lambda: &mut [f64], sweeps: usize, tol: f64) -> usize {
+    /// changes by more than `tol` [N s]. Returns the sweeps done. A must be symmetric: the row
+    /// velocities u = w + Aλ are kept up to date by adding column r of A (= row r) times each
+    /// change of λ_r, so reading a row's velocity costs nothing and the update is a vectorizable
+    /// axpy instead of a dot product.
+    pub fn solve(&mut self, lambda: &mut [f64], sweeps: usize, tol: f64) -> usize {
         debug_assert_eq!(lambda.len(), self.n);
+        let n = self.n;
+        let u = &mut self.u;
+        u.clear();
+        u.extend_from_slice(&self.w[..n]);
+        for (c, &l) in lambda.iter().enumerate() {
+            if l != 0.0 {
+                axpy(u, &self.a[c * n..(c + 1) * n], l);
+            }
+        }
+        let a = &self.a;
+        // λ_r ← value, and u follows.
+        let set = |u: &mut [f64], lambda: &mut [f64], r: usize, value: f64| {
+            let d = value - lambda[r];
+            if d != 0.0 {
+                axpy(u, &a[r * n..(r + 1) * n], d);
+                lambda[r] = value;
+            }
+        };
         for sweep in 1..=sweeps {
             let mut change: f64 = 0.0;
             for c in 0..self.contacts {
                 let (rn, rx, ry) = (3 * c, 3 * c + 1, 3 * c + 2);
-                let un = self.velocity(rn, lambda);
-                let ln = (lambda[rn] + (self.b[rn] - un) / self.a[rn * self.n + rn]).max(0.0);
+                let ln = (lambda[rn] + (self.b[rn] - u[rn]) / a[rn * n + rn]).max(0.0);
                 change = change.max((ln - lambda[rn]).abs());
-                lambda[rn] = ln;
-                let ux = self.velocity(rx, lambda);
-                let lx = lambda[rx] - ux / self.a[rx * self.n + rx];
+                set(u, lambda, rn, ln);
                 let old_x = lambda[rx];
-                lambda[rx] = lx;
-                let uy = self.velocity(ry, lambda);
-                let ly = lambda[ry] - uy / self.a[ry * self.n + ry];
+                let lx = old_x - u[rx] / a[rx * n + rx];
+                set(u, lambda, rx, lx);
                 let old_y = lambda[ry];
+                let ly = old_y - u[ry] / a[ry * n + ry];
                 // Project onto the friction disk ‖λ_t‖ ≤ μ λ_n.
                 let (mut lx, mut ly) = (lx, ly);
                 let r = (lx * lx + ly * ly).sqrt();
@@ -64,20 +79,26 @@ impl Problem {
                     ly *= s;
                 }
                 change = change.max((lx - old_x).abs()).max((ly - old_y).abs());
-                lambda[rx] = lx;
-                lambda[ry] = ly;
+                set(u, lambda, rx, lx);
+                set(u, lambda, ry, ly);
             }
-            for r in 3 * self.contacts..self.n {
-                let u = self.velocity(r, lambda);
-                let l = (lambda[r] + (self.b[r] - u) / self.a[r * self.n + r]).max(0.0);
+            for r in 3 * self.contacts..n {
+                let l = (lambda[r] + (self.b[r] - u[r]) / a[r * n + r]).max(0.0);
                 change = change.max((l - lambda[r]).abs());
-                lambda[r] = l;
+                set(u, lambda, r, l);
             }
             if change <= tol {
                 return sweep;
             }
         }
         sweeps
+    }
+}
+
+/// y ← y + s x.
+fn axpy(y: &mut [f64], x: &[f64], s: f64) {
+    for (y, x) in y.iter_mut().zip(x) {
+        *y += s * x;
     }
 }
 
@@ -90,13 +111,14 @@ mod tests {
         // A 2 kg point on the ground, free velocity after gravity −g dt, friction μ = 0.5,
         // sliding along x at 0.1 m/s: the normal impulse cancels the approach, friction is capped.
         let (m, dt) = (2.0, 0.005);
-        let p = Problem {
+        let mut p = Problem {
             n: 3,
             a: vec![1.0 / m, 0.0, 0.0, 0.0, 1.0 / m, 0.0, 0.0, 0.0, 1.0 / m],
             w: vec![-9.81 * dt, 0.1, 0.0],
             b: vec![0.0, 0.0, 0.0],
             mu: vec![0.5],
             contacts: 1,
+            u: Vec::new(),
         };
         let mut l = vec![0.0; 3];
         p.solve(&mut l, 50, 1e-12);
@@ -109,5 +131,90 @@ mod tests {
         let mut l = vec![0.0; 3];
         q.solve(&mut l, 50, 1e-12);
         assert_eq!(l, vec![0.0; 3]);
+    }
+
+    /// The reference: PGS with every row velocity evaluated afresh as w_r + A_r·λ.
+    fn reference_solve(p: &Problem, lambda: &mut [f64], sweeps: usize) {
+        let n = p.n;
+        let vel = |r: usize, l: &[f64]| -> f64 {
+            p.w[r] + (0..n).map(|c| p.a[r * n + c] * l[c]).sum::<f64>()
+        };
+        for _ in 0..sweeps {
+            for c in 0..p.contacts {
+                let (rn, rx, ry) = (3 * c, 3 * c + 1, 3 * c + 2);
+                let ln = (lambda[rn] + (p.b[rn] - vel(rn, lambda)) / p.a[rn * n + rn]).max(0.0);
+                lambda[rn] = ln;
+                lambda[rx] -= vel(rx, lambda) / p.a[rx * n + rx];
+                let mut ly = lambda[ry] - vel(ry, lambda) / p.a[ry * n + ry];
+                let mut lx = lambda[rx];
+                let r = (lx * lx + ly * ly).sqrt();
+                if r > p.mu[c] * ln {
+                    lx *= p.mu[c] * ln / r;
+                    ly *= p.mu[c] * ln / r;
+                }
+                lambda[rx] = lx;
+                lambda[ry] = ly;
+            }
+            for r in 3 * p.contacts..n {
+                lambda[r] = (lambda[r] + (p.b[r] - vel(r, lambda)) / p.a[r * n + r]).max(0.0);
+            }
+        }
+    }
+
+    #[test]
+    fn kept_velocities_give_the_impulses_of_fresh_ones() {
+        // A coupled problem: A = J Jᵀ + εI from a fixed pseudo-random J (5 contacts, 3 limits),
+        // some rows approaching, some separating, a warm start on some rows.
+        let mut seed = 0x2545_f491_u64;
+        let mut rnd = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 2.0 - 1.0
+        };
+        let (contacts, n, m) = (5, 18, 29);
+        let j: Vec<f64> = (0..n * m).map(|_| rnd()).collect();
+        let mut a = vec![0.0; n * n];
+        for r in 0..n {
+            for c in 0..n {
+                a[r * n + c] = (0..m).map(|k| j[r * m + k] * j[c * m + k]).sum::<f64>();
+            }
+            a[r * n + r] += 1e-3;
+        }
+        let mut p = Problem {
+            n,
+            a,
+            w: (0..n).map(|_| rnd()).collect(),
+            b: (0..n)
+                .map(|r| {
+                    if r % 3 == 0 || r >= 15 {
+                        0.2 * rnd()
+                    } else {
+                        0.0
+                    }
+                })
+                .collect(),
+            mu: vec![0.8; contacts],
+            contacts,
+            u: Vec::new(),
+        };
+        let warm: Vec<f64> = (0..n)
+            .map(|r| if r % 4 == 0 { rnd().abs() } else { 0.0 })
+            .collect();
+        for sweeps in [1, 3, 20] {
+            let (mut kept, mut fresh) = (warm.clone(), warm.clone());
+            p.solve(&mut kept, sweeps, 0.0);
+            reference_solve(&p, &mut fresh, sweeps);
+            for r in 0..n {
+                assert!(
+                    (kept[r] - fresh[r]).abs() < 1e-9,
+                    "{sweeps} sweeps, row {r}: {kept:?} vs {fresh:?}"
+                );
+            }
+            assert!(
+                kept.iter().any(|&l| l > 1e-3),
+                "the problem has active rows"
+            );
+        }
     }
 }
