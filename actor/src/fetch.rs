@@ -1,6 +1,6 @@
 //! What a work unit fetches from the coordinator before it runs: the checkpoint a job names and
 //! the `artifact:NAME` datasets of its motions, into this actor's cache directory
-//! (`$TMPDIR/vms-actor-WORKER/`).
+//! (`$TMPDIR/vms-actor-WORKER/`, removed when the actor stops).
 
 use std::path::PathBuf;
 
@@ -15,9 +15,7 @@ pub async fn fetch_checkpoint(
     c: &str,
     worker: &str,
 ) -> Result<PathBuf, ActorError> {
-    let cache = std::env::temp_dir()
-        .join(format!("vms-actor-{worker}"))
-        .join("checkpoints");
+    let cache = cache_dir(worker).join("checkpoints");
     vms_worker::fetch_checkpoint(client, c, &cache)
         .await
         .map_err(|e| ActorError::Config(e.to_string()))
@@ -37,9 +35,7 @@ pub async fn fetch_datasets(
         let vms_config::MotionSource::Artifact(name) = vms_config::MotionSource::parse(m) else {
             continue;
         };
-        let dir = std::env::temp_dir()
-            .join(format!("vms-actor-{worker}"))
-            .join(&name);
+        let dir = cache_dir(worker).join(&name);
         pull_dataset(client, &name, &dir)
             .await
             .map_err(|e| match e {
@@ -49,4 +45,19 @@ pub async fn fetch_datasets(
         out.push((name, dir));
     }
     Ok(out)
+}
+
+/// This actor's cache of fetched checkpoints and datasets: `$TMPDIR/vms-actor-WORKER`.
+pub fn cache_dir(worker: &str) -> PathBuf {
+    std::env::temp_dir().join(format!("vms-actor-{worker}"))
+}
+
+/// Removes the cache of worker `worker` (nothing to do when it fetched nothing).
+pub fn remove_cache(worker: &str) {
+    let dir = cache_dir(worker);
+    match std::fs::remove_dir_all(&dir) {
+        Ok(()) => tracing::info!(dir = %dir.display(), "removed the actor's cache"),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => {}
+        Err(e) => tracing::warn!(dir = %dir.display(), "could not remove the actor's cache: {e}"),
+    }
 }

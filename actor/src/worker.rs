@@ -73,8 +73,14 @@ pub async fn run(
         host: opts.connection.host.clone(),
         capacity_envs: opts.max_envs as u32,
     };
+    // The worker ids this process ran units under (one, or more after re-registering): their
+    // caches go when the actor stops.
+    let workers = Arc::new(std::sync::Mutex::new(std::collections::BTreeSet::new()));
     vms_worker::run(&role, client, shutdown, |lease| {
         let (session, pool, metrics) = (session.clone(), pool.clone(), metrics.clone());
+        if let Ok(mut w) = workers.lock() {
+            w.insert(lease.worker_id.clone());
+        }
         async move {
             metrics.leases_active.set(1);
             metrics.leases_taken.inc();
@@ -84,6 +90,10 @@ pub async fn run(
         }
     })
     .await;
+    let workers = std::mem::take(&mut *workers.lock().unwrap_or_else(|e| e.into_inner()));
+    for w in &workers {
+        crate::fetch::remove_cache(w);
+    }
     session.close().await.map_err(zerr)?;
     Ok(())
 }

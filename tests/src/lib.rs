@@ -188,6 +188,11 @@ impl Cluster {
         self.dir.path().join(format!("{name}.log"))
     }
 
+    /// The processes' `TMPDIR` (inside the cluster's directory).
+    pub fn tmp(&self) -> PathBuf {
+        self.dir.path().join("tmp")
+    }
+
     /// The text of a process's log ("" when it has none yet).
     pub fn log_text(&self, name: &str) -> String {
         std::fs::read_to_string(self.log(name)).unwrap_or_default()
@@ -210,9 +215,14 @@ impl Cluster {
         let mut argv: Vec<String> = prefix.to_vec();
         argv.push(bin);
         argv.extend(args);
+        // Each process's temporary files (an actor's cache) inside the cluster's directory, so
+        // that even a killed process leaves nothing behind.
+        let tmp = self.tmp();
+        std::fs::create_dir_all(&tmp).expect("cluster temp dir");
         let mut cmd = Command::new(&argv[0]);
         cmd.args(&argv[1..])
-            .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn");
+            .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn")
+            .env("TMPDIR", &tmp);
         self.procs
             .spawn(name, cmd, &self.log(name))
             .expect("spawn vms");

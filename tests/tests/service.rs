@@ -466,7 +466,7 @@ fn bad_requests_get_the_right_status_and_garbage_chunks_are_counted() {
 #[test]
 fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
     let _serial = vms_e2e::one_at_a_time();
-    let cl = Cluster::started(3000, &["actor-a"]);
+    let mut cl = Cluster::started(3000, &["actor-a"]);
     let data = cl.path().join("builtin");
     let run = |args: &[&str]| {
         let out = std::process::Command::new(vms_e2e::vms_bin())
@@ -534,4 +534,19 @@ fn a_dataset_pushed_as_an_artifact_reaches_the_actors() {
         let job = submit(&mut c, spec(&config, 3, 1)).await;
         cl.wait_success(&mut c, &job.id, 120).await;
     });
+    // The actor fetched the dataset into its cache (in its TMPDIR); stopped, it removes it.
+    let tmp = cl.tmp();
+    let caches = || -> Vec<String> {
+        std::fs::read_dir(&tmp)
+            .unwrap()
+            .filter_map(|e| e.ok()?.file_name().into_string().ok())
+            .filter(|n| n.starts_with("vms-actor-"))
+            .collect()
+    };
+    let held = caches();
+    assert_eq!(held.len(), 1, "{held:?}");
+    assert!(tmp.join(&held[0]).join("builtin").is_dir(), "{held:?}");
+    let status = cl.signal("actor-a", libc::SIGTERM);
+    assert!(status.success(), "{status}\n{}", cl.all_logs());
+    assert_eq!(caches(), Vec::<String>::new(), "{}", cl.log_text("actor-a"));
 }
