@@ -61,14 +61,17 @@ impl Problem {
             let mut change: f64 = 0.0;
             for c in 0..self.contacts {
                 let (rn, rx, ry) = (3 * c, 3 * c + 1, 3 * c + 2);
-                let ln = (lambda[rn] + (self.b[rn] - u[rn]) / a[rn * n + rn]).max(0.0);
-                change = change.max((ln - lambda[rn]).abs());
-                set(u, lambda, rn, ln);
-                let old_x = lambda[rx];
-                let lx = old_x - u[rx] / a[rx * n + rx];
-                set(u, lambda, rx, lx);
-                let old_y = lambda[ry];
-                let ly = old_y - u[ry] / a[ry * n + ry];
+                // The block's own velocities follow each change inside it (u_x after λ_n's,
+                // u_y after λ_n's and the unprojected λ_x's); the other rows get the three
+                // changes at once, in one pass over u.
+                let (old_n, old_x, old_y) = (lambda[rn], lambda[rx], lambda[ry]);
+                let ln = (old_n + (self.b[rn] - u[rn]) / a[rn * n + rn]).max(0.0);
+                change = change.max((ln - old_n).abs());
+                let dn = ln - old_n;
+                let ux = u[rx] + a[rx * n + rn] * dn;
+                let lx = old_x - ux / a[rx * n + rx];
+                let uy = u[ry] + a[ry * n + rn] * dn + a[ry * n + rx] * (lx - old_x);
+                let ly = old_y - uy / a[ry * n + ry];
                 // Project onto the friction disk ‖λ_t‖ ≤ μ λ_n.
                 let (mut lx, mut ly) = (lx, ly);
                 let r = (lx * lx + ly * ly).sqrt();
@@ -79,8 +82,20 @@ impl Problem {
                     ly *= s;
                 }
                 change = change.max((lx - old_x).abs()).max((ly - old_y).abs());
-                set(u, lambda, rx, lx);
-                set(u, lambda, ry, ly);
+                let (dx, dy) = (lx - old_x, ly - old_y);
+                if dn != 0.0 || dx != 0.0 || dy != 0.0 {
+                    let (an, ax, ay) = (
+                        &a[rn * n..(rn + 1) * n],
+                        &a[rx * n..(rx + 1) * n],
+                        &a[ry * n..(ry + 1) * n],
+                    );
+                    for (((u, an), ax), ay) in u.iter_mut().zip(an).zip(ax).zip(ay) {
+                        *u += an * dn + ax * dx + ay * dy;
+                    }
+                    lambda[rn] = ln;
+                    lambda[rx] = lx;
+                    lambda[ry] = ly;
+                }
             }
             for r in 3 * self.contacts..n {
                 let l = (lambda[r] + (self.b[r] - u[r]) / a[r * n + r]).max(0.0);
