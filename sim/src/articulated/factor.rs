@@ -12,6 +12,10 @@ pub const NV: usize = 29;
 /// No parent.
 pub const ROOT: usize = usize::MAX;
 
+/// The floating base's DoFs (ω, v_O): the first six, each the parent of the next; every other
+/// DoF has DoF 5 among its ancestors.
+pub const BASE: usize = 6;
+
 /// H (lower triangle) before [`TreeFactor::factor`], L after.
 #[derive(Debug, Clone)]
 pub struct TreeFactor {
@@ -25,6 +29,8 @@ pub struct TreeFactor {
 impl TreeFactor {
     pub fn new(parent: [usize; NV]) -> TreeFactor {
         debug_assert!(parent.iter().enumerate().all(|(i, &p)| p == ROOT || p < i));
+        debug_assert!((0..BASE).all(|i| parent[i] == i.checked_sub(1).unwrap_or(ROOT)));
+        debug_assert!((BASE..NV).all(|i| parent[i] >= BASE - 1 && parent[i] != ROOT));
         TreeFactor {
             parent,
             l: [[0.0; NV]; NV],
@@ -33,6 +39,10 @@ impl TreeFactor {
 
     /// H = LᵀL in place. `Err(i)` where the pivot of DoF i is not positive (H not positive
     /// definite: a body without mass).
+    ///
+    /// Every joint's ancestors end in the six base DoFs, stored contiguously: a joint row's
+    /// base part is updated as one fixed run of six (the same operations on every entry, in the
+    /// same order, as the walk over the parent array).
     pub fn factor(&mut self) -> Result<(), usize> {
         let lam = &self.parent;
         let l = &mut self.l;
@@ -43,20 +53,54 @@ impl TreeFactor {
             }
             let a = hkk.sqrt();
             l[k][k] = a;
+            if k < BASE {
+                let mut i = lam[k];
+                while i != ROOT {
+                    l[k][i] /= a;
+                    i = lam[i];
+                }
+                let mut i = lam[k];
+                while i != ROOT {
+                    let lki = l[k][i];
+                    let mut j = i;
+                    while j != ROOT {
+                        l[i][j] -= lki * l[k][j];
+                        j = lam[j];
+                    }
+                    i = lam[i];
+                }
+                continue;
+            }
             let mut i = lam[k];
-            while i != ROOT {
+            while i >= BASE {
                 l[k][i] /= a;
                 i = lam[i];
             }
+            for j in 0..BASE {
+                l[k][j] /= a;
+            }
+            let lk = l[k];
+            // The joint ancestors i: their joint ancestors by the walk, then the base run.
             let mut i = lam[k];
-            while i != ROOT {
-                let lki = l[k][i];
+            while i >= BASE {
+                let lki = lk[i];
+                let row = &mut l[i];
                 let mut j = i;
-                while j != ROOT {
-                    l[i][j] -= lki * l[k][j];
+                while j >= BASE {
+                    row[j] -= lki * lk[j];
                     j = lam[j];
                 }
+                for j in 0..BASE {
+                    row[j] -= lki * lk[j];
+                }
                 i = lam[i];
+            }
+            // The base ancestors: the lower triangle of the base block.
+            for i in (0..BASE).rev() {
+                let lki = lk[i];
+                for j in (0..=i).rev() {
+                    l[i][j] -= lki * lk[j];
+                }
             }
         }
         Ok(())
@@ -79,13 +123,24 @@ impl TreeFactor {
     }
 
     /// One column of Lᵀ z = x, after every descendant of i: z_i = x_i / L_ii, then x_j −= L_ij z_i
-    /// for each ancestor j.
+    /// for each ancestor j (a joint's base ancestors as one run of six).
     fn back_substitute(&self, x: &mut [f64; NV], i: usize) {
         x[i] /= self.l[i][i];
         let xi = x[i];
+        let row = &self.l[i];
         let mut j = self.parent[i];
+        if i >= BASE {
+            while j >= BASE {
+                x[j] -= row[j] * xi;
+                j = self.parent[j];
+            }
+            for j in 0..BASE {
+                x[j] -= row[j] * xi;
+            }
+            return;
+        }
         while j != ROOT {
-            x[j] -= self.l[i][j] * xi;
+            x[j] -= row[j] * xi;
             j = self.parent[j];
         }
     }
@@ -93,13 +148,18 @@ impl TreeFactor {
     /// x ← L⁻¹ x.
     pub fn solve_l(&self, x: &mut [f64; NV]) {
         for i in 0..NV {
+            let row = &self.l[i];
             let mut s = x[i];
             let mut j = self.parent[i];
-            while j != ROOT {
-                s -= self.l[i][j] * x[j];
+            while j != ROOT && j >= BASE {
+                s -= row[j] * x[j];
                 j = self.parent[j];
             }
-            x[i] = s / self.l[i][i];
+            // The base ancestors, in the walk's order (5, 4, …, 0).
+            for j in (0..j.wrapping_add(1).min(BASE)).rev() {
+                s -= row[j] * x[j];
+            }
+            x[i] = s / row[i];
         }
     }
 
@@ -156,8 +216,8 @@ mod tests {
         h
     }
 
-    #[test]
-    fn solve_matches_the_dense_product() {
+    /// The test tree's H, and a factor holding it (before `factor`).
+    fn loaded() -> ([usize; NV], [[f64; NV]; NV], TreeFactor) {
         let p = parents();
         let h = tree_matrix(&p);
         let mut f = TreeFactor::new(p);
@@ -166,6 +226,12 @@ mod tests {
                 f.l[i][j] = h[i][j];
             }
         }
+        (p, h, f)
+    }
+
+    #[test]
+    fn solve_matches_the_dense_product() {
+        let (p, h, mut f) = loaded();
         f.factor().expect("positive definite");
         let b: [f64; NV] = std::array::from_fn(|i| ((i * 13) % 7) as f64 - 3.0);
         let mut x = b;
@@ -189,6 +255,67 @@ mod tests {
             if !anc.contains(&i) {
                 assert_eq!(y[i], 0.0);
             }
+        }
+    }
+
+    /// The factor and solves as dense loops over an ancestor mask (each entry updated by the
+    /// same operations in the same order as the tree walk: k descending; a row's ancestors
+    /// nearest first).
+    fn masked(f: &mut TreeFactor, b: &mut [f64; NV]) {
+        let p = f.parent;
+        let mut anc = [[false; NV]; NV];
+        for i in 0..NV {
+            for a in ancestors(&p, i).into_iter().skip(1) {
+                anc[i][a] = true;
+            }
+        }
+        let l = &mut f.l;
+        for k in (0..NV).rev() {
+            let a = l[k][k].sqrt();
+            l[k][k] = a;
+            for i in (0..k).rev().filter(|&i| anc[k][i]) {
+                l[k][i] /= a;
+            }
+            for i in (0..k).rev().filter(|&i| anc[k][i]) {
+                let lki = l[k][i];
+                for j in (0..=i).rev().filter(|&j| j == i || anc[i][j]) {
+                    l[i][j] -= lki * l[k][j];
+                }
+            }
+        }
+        for i in (0..NV).rev() {
+            b[i] /= l[i][i];
+            for j in (0..i).rev().filter(|&j| anc[i][j]) {
+                b[j] -= l[i][j] * b[i];
+            }
+        }
+        for i in 0..NV {
+            let mut s = b[i];
+            for j in (0..i).rev().filter(|&j| anc[i][j]) {
+                s -= l[i][j] * b[j];
+            }
+            b[i] = s / l[i][i];
+        }
+    }
+
+    #[test]
+    fn the_base_runs_give_the_walks_factor_and_solves_bit_for_bit() {
+        let (p, _, mut f) = loaded();
+        let mut reference = f.clone();
+        let b: [f64; NV] = std::array::from_fn(|i| ((i * 17) % 11) as f64 * 0.37 - 1.9);
+        let (mut x, mut y) = (b, b);
+        masked(&mut reference, &mut y);
+        f.factor().expect("positive definite");
+        f.solve(&mut x);
+        for i in 0..NV {
+            for j in ancestors(&p, i) {
+                assert_eq!(
+                    f.l[i][j].to_bits(),
+                    reference.l[i][j].to_bits(),
+                    "L[{i}][{j}]"
+                );
+            }
+            assert_eq!(x[i].to_bits(), y[i].to_bits(), "x[{i}]");
         }
     }
 
