@@ -131,6 +131,8 @@ def main():
                     help="pin the pelvis at its start pose (a gantry, Unitree's simulator's elastic band): "
                          "the joints move, the robot cannot fall")
     ap.add_argument("--mute-after", type=float, help="stop publishing states after S seconds")
+    ap.add_argument("--sport-after", type=float, default=0.0,
+                    help="publish rt/sportmodestate only from S seconds on (rt/lowstate from the start)")
     ap.add_argument("--corrupt-crc-after", type=float, help="publish states with a wrong CRC after S seconds")
     ap.add_argument("--out", help="write the record here")
     args = ap.parse_args()
@@ -184,9 +186,10 @@ def main():
         if args.corrupt_crc_after is not None and t >= args.corrupt_crc_after:
             state.crc ^= 0x1
         state_pub.Write(state)
-        sport.position = [float(x) for x in d.qpos[:3]]
-        sport.velocity = [float(x) for x in d.qvel[:3]]  # world frame
-        sport_pub.Write(sport)
+        if t >= args.sport_after:
+            sport.position = [float(x) for x in d.qpos[:3]]
+            sport.velocity = [float(x) for x in d.qvel[:3]]  # world frame
+            sport_pub.Write(sport)
         record["states_sent"] += 1
 
     def apply(msg):

@@ -372,6 +372,34 @@ fn the_runtime_drives_an_sdk2_peer() {
     );
     damped_after_tracking(&r, "ctrl-c", "ramp", "Stopped");
 
+    // The sport state's first sample 1.5 s after the low state's (the two topics match in
+    // either order): the runtime waits for both, then ramps and tracks, damping only when its
+    // time is up (never for a missing root).
+    let r = run(
+        dir.path(),
+        "late-sport-state",
+        &onnx,
+        &clip,
+        "--band --seconds 8 --sport-after 1.5",
+        "--sport-state --ramp-s 1 --seconds 3",
+        None,
+    );
+    let p = phases(&r.log);
+    let first = p
+        .iter()
+        .position(|(ph, _)| ph != "waiting")
+        .unwrap_or_else(|| panic!("late-sport-state: never left waiting: {p:?}"));
+    assert_eq!(p[first].0, "ramp", "late-sport-state: {p:?}");
+    assert!(
+        p.iter().any(|(ph, _)| ph == "track"),
+        "late-sport-state: never tracked: {p:?}"
+    );
+    assert!(
+        p.iter()
+            .all(|(ph, why)| ph != "damping" || why.as_deref() == Some("Stopped")),
+        "late-sport-state damped before its end: {p:?}"
+    );
+
     // A teacher without the root's position and velocity: damping, naming what is missing.
     let r = run(
         dir.path(),

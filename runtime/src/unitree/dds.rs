@@ -330,6 +330,12 @@ impl RobotIo for UnitreeDds {
                     .0;
             }
         }
+        // Told to read the sport state, a low state alone is not a state yet: the two topics'
+        // first samples arrive in either order, and a state without the root's position would
+        // look like a robot that never reports it.
+        if self.config.sport_state && inbox.sport.is_none() {
+            return Ok(None);
+        }
         Ok(inbox
             .state
             .as_ref()
