@@ -117,8 +117,10 @@ pub struct Cluster {
 
 impl Cluster {
     pub fn new(lease_ttl_ms: u64) -> Cluster {
+        let dir = tempfile::tempdir().expect("temp dir");
+        std::fs::create_dir_all(dir.path().join("tmp")).expect("cluster temp dir");
         Cluster {
-            dir: tempfile::tempdir().expect("temp dir"),
+            dir,
             grpc: free_port(),
             zenoh: free_port(),
             lease_ttl_ms,
@@ -217,12 +219,10 @@ impl Cluster {
         argv.extend(args);
         // Each process's temporary files (an actor's cache) inside the cluster's directory, so
         // that even a killed process leaves nothing behind.
-        let tmp = self.tmp();
-        std::fs::create_dir_all(&tmp).expect("cluster temp dir");
         let mut cmd = Command::new(&argv[0]);
         cmd.args(&argv[1..])
             .env("VMS_LOG", "info,zenoh=warn,zenoh_transport=warn")
-            .env("TMPDIR", &tmp);
+            .env("TMPDIR", self.tmp());
         self.procs
             .spawn(name, cmd, &self.log(name))
             .expect("spawn vms");
