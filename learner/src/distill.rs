@@ -142,9 +142,10 @@ impl Distill {
             student_dim: layouts.student_dim(),
             action_dim: vms_config::G1_DOF,
         };
-        let mut student = Policy::new(
+        let mut student = Policy::seeded(
             vms_policy::shape_of(&tc, PolicyKind::Student),
             candle_core::Device::Cpu,
+            config.seed,
         )?;
         student.copy_params_from(&teacher.policy, "critic.")?;
         student.critic_norm = teacher.policy.critic_norm.clone();

@@ -364,6 +364,11 @@ mod tests {
 
     /// A policy whose encoder reads K = 4 steps of F = 3 features into |ẑ| = 2.
     fn policy() -> Policy {
+        seeded_policy(0)
+    }
+
+    /// The small encoder policy, its networks drawn from `seed`.
+    fn seeded_policy(seed: u64) -> Policy {
         let shape = PolicyShape {
             actor: ActorConfig {
                 kind: vms_config::ActorKind::Mlp,
@@ -388,7 +393,7 @@ mod tests {
                 offset: 5,
             }),
         };
-        Policy::new(shape, candle_core::Device::Cpu).unwrap()
+        Policy::seeded(shape, candle_core::Device::Cpu, seed).unwrap()
     }
 
     /// Histories with a hidden physics: z₀ scales feature 0 at every step, z₁ is the drift of
@@ -458,15 +463,16 @@ mod tests {
     const DRAWS: usize = 1;
 
     /// E's relative error on fresh many-draw batches (scored, not trained on), averaged over
-    /// the last 10 of `iterations` batches of `DRAWS` draws each; the rows its replay then holds.
-    fn after_few_draw_batches(replay: usize, iterations: usize) -> (f64, usize) {
-        let p = policy();
+    /// the last 10 of `iterations` batches of `DRAWS` draws each, for networks and data drawn
+    /// from `seed`; the rows its replay then holds.
+    fn after_few_draw_batches(replay: usize, iterations: usize, seed: u64) -> (f64, usize) {
+        let p = seeded_policy(seed);
         let config = EncoderConfig {
             replay,
             ..p.shape.encoder.clone().unwrap().config
         };
-        let mut trainer = EncoderTrainer::new(&p, config, 3).unwrap();
-        let mut rng = ChaCha8Rng::seed_from_u64(1);
+        let mut trainer = EncoderTrainer::new(&p, config, 3 + seed).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(1 + seed);
         let mut held_out = 0.0;
         for it in 0..iterations {
             trainer
@@ -481,16 +487,23 @@ mod tests {
         (held_out, trainer.replay_rows())
     }
 
+    /// Over four seeds (networks, data and minibatches), since one initialization can make
+    /// either figure lucky: the replay's mean error is small and it at least halves the error of
+    /// fresh batches only at every seed.
     #[test]
     fn a_replay_of_past_batches_learns_what_few_draws_per_batch_do_not() {
-        let (without, kept) = after_few_draw_batches(0, 120);
-        assert_eq!(kept, 0);
-        let (with, kept) = after_few_draw_batches(30, 120);
-        // The fresh batch and 30 past ones.
-        assert_eq!(kept, 31 * 256);
-        eprintln!("relative mse after 120 batches of one draw each: {without:.3} fresh only, {with:.3} with a replay of 30");
-        assert!(with < 0.1, "{with}");
-        assert!(with < 0.5 * without, "{with} vs {without}");
+        let mut mean = 0.0;
+        for seed in 0..4 {
+            let (without, kept) = after_few_draw_batches(0, 120, seed);
+            assert_eq!(kept, 0);
+            let (with, kept) = after_few_draw_batches(30, 120, seed);
+            // The fresh batch and 30 past ones.
+            assert_eq!(kept, 31 * 256);
+            eprintln!("seed {seed}: relative mse after 120 batches of one draw each: {without:.3} fresh only, {with:.3} with a replay of 30");
+            assert!(with < 0.5 * without, "seed {seed}: {with} vs {without}");
+            mean += with / 4.0;
+        }
+        assert!(mean < 0.1, "{mean}");
     }
 
     #[test]

@@ -204,7 +204,7 @@ impl Ppo {
         let actor_cfg = shape.actor.clone();
         let (input_dim, critic_dim, action_dim) =
             (shape.input_dim(), shape.critic_dim, shape.action_dim);
-        let policy = Policy::new(shape, device.clone())
+        let policy = Policy::seeded(shape, device.clone(), seed)
             .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
         let vars = &policy.vars;
         let (actor_vars, critic_vars) = split_vars(vars);

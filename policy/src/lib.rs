@@ -16,6 +16,7 @@ pub mod onnx;
 pub mod onnx_pb;
 pub mod policy;
 pub mod sampled;
+pub mod seeded_init;
 pub mod stage_checkpoint;
 
 pub use actor::{Actor, ActorConfig, ActorKind, GaussianActor};

@@ -9,7 +9,7 @@
 use std::sync::{Arc, Mutex};
 
 use candle_core::{DType, Device, Module, Tensor};
-use candle_nn::{VarBuilder, VarMap};
+use candle_nn::VarMap;
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, StandardNormal};
 
@@ -20,6 +20,7 @@ use crate::fused::{FusedActor, FusedNet, Program};
 use crate::mlp::Mlp;
 use crate::normalizer::Normalizer;
 use crate::sampled::Sampled;
+use crate::seeded_init::SeededVarMap;
 
 /// What a mixture actor did on n observation rows (row-major).
 #[derive(Debug, Clone, PartialEq)]
@@ -111,10 +112,17 @@ fn history_rows(raw: &[f32], w: usize, e: &EncoderShape) -> Vec<f32> {
 }
 
 impl Policy {
-    /// Fresh networks (PyTorch-style initialization, drawn by candle).
+    /// Fresh networks (PyTorch-style initialization) drawn from seed 0: [`Policy::seeded`].
     pub fn new(shape: PolicyShape, device: Device) -> Result<Policy, PolicyError> {
+        Self::seeded(shape, device, 0)
+    }
+
+    /// Fresh networks (PyTorch-style initialization), every parameter drawn from `seed` in the
+    /// order the networks are built ([`SeededVarMap`]): the same shape and seed give the same
+    /// networks on any machine.
+    pub fn seeded(shape: PolicyShape, device: Device, seed: u64) -> Result<Policy, PolicyError> {
         let vars = VarMap::new();
-        let vb = VarBuilder::from_varmap(&vars, DType::F32, &device);
+        let vb = SeededVarMap::new(&vars, seed).builder(DType::F32, &device);
         let actor = GaussianActor::new(
             &shape.actor,
             shape.input_dim(),
