@@ -52,11 +52,20 @@ pub struct SimBench {
     envs: usize,
     #[arg(long, default_value_t = 5.0)]
     seconds: f64,
+    /// Run exactly this many steps per env (physics steps with `--standing`, rounded up to
+    /// whole 200-step chunks; env steps otherwise) instead of `--seconds`: the same work on
+    /// every run, for instruction counts (callgrind) side by side.
+    #[arg(long)]
+    steps: Option<usize>,
     #[arg(long, default_value_t = 1)]
     threads: usize,
     /// Measure robots standing still under PD (no episodes, resets or falls) instead.
     #[arg(long)]
     standing: bool,
+    /// Step the articulated engine in its baseline x86-64 build even where the CPU has AVX2 +
+    /// FMA (the comparison of the two builds in one binary).
+    #[arg(long)]
+    portable: bool,
     /// Physics engine: articulated (default) or rapier.
     #[arg(long, default_value_t = vms_sim::Engine::default())]
     engine: vms_sim::Engine,
@@ -80,6 +89,7 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
                 b.seconds.is_finite() && b.seconds > 0.0,
                 "--seconds must be positive"
             );
+            vms_sim::articulated::dispatch::force_portable(b.portable);
             if b.standing {
                 standing(&b)
             } else {
@@ -124,7 +134,10 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
             let mut steps = 0usize;
             let mut obs_time = Duration::ZERO;
             let start = Instant::now();
-            while start.elapsed() < budget {
+            while b
+                .steps
+                .map_or(start.elapsed() < budget, |n| steps < n * envs)
+            {
                 let actions: Vec<f32> = (0..envs * G1_DOF)
                     .map(|_| {
                         seed = seed
@@ -162,6 +175,7 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
     let us = |d: Duration, n: f64| d.as_secs_f64() * 1e6 / n;
     let v = json!({
         "envs": envs, "threads": threads, "seconds": t, "engine": engine.to_string(),
+        "articulated_build": vms_sim::articulated::dispatch::selected(),
         "physics_steps_per_s": physics_steps as f64 / t,
         "env_steps_per_s": steps as f64 / t,
         "us_per_physics_step": us(physics, physics_steps as f64),
@@ -174,7 +188,8 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{envs} envs ({engine}) on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs",
+            "{envs} envs ({engine}; articulated build {}) on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs",
+            vms_sim::articulated::dispatch::selected(),
             steps as f64 / t,
             physics_steps as f64 / t,
             us(physics, steps as f64),
@@ -212,7 +227,10 @@ fn standing(b: &SimBench) -> anyhow::Result<()> {
     let chunk = 200;
     let mut steps = 0usize;
     let start = Instant::now();
-    while start.elapsed() < budget {
+    while b
+        .steps
+        .map_or(start.elapsed() < budget, |n| steps < n * envs)
+    {
         pool.install(|| {
             sims.par_iter_mut()
                 .for_each(|s| (0..chunk).for_each(|_| s.step()))
@@ -223,13 +241,14 @@ fn standing(b: &SimBench) -> anyhow::Result<()> {
     let physics = steps as f64 / t;
     let v = json!({
         "envs": envs, "threads": threads, "seconds": t, "standing": true, "engine": engine.to_string(),
+        "articulated_build": vms_sim::articulated::dispatch::selected(),
         "physics_steps_per_s": physics, "env_steps_per_s": physics / 4.0,
         "us_per_physics_step": 1e6 * t * threads.min(envs) as f64 / steps as f64,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("{envs} standing G1 worlds ({engine}) on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {:.0} µs per physics step", physics / 4.0, 1e6 * t * threads.min(envs) as f64 / steps as f64);
+        println!("{envs} standing G1 worlds ({engine}; articulated build {}) on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {:.0} µs per physics step", vms_sim::articulated::dispatch::selected(), physics / 4.0, 1e6 * t * threads.min(envs) as f64 / steps as f64);
     }
     Ok(())
 }

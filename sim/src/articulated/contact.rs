@@ -19,6 +19,7 @@ pub struct GroundContact {
 }
 
 /// Appends the contact points of a primitive at world pose `pose` within `margin` of the ground.
+#[inline(always)]
 pub fn ground_contacts(
     shape: &Shape,
     pose: &Isometry3<f64>,

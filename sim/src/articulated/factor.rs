@@ -43,6 +43,7 @@ impl TreeFactor {
     /// Every joint's ancestors end in the six base DoFs, stored contiguously: a joint row's
     /// base part is updated as one fixed run of six (the same operations on every entry, in the
     /// same order, as the walk over the parent array).
+    #[inline(always)]
     pub fn factor(&mut self) -> Result<(), usize> {
         let lam = &self.parent;
         let l = &mut self.l;
@@ -107,6 +108,7 @@ impl TreeFactor {
     }
 
     /// x ← L⁻ᵀ x for an x that is zero outside the ancestors of DoF `from` (inclusive).
+    #[inline(always)]
     pub fn solve_lt_from(&self, x: &mut [f64; NV], from: usize) {
         let mut i = from;
         while i != ROOT {
@@ -116,6 +118,7 @@ impl TreeFactor {
     }
 
     /// x ← L⁻ᵀ x.
+    #[inline(always)]
     pub fn solve_lt(&self, x: &mut [f64; NV]) {
         for i in (0..NV).rev() {
             self.back_substitute(x, i);
@@ -124,6 +127,7 @@ impl TreeFactor {
 
     /// One column of Lᵀ z = x, after every descendant of i: z_i = x_i / L_ii, then x_j −= L_ij z_i
     /// for each ancestor j (a joint's base ancestors as one run of six).
+    #[inline(always)]
     fn back_substitute(&self, x: &mut [f64; NV], i: usize) {
         x[i] /= self.l[i][i];
         let xi = x[i];
@@ -146,6 +150,7 @@ impl TreeFactor {
     }
 
     /// x ← L⁻¹ x.
+    #[inline(always)]
     pub fn solve_l(&self, x: &mut [f64; NV]) {
         for i in 0..NV {
             let row = &self.l[i];
@@ -164,6 +169,7 @@ impl TreeFactor {
     }
 
     /// x ← H⁻¹ x (after `factor`).
+    #[inline(always)]
     pub fn solve(&self, x: &mut [f64; NV]) {
         self.solve_lt(x);
         self.solve_l(x);

@@ -26,6 +26,7 @@
 #![allow(clippy::needless_range_loop)]
 
 pub mod contact;
+pub mod dispatch;
 pub mod factor;
 pub mod pgs;
 pub mod spatial;
@@ -92,6 +93,7 @@ impl Group {
 
     /// Adds the column Jᵀ = x (zero outside the ancestors of DoF `from`): its velocity x·ν_free
     /// and L⁻ᵀx. Returns its index.
+    #[inline(always)]
     fn push(
         &mut self,
         factor: &TreeFactor,
@@ -374,6 +376,7 @@ impl ArticulatedWorld {
     }
 
     /// Body poses from the root pose and q.
+    #[inline(always)]
     fn kinematics(&mut self) {
         self.poses[0] = self.root;
         for b in 1..self.poses.len() {
@@ -386,6 +389,7 @@ impl ArticulatedWorld {
 
     /// Jᵀ of a unit force `f` on body b: the base part is f itself, joint k on b's branch gets
     /// S_kᵀ f.
+    #[inline(always)]
     fn jacobian_column(&self, b: usize, f: &Spatial) -> [f64; NV] {
         let mut x = [0.0; NV];
         x[..3].copy_from_slice(f.ang.as_slice());
@@ -399,12 +403,15 @@ impl ArticulatedWorld {
     }
 
     /// Advances the physics by one step (dt = 5 ms): the velocity update, then the positions.
+    ///
+    /// On a CPU with AVX2 + FMA (detected at run time) the step runs its AVX2 build, with the
+    /// same results.
     pub fn step(&mut self) {
-        self.advance_velocity();
-        self.advance_position();
+        dispatch::step(self);
     }
 
     /// ν ← ν_free + H⁻¹Jᵀλ at the current configuration (the first half of [`Self::step`]).
+    #[inline(always)]
     fn advance_velocity(&mut self) {
         let dt = PHYSICS_DT;
         let nb = self.poses.len();
@@ -509,6 +516,7 @@ impl ArticulatedWorld {
     }
 
     /// q ← q + dt q̇ and the base pose from (ω, v) (the second half of [`Self::step`]).
+    #[inline(always)]
     fn advance_position(&mut self) {
         let dt = PHYSICS_DT;
         for b in 1..self.poses.len() {
@@ -523,6 +531,7 @@ impl ArticulatedWorld {
     }
 
     /// Contacts and limits as impulse rows, solved by PGS: returns H⁻¹Jᵀλ.
+    #[inline(always)]
     fn constraint_impulses(&mut self, nu_f: &[f64; NV]) -> [f64; NV] {
         let dt = PHYSICS_DT;
         let p0 = self.root.translation.vector;
@@ -628,6 +637,7 @@ impl ArticulatedWorld {
 
     /// Adds a row for each joint bound not yet in the problem that q would cross with the
     /// velocity ν_free + Δν. Returns whether any was added.
+    #[inline(always)]
     fn add_limit_rows(&mut self, nu_f: &[f64; NV], dnu: &[f64; NV]) -> bool {
         let dt = PHYSICS_DT;
         let mut added = false;
@@ -656,6 +666,7 @@ impl ArticulatedWorld {
 
     /// Builds A = YᵀY for the current rows (block by block: A_rc = fᵣᵀ (Y_gᵀY_h) f_c for r in
     /// group g, c in group h), warm-starts λ and runs PGS: returns H⁻¹Jᵀλ.
+    #[inline(always)]
     fn solve_rows(&mut self) -> [f64; NV] {
         let n = self.rows.len();
         self.problem.n = n;
@@ -757,6 +768,7 @@ impl ArticulatedWorld {
     }
 
     /// Adds one impulse row y = Y_g f of group g.
+    #[inline(always)]
     fn push_row(&mut self, group: usize, f: [f64; 6], w: f64, b: f64, key: u32) {
         self.rows.push(Row { group, f, key });
         self.problem.w.push(w);
@@ -765,6 +777,7 @@ impl ArticulatedWorld {
 }
 
 /// The last DoF of body b's branch (its own joint; the base's for the pelvis).
+#[inline(always)]
 fn branch_end(body: usize) -> usize {
     if body == 0 {
         5
@@ -774,11 +787,13 @@ fn branch_end(body: usize) -> usize {
 }
 
 /// A spatial vector as [ang; lin].
+#[inline(always)]
 fn six_of(s: &Spatial) -> [f64; 6] {
     [s.ang.x, s.ang.y, s.ang.z, s.lin.x, s.lin.y, s.lin.z]
 }
 
 /// [ang; lin] as a spatial vector.
+#[inline(always)]
 fn spatial_of(e: &[f64; 6]) -> Spatial {
     Spatial::new(
         Vector3::new(e[0], e[1], e[2]),
@@ -786,12 +801,14 @@ fn spatial_of(e: &[f64; 6]) -> Spatial {
     )
 }
 
+#[inline(always)]
 fn dot6(a: &[f64; 6], b: &[f64; 6]) -> f64 {
     a.iter().zip(b).map(|(x, y)| x * y).sum()
 }
 
 /// Lower bound of the closing velocity of a gap φ: a positive gap may close within the step, a
 /// penetration beyond the slop is pushed out at β per step.
+#[inline(always)]
 fn gap_target(gap: f64, dt: f64) -> f64 {
     if gap >= 0.0 {
         -gap / dt
@@ -801,6 +818,7 @@ fn gap_target(gap: f64, dt: f64) -> f64 {
 }
 
 /// a·b in four interleaved partial sums (independent chains instead of one of NV additions).
+#[inline(always)]
 fn dot(a: &[f64; NV], b: &[f64; NV]) -> f64 {
     let mut s = [0.0; 4];
     for (a, b) in a.chunks_exact(4).zip(b.chunks_exact(4)) {

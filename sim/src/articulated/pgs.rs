@@ -37,6 +37,7 @@ impl Problem {
     /// velocities u = w + Aλ are kept up to date by adding column r of A (= row r) times each
     /// change of λ_r, so reading a row's velocity costs nothing and the update is a vectorizable
     /// axpy instead of a dot product.
+    #[inline(always)]
     pub fn solve(&mut self, lambda: &mut [f64], sweeps: usize, tol: f64) -> usize {
         debug_assert_eq!(lambda.len(), self.n);
         let n = self.n;
@@ -111,6 +112,7 @@ impl Problem {
 }
 
 /// y ← y + s x.
+#[inline(always)]
 fn axpy(y: &mut [f64], x: &[f64], s: f64) {
     for (y, x) in y.iter_mut().zip(x) {
         *y += s * x;
