@@ -24,6 +24,10 @@ pub struct TreeFactor {
     /// Row-major lower triangle; only the entries (i, j), j an ancestor of i or i itself, are
     /// read or written.
     pub l: [[f64; NV]; NV],
+    /// 1 / L_ii after [`TreeFactor::factor`]: the factor and its solves multiply by it instead
+    /// of dividing by L_ii (one division per DoF; a division's latency was on the solves'
+    /// dependent chain).
+    pub inv: [f64; NV],
 }
 
 impl TreeFactor {
@@ -34,6 +38,7 @@ impl TreeFactor {
         TreeFactor {
             parent,
             l: [[0.0; NV]; NV],
+            inv: [0.0; NV],
         }
     }
 
@@ -54,10 +59,12 @@ impl TreeFactor {
             }
             let a = hkk.sqrt();
             l[k][k] = a;
+            let inv = 1.0 / a;
+            self.inv[k] = inv;
             if k < BASE {
                 let mut i = lam[k];
                 while i != ROOT {
-                    l[k][i] /= a;
+                    l[k][i] *= inv;
                     i = lam[i];
                 }
                 let mut i = lam[k];
@@ -74,11 +81,11 @@ impl TreeFactor {
             }
             let mut i = lam[k];
             while i >= BASE {
-                l[k][i] /= a;
+                l[k][i] *= inv;
                 i = lam[i];
             }
             for j in 0..BASE {
-                l[k][j] /= a;
+                l[k][j] *= inv;
             }
             let lk = l[k];
             // The joint ancestors i: their joint ancestors by the walk, then the base run.
@@ -129,7 +136,7 @@ impl TreeFactor {
     /// for each ancestor j (a joint's base ancestors as one run of six).
     #[inline(always)]
     fn back_substitute(&self, x: &mut [f64; NV], i: usize) {
-        x[i] /= self.l[i][i];
+        x[i] *= self.inv[i];
         let xi = x[i];
         let row = &self.l[i];
         let mut j = self.parent[i];
@@ -164,7 +171,7 @@ impl TreeFactor {
             for j in (0..j.wrapping_add(1).min(BASE)).rev() {
                 s -= row[j] * x[j];
             }
-            x[i] = s / row[i];
+            x[i] = s * self.inv[i];
         }
     }
 
@@ -279,8 +286,9 @@ mod tests {
         for k in (0..NV).rev() {
             let a = l[k][k].sqrt();
             l[k][k] = a;
+            let inv = 1.0 / a;
             for i in (0..k).rev().filter(|&i| anc[k][i]) {
-                l[k][i] /= a;
+                l[k][i] *= inv;
             }
             for i in (0..k).rev().filter(|&i| anc[k][i]) {
                 let lki = l[k][i];
@@ -290,7 +298,7 @@ mod tests {
             }
         }
         for i in (0..NV).rev() {
-            b[i] /= l[i][i];
+            b[i] *= 1.0 / l[i][i];
             for j in (0..i).rev().filter(|&j| anc[i][j]) {
                 b[j] -= l[i][j] * b[i];
             }
@@ -300,7 +308,7 @@ mod tests {
             for j in (0..i).rev().filter(|&j| anc[i][j]) {
                 s -= l[i][j] * b[j];
             }
-            b[i] = s / l[i][i];
+            b[i] = s * (1.0 / l[i][i]);
         }
     }
 
