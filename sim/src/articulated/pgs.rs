@@ -20,6 +20,9 @@ pub struct Problem {
     pub contacts: usize,
     /// Row velocities u = w + Aλ during a solve (scratch).
     pub u: Vec<f64>,
+    /// 1 / A_rr during a solve (scratch): a sweep multiplies instead of dividing, off the
+    /// dependent chain of row updates.
+    pub inv_diag: Vec<f64>,
 }
 
 impl Problem {
@@ -50,6 +53,10 @@ impl Problem {
             }
         }
         let a = &self.a;
+        let inv = &mut self.inv_diag;
+        inv.clear();
+        inv.extend((0..n).map(|r| 1.0 / a[r * n + r]));
+        let inv = &*inv;
         // λ_r ← value, and u follows.
         let set = |u: &mut [f64], lambda: &mut [f64], r: usize, value: f64| {
             let d = value - lambda[r];
@@ -66,13 +73,13 @@ impl Problem {
                 // u_y after λ_n's and the unprojected λ_x's); the other rows get the three
                 // changes at once, in one pass over u.
                 let (old_n, old_x, old_y) = (lambda[rn], lambda[rx], lambda[ry]);
-                let ln = (old_n + (self.b[rn] - u[rn]) / a[rn * n + rn]).max(0.0);
+                let ln = (old_n + (self.b[rn] - u[rn]) * inv[rn]).max(0.0);
                 change = change.max((ln - old_n).abs());
                 let dn = ln - old_n;
                 let ux = u[rx] + a[rx * n + rn] * dn;
-                let lx = old_x - ux / a[rx * n + rx];
+                let lx = old_x - ux * inv[rx];
                 let uy = u[ry] + a[ry * n + rn] * dn + a[ry * n + rx] * (lx - old_x);
-                let ly = old_y - uy / a[ry * n + ry];
+                let ly = old_y - uy * inv[ry];
                 // Project onto the friction disk ‖λ_t‖ ≤ μ λ_n.
                 let (mut lx, mut ly) = (lx, ly);
                 let r = (lx * lx + ly * ly).sqrt();
@@ -99,7 +106,7 @@ impl Problem {
                 }
             }
             for r in 3 * self.contacts..n {
-                let l = (lambda[r] + (self.b[r] - u[r]) / a[r * n + r]).max(0.0);
+                let l = (lambda[r] + (self.b[r] - u[r]) * inv[r]).max(0.0);
                 change = change.max((l - lambda[r]).abs());
                 set(u, lambda, r, l);
             }
@@ -136,6 +143,7 @@ mod tests {
             mu: vec![0.5],
             contacts: 1,
             u: Vec::new(),
+            inv_diag: Vec::new(),
         };
         let mut l = vec![0.0; 3];
         p.solve(&mut l, 50, 1e-12);
@@ -214,6 +222,7 @@ mod tests {
             mu: vec![0.8; contacts],
             contacts,
             u: Vec::new(),
+            inv_diag: Vec::new(),
         };
         let warm: Vec<f64> = (0..n)
             .map(|r| if r % 4 == 0 { rnd().abs() } else { 0.0 })
