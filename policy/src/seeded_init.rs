@@ -78,7 +78,9 @@ impl SimpleBackend for SeededVarMap {
         dtype: DType,
         dev: &Device,
     ) -> Result<Tensor> {
-        if let Some(v) = self.vars.data().lock().unwrap().get(name) {
+        // One lock over the look-up and the insertion: a name is drawn once.
+        let mut data = self.vars.data().lock().unwrap_or_else(|e| e.into_inner());
+        if let Some(v) = data.get(name) {
             if v.shape() != &shape {
                 candle_core::bail!("shape mismatch on {name}: {shape:?} <> {:?}", v.shape())
             }
@@ -88,11 +90,7 @@ impl SimpleBackend for SeededVarMap {
         let t = Tensor::from_vec(values, shape, dev)?.to_dtype(dtype)?;
         let var = Var::from_tensor(&t)?;
         let tensor = var.as_tensor().clone();
-        self.vars
-            .data()
-            .lock()
-            .unwrap()
-            .insert(name.to_string(), var);
+        data.insert(name.to_string(), var);
         Ok(tensor)
     }
 
@@ -103,7 +101,11 @@ impl SimpleBackend for SeededVarMap {
     }
 
     fn contains_tensor(&self, name: &str) -> bool {
-        self.vars.data().lock().unwrap().contains_key(name)
+        self.vars
+            .data()
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .contains_key(name)
     }
 }
 
