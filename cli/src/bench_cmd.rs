@@ -105,6 +105,17 @@ pub fn run(cmd: BenchCmd) -> anyhow::Result<()> {
     }
 }
 
+impl SimBench {
+    /// Whether a run started at `start` that has done `done` steps over all envs goes on: up
+    /// to `--steps` per env where given, else for `--seconds`.
+    fn more(&self, start: Instant, done: usize) -> bool {
+        match self.steps {
+            Some(n) => done < n * self.envs,
+            None => start.elapsed() < Duration::from_secs_f64(self.seconds),
+        }
+    }
+}
+
 /// Throughput of N tracking environments on the built-in motions with small random actions:
 /// physics (4 substeps per env step), reward/state (FK, Jacobians, terms) and observations
 /// (building the rows, in the parallel step, plus gathering the batch).
@@ -112,8 +123,7 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
     use std::sync::Arc;
     use vms_sim::env::{EnvConfig, Reference};
     use vms_sim::vec_env::VecEnv;
-    let (envs, seconds, threads, engine, as_json) =
-        (b.envs, b.seconds, b.threads, b.engine, b.json);
+    let (envs, threads, engine, as_json) = (b.envs, b.threads, b.engine, b.json);
     let robot = Robot::g1();
     let refs: Vec<Reference> = builtin::generate_all(robot)?
         .into_iter()
@@ -129,15 +139,11 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
                 ..EnvConfig::default()
             };
             let mut v = VecEnv::new(robot, Arc::new(refs), config, envs, 1);
-            let budget = Duration::from_secs_f64(seconds);
             let mut seed = 7u64;
             let mut steps = 0usize;
             let mut obs_time = Duration::ZERO;
             let start = Instant::now();
-            while b
-                .steps
-                .map_or(start.elapsed() < budget, |n| steps < n * envs)
-            {
+            while b.more(start, steps) {
                 let actions: Vec<f32> = (0..envs * G1_DOF)
                     .map(|_| {
                         seed = seed
@@ -204,8 +210,7 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
 /// Physics throughput of N robots standing under PD (stiff gains, both feet in contact).
 fn standing(b: &SimBench) -> anyhow::Result<()> {
     use rayon::prelude::*;
-    let (envs, seconds, threads, engine, as_json) =
-        (b.envs, b.seconds, b.threads, b.engine, b.json);
+    let (envs, threads, engine, as_json) = (b.envs, b.threads, b.engine, b.json);
     let robot = Robot::g1();
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(threads)
@@ -222,15 +227,11 @@ fn standing(b: &SimBench) -> anyhow::Result<()> {
             )
         })
         .collect();
-    let budget = Duration::from_secs_f64(seconds);
     // Steps per parallel dispatch: 1 s of simulated time, so that waking the pool is negligible.
     let chunk = 200;
     let mut steps = 0usize;
     let start = Instant::now();
-    while b
-        .steps
-        .map_or(start.elapsed() < budget, |n| steps < n * envs)
-    {
+    while b.more(start, steps) {
         pool.install(|| {
             sims.par_iter_mut()
                 .for_each(|s| (0..chunk).for_each(|_| s.step()))
