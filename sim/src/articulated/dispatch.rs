@@ -32,14 +32,18 @@ pub fn selected() -> &'static str {
 fn uses_avx2() -> bool {
     #[cfg(target_arch = "x86_64")]
     {
-        !PORTABLE.load(Ordering::Relaxed)
-            && std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma")
+        !PORTABLE.load(Ordering::Relaxed) && cpu_has_avx2_fma()
     }
     #[cfg(not(target_arch = "x86_64"))]
     {
         false
     }
+}
+
+/// Whether this CPU runs [`step_avx2`] (AVX2 and FMA, detected at run time).
+#[cfg(target_arch = "x86_64")]
+fn cpu_has_avx2_fma() -> bool {
+    std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
 }
 
 /// One physics step in the build [`selected`] names (never inlined: one symbol that profiles
@@ -81,9 +85,7 @@ mod tests {
     /// with random joint torques (contacts, joint limits, sliding) for 600 steps.
     #[test]
     fn the_avx2_step_gives_the_portable_step_bit_for_bit() {
-        if !(std::arch::is_x86_feature_detected!("avx2")
-            && std::arch::is_x86_feature_detected!("fma"))
-        {
+        if !cpu_has_avx2_fma() {
             eprintln!("SKIP: this CPU has no AVX2 + FMA (only the portable step runs here)");
             return;
         }
