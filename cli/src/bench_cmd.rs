@@ -179,9 +179,10 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
         })?;
     let t = wall.as_secs_f64();
     let us = |d: Duration, n: f64| d.as_secs_f64() * 1e6 / n;
+    let build = vms_sim::articulated::dispatch::selected();
     let v = json!({
         "envs": envs, "threads": threads, "seconds": t, "engine": engine.to_string(),
-        "articulated_build": vms_sim::articulated::dispatch::selected(),
+        "articulated_build": build,
         "physics_steps_per_s": physics_steps as f64 / t,
         "env_steps_per_s": steps as f64 / t,
         "us_per_physics_step": us(physics, physics_steps as f64),
@@ -194,8 +195,7 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{envs} envs ({engine}; articulated build {}) on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs",
-            vms_sim::articulated::dispatch::selected(),
+            "{envs} envs ({engine}; articulated build {build}) on {threads} thread(s): {:.0} env steps/s, {:.0} physics steps/s; per env step: physics {:.0} µs (4 × {:.0} µs), reward/state {:.1} µs, observations {:.1} µs",
             steps as f64 / t,
             physics_steps as f64 / t,
             us(physics, steps as f64),
@@ -240,16 +240,18 @@ fn standing(b: &SimBench) -> anyhow::Result<()> {
     }
     let t = start.elapsed().as_secs_f64();
     let physics = steps as f64 / t;
+    let us_per_step = 1e6 * t * threads.min(envs) as f64 / steps as f64;
+    let build = vms_sim::articulated::dispatch::selected();
     let v = json!({
         "envs": envs, "threads": threads, "seconds": t, "standing": true, "engine": engine.to_string(),
-        "articulated_build": vms_sim::articulated::dispatch::selected(),
+        "articulated_build": build,
         "physics_steps_per_s": physics, "env_steps_per_s": physics / 4.0,
-        "us_per_physics_step": 1e6 * t * threads.min(envs) as f64 / steps as f64,
+        "us_per_physics_step": us_per_step,
     });
     if as_json {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
-        println!("{envs} standing G1 worlds ({engine}; articulated build {}) on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {:.0} µs per physics step", vms_sim::articulated::dispatch::selected(), physics / 4.0, 1e6 * t * threads.min(envs) as f64 / steps as f64);
+        println!("{envs} standing G1 worlds ({engine}; articulated build {build}) on {threads} thread(s): {physics:.0} physics steps/s ({:.0} env steps/s at decimation 4), {us_per_step:.0} µs per physics step", physics / 4.0);
     }
     Ok(())
 }
