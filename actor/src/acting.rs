@@ -67,7 +67,10 @@ impl TeacherActing {
             num_envs,
             seeds.envs,
         ));
-        let policy = Policy::new(vms_policy::shape_of(cfg, PolicyKind::Teacher), device())?;
+        let mut policy = Policy::new(vms_policy::shape_of(cfg, PolicyKind::Teacher), device())?;
+        if policy.device().is_cpu() {
+            policy.set_precision(vms_policy::fused::Precision::resolve(cfg.ppo.precision)?);
+        }
         let collector = Collector::new(env, policy, source, seeds.actions)
             .with_reference_actions(cfg.ppo.reference_actions());
         Ok(TeacherActing {

@@ -152,7 +152,7 @@ impl Environment for SimEnv {
         let s = e.robot_state();
         let t = e.frame();
         let r = e.reference();
-        let f = r.frame(t);
+        let f = e.reference_frame(t);
         let err = TrackingErrors::between(s, &f);
         let v3 = |v: &nalgebra::Vector3<f64>| v.iter().map(|&x| x as f32).collect();
         let q4 = |q: &nalgebra::UnitQuaternion<f64>| q.coords.iter().map(|&x| x as f32).collect();

@@ -59,9 +59,12 @@ pub struct EvalOptions {
 }
 
 impl EvalOptions {
-    /// The env config the rollouts run with.
+    /// The env config the rollouts run with: the training config's, with the falls of the
+    /// success criterion (pelvis height, tilt, end-effector height: `keybody =
+    /// "end_effector_height"`, whatever the training used) and the randomization chosen.
     pub fn env_config(&self) -> EnvConfig {
         let mut c = self.env.clone();
+        c.termination.keybody = vms_config::KeybodyTermination::EndEffectorHeight;
         if self.randomize {
             c.randomization.enabled = true;
             if c.rsi == RsiNoise::off() {
@@ -223,6 +226,7 @@ pub fn evaluate_observed(
                 if e.is_finite() {
                     o.frames += 1;
                     o.errors.add(&e);
+                    o.max_keybody_dev_m = o.max_keybody_dev_m.max(r.errors.keybody_dev_m);
                 }
                 let ended = r.terminated() || r.truncated;
                 if ended {

@@ -290,22 +290,35 @@ pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) ->
             "frame": 0,
             "state": "the reference frame's root pose, root twist (v, ω world), joint angles \
                       and joint velocities",
-            "height": format!(
-                "the root moves vertically so that the lowest point of the collision geometry is \
-                 at z = c: c = 0 where the frame's lowest point is within {} m of the lowest \
-                 point over all the clip's frames, else its height above that",
-                vms_sim::env::START_CONTACT_Z
-            ),
-            "contact_z": vms_sim::env::START_CONTACT_Z,
+            "height": "the clip is first grounded: every frame's root height lowered by f(t), the \
+                       floor under that frame (`vms_motion::floor`: a foot is in stance when it \
+                       moves slower than stance_speed_mps for at least stance_min_s; s(t) = the \
+                       lowest sole in stance; f = the median of s within ±drift_window_s, smoothed \
+                       over ±drift_smooth_s). At the start the root moves vertically so that the \
+                       lowest point of the collision geometry, at the start's (noised, clamped) \
+                       joint angles, is at z = c: c = 0 where a foot is in stance at the start \
+                       frame, else the frame's lowest point above the floor (flight)",
+            "stance_speed_mps": vms_motion::floor::STANCE_SPEED,
+            "stance_min_s": vms_motion::floor::STANCE_MIN_S,
+            "drift_window_s": vms_motion::floor::DRIFT_WINDOW_S,
+            "drift_smooth_s": vms_motion::floor::DRIFT_SMOOTH_S,
+            "reference_shift": "Δz = the start root's height − the grounded reference frame's: the \
+                                reference the episode is compared with (Δp, rewards, terminations, \
+                                metrics) is raised by Δz for the whole episode",
         },
         "termination": {
             "root_height_dev": t.root_height_dev,
             "tilt_dev": t.tilt_dev,
+            "keybody": t.keybody.name(),
+            "end_effector_height_dev": t.end_effector_height_dev,
             "keybody_dev": t.keybody_dev,
-            "rules": "after each control step, against reference frame t: |p_z − p_ref,z| > \
-                      root_height_dev; |g_z − g_ref,z| > tilt_dev with g = Rᵀ (0, 0, 1); any \
-                      |p_k − p_k,ref| (world) > keybody_dev; a non-finite root. The clip's last \
-                      frame ends the episode as a success",
+            "end_effectors": ["left_hand", "right_hand", "left_ankle", "right_ankle"],
+            "rules": "after each control step, against reference frame t raised by Δz: |p_z − \
+                      p_ref,z| > root_height_dev; |g_z − g_ref,z| > tilt_dev with g = Rᵀ (0, 0, 1); \
+                      keybody = end_effector_height: any end effector's |z_e − z_e,ref| > \
+                      end_effector_height_dev; keybody = world: any |p_k − p_k,ref| (world) > \
+                      keybody_dev; a non-finite root. The clip's last frame ends the episode as a \
+                      success",
         },
         "metrics": {
             "e_mpkpe_mm": "1000 · mean over keybodies of |Rᵀ(p_k − p) − R_refᵀ(p_k,ref − p_ref)|",

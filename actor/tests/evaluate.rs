@@ -180,16 +180,12 @@ fn the_pd_baseline_tracks_the_reference_joints_better_than_holding_the_default_p
     let refs = refs(&["arm_wave"]);
     let zero =
         |_obs: &[f32], n: usize| -> Result<Vec<f32>, ActorError> { Ok(vec![0.0; n * G1_DOF]) };
+    // The hands' height test off (a hand held still while the reference waves ends a rollout
+    // within a few frames): the rollouts run until the robot itself falls.
+    let mut o = opts(false, 1, 1);
+    o.env.termination.end_effector_height_dev = 10.0;
     let run = |driver: &Driver| {
-        let r = evaluate(
-            Robot::g1(),
-            refs.clone(),
-            &[0],
-            &opts(false, 1, 1),
-            driver,
-            &mut |_| true,
-        )
-        .unwrap();
+        let r = evaluate(Robot::g1(), refs.clone(), &[0], &o, driver, &mut |_| true).unwrap();
         Metrics::of(&r[0].rollouts)
     };
     let pd = run(&Driver::PdBaseline);
@@ -199,12 +195,14 @@ fn the_pd_baseline_tracks_the_reference_joints_better_than_holding_the_default_p
     });
     assert!(pd.scored_frames > 0 && hold.scored_frames > 0);
     // Neither balances under the training gains: each rollout ends by a fall, and the report
-    // says which threshold its last step exceeded (the root dropping or tipping over).
+    // says which threshold its last step exceeded (the root dropping, tipping over, or a foot
+    // or hand leaving its reference height).
     for m in [&pd, &hold] {
         assert_eq!(m.success_rate, 0.0);
         assert_eq!(m.terminations.failed, m.rollouts);
+        let t = &m.terminations;
         assert!(
-            m.terminations.root_height + m.terminations.tilt + m.terminations.keybody >= 1,
+            t.root_height + t.tilt + t.keybody + t.end_effector >= 1,
             "{:?}",
             m.terminations
         );

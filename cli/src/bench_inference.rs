@@ -13,7 +13,8 @@ use rand_distr::{Distribution, StandardNormal};
 use serde_json::json;
 use vms_policy::{Policy, PolicyKind};
 
-use crate::bench_train::{cpu_model_mhz, median, vector_width, weights};
+use crate::bench_train::{median, weights};
+use crate::cpu::{cpu_model_mhz, vector_width};
 
 #[derive(clap::Args)]
 pub struct InferenceBench {

@@ -28,6 +28,10 @@ pub struct LearnerBench {
     /// Gradient backend: fused (the CPU default) or autodiff (candle's graph).
     #[arg(long, default_value = "fused")]
     pub backend: Backend,
+    /// The products' number format: fp32, bf16 (AVX-512 BF16 only) or auto (bf16 where the CPU
+    /// has it).
+    #[arg(long, default_value = "auto")]
+    pub precision: vms_config::PrecisionChoice,
     #[arg(long)]
     pub json: bool,
 }
@@ -60,6 +64,7 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
         minibatches: total / b.minibatch,
         schedule: Schedule::Fixed,
         backend: b.backend,
+        precision: b.precision,
         ..PpoConfig::default()
     };
     let mut ppo = Ppo::new(&actor, a_dim, c_dim, G1_DOF, cfg, 1)?;
@@ -89,6 +94,8 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
     let v = json!({
         "arch": format!("{:?}", b.arch).to_lowercase(),
         "backend": format!("{:?}", b.backend).to_lowercase(),
+        "precision": ppo.precision.name(),
+        "cpu": crate::cpu::cpu_summary(),
         "parameters": params,
         "actor_input": a_dim,
         "critic_input": c_dim,
@@ -105,9 +112,11 @@ pub fn run(b: LearnerBench) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&v)?);
     } else {
         println!(
-            "{:>5} ({}): {params} parameters, one update of {total} transitions ({} epochs × {} minibatches of {}) in {secs:.2} s on {} threads: {:.0} transitions/s, {:.2} minibatch steps/s",
+            "{:>5} ({}, {}; {}): {params} parameters, one update of {total} transitions ({} epochs × {} minibatches of {}) in {secs:.2} s on {} threads: {:.0} transitions/s, {:.2} minibatch steps/s",
             v["arch"].as_str().unwrap_or("?"),
             v["backend"].as_str().unwrap_or("?"),
+            v["precision"].as_str().unwrap_or("?"),
+            v["cpu"].as_str().unwrap_or("?"),
             b.epochs,
             total / b.minibatch,
             b.minibatch,

@@ -114,9 +114,9 @@ pub fn run(b: PeakBench) -> anyhow::Result<()> {
         threads > 0 && b.rounds > 0,
         "--threads and --rounds must be at least 1"
     );
-    let (ext, lanes) = crate::bench_train::vector_width();
+    let (ext, lanes) = crate::cpu::vector_width();
     let lanes = if ext == "sse" { 1 } else { lanes };
-    let (model, mhz) = crate::bench_train::cpu_model_mhz();
+    let (model, mhz) = crate::cpu::cpu_model_mhz();
     // One thread alone, then all of them at once.
     let measure = |n: usize| -> f64 {
         let mut best: f64 = 0.0;

@@ -8,6 +8,8 @@
 use std::path::PathBuf;
 
 use anyhow::Context;
+
+use crate::cpu::{cpu_model_mhz, cpu_summary, vector_width};
 use serde_json::json;
 use vms_actor::collect::CollectTimes;
 use vms_learner::outputs::{Iteration, Outputs};
@@ -39,42 +41,10 @@ pub struct TrainBench {
     json: bool,
 }
 
-/// The CPU's vector extensions, as detected now.
-pub(crate) fn vector_width() -> (&'static str, usize) {
-    #[cfg(target_arch = "x86_64")]
-    {
-        if std::arch::is_x86_feature_detected!("avx512f") {
-            return ("avx512f", 16);
-        }
-        if std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
-        {
-            return ("avx2+fma", 8);
-        }
-        ("sse", 4)
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    ("unknown", 4)
-}
-
 /// The nominal f32 peak [FLOP/s] of `threads` cores at `mhz` with `lanes`-wide vectors: 2 FMA
 /// units per core, 2 FLOPs per lane and FMA (None where the clock is unknown).
 pub(crate) fn nominal_peak(threads: usize, mhz: Option<f64>, lanes: usize) -> Option<f64> {
     mhz.map(|m| threads as f64 * m * 1e6 * 2.0 * lanes as f64 * 2.0)
-}
-
-/// The CPU's model name and its current clock [MHz] from /proc/cpuinfo (None where absent).
-pub(crate) fn cpu_model_mhz() -> (String, Option<f64>) {
-    let text = std::fs::read_to_string("/proc/cpuinfo").unwrap_or_default();
-    let field = |k: &str| {
-        text.lines()
-            .find(|l| l.starts_with(k))
-            .and_then(|l| l.split(':').nth(1))
-            .map(|v| v.trim().to_string())
-    };
-    (
-        field("model name").unwrap_or_else(|| "unknown CPU".into()),
-        field("cpu MHz").and_then(|v| v.parse().ok()),
-    )
 }
 
 /// Weights (elements of 2-D parameters: the multiply-adds of a forward pass per sample) of
@@ -119,6 +89,8 @@ pub fn run(b: TrainBench) -> anyhow::Result<()> {
     let m = pool.install(|| -> anyhow::Result<Measured> {
         let out = tempfile::tempdir().context("a temporary folder for the run's outputs")?;
         let mut learn = PpoStage::from_config(&cfg)?;
+        let precision = learn.ppo.precision;
+        tracing::info!("products in {} ({})", precision.name(), cpu_summary());
         let params = learn.ppo.policy.named_params()?;
         let shape = learn.ppo.policy.shape.clone();
         let mut transport = crate::train_cmd::teacher_in_process(&cfg, 0, "bench")?;
@@ -168,6 +140,7 @@ pub fn run(b: TrainBench) -> anyhow::Result<()> {
             times,
             params,
             shape,
+            precision,
         })
     })?;
     report(&b, &cfg, &m)
@@ -182,6 +155,8 @@ struct Measured {
     times: CollectTimes,
     params: Vec<vms_policy::NamedParam>,
     shape: vms_policy::PolicyShape,
+    /// The products' number format (`ppo.precision` on this CPU).
+    precision: vms_policy::fused::Precision,
 }
 
 fn report(b: &TrainBench, cfg: &vms_config::TrainConfig, m: &Measured) -> anyhow::Result<()> {
@@ -192,6 +167,7 @@ fn report(b: &TrainBench, cfg: &vms_config::TrainConfig, m: &Measured) -> anyhow
         times: t,
         params,
         shape,
+        precision,
     } = m;
     let (threads, wall_s) = (*threads, *wall_s);
     // Collection per sample collected, learning per sample learned from (an overlapped run
@@ -227,6 +203,8 @@ fn report(b: &TrainBench, cfg: &vms_config::TrainConfig, m: &Measured) -> anyhow
     let update_flops_s = update_flops * learned / ppo_s.max(1e-12);
     let v = json!({
         "config": b.config.as_ref().map(|p| p.display().to_string()).or(b.preset.clone()),
+        "precision": precision.name(),
+        "cpu_features": cpu_summary(),
         "envs": cfg.num_envs,
         "steps_per_env": cfg.runner.steps_per_env,
         "iterations": b.iterations,
@@ -271,14 +249,16 @@ fn report(b: &TrainBench, cfg: &vms_config::TrainConfig, m: &Measured) -> anyhow
     let p = &v["per_sample_us"];
     let f = |k: &str| p[k].as_f64().unwrap_or(f64::NAN);
     println!(
-        "{}: {} envs × {} steps, {} iterations measured after {} ({} threads, max_lag {}, {model}, {ext})",
+        "{}: {} envs × {} steps, {} iterations measured after {} ({} threads, max_lag {}, products in {}, {})",
         v["config"].as_str().unwrap_or("?"),
         cfg.num_envs,
         cfg.runner.steps_per_env,
         b.iterations,
         b.warmup,
         threads,
-        cfg.runner.max_lag
+        cfg.runner.max_lag,
+        precision.name(),
+        cpu_summary()
     );
     println!(
         "samples/s: {:.0} (median of the iterations), {:.0} overall",

@@ -80,6 +80,8 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         serde_json::to_string_pretty(&report)?,
     )?;
     write("oracle_eval.json", serde_json::to_string_pretty(&eval)?)?;
+    let floors = floor_reports(&a.dataset)?;
+    write("floors.json", serde_json::to_string_pretty(&floors)?)?;
     if a.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -92,6 +94,37 @@ pub fn run(a: CurateArgs) -> anyhow::Result<()> {
         for e in &report.excluded {
             println!("  excluded {} ({}): {}", e.clip, e.reason, e.message);
         }
+        for f in floors.as_array().into_iter().flatten() {
+            println!(
+                "  floor {}: offset {:+.1} mm, stance {:.0} %, lowest above floor p10/p50/p90 {:+.1}/{:+.1}/{:+.1} mm, frame-0 drop {:.1} mm",
+                f["clip"].as_str().unwrap_or("?"),
+                1000.0 * f["offset_m"].as_f64().unwrap_or(f64::NAN),
+                100.0 * f["stance_fraction"].as_f64().unwrap_or(f64::NAN),
+                1000.0 * f["lowest_p10_m"].as_f64().unwrap_or(f64::NAN),
+                1000.0 * f["lowest_p50_m"].as_f64().unwrap_or(f64::NAN),
+                1000.0 * f["lowest_p90_m"].as_f64().unwrap_or(f64::NAN),
+                1000.0 * f["frame0_drop_m"].as_f64().unwrap_or(f64::NAN),
+            );
+        }
     }
     Ok(())
+}
+
+/// Per clip of the source dataset, its floor (`vms_motion::floor`) as `vms motion inspect`
+/// reports it: offset, drift, stance fraction, lowest point above the floor, frame-0 drop.
+fn floor_reports(dataset: &std::path::Path) -> anyhow::Result<serde_json::Value> {
+    let robot = vms_robot::Robot::g1();
+    let ds = vms_motion::Dataset::open(dataset)?;
+    let mut out = Vec::new();
+    for entry in &ds.manifest.clips {
+        let clip = ds.load_clip(entry)?;
+        let track = vms_motion::MotionTrack::new(&clip, robot);
+        let mut v = match vms_motion::Floor::estimate(&track, clip.fps) {
+            Some(f) => serde_json::to_value(f.report(&track.lowest_z))?,
+            None => serde_json::json!({}),
+        };
+        v["clip"] = serde_json::Value::String(clip.name.clone());
+        out.push(v);
+    }
+    Ok(serde_json::Value::Array(out))
 }

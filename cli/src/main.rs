@@ -10,6 +10,7 @@ mod bench_scale;
 mod bench_train;
 mod client_cmd;
 mod coordinator_conn;
+mod cpu;
 mod curate_cmd;
 mod distill_cmd;
 mod eval_cmd;

@@ -22,7 +22,8 @@ pub enum MotionCmd {
         /// One JSON object with the metadata and the resampled series.
         #[arg(long)]
         json: bool,
-        /// Shift the root height so that the clip's lowest body point touches the floor.
+        /// Shift the root height so that the clip's stance soles rest on the floor (the feet's
+        /// stance level, `vms_motion::floor`).
         #[arg(long)]
         ground: bool,
     },
@@ -37,8 +38,9 @@ pub enum MotionCmd {
         /// Import the valid files and report the invalid ones instead of failing.
         #[arg(long)]
         skip_invalid: bool,
-        /// Shift each clip's root height so that its lowest body point over all frames touches
-        /// the floor (the PBHC / ASAP height fix; reported as a `Grounded` warning).
+        /// Shift each clip's root height so that its stance soles rest on the floor (the feet's
+        /// stance level with a slow per-frame correction, `vms_motion::floor`; reported as a
+        /// `Grounded` warning).
         #[arg(long)]
         ground: bool,
         /// Keep clips that nearly repeat one already in the dataset or imported with them (the
@@ -111,6 +113,7 @@ fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result
     }
     let m = &motions[0];
     let c = &m.clip;
+    let floor = vms_motion::Floor::estimate(&m.track, c.fps).map(|f| f.report(&m.track.lowest_z));
     if as_json {
         let mut v = json!({
             "format": m.format.as_str(),
@@ -122,6 +125,7 @@ fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result
             "duration_s": c.duration(),
             "warnings": m.warnings,
             "lowest_z": m.track.lowest_z,
+            "floor": floor,
         });
         if let (Some(o), serde_json::Value::Object(series)) = (v.as_object_mut(), c.series_json()) {
             o.extend(series);
@@ -139,6 +143,19 @@ fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result
             c.fps,
             c.duration()
         );
+        if let Some(f) = floor {
+            println!(
+                "  floor: offset {:+.1} mm (drift {:.1} mm), stance {:.0} % of frames, lowest point above it p10/p50/p90 {:+.1}/{:+.1}/{:+.1} mm, frame-0 start drop {:.1} mm, starts > 1 cm up {:.1} % of frames",
+                1000.0 * f.offset_m,
+                1000.0 * f.drift_m,
+                100.0 * f.stance_fraction,
+                1000.0 * f.lowest_p10_m,
+                1000.0 * f.lowest_p50_m,
+                1000.0 * f.lowest_p90_m,
+                1000.0 * f.frame0_drop_m,
+                100.0 * f.airborne_start_fraction
+            );
+        }
         print_warnings(&c.name, &m.warnings);
     }
     Ok(())

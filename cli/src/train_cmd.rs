@@ -151,6 +151,12 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     std::fs::write(args.out.join("config.toml"), toml::to_string_pretty(&cfg)?)?;
     pool(args.threads)?.install(|| -> anyhow::Result<()> {
         let mut learn = PpoStage::from_config(&cfg)?;
+        tracing::info!(
+            "products in {} (ppo.precision = {:?}; {})",
+            learn.ppo.precision.name(),
+            cfg.ppo.precision,
+            crate::cpu::cpu_summary()
+        );
         if let Some(r) = &args.resume {
             resume(&mut learn, r)?;
         }

@@ -128,17 +128,30 @@ fn motion_inspect_json_contract() {
         "--json",
         "--ground",
     ]));
-    assert!(lowest(&g).abs() < 1e-6, "grounded: {}", lowest(&g));
+    // Grounded by the feet's stance level (`vms_motion::floor`), not by the deepest frame: the
+    // grounded clip's own floor is at z = 0 (grounding it again would not move it), its median
+    // lowest point on the floor, and the dips that remain are shallower than before.
+    let floor = |v: &serde_json::Value, k: &str| v["floor"][k].as_f64().unwrap();
+    assert!(floor(&v, "offset_m") > 0.0, "{}", v["floor"]);
+    assert!(
+        floor(&g, "offset_m").abs() < 2e-3,
+        "grounded: {}",
+        g["floor"]
+    );
+    assert!(
+        floor(&g, "lowest_p50_m").abs() < 5e-3,
+        "grounded: {}",
+        g["floor"]
+    );
+    assert!(lowest(&g) > lowest(&v), "grounded: {}", lowest(&g));
+    assert_eq!(floor(&g, "frame0_drop_m"), 0.0);
     let kinds: Vec<&str> = g["warnings"]
         .as_array()
         .unwrap()
         .iter()
         .map(|w| w["kind"].as_str().unwrap())
         .collect();
-    assert!(
-        kinds.contains(&"grounded") && !kinds.contains(&"ground_penetration"),
-        "{kinds:?}"
-    );
+    assert!(kinds.contains(&"grounded"), "{kinds:?}");
     let Some(k) =
         vms_testutil::reference("motions/NVlabs_ProtoMotions/g1_kimodo_generated/output_high5.csv")
     else {

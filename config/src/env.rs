@@ -59,7 +59,11 @@ impl std::str::FromStr for TrackingMode {
     }
 }
 
-/// Weights w and scales σ of every term (Table II weights; σ as in the public G1 trackers).
+/// Weights w and scales σ of every term (Table II weights). The σ are this project's; the
+/// field's G1 trackers (BeyondMimic, mjlab) use exp(−mean‖e‖²/std²) with std 0.3 m for body
+/// positions (σ = 0.09 m² here) and 0.4 rad for orientations (σ = 0.16 rad²): the default
+/// `sigma_keybody_pos` = 0.01 m² is 9× stricter than theirs (the reward halves at 83 mm of RMS
+/// keybody error) and is a lever (`docs/levers-task`).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct RewardConfig {
@@ -201,13 +205,42 @@ impl Default for RsiNoise {
     }
 }
 
-/// When an episode ends early.
+/// Which keybody test ends an episode (`[env.termination] keybody`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum KeybodyTermination {
+    /// BeyondMimic's: an end effector (hands, ankles) whose height z differs from its
+    /// reference's by more than `end_effector_height_dev`. Horizontal drift never ends an
+    /// episode; the root-position and keybody rewards deal with it.
+    #[default]
+    EndEffectorHeight,
+    /// Any keybody farther than `keybody_dev` from its reference in the world frame (3-D): fires
+    /// on root drift and on yaw × arm length, which the root-relative keybody reward does not
+    /// measure. An option, and the strict end of a termination curriculum (PBHC).
+    World,
+}
+
+impl KeybodyTermination {
+    pub fn name(self) -> &'static str {
+        match self {
+            KeybodyTermination::EndEffectorHeight => "end_effector_height",
+            KeybodyTermination::World => "world",
+        }
+    }
+}
+
+/// When an episode ends early (each threshold widened by 1 + s of the termination curriculum
+/// while training). Against the reference as the episode carries it (shifted with its start).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default, deny_unknown_fields)]
 pub struct Termination {
-    /// |z − z_ref| of the root beyond this [m].
+    /// |z − z_ref| of the root (pelvis) beyond this [m].
     pub root_height_dev: f64,
-    /// Any keybody farther than this from its world reference [m].
+    /// The keybody test (`end_effector_height`, the default, or `world`).
+    pub keybody: KeybodyTermination,
+    /// `keybody = "end_effector_height"`: |z_e − z_e,ref| of a hand or ankle beyond this [m].
+    pub end_effector_height_dev: f64,
+    /// `keybody = "world"`: any keybody farther than this from its world reference [m].
     pub keybody_dev: f64,
     /// Difference of the projected gravity's z between robot and reference beyond this.
     pub tilt_dev: f64,
@@ -217,6 +250,8 @@ impl Default for Termination {
     fn default() -> Self {
         Termination {
             root_height_dev: 0.25,
+            keybody: KeybodyTermination::EndEffectorHeight,
+            end_effector_height_dev: 0.25,
             keybody_dev: 1.0,
             tilt_dev: 0.8,
         }

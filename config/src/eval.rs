@@ -5,7 +5,11 @@
 //!
 //! Counting (written once here, used everywhere):
 //! - a rollout starts at frame 0 of its clip and runs to the clip's last frame F−1 unless it is
-//!   terminated first; it is **successful** when it reaches the last frame without termination;
+//!   terminated first; it is **successful** when it reaches the last frame without a fall (the
+//!   training falls: pelvis height, tilt, end-effector height), the paper's "completes the
+//!   entire sequence"; it is **strictly successful** when it is successful and the mean world-frame
+//!   keybody deviation mean_k ‖p^K − p^K_ref‖ never exceeded [`STRICT_KEYBODY_DEV_M`] (PHC's
+//!   criterion: drift counts there);
 //! - after policy step k the robot is compared with reference frame k (k = 1 … F−1; the reset
 //!   state at frame 0 is not scored, it is the reference itself up to the RSI noise);
 //! - a failed rollout's errors count up to and including the step that terminated it (the
@@ -17,6 +21,9 @@
 //!   every clip, the std over all rollouts.
 
 use serde::{Deserialize, Serialize};
+
+/// The strict success criterion's bound on the mean world-frame keybody deviation [m] (PHC).
+pub const STRICT_KEYBODY_DEV_M: f64 = 0.5;
 
 /// Sums of the per-frame tracking errors of one rollout.
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -61,8 +68,12 @@ pub struct FallCauses {
     pub root_height: bool,
     /// The z of the projected gravity farther than `tilt_dev` from the reference's.
     pub tilt: bool,
-    /// A keybody farther than `keybody_dev` from its world reference position.
+    /// `keybody = "world"`: a keybody farther than `keybody_dev` from its world reference.
     pub keybody: bool,
+    /// `keybody = "end_effector_height"`: a hand's or ankle's height farther than
+    /// `end_effector_height_dev` from its reference's.
+    #[serde(default)]
+    pub end_effector: bool,
     /// A non-finite root position: the simulation diverged.
     pub non_finite: bool,
 }
@@ -70,7 +81,7 @@ pub struct FallCauses {
 impl FallCauses {
     /// Whether any threshold was exceeded (the episode terminates).
     pub fn any(&self) -> bool {
-        self.root_height || self.tilt || self.keybody || self.non_finite
+        self.root_height || self.tilt || self.keybody || self.end_effector || self.non_finite
     }
 }
 
@@ -83,6 +94,8 @@ pub struct TerminationCounts {
     pub root_height: usize,
     pub tilt: usize,
     pub keybody: usize,
+    #[serde(default)]
+    pub end_effector: usize,
     pub non_finite: usize,
 }
 
@@ -97,6 +110,7 @@ impl TerminationCounts {
         self.root_height += usize::from(c.root_height);
         self.tilt += usize::from(c.tilt);
         self.keybody += usize::from(c.keybody);
+        self.end_effector += usize::from(c.end_effector);
         self.non_finite += usize::from(c.non_finite);
     }
 }
@@ -113,6 +127,17 @@ pub struct RolloutStats {
     /// The thresholds the terminating step exceeded (none for a successful rollout).
     #[serde(default)]
     pub terminated_by: FallCauses,
+    /// The largest mean world-frame keybody deviation mean_k ‖p^K − p^K_ref‖ over the scored
+    /// frames [m] (the strict criterion's measure).
+    #[serde(default)]
+    pub max_keybody_dev_m: f64,
+}
+
+impl RolloutStats {
+    /// Successful, and the mean keybody deviation never above [`STRICT_KEYBODY_DEV_M`].
+    pub fn strict_success(&self) -> bool {
+        self.success && self.max_keybody_dev_m <= STRICT_KEYBODY_DEV_M
+    }
 }
 
 /// Every rollout of one clip (what an evaluation shard returns per clip).
@@ -134,8 +159,12 @@ pub struct MeanStd {
 /// The paper's metrics over a set of rollouts (one clip, or every clip).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
 pub struct Metrics {
-    /// Fraction of rollouts that completed the whole sequence, in [0, 1].
+    /// Fraction of rollouts that completed the whole sequence without a fall, in [0, 1].
     pub success_rate: f64,
+    /// Fraction of rollouts that did so with the mean world-frame keybody deviation never above
+    /// [`STRICT_KEYBODY_DEV_M`] (PHC's criterion), in [0, 1].
+    #[serde(default)]
+    pub success_rate_strict: f64,
     pub e_mpkpe_mm: f64,
     pub e_mpkpe_mm_std: f64,
     pub e_mpjpe_rad: f64,
@@ -160,6 +189,7 @@ impl Metrics {
         let mut total = ErrorSums::default();
         let mut frames = 0usize;
         let mut successes = 0usize;
+        let mut strict = 0usize;
         let mut terminations = TerminationCounts::default();
         // Per-rollout means (rollouts without a scored frame have none).
         let mut means: Vec<[f64; 4]> = Vec::with_capacity(n);
@@ -167,6 +197,7 @@ impl Metrics {
             total.add(&r.errors);
             frames += r.frames;
             successes += usize::from(r.success);
+            strict += usize::from(r.strict_success());
             terminations.add(r);
             if r.frames > 0 {
                 means.push(r.errors.scaled(1.0 / r.frames as f64));
@@ -192,6 +223,7 @@ impl Metrics {
             } else {
                 0.0
             },
+            success_rate_strict: if n > 0 { strict as f64 / n as f64 } else { 0.0 },
             e_mpkpe_mm: mean[0],
             e_mpkpe_mm_std: std[0],
             e_mpjpe_rad: mean[1],
@@ -253,10 +285,12 @@ impl EvalReport {
 }
 
 impl Metrics {
-    /// `success %, E_mpkpe mm, E_mpjpe rad, E_pos mm, E_vel m/s` as Table I cells (mean ± std).
-    pub fn table_cells(&self) -> [String; 5] {
+    /// `success %, strict success %, E_mpkpe mm, E_mpjpe rad, E_pos mm, E_vel m/s` as Table I
+    /// cells (mean ± std).
+    pub fn table_cells(&self) -> [String; 6] {
         [
             format!("{:.1}", 100.0 * self.success_rate),
+            format!("{:.1}", 100.0 * self.success_rate_strict),
             format!("{:.1} ± {:.1}", self.e_mpkpe_mm, self.e_mpkpe_mm_std),
             format!("{:.3} ± {:.3}", self.e_mpjpe_rad, self.e_mpjpe_rad_std),
             format!("{:.1} ± {:.1}", self.e_pos_mm, self.e_pos_mm_std),
@@ -270,8 +304,8 @@ impl EvalReport {
     pub fn markdown(&self) -> String {
         let mut s = format!(
             "Checkpoint `{}` (policy version {}, {}), {} rollout(s) per clip, randomization {}, seed {}.\n\n\
-             | clip | frames | Succ. (%) ↑ | E_mpkpe (mm) ↓ | E_mpjpe (rad) ↓ | E_pos (mm) ↓ | E_vel (m/s) ↓ |\n\
-             |---|---:|---:|---:|---:|---:|---:|\n",
+             | clip | frames | Succ. (%) ↑ | Strict succ. (%) ↑ | E_mpkpe (mm) ↓ | E_mpjpe (rad) ↓ | E_pos (mm) ↓ | E_vel (m/s) ↓ |\n\
+             |---|---:|---:|---:|---:|---:|---:|---:|\n",
             self.header.checkpoint,
             self.header.policy_version,
             self.header.policy_kind,
@@ -282,8 +316,8 @@ impl EvalReport {
         let row = |name: &str, frames: usize, m: &Metrics| {
             let c = m.table_cells();
             format!(
-                "| {name} | {frames} | {} | {} | {} | {} | {} |\n",
-                c[0], c[1], c[2], c[3], c[4]
+                "| {name} | {frames} | {} | {} | {} | {} | {} | {} |\n",
+                c[0], c[1], c[2], c[3], c[4], c[5]
             )
         };
         let frames: usize = self.clips.iter().map(|c| c.frames).sum();
@@ -298,8 +332,9 @@ impl EvalReport {
         let t = &self.metrics.terminations;
         s += &format!(
             "\nThresholds exceeded by the step that ended each of the {} failed rollout(s) \
-             (one can exceed several): root height {}, tilt {}, keybody {}, non-finite state {}.\n",
-            t.failed, t.root_height, t.tilt, t.keybody, t.non_finite
+             (one can exceed several): root height {}, tilt {}, end-effector height {}, keybody {}, non-finite state {}. \
+             Strict success: no fall and the mean world-frame keybody deviation never above {} m.\n",
+            t.failed, t.root_height, t.tilt, t.end_effector, t.keybody, t.non_finite, STRICT_KEYBODY_DEV_M
         );
         s
     }
@@ -307,19 +342,20 @@ impl EvalReport {
     /// One CSV row per clip (header first).
     pub fn csv(&self) -> String {
         let mut s = String::from(
-            "clip,frames,duration_s,rollouts,success_rate,e_mpkpe_mm,e_mpkpe_mm_std,e_mpjpe_rad,e_mpjpe_rad_std,e_pos_mm,e_pos_mm_std,e_vel_mps,e_vel_mps_std,\
-             terminated_root_height,terminated_tilt,terminated_keybody,terminated_non_finite\n",
+            "clip,frames,duration_s,rollouts,success_rate,success_rate_strict,e_mpkpe_mm,e_mpkpe_mm_std,e_mpjpe_rad,e_mpjpe_rad_std,e_pos_mm,e_pos_mm_std,e_vel_mps,e_vel_mps_std,\
+             terminated_root_height,terminated_tilt,terminated_end_effector,terminated_keybody,terminated_non_finite\n",
         );
         for c in &self.clips {
             let m = &c.metrics;
             // Names come from files: quote them for CSV.
             s += &format!(
-                "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
+                "\"{}\",{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{}\n",
                 c.name.replace('"', "\"\""),
                 c.frames,
                 c.duration_s,
                 m.rollouts,
                 m.success_rate,
+                m.success_rate_strict,
                 m.e_mpkpe_mm,
                 m.e_mpkpe_mm_std,
                 m.e_mpjpe_rad,
@@ -330,6 +366,7 @@ impl EvalReport {
                 m.e_vel_mps_std,
                 m.terminations.root_height,
                 m.terminations.tilt,
+                m.terminations.end_effector,
                 m.terminations.keybody,
                 m.terminations.non_finite
             );
@@ -356,8 +393,9 @@ pub struct EvalHeader {
 
 /// The report's keys of the paper's metrics (top level and per clip; each error also with
 /// `_std`).
-pub const METRIC_KEYS: [&str; 5] = [
+pub const METRIC_KEYS: [&str; 6] = [
     "success_rate",
+    "success_rate_strict",
     "e_mpkpe_mm",
     "e_mpjpe_rad",
     "e_pos_mm",
@@ -425,7 +463,40 @@ mod tests {
                 root_height: !success,
                 ..FallCauses::default()
             },
+            max_keybody_dev_m: 0.1,
         }
+    }
+
+    #[test]
+    fn strict_success_also_needs_the_keybodies_within_half_a_metre() {
+        let ok = r(10, true, [0.0; 4]);
+        let drifted = RolloutStats {
+            max_keybody_dev_m: 0.51,
+            ..ok
+        };
+        let fell = RolloutStats {
+            max_keybody_dev_m: 0.0,
+            ..r(3, false, [0.0; 4])
+        };
+        assert!(ok.strict_success() && !drifted.strict_success() && !fell.strict_success());
+        let m = Metrics::of(&[ok, drifted, fell, ok]);
+        assert_eq!(m.success_rate, 0.75);
+        assert_eq!(m.success_rate_strict, 0.5);
+        let clips = [ClipResult {
+            name: "c".into(),
+            frames: 11,
+            rollouts: vec![ok, drifted],
+        }];
+        let rep = EvalReport::new(EvalHeader::default(), &clips);
+        let j = serde_json::to_value(&rep).unwrap();
+        assert_eq!(j["success_rate_strict"], 0.5);
+        assert_eq!(j["clips"][0]["success_rate_strict"], 0.5);
+        assert!(rep
+            .markdown()
+            .contains("| **all 1 clips** | 11 | 100.0 | 50.0 |"));
+        let csv = rep.csv();
+        let row = csv.lines().nth(1).unwrap();
+        assert!(row.starts_with("\"c\",11,0.2,2,1,0.5,"), "{row}");
     }
 
     #[test]
@@ -444,6 +515,7 @@ mod tests {
             }),
             fell(FallCauses {
                 keybody: true,
+                end_effector: true,
                 ..FallCauses::default()
             }),
             fell(FallCauses {
@@ -459,6 +531,7 @@ mod tests {
                 root_height: 1,
                 tilt: 1,
                 keybody: 1,
+                end_effector: 1,
                 non_finite: 1
             }
         );
@@ -475,12 +548,12 @@ mod tests {
         let csv = rep.csv();
         let (head, row) = csv.trim_end().split_once('\n').unwrap();
         assert!(head.ends_with(
-            "terminated_root_height,terminated_tilt,terminated_keybody,terminated_non_finite"
+            "terminated_root_height,terminated_tilt,terminated_end_effector,terminated_keybody,terminated_non_finite"
         ));
-        assert!(row.ends_with(",1,1,1,1"), "{row}");
+        assert!(row.ends_with(",1,1,1,1,1"), "{row}");
         assert!(rep
             .markdown()
-            .contains("3 failed rollout(s) (one can exceed several): root height 1, tilt 1, keybody 1, non-finite state 1"));
+            .contains("3 failed rollout(s) (one can exceed several): root height 1, tilt 1, end-effector height 1, keybody 1, non-finite state 1"));
         // Reports and shards written before the counts existed still read (as zero).
         let mut old = j.clone();
         old.as_object_mut().unwrap().remove("terminations");
@@ -581,17 +654,17 @@ mod tests {
         assert!(merge_shards(&[]).is_none());
         let md = rep.markdown();
         assert!(
-            md.contains("| **all 3 clips** | 33 | 66.7 | 20.0 ± 10.0 |"),
+            md.contains("| **all 3 clips** | 33 | 66.7 | 66.7 | 20.0 ± 10.0 |"),
             "{md}"
         );
-        assert!(md.contains("| c | 11 | 0.0 | 30.0 ± 0.0 |"), "{md}");
+        assert!(md.contains("| c | 11 | 0.0 | 0.0 | 30.0 ± 0.0 |"), "{md}");
         let csv = rep.csv();
         assert_eq!(csv.lines().count(), 4);
         assert!(
             csv.lines()
                 .nth(2)
                 .unwrap()
-                .starts_with("\"b\",11,0.2,1,1,20,"),
+                .starts_with("\"b\",11,0.2,1,1,1,20,"),
             "{csv}"
         );
     }

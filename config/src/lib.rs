@@ -29,13 +29,13 @@ pub use assist::{AssistCurriculum, AssistGains};
 pub use distill::{BetaSchedule, DistillConfig, DistillJob};
 pub use encoder::EncoderConfig;
 pub use env::{
-    ActionMode, Engine, EnvConfig, GainSet, MotionSampling, Randomization, RewardConfig, RsiNoise,
-    Termination, TrackingMode,
+    ActionMode, Engine, EnvConfig, GainSet, KeybodyTermination, MotionSampling, Randomization,
+    RewardConfig, RsiNoise, Termination, TrackingMode,
 };
 pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};
 pub use observation_kind::ObservationKind;
-pub use ppo::{Backend, PpoConfig, Schedule};
+pub use ppo::{Backend, PpoConfig, Precision as PrecisionChoice, Schedule};
 pub use runner::{PenaltyCurriculum, RunnerConfig, TerminationCurriculum};
 pub use teachers::{TeacherCluster, TeachersFile};
 pub use train::{MotionSource, TrainConfig, BUILTIN_MOTIONS, PRESETS};

@@ -45,9 +45,19 @@ pub struct PpoConfig {
     pub imitation_iterations: usize,
     /// Left–right symmetry augmentation (rsl_rl's symmetry module, data augmentation; not in the
     /// paper): every batch also holds each transition's mirror (`vms_config::symmetry`: the
-    /// mirrored observation and action, with the transition's log π_old, value, return and
-    /// advantage), so that each update learns from twice the transitions per sample collected.
+    /// mirrored observation and action, with the transition's value, return and advantage, and
+    /// μ_old, σ_old and log π_old of the pre-update policy *at the mirrored state*, so that the
+    /// mirrored rows' ratios start at 1 whatever σ's asymmetry), so that each update learns
+    /// from twice the transitions per sample collected.
     pub symmetry: bool,
+    /// The number format of the fused kernels' matrix products, in the update and in acting:
+    /// `fp32`, `bf16` (bf16 operands with f32 accumulation; CPUs with AVX-512 BF16 only, an
+    /// error elsewhere), or `auto` (bf16 where the CPU has it, else fp32). Default `fp32`, as
+    /// PyTorch's autocast is opt-in.
+    pub precision: Precision,
+    /// σ floor: after every optimizer step each per-joint σ below this is raised to it (0: no
+    /// floor beyond `LOG_STD_MIN`). Keeps exploration from collapsing joint by joint.
+    pub min_std: f64,
 }
 
 impl Default for PpoConfig {
@@ -71,6 +81,8 @@ impl Default for PpoConfig {
             imitation_coef: 0.0,
             imitation_iterations: 0,
             symmetry: false,
+            precision: Precision::Fp32,
+            min_std: 0.0,
         }
     }
 }
@@ -98,6 +110,29 @@ impl PpoConfig {
 pub enum Schedule {
     Adaptive,
     Fixed,
+}
+
+/// `ppo.precision`: the products' number format as configured (resolved per machine by
+/// `vms_policy::fused::Precision::resolve`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum Precision {
+    #[default]
+    Fp32,
+    Bf16,
+    Auto,
+}
+
+impl std::str::FromStr for Precision {
+    type Err = String;
+    fn from_str(s: &str) -> std::result::Result<Self, String> {
+        match s {
+            "fp32" => Ok(Precision::Fp32),
+            "bf16" => Ok(Precision::Bf16),
+            "auto" => Ok(Precision::Auto),
+            o => Err(format!("unknown precision `{o}` (fp32, bf16, auto)")),
+        }
+    }
 }
 
 /// How `Ppo::update` computes gradients.

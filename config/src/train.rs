@@ -272,12 +272,34 @@ impl TrainConfig {
             .termination_curriculum
             .validate("runner.termination_curriculum")?;
         self.env.assist.validate("env.assist")?;
-        let c = self.ppo.imitation_coef;
-        if !(c.is_finite() && c >= 0.0) {
-            return Err(ConfigError::new(
-                "ppo.imitation_coef",
-                format!("must be zero or positive and finite, got {c}"),
-            ));
+        for (field, c) in [
+            ("ppo.imitation_coef", self.ppo.imitation_coef),
+            ("ppo.min_std", self.ppo.min_std),
+            ("ppo.entropy_coef", self.ppo.entropy_coef),
+        ] {
+            if !(c.is_finite() && c >= 0.0) {
+                return Err(ConfigError::new(
+                    field,
+                    format!("must be zero or positive and finite, got {c}"),
+                ));
+            }
+        }
+        let t = &self.env.termination;
+        for (field, x) in [
+            ("env.termination.root_height_dev", t.root_height_dev),
+            (
+                "env.termination.end_effector_height_dev",
+                t.end_effector_height_dev,
+            ),
+            ("env.termination.keybody_dev", t.keybody_dev),
+            ("env.termination.tilt_dev", t.tilt_dev),
+        ] {
+            if !(x.is_finite() && x > 0.0) {
+                return Err(ConfigError::new(
+                    field,
+                    format!("must be positive and finite, got {x}"),
+                ));
+            }
         }
         for (field, x) in [
             ("ppo.learning_rate", self.ppo.learning_rate),
@@ -365,6 +387,18 @@ mod tests {
         assert_eq!(ok.runner.iterations, 7);
         let e = TrainConfig::resolve(None, Some("[env]\naction = \"delta\""), None).unwrap_err();
         assert_eq!(e.field, "env.action", "{e}");
+        let e = TrainConfig::from_toml("[ppo]\nmin_std = -0.1")
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert_eq!(e.field, "ppo.min_std", "{e}");
+        let e = TrainConfig::from_toml("[env.termination]\nend_effector_height_dev = 0.0")
+            .unwrap()
+            .validate()
+            .unwrap_err();
+        assert_eq!(e.field, "env.termination.end_effector_height_dev", "{e}");
+        let e = TrainConfig::from_toml("[env.termination]\nkeybody = \"elbows\"").unwrap_err();
+        assert!(e.to_string().contains("env.termination.keybody"), "{e}");
         let both = "[ppo]\nsymmetry = true\n[encoder]\nenabled = true";
         let e = TrainConfig::resolve(None, Some(both), None).unwrap_err();
         assert_eq!(e.field, "ppo.symmetry", "{e}");

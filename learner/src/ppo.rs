@@ -13,6 +13,7 @@ use rand::seq::SliceRandom;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
+use vms_policy::fused::Precision;
 pub use vms_policy::Sampled;
 use vms_policy::{ActorConfig, Policy, PolicyShape};
 
@@ -93,7 +94,10 @@ pub struct UpdateStats {
     pub entropy: f64,
     pub kl: f64,
     pub learning_rate: f64,
+    /// Fraction of the behaviour policy's own rows with a clipped ratio.
     pub clip_fraction: f64,
+    /// The same over the mirrored rows (`ppo.symmetry`; 0 without).
+    pub clip_fraction_mirror: f64,
     /// Norm of the actor's gradient before clipping.
     pub grad_norm: f64,
     /// c_im of this update and mean(‖μ − a_ref‖² / A) over its minibatches (both 0 without
@@ -118,6 +122,9 @@ pub struct Ppo {
     actor_config: ActorConfig,
     /// The CPU path of the update (None on a GPU or with `backend = "autodiff"`).
     fused: Option<BackpropUpdate>,
+    /// The number format of the fused update's products (`ppo.precision` on this CPU; f32 on
+    /// the autodiff path).
+    pub precision: Precision,
     rng: ChaCha8Rng,
     device: Device,
 }
@@ -130,6 +137,7 @@ struct StepStats {
     entropy: f64,
     kl: f64,
     clip_fraction: f64,
+    clip_fraction_mirror: f64,
     grad_norm: f64,
     imitation: f64,
 }
@@ -204,8 +212,16 @@ impl Ppo {
         let actor_cfg = shape.actor.clone();
         let (input_dim, critic_dim, action_dim) =
             (shape.input_dim(), shape.critic_dim, shape.action_dim);
-        let policy = Policy::seeded(shape, device.clone(), seed)
+        let mut policy = Policy::seeded(shape, device.clone(), seed)
             .map_err(|e| candle_core::Error::Msg(e.to_string()))?;
+        // The products' number format: bf16 only on the fused CPU path.
+        let precision = if device.is_cpu() && config.backend == Backend::Fused {
+            Precision::resolve(config.precision)
+                .map_err(|e| candle_core::Error::Msg(e.to_string()))?
+        } else {
+            Precision::Fp32
+        };
+        policy.set_precision(precision);
         let vars = &policy.vars;
         let (actor_vars, critic_vars) = split_vars(vars);
         // Every parameter belongs to one of the two optimizers, or to the encoder's.
@@ -236,6 +252,7 @@ impl Ppo {
                 critic_dim,
                 &config.critic_hidden,
                 action_dim,
+                precision,
             )
         });
         if let Some(f) = &fused {
@@ -253,6 +270,7 @@ impl Ppo {
         }
         Ok(Ppo {
             actor_config: actor_cfg,
+            precision,
             fused,
             learning_rate: config.learning_rate,
             imitation_coef: config.imitation_weight(0),
@@ -363,6 +381,7 @@ impl Ppo {
                 stats.entropy += st.entropy;
                 stats.kl += st.kl;
                 stats.clip_fraction += st.clip_fraction;
+                stats.clip_fraction_mirror += st.clip_fraction_mirror;
                 stats.grad_norm += st.grad_norm;
                 stats.imitation_loss += st.imitation;
                 count += 1.0;
@@ -378,6 +397,7 @@ impl Ppo {
             &mut stats.entropy,
             &mut stats.kl,
             &mut stats.clip_fraction,
+            &mut stats.clip_fraction_mirror,
             &mut stats.grad_norm,
             &mut stats.imitation_loss,
         ] {
@@ -426,12 +446,16 @@ impl Ppo {
             self.config.critic_learning_rate,
             self.config.max_grad_norm,
         );
+        if self.config.min_std > 0.0 {
+            f.floor_log_std(self.config.min_std.ln() as f32);
+        }
         StepStats {
             surrogate: ls.surrogate,
             value: ls.value,
             entropy: ls.entropy,
             kl: ls.kl,
             clip_fraction: ls.clip_fraction,
+            clip_fraction_mirror: ls.clip_fraction_mirror,
             grad_norm,
             imitation: ls.imitation,
         }
@@ -515,26 +539,58 @@ impl Ppo {
         clip_grad_norm(&mut grads, &self.critic_vars, self.config.max_grad_norm)?;
         self.actor_opt.step(&grads)?;
         self.critic_opt.step(&grads)?;
-        let clip_fraction = l
+        if self.config.min_std > 0.0 {
+            let data = self.policy.vars.data().lock().expect("var map lock");
+            if let Some(v) = data.get("actor.log_std") {
+                v.set(&v.as_tensor().maximum(self.config.min_std.ln())?)?;
+            }
+        }
+        let clipped: Vec<f32> = l
             .ratio
             .affine(1.0, -1.0)?
             .abs()?
             .gt(self.config.clip)?
             .to_dtype(DType::F32)?
-            .mean_all()?
-            .to_scalar::<f32>()? as f64;
+            .to_vec1()?;
+        // Split as the fused loss splits it: the behaviour policy's own rows, then the mirrors.
+        let (mut own, mut mirror) = ((0.0, 0usize), (0.0, 0usize));
+        for (&i, &c) in chunk.iter().zip(&clipped) {
+            let part = if s.kl_rows.is_none_or(|k| i < k) {
+                &mut own
+            } else {
+                &mut mirror
+            };
+            part.0 += c as f64;
+            part.1 += 1;
+        }
+        let clip_fraction = own.0 / own.1.max(1) as f64;
+        let clip_fraction_mirror = mirror.0 / mirror.1.max(1) as f64;
         Ok(StepStats {
             surrogate: l.l_clip.to_scalar::<f32>()? as f64,
             value: l.l_v.to_scalar::<f32>()? as f64,
             entropy: l.entropy.to_scalar::<f32>()? as f64,
             kl: l.kl,
             clip_fraction,
+            clip_fraction_mirror,
             grad_norm,
             imitation: match &l.imitation {
                 Some(t) => t.to_scalar::<f32>()? as f64,
                 None => 0.0,
             },
         })
+    }
+
+    /// ρ = π(a | s) / π_old(a | s) of every row of `s` under the current weights (candle's
+    /// Gaussian head): 1 for every row before an update's first step, mirrored rows included,
+    /// when log π_old is the pre-update policy's (`PpoStage`'s symmetry augmentation).
+    pub fn ratios(&self, s: &RolloutStorage) -> Result<Vec<f32>> {
+        let n = s.len();
+        let obs = tensor(&s.actor_obs, n, s.actor_dim, &self.device)?;
+        let actions = tensor(&s.actions, n, s.action_dim, &self.device)?;
+        let old = Tensor::from_slice(&s.log_probs, n, &self.device)?;
+        let mean = self.policy.actor.mean(&obs)?;
+        let lp = self.policy.actor.log_prob(&mean, &actions)?;
+        (lp - old)?.exp()?.to_vec1()
     }
 
     /// The loss gradient (before clipping) of the rollout rows `chunk`, by parameter name,
@@ -554,6 +610,7 @@ impl Ppo {
                     s.critic_dim,
                     &self.config.critic_hidden,
                     s.action_dim,
+                    self.precision,
                 );
                 f.load(&self.policy.vars)?;
                 f.gradients(s, chunk, self.loss_config());

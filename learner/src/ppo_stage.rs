@@ -393,19 +393,28 @@ impl PpoStage {
         let last_values = policy.values_normalized(&last, n)?;
         st.compute_returns(&last_values, gamma, self.ppo.config.lambda);
         if let Some(m) = &self.symmetry {
-            self.mirror_into(&mut st, &raw, m);
+            self.mirror_into(&mut st, &raw, m)?;
         }
         Ok((st, reward_sum / (n * t_len) as f64, enc))
     }
 
     /// Appends the mirror of every transition of `st` (raw critic rows `raw`): the mirrored
-    /// rows normalized as the originals are, the mirrored actions, means and labels, σ
-    /// permuted, and the original's log π_old, V_old, return and advantage (rsl_rl's data
-    /// augmentation; exact for a policy and value that are themselves symmetric). The batch is
-    /// then 2T steps of the same N envs.
-    fn mirror_into(&self, st: &mut RolloutStorage, raw: &[f32], m: &Mirror) {
+    /// rows normalized as the originals are, the mirrored actions and labels, the original's
+    /// V_old, return and advantage (rsl_rl's data augmentation), and — so that the mirrored
+    /// rows' importance ratios are honest whatever σ's asymmetry — μ_old, σ_old and log π_old
+    /// of the pre-update policy at the mirrored state: μ(s̃) by one forward pass, σ unpermuted,
+    /// log N(ã | μ(s̃), σ). (Reusing the original's log π_old with a permuted σ put the median
+    /// mirrored log-ratio near −3.9 on the banked teacher: ~96 % of the rows clipped.) The batch
+    /// is then 2T steps of the same N envs; the KL that adapts the rate stays the originals'.
+    fn mirror_into(
+        &self,
+        st: &mut RolloutStorage,
+        raw: &[f32],
+        m: &Mirror,
+    ) -> Result<(), LearnerError> {
         let policy = &self.ppo.policy;
         let (ad, cd) = (self.spec.actor_dim, self.spec.critic_dim);
+        let rows = st.steps * st.envs;
         let mut mc = Vec::with_capacity(raw.len());
         m.critic.apply_rows(raw, &mut mc);
         let mut ma: Vec<f32> = mc
@@ -414,6 +423,8 @@ impl PpoStage {
             .collect();
         policy.actor_norm.normalize(&mut ma);
         policy.critic_norm.normalize(&mut mc);
+        let means = policy.mean_normalized(&ma, rows)?;
+        let sigma = policy.std()?;
         st.actor_obs.extend(ma);
         st.critic_obs.extend(mc);
         let a = &m.action;
@@ -423,16 +434,27 @@ impl PpoStage {
             v.extend(out);
         };
         mirrored(&mut st.actions);
-        mirrored(&mut st.means);
         mirrored(&mut st.reference_actions);
-        let stds: Vec<f32> = st
-            .stds
-            .chunks_exact(a.len())
-            .flat_map(|row| a.index.iter().map(|&i| row[i]))
-            .collect();
-        st.stds.extend(stds);
+        let dim = a.len();
+        let log_norm: f32 = sigma.iter().map(|s| s.ln()).sum::<f32>()
+            + 0.5 * dim as f32 * (2.0 * std::f32::consts::PI).ln();
+        for (act, mu) in st.actions[rows * dim..]
+            .chunks_exact(dim)
+            .zip(means.chunks_exact(dim))
+        {
+            let quad: f32 = act
+                .iter()
+                .zip(mu)
+                .zip(&sigma)
+                .map(|((x, m), s)| ((x - m) / s).powi(2))
+                .sum();
+            st.log_probs.push(-0.5 * quad - log_norm);
+        }
+        st.means.extend(means);
+        for _ in 0..rows {
+            st.stds.extend_from_slice(&sigma);
+        }
         for v in [
-            &mut st.log_probs,
             &mut st.values,
             &mut st.rewards,
             &mut st.advantages,
@@ -441,8 +463,9 @@ impl PpoStage {
             v.extend_from_within(..);
         }
         st.dones.extend_from_within(..);
-        st.kl_rows = Some(st.steps * st.envs);
+        st.kl_rows = Some(rows);
         st.steps *= 2;
+        Ok(())
     }
 }
 

@@ -64,6 +64,7 @@ impl IterationStats {
             ("Loss/entropy", u.entropy),
             ("Loss/kl", u.kl),
             ("Loss/clip_fraction", u.clip_fraction),
+            ("Loss/clip_fraction_mirror", u.clip_fraction_mirror),
             ("Loss/grad_norm", u.grad_norm),
             ("Loss/learning_rate", u.learning_rate),
             ("Loss/imitation", u.imitation_loss),

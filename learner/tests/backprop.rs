@@ -334,3 +334,94 @@ fn a_missing_parameter_is_an_error_naming_it() {
         .insert("critic.1.bias".into(), removed);
     assert!(ppo.update(&s).is_ok());
 }
+
+/// bf16 products (`ppo.precision = "bf16"`: bf16 operands, f32 accumulation) against f32 on
+/// the same minibatch, with inputs wide enough for two inner blocks of the bf16 kernel: every
+/// parameter's gradient within 3 % (relative L2 norm) and one update's losses within 2 % —
+/// bf16 keeps 8 bits of mantissa, so each product carries a relative error of about 2⁻⁹ that
+/// the f32 accumulation averages over the inner dimension. Runs where the CPU has AVX-512 BF16.
+#[test]
+fn bf16_products_give_the_f32_gradients_and_losses_within_tolerance() {
+    if !vms_policy::fused::bf16::available() {
+        eprintln!("skipped: this CPU has no AVX-512 BF16 (avx512_bf16); the bf16 path is not built for it");
+        return;
+    }
+    let (a_in, c_in, rows) = (600, 650, 256);
+    let mut rng = ChaCha8Rng::seed_from_u64(5);
+    let mut r = |n: usize, scale: f32| -> Vec<f32> {
+        (0..n)
+            .map(|_| rng.random_range(-1.0..1.0f32) * scale)
+            .collect()
+    };
+    let mut s = RolloutStorage::new(rows, 1, a_in, c_in, ACTIONS);
+    s.actor_obs = r(rows * a_in, 1.0);
+    s.critic_obs = r(rows * c_in, 1.0);
+    s.actions = r(rows * ACTIONS, 1.5);
+    s.means = r(rows * ACTIONS, 1.0);
+    s.stds = vec![0.9; rows * ACTIONS];
+    s.log_probs = r(rows, 1.0).iter().map(|x| x - 6.0).collect();
+    s.values = r(rows, 1.0);
+    s.rewards = r(rows, 1.0);
+    s.dones = (0..rows).map(|i| i % 7 == 0).collect();
+    s.compute_returns(&[0.0], 0.9, 0.9);
+    let actor = ActorConfig {
+        kind: ActorKind::Omoe,
+        experts: 4,
+        expert_hidden: vec![128],
+        feature_dim: 64,
+        router_hidden: vec![64],
+        head_hidden: vec![64],
+        ..ActorConfig::default()
+    };
+    let ppo = |precision| {
+        let config = PpoConfig {
+            critic_hidden: vec![256, 128],
+            precision,
+            epochs: 1,
+            minibatches: 1,
+            ..PpoConfig::default()
+        };
+        Ppo::new(&actor, a_in, c_in, ACTIONS, config, 3).unwrap()
+    };
+    let (mut f32p, mut bf16p) = (
+        ppo(vms_config::PrecisionChoice::Fp32),
+        ppo(vms_config::PrecisionChoice::Bf16),
+    );
+    assert_eq!(bf16p.precision, vms_policy::fused::Precision::Bf16);
+    let chunk: Vec<usize> = (0..rows).collect();
+    let want = f32p
+        .minibatch_gradients(&s, &chunk, Backend::Fused)
+        .unwrap();
+    let got = bf16p
+        .minibatch_gradients(&s, &chunk, Backend::Fused)
+        .unwrap();
+    let mut worst = (0.0f64, String::new());
+    for ((name, g), (_, w)) in got.iter().zip(&want) {
+        let diff: Vec<f32> = g.iter().zip(w).map(|(a, b)| a - b).collect();
+        let rel = norm(&diff) / norm(w).max(1e-12);
+        if rel > worst.0 {
+            worst = (rel, name.clone());
+        }
+        // A bf16 product differs from the f32 one; an f32 one would agree to ~1e-6.
+        assert!(rel < 0.03, "{name}: relative gradient error {rel:.2e}");
+    }
+    assert!(
+        worst.0 > 1e-5,
+        "the bf16 path computed f32 products ({worst:?})"
+    );
+    let (a, b) = (f32p.update(&s).unwrap(), bf16p.update(&s).unwrap());
+    eprintln!(
+        "bf16 against f32: worst gradient {:.2e} ({}); surrogate {:.5} / {:.5}, value {:.5} / {:.5}",
+        worst.0, worst.1, a.surrogate_loss, b.surrogate_loss, a.value_loss, b.value_loss
+    );
+    for (what, x, y) in [
+        ("surrogate", a.surrogate_loss, b.surrogate_loss),
+        ("value", a.value_loss, b.value_loss),
+        ("entropy", a.entropy, b.entropy),
+    ] {
+        assert!(
+            (x - y).abs() <= 0.02 * x.abs().max(1e-3),
+            "{what}: f32 {x} against bf16 {y}"
+        );
+    }
+}

@@ -728,10 +728,12 @@ fn the_assist_and_termination_scales_anneal_reach_the_envs_and_survive_a_resume(
 
 /// Symmetry augmentation (`ppo.symmetry`): with the reach task's mirror (y ↦ −y, exact for
 /// this task) every batch holds each transition and, after it, its mirror — the mirrored
-/// observation normalized as the original is, the mirrored action and mean, σ permuted, the
-/// same log π_old, value, return and advantage; the KL that adapts the rate is the originals'
-/// alone (over the mirrors, whose μ_old is another state's, it would pin the rate at its floor)
-/// — and the run learns.
+/// observation normalized as the original is, the mirrored action, the same value, return and
+/// advantage, and μ_old, σ_old, log π_old of the pre-update policy at the mirrored state, so
+/// that every ratio, mirrored rows included, is 1 before the update's first step (with all
+/// advantages positive the surrogate is then −mean Â < 0; reusing the original's log π_old
+/// made the mirrors' ratios anything); the KL that adapts the rate is the originals' alone —
+/// and the run learns.
 #[test]
 fn symmetry_augmentation_appends_each_transitions_mirror_and_learns() {
     use vms_config::symmetry::SignedPermutation;
@@ -764,13 +766,11 @@ fn symmetry_augmentation_appends_each_transitions_mirror_and_learns() {
             // The learning rate adapts on the behaviour policy's own transitions only.
             assert_eq!(st.kl_rows, Some(n));
             let halves = |v: &[f32], d: usize| (v[..n * d].to_vec(), v[n * d..].to_vec());
-            for (v, d) in [(&st.actions, 2), (&st.means, 2)] {
-                let (a, b) = halves(v, d);
-                let mut m = Vec::new();
-                action.apply_rows(&a, &mut m);
-                assert_eq!(m, b);
-            }
-            for v in [&st.log_probs, &st.values, &st.advantages, &st.returns] {
+            let (a, b) = halves(&st.actions, 2);
+            let mut m = Vec::new();
+            action.apply_rows(&a, &mut m);
+            assert_eq!(m, b);
+            for v in [&st.values, &st.advantages, &st.returns] {
                 let (a, b) = halves(v, 1);
                 assert_eq!(a, b);
             }
@@ -778,7 +778,32 @@ fn symmetry_augmentation_appends_each_transitions_mirror_and_learns() {
             critic.apply_rows(&chunk.critic_obs, &mut want);
             learn.ppo.policy.actor_norm.normalize(&mut want);
             assert_eq!(&st.actor_obs[n * 4..], &want[..]);
-            assert_eq!(&st.stds[n * 2..], &st.stds[..n * 2]);
+            // μ_old of a mirror is the policy's at the mirrored state, not the mirrored mean
+            // (the policy is not symmetric: the two differ), σ_old the policy's own.
+            let mu = learn.ppo.policy.mean_normalized(&want, n).unwrap();
+            assert_eq!(&st.means[n * 2..], &mu[..]);
+            let (mo, _) = halves(&st.means, 2);
+            let mut mirrored_mean = Vec::new();
+            action.apply_rows(&mo, &mut mirrored_mean);
+            let gap = mirrored_mean
+                .iter()
+                .zip(&mu)
+                .map(|(x, y)| (x - y).abs())
+                .fold(0.0f32, f32::max);
+            assert!(gap > 1e-3, "the policy is already symmetric: {gap}");
+            let sigma = learn.ppo.policy.std().unwrap();
+            assert!(st.stds[n * 2..].chunks(2).all(|s| s == &sigma[..]));
+            // Every ratio starts at 1, and with positive advantages the surrogate is negative.
+            let rho = learn.ppo.ratios(&st).unwrap();
+            let worst = rho.iter().map(|r| (r - 1.0).abs()).fold(0.0f32, f32::max);
+            assert!(worst < 1e-4, "a ratio is {worst} from 1 before any step");
+            let surrogate = -rho
+                .iter()
+                .zip(&st.advantages)
+                .map(|(r, a)| (r * a.abs()).min(r.clamp(0.8, 1.2) * a.abs()) as f64)
+                .sum::<f64>()
+                / rho.len() as f64;
+            assert!(surrogate < 0.0, "{surrogate}");
         }
         batches.offer(chunk, learn.version()).unwrap();
         rewards.push(

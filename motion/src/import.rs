@@ -7,7 +7,6 @@ use vms_robot::Robot;
 
 use crate::clip::{MotionClip, MotionFormat, SourceMotion};
 use crate::error::{MotionError, Warning, WarningKind};
-use crate::ground::{ground_offset, shift_root_height};
 use crate::loaded::LoadedMotion;
 use crate::readers::{read_file, ReadOptions};
 use crate::resample::to_policy_rate;
@@ -38,17 +37,19 @@ pub fn from_source(
     warnings.extend(check_source(path, &mut source)?);
     let mut clip = to_policy_rate(&source);
     if ground {
-        let lowest = MotionTrack::new(&clip, robot).lowest_z;
-        if let Some(dz) = ground_offset(&lowest).filter(|dz| dz.abs() >= 1e-4) {
-            shift_root_height(&mut clip, dz);
-            warnings.push(Warning {
-                kind: WarningKind::Grounded,
-                count: clip.frames(),
-                message: format!(
-                    "root height shifted by {:+.1} mm so that the lowest body point touches the ground",
-                    dz * 1000.0
-                ),
-            });
+        if let Some(f) = crate::ground::ground(&mut clip, robot) {
+            let r = f.report(&[]);
+            if r.offset_m.abs() >= 1e-4 || r.drift_m >= 1e-4 {
+                warnings.push(Warning {
+                    kind: WarningKind::Grounded,
+                    count: clip.frames(),
+                    message: format!(
+                        "root height shifted by {:+.1} mm (the feet's stance level; the floor drifts by up to {:.1} mm inside the clip) so that stance soles rest on the ground",
+                        r.offset_m * 1000.0,
+                        r.drift_m * 1000.0
+                    ),
+                });
+            }
         }
     }
     Ok(from_clip(

@@ -30,6 +30,11 @@ pub struct MotionTrack {
     pub keybody_rot_local: Vec<Vec<UnitQuaternion<f64>>>,
     /// Height of the lowest point of any collision primitive [m].
     pub lowest_z: Vec<f64>,
+    /// Height of each sole, the lowest point of the foot link's collision primitives
+    /// [left, right] [m] (`Robot::feet`).
+    pub sole_z: Vec<[f64; 2]>,
+    /// Speed of each foot link's origin in the world [left, right] [m/s].
+    pub foot_speed: Vec<[f64; 2]>,
 }
 
 /// Central difference of a series, one-sided at the ends.
@@ -69,6 +74,8 @@ impl MotionTrack {
         let mut keybody_pos_local = Vec::with_capacity(n);
         let mut keybody_rot_local = Vec::with_capacity(n);
         let mut lowest_z = Vec::with_capacity(n);
+        let mut sole_z = Vec::with_capacity(n);
+        let mut foot_pos: Vec<[Vector3<f64>; 2]> = Vec::with_capacity(n);
         for t in 0..n {
             let root =
                 Isometry3::from_parts(Translation3::from(clip.root_pos[t]), clip.root_rot[t]);
@@ -89,7 +96,28 @@ impl MotionTrack {
             keybody_pos.push(pos);
             keybody_rot.push(rot);
             lowest_z.push(vms_robot::lowest_point_z(model, &poses));
+            sole_z.push(robot.feet.map(|f| {
+                let low = model.links[f]
+                    .collisions
+                    .iter()
+                    .map(|c| c.lowest_z(&poses[f]))
+                    .fold(f64::INFINITY, f64::min);
+                if low.is_finite() {
+                    low
+                } else {
+                    poses[f].translation.vector.z
+                }
+            }));
+            foot_pos.push(robot.feet.map(|f| poses[f].translation.vector));
         }
+        let foot_speed = diff(
+            n,
+            dt,
+            |a, b| -> [f64; 2] {
+                std::array::from_fn(|i| (foot_pos[b][i] - foot_pos[a][i]).norm())
+            },
+            |v, h| v.map(|x| x / h),
+        );
         let scale_v = |v: Vector3<f64>, h: f64| v / h;
         let root_lin_vel = diff(n, dt, |a, b| clip.root_pos[b] - clip.root_pos[a], scale_v);
         let root_ang_vel = diff(
@@ -137,6 +165,8 @@ impl MotionTrack {
             keybody_pos_local,
             keybody_rot_local,
             lowest_z,
+            sole_z,
+            foot_speed,
         }
     }
 }

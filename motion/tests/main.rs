@@ -5,6 +5,7 @@
 mod builtin;
 mod curate;
 mod dataset;
+mod floors;
 mod open;
 mod pickle_fixtures;
 mod readers;

@@ -90,6 +90,8 @@ pub struct Policy {
     /// The actor and critic on the fused kernels, built from `vars` at `version` on first use
     /// (CPU only); dropped by [`Policy::weights_changed`].
     fused: Mutex<Option<Arc<Fused>>>,
+    /// The number format of the fused kernels' products in acting (f32 unless set).
+    precision: crate::fused::Precision,
 }
 
 /// The networks of one parameter version on the fused kernels.
@@ -146,7 +148,19 @@ impl Policy {
             version: 0,
             device,
             fused: Mutex::new(None),
+            precision: crate::fused::Precision::Fp32,
         })
+    }
+
+    /// Sets the number format of acting's products (`ppo.precision`, resolved).
+    pub fn set_precision(&mut self, p: crate::fused::Precision) {
+        self.precision = p;
+        self.weights_changed();
+    }
+
+    /// The number format of acting's products.
+    pub fn precision(&self) -> crate::fused::Precision {
+        self.precision
     }
 
     pub fn device(&self) -> &Device {
@@ -211,8 +225,17 @@ impl Policy {
         let s = &self.shape;
         let f = Arc::new(Fused {
             version: self.version,
-            actor: FusedActor::new(&s.actor, s.input_dim(), s.action_dim, &self.vars)?,
-            critic: FusedNet::new(Program::mlp("critic", &s.critic_dims()), &self.vars)?,
+            actor: FusedActor::new_in(
+                &s.actor,
+                s.input_dim(),
+                s.action_dim,
+                &self.vars,
+                self.precision,
+            )?,
+            critic: FusedNet::new(
+                Program::mlp("critic", &s.critic_dims()).with_precision(self.precision),
+                &self.vars,
+            )?,
         });
         *slot = Some(f.clone());
         Ok(f)
@@ -316,6 +339,16 @@ impl Policy {
             self.fused()?.actor.mean(&obs, n)
         } else {
             self.mean_candle(&obs, n)
+        }
+    }
+
+    /// μ(x) for n actor-network inputs x (already normalized, as `act_normalized` takes them):
+    /// on the CPU on the fused kernels, elsewhere on candle.
+    pub fn mean_normalized(&self, obs: &[f32], n: usize) -> Result<Vec<f32>, PolicyError> {
+        if self.device.is_cpu() {
+            self.fused()?.actor.mean(obs, n)
+        } else {
+            self.mean_candle(obs, n)
         }
     }
 

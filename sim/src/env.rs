@@ -4,8 +4,13 @@
 //! (Table III), per-episode domain randomization (base mass, friction, motor strength, default
 //! joint positions) and random pushes; the policy acts at 50 Hz (decimation 4 over 200 Hz physics)
 //! with targets q* = q_default + δ + scale · a (or, with residual actions, q_ref(t + 1) + δ +
-//! scale · a); termination on falls (root height or keybody
-//! deviation from the reference, tilt) and truncation at the motion's end. Every random choice
+//! scale · a); termination on falls (root height, tilt, end-effector height or — as an option —
+//! world-frame keybody deviation from the reference) and truncation at the motion's end.
+//!
+//! One reference shift: the vertical shift Δz that the start placement gives the robot (its
+//! lowest point on the floor in stance frames) is carried by the reference for the whole episode
+//! — rewards, observations, terminations, the assist target and the evaluation metrics all
+//! compare the robot with the reference raised by Δz (`reference_lift`). Every random choice
 //! comes from one per-episode seed and is recorded in [`EpisodeInfo`], so an episode replays
 //! exactly. Frame alignment: after policy step k the robot is compared with reference frame
 //! start + k (the reset state is frame start).
@@ -27,10 +32,12 @@ use crate::reward::{regularizers, tracking_terms, RegInputs, RewardTerms};
 use crate::state::KinState;
 use crate::world::{G1World, WorldConfig};
 
-pub use crate::reference::{Reference, START_CONTACT_Z};
+pub use crate::reference::Reference;
 
 pub use vms_config::eval::FallCauses;
-pub use vms_config::{ActionMode, EnvConfig, GainSet, Randomization, RsiNoise, Termination};
+pub use vms_config::{
+    ActionMode, EnvConfig, GainSet, KeybodyTermination, Randomization, RsiNoise, Termination,
+};
 
 /// The observation layouts of an env config for a robot.
 pub fn layouts(config: &EnvConfig, robot: &Robot) -> ObsLayouts {
@@ -66,6 +73,9 @@ pub struct TrackingErrors {
     pub pos_mm: f64,
     /// Root linear velocity error [m/s].
     pub vel: f64,
+    /// Mean world-frame keybody deviation mean_k ‖p^K − p^K_ref‖ [m] (the strict success
+    /// criterion's measure; not one of the paper's four errors).
+    pub keybody_dev_m: f64,
 }
 
 impl TrackingErrors {
@@ -97,6 +107,13 @@ impl TrackingErrors {
                 / G1_DOF as f64,
             pos_mm: 1000.0 * (robot.root_pos - reference.root_pos).norm(),
             vel: (robot.root_lin_vel - reference.root_lin_vel).norm(),
+            keybody_dev_m: robot
+                .keybody_pos
+                .iter()
+                .zip(&reference.keybody_pos)
+                .map(|(a, b)| (a - b).norm())
+                .sum::<f64>()
+                / k,
         }
     }
 }
@@ -156,9 +173,12 @@ pub struct TrackingEnv {
     /// s of the termination curriculum (`runner.termination_curriculum`): the termination
     /// thresholds are multiplied by 1 + s; set by the learner during training, 0 otherwise.
     pub termination_slack: f64,
-    /// How far the episode's start was moved up to stand on the floor [m]: the assist's height
-    /// target moves with it.
-    start_lift: f64,
+    /// Δz: how far the start placement moved the root above the reference frame's root [m];
+    /// the reference the episode is compared with carries the same shift throughout.
+    reference_lift: f64,
+    /// Indices into the keybodies of the end effectors (hands, ankles) of the
+    /// end-effector-height termination.
+    end_effectors: Vec<usize>,
 }
 
 fn uniform(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
@@ -221,7 +241,14 @@ impl TrackingEnv {
             fk_buf: vec![Isometry3::identity(); robot.model.links.len()],
             assist_scale: 0.0,
             termination_slack: 0.0,
-            start_lift: 0.0,
+            reference_lift: 0.0,
+            end_effectors: robot
+                .keybodies
+                .iter()
+                .enumerate()
+                .filter(|(_, k)| k.name.ends_with("hand") || k.name.ends_with("ankle"))
+                .map(|(i, _)| i)
+                .collect(),
         };
         env.reset(seed);
         env
@@ -336,7 +363,8 @@ impl TrackingEnv {
             r.root_ang_vel + Vector3::new(g(n.root_ang_vel), g(n.root_ang_vel), g(n.root_ang_vel));
         let mut root = Isometry3::from_parts(Translation3::from(pos), rot);
         self.refs[motion].place(start_frame, self.robot, &mut root, &q, &mut self.fk_buf);
-        self.start_lift = root.translation.z - pos.z;
+        self.reference_lift = root.translation.z - r.root_pos.z;
+        self.obs.set_reference_lift(self.reference_lift);
         self.world
             .set_state(&root, &q, &[v.x, v.y, v.z, w.x, w.y, w.z], &r.q_vel);
         self.last_torques = [0.0; G1_DOF];
@@ -376,20 +404,34 @@ impl TrackingEnv {
         self.frame()..self.frame() + self.config.horizon.max(1)
     }
 
-    /// The reference states of `reward_window_frames` (clamped at the clip's end).
+    /// Δz: the vertical shift of the reference this episode is compared with [m] (the start
+    /// placement's; 0 for a start exactly on a grounded reference frame).
+    pub fn reference_lift(&self) -> f64 {
+        self.reference_lift
+    }
+
+    /// Reference frame `t` as this episode tracks it: raised by [`Self::reference_lift`].
+    pub fn reference_frame(&self, t: usize) -> KinState {
+        let mut k = self.reference().frame(t);
+        k.lift(self.reference_lift);
+        k
+    }
+
+    /// The reference states of `reward_window_frames` (clamped at the clip's end), shifted.
     fn window(&self) -> Vec<KinState> {
-        let r = self.reference();
-        self.reward_window_frames().map(|t| r.frame(t)).collect()
+        self.reward_window_frames()
+            .map(|t| self.reference_frame(t))
+            .collect()
     }
 
     /// A kinematic step for evaluation checks: instead of simulating, the robot is set to the
-    /// reference frame `frame() + 1 + shift` (clamped to the clip) and the step is scored as a
-    /// policy step with a zero action. `shift = 0` replays the reference (zero tracking errors
+    /// reference frame `frame() + 1 + shift` (clamped to the clip; as this episode carries it)
+    /// and the step is scored as a policy step with a zero action. `shift = 0` replays the reference (zero tracking errors
     /// when frames are aligned); `shift = 1` is an off-by-one trajectory with known errors.
     pub fn step_replay(&mut self, shift: isize) -> StepResult {
         let last = self.reference().clip.frames() as isize - 1;
         let t = (self.frame() as isize + 1 + shift).clamp(0, last) as usize;
-        let r = self.reference().frame(t);
+        let r = self.reference_frame(t);
         let v = r.root_twist6();
         self.world.set_state(&r.root_pose(), &r.q, &v, &r.q_vel);
         self.last_torques = [0.0; G1_DOF];
@@ -434,7 +476,7 @@ impl TrackingEnv {
         let r = self.reference();
         let t = (self.frame() + 1).min(r.clip.frames() - 1);
         crate::assist::RootTarget {
-            pos: r.clip.root_pos[t] + Vector3::new(0.0, 0.0, self.start_lift),
+            pos: r.clip.root_pos[t] + Vector3::new(0.0, 0.0, self.reference_lift),
             rot: r.clip.root_rot[t],
             lin_vel: r.track.root_lin_vel[t],
             ang_vel: r.track.root_ang_vel[t],
@@ -562,20 +604,23 @@ impl TrackingEnv {
     }
 
     /// The termination thresholds (widened by 1 + `termination_slack`) the current state
-    /// exceeds against reference state `r`.
+    /// exceeds against reference state `r` (shifted as the episode carries it).
     fn fall_causes(&self, r: &KinState) -> FallCauses {
         let t = &self.config.termination;
         let widen = 1.0 + self.termination_slack;
         let s = &self.state;
         let up = |q: &UnitQuaternion<f64>| (q.inverse() * Vector3::z()).z;
+        let pairs = || s.keybody_pos.iter().zip(&r.keybody_pos);
         FallCauses {
             root_height: (s.root_pos.z - r.root_pos.z).abs() > widen * t.root_height_dev,
             tilt: (up(&s.root_rot) - up(&r.root_rot)).abs() > widen * t.tilt_dev,
-            keybody: s
-                .keybody_pos
-                .iter()
-                .zip(&r.keybody_pos)
-                .any(|(a, b)| (a - b).norm() > widen * t.keybody_dev),
+            keybody: t.keybody == KeybodyTermination::World
+                && pairs().any(|(a, b)| (a - b).norm() > widen * t.keybody_dev),
+            end_effector: t.keybody == KeybodyTermination::EndEffectorHeight
+                && self.end_effectors.iter().any(|&k| {
+                    (s.keybody_pos[k].z - r.keybody_pos[k].z).abs()
+                        > widen * t.end_effector_height_dev
+                }),
             non_finite: !s.root_pos.iter().all(|x| x.is_finite()),
         }
     }

@@ -21,6 +21,9 @@ pub struct ObsBuilder {
     last_action: [f64; G1_DOF],
     /// The last K steps' features [q, q̇, ω, Δr(6D), a], oldest first.
     history: VecDeque<Vec<f32>>,
+    /// Δz: the episode's vertical shift of the reference [m] (`TrackingEnv::reference_lift`;
+    /// 0 unless set): Δp compares the robot with the reference raised by it.
+    reference_lift: f64,
 }
 
 impl ObsBuilder {
@@ -29,7 +32,13 @@ impl ObsBuilder {
             layouts,
             last_action: [0.0; G1_DOF],
             history: VecDeque::new(),
+            reference_lift: 0.0,
         }
+    }
+
+    /// Sets Δz, the vertical shift of the reference for the episode (before `reset`).
+    pub fn set_reference_lift(&mut self, dz: f64) {
+        self.reference_lift = dz;
     }
 
     pub fn layouts(&self) -> &ObsLayouts {
@@ -89,7 +98,8 @@ impl ObsBuilder {
     /// (cleared first); the goal previews frames t+1 … t+H, clamped to the clip.
     pub fn teacher_obs(&self, s: &KinState, rf: &Reference, frame: usize, out: &mut Vec<f32>) {
         out.clear();
-        let r = rf.frame(frame);
+        let mut r = rf.frame(frame);
+        r.lift(self.reference_lift);
         let inv = s.root_rot.inverse();
         let mut w = Writer::new(out, &self.layouts.teacher_state);
         w.put("q", s.q.iter().copied());

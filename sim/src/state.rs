@@ -48,6 +48,18 @@ impl KinState {
         }
     }
 
+    /// Raises the state by `dz` [m]: the root and the world keybody positions (relative
+    /// quantities, rotations and velocities do not change).
+    pub fn lift(&mut self, dz: f64) {
+        if dz == 0.0 {
+            return;
+        }
+        self.root_pos.z += dz;
+        for p in &mut self.keybody_pos {
+            p.z += dz;
+        }
+    }
+
     /// The robot's state from its root pose and twist (world; v is the root-origin velocity) and
     /// joints; keybody velocities from the keybody Jacobians. `buf` holds one pose per link.
     pub fn from_robot(

@@ -441,6 +441,7 @@ fn adaptive_sampling_favours_where_episodes_fail_and_stays_deterministic() {
     cfg.randomization.enabled = false;
     cfg.rsi = vms_sim::env::RsiNoise::off();
     cfg.gains = vms_sim::env::GainSet::Stand;
+    cfg.termination.keybody = vms_sim::env::KeybodyTermination::World;
     cfg.termination.keybody_dev = 0.15;
     let run = |threads: usize| {
         let pool = rayon::ThreadPoolBuilder::new()
@@ -625,34 +626,102 @@ fn a_termination_names_the_thresholds_its_step_exceeded() {
         }
     };
     let far = 1e3;
-    // (root_height_dev, keybody_dev, tilt_dev) → the one cause expected: (height, tilt, keybody).
-    for (thresholds, (root_height, tilt, keybody)) in [
-        ((0.1, far, far), (true, false, false)),
-        ((far, far, 0.2), (false, true, false)),
-        ((far, 0.2, far), (false, false, true)),
+    use vms_sim::env::KeybodyTermination::{EndEffectorHeight, World};
+    // (mode, root_height_dev, end-effector or world keybody threshold, tilt_dev) → the one
+    // cause expected: (height, tilt, world keybody, end-effector height).
+    for (mode, thresholds, (root_height, tilt, keybody, end_effector)) in [
+        (World, (0.1, far, far), (true, false, false, false)),
+        (World, (far, far, 0.2), (false, true, false, false)),
+        (World, (far, 0.2, far), (false, false, true, false)),
+        (
+            EndEffectorHeight,
+            (far, 0.1, far),
+            (false, false, false, true),
+        ),
     ] {
         let r = end(Termination {
             root_height_dev: thresholds.0,
+            keybody: mode,
             keybody_dev: thresholds.1,
+            end_effector_height_dev: thresholds.1,
             tilt_dev: thresholds.2,
         });
         let expected = FallCauses {
             root_height,
             tilt,
             keybody,
+            end_effector,
             non_finite: false,
         };
         assert!(r.terminated(), "{expected:?}");
         assert_eq!(r.fall, expected);
     }
     // Nothing within reach: the episode runs to the clip's end and names no threshold.
-    let none = end(Termination {
-        root_height_dev: far,
-        keybody_dev: far,
-        tilt_dev: far,
-    });
-    assert!(none.truncated && !none.terminated());
-    assert_eq!(none.fall, FallCauses::default());
+    for keybody in [World, EndEffectorHeight] {
+        let none = end(Termination {
+            root_height_dev: far,
+            keybody,
+            keybody_dev: far,
+            end_effector_height_dev: far,
+            tilt_dev: far,
+        });
+        assert!(none.truncated && !none.terminated());
+        assert_eq!(none.fall, FallCauses::default());
+    }
+}
+
+/// Horizontal drift never ends an episode under the default end-effector-height test, and
+/// does under the world-frame keybody test: the standing clip moved 1.5 m sideways from frame 10
+/// on (a reference the robot cannot follow; it starts at rest at frame 0).
+#[test]
+fn horizontal_drift_ends_an_episode_only_under_the_world_keybody_test() {
+    use vms_sim::env::{KeybodyTermination, Termination};
+    let robot = Robot::g1();
+    let mut clip = reference("stand").clip.clone();
+    for p in clip.root_pos.iter_mut().skip(10) {
+        p.x += 1.5;
+    }
+    let refs = Arc::new(vec![Reference::new(clip, robot)]);
+    for (keybody, ends) in [
+        (KeybodyTermination::EndEffectorHeight, false),
+        (KeybodyTermination::World, true),
+    ] {
+        let config = EnvConfig {
+            termination: Termination {
+                keybody,
+                ..Termination::default()
+            },
+            randomization: vms_sim::env::Randomization {
+                enabled: false,
+                ..Default::default()
+            },
+            rsi: vms_sim::env::RsiNoise::off(),
+            gains: vms_sim::env::GainSet::Stand,
+            ..EnvConfig::default()
+        };
+        let mut e = TrackingEnv::new(robot, refs.clone(), config, 1);
+        e.reset_at(1, 0, 0).unwrap();
+        let mut last = None;
+        for _ in 0..12 {
+            let a = e.reference_action();
+            let r = e.step(&a);
+            let end = r.terminated();
+            last = Some(r);
+            if end {
+                break;
+            }
+        }
+        let r = last.unwrap();
+        assert_eq!(r.terminated(), ends, "{keybody:?}: {:?}", r.fall);
+        let want = if ends { 10 } else { 12 };
+        assert_eq!(
+            e.frame(),
+            want,
+            "{keybody:?}: stopped at frame {}",
+            e.frame()
+        );
+        assert!(r.errors.keybody_dev_m > 1.0, "{}", r.errors.keybody_dev_m);
+    }
 }
 
 /// The robot's lowest body point at its current state [m].
@@ -674,9 +743,10 @@ fn an_episode_starts_on_the_floor_whatever_height_the_clip_has_and_a_hop_stays_a
             p.z += dz + if (10..15).contains(&i) { 0.2 } else { 0.0 };
         }
         let r = Reference::new(clip, robot);
-        assert!((r.floor_z() - (stand.floor_z() + dz)).abs() < 1e-9);
+        let level = |r: &Reference| r.floor.as_ref().unwrap().level;
+        assert!((level(&r) - (level(&stand) + dz)).abs() < 1e-9);
         assert_eq!(r.clearance(0), 0.0);
-        assert!((r.clearance(12) - 0.2).abs() < 1e-9, "{}", r.clearance(12));
+        assert!((r.clearance(12) - 0.2).abs() < 1e-6, "{}", r.clearance(12));
         // Default RSI noise (root height and joint angles noised), several seeds.
         let mut e = TrackingEnv::new(robot, Arc::new(vec![r]), EnvConfig::default(), 1);
         for seed in 0..4 {
@@ -692,6 +762,93 @@ fn an_episode_starts_on_the_floor_whatever_height_the_clip_has_and_a_hop_stays_a
                 (low - 0.2).abs() < 1e-6,
                 "clip at {dz:+} m: the hop starts at {low:.4} m, not 0.2 m"
             );
+        }
+    }
+}
+
+/// One dip frame (a foot 9 cm under the floor) lifts none of the clip's starts into the air
+/// (the frames around it, whose feet move fast, are the only non-stance frames, and their
+/// lowest points are on the floor); the grounded reference stands on z = 0.
+#[test]
+fn one_dip_frame_does_not_lift_the_starts() {
+    let robot = Robot::g1();
+    let mut clip = reference("stand").clip.clone();
+    clip.root_pos[30].z -= 0.09;
+    let r = Reference::new(clip, robot);
+    let f = r.floor.as_ref().unwrap();
+    let flight: Vec<usize> = (0..r.clip.frames()).filter(|&t| f.flight(t)).collect();
+    assert!(flight.iter().all(|t| (28..=32).contains(t)), "{flight:?}");
+    assert!((0..r.clip.frames()).all(|t| r.clearance(t) < 1e-3));
+    let low = |t: usize| r.track.lowest_z[t];
+    assert!(
+        low(0).abs() < 1e-3 && low(60).abs() < 1e-3,
+        "{} {}",
+        low(0),
+        low(60)
+    );
+    let config = EnvConfig {
+        rsi: vms_sim::env::RsiNoise::off(),
+        ..EnvConfig::default()
+    };
+    let mut e = TrackingEnv::new(robot, Arc::new(vec![r]), config, 1);
+    for t in [0, 29, 60] {
+        e.reset_at(1, 0, t).unwrap();
+        assert!(
+            e.reference_lift().abs() < 1e-3,
+            "frame {t}: lift {}",
+            e.reference_lift()
+        );
+        assert!(robot_lowest_z(&e).abs() < 1e-6);
+    }
+}
+
+/// One reference shift: an episode of a clip floating 12 cm above the floor starts on the floor
+/// and its reference carries the same shift — no start bias in the root height error, in the
+/// observation's Δp or in the evaluation's E_pos, during a PD replay of the clip.
+#[test]
+fn a_floating_clip_is_tracked_without_a_start_bias() {
+    let robot = Robot::g1();
+    let mut clip = reference("stand").clip.clone();
+    for p in &mut clip.root_pos {
+        p.z += 0.12;
+    }
+    let config = EnvConfig {
+        rsi: vms_sim::env::RsiNoise::off(),
+        randomization: vms_sim::env::Randomization {
+            enabled: false,
+            ..Default::default()
+        },
+        gains: vms_sim::env::GainSet::Stand,
+        ..EnvConfig::default()
+    };
+    let mut e = TrackingEnv::new(
+        robot,
+        Arc::new(vec![Reference::new(clip, robot)]),
+        config,
+        1,
+    );
+    for start in [0, 40] {
+        e.reset_at(1, 0, start).unwrap();
+        assert!(robot_lowest_z(&e).abs() < 1e-6);
+        let dz = e.robot_state().root_pos.z - e.reference_frame(start).root_pos.z;
+        assert!(dz.abs() < 1e-6, "start bias {dz}");
+        let mut obs = Vec::new();
+        e.teacher_obs(&mut obs);
+        let l = e.layouts().teacher_state.clone();
+        let f = l
+            .fields
+            .iter()
+            .find(|f| f.name == "root_pos_error")
+            .unwrap();
+        let dp = &obs[f.offset..f.offset + 3];
+        assert!(dp.iter().all(|x| x.abs() < 1e-4), "Δp {dp:?}");
+        for _ in 0..10 {
+            let a = e.reference_action();
+            let r = e.step(&a);
+            let s = e.robot_state().root_pos.z - e.reference_frame(e.frame()).root_pos.z;
+            assert!(s.abs() < 0.03, "root height error {s}");
+            assert!(r.errors.pos_mm < 80.0, "E_pos {}", r.errors.pos_mm);
+            assert!(!r.terminated());
         }
     }
 }

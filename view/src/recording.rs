@@ -101,6 +101,16 @@ impl ClipPoses {
     pub fn frames(&self) -> usize {
         self.q.len()
     }
+
+    /// The same poses raised by `dz` [m]: the reference as an episode with that start shift
+    /// tracks it (`TrackingEnv::reference_lift`).
+    pub fn lifted(&self, dz: f64) -> ClipPoses {
+        let mut c = self.clone();
+        for p in &mut c.root_pos {
+            p[2] += dz as f32;
+        }
+        c
+    }
 }
 
 /// What `index.json` says of one recording.
@@ -444,7 +454,7 @@ impl Recorder {
                 driver: self.driver.clone(),
             },
             steps: Vec::new(),
-            clip: poses.clone(),
+            clip: poses.lifted(o.env.reference_lift()),
         });
         rec.steps.push(step);
         if o.ended {

@@ -157,6 +157,7 @@ pub fn ending(success: bool, fall: &FallCauses) -> String {
         (fall.root_height, "root_height"),
         (fall.tilt, "tilt"),
         (fall.keybody, "keybody"),
+        (fall.end_effector, "end_effector"),
         (fall.non_finite, "non_finite"),
     ] {
         if on {

@@ -43,7 +43,11 @@ pub struct LossStats {
     pub value: f64,
     pub entropy: f64,
     pub kl: f64,
+    /// Fraction of the behaviour policy's own rows (all rows without mirrors) whose ratio lies
+    /// outside [1 − ε, 1 + ε].
     pub clip_fraction: f64,
+    /// The same over the mirrored rows of a symmetry-augmented batch (0 without them).
+    pub clip_fraction_mirror: f64,
     /// mean(‖μ − a_ref‖² / A) (0 without the imitation term).
     pub imitation: f64,
 }
@@ -87,7 +91,8 @@ pub fn ppo_loss(
             kl += (sigma[a] / so[a]).ln() + (so[a] * so[a] + dm * dm) / (2.0 * sigma[a] * sigma[a])
                 - 0.5;
         }
-        if t.kl_mask.is_empty() || t.kl_mask[r] {
+        let own = t.kl_mask.is_empty() || t.kl_mask[r];
+        if own {
             st.kl += kl as f64;
             kl_count += 1;
         }
@@ -98,7 +103,11 @@ pub fn ppo_loss(
         let (un, cl) = (ratio * adv, clipped * adv);
         st.surrogate -= un.min(cl) as f64;
         if (ratio - 1.0).abs() > eps {
-            st.clip_fraction += 1.0;
+            if own {
+                st.clip_fraction += 1.0;
+            } else {
+                st.clip_fraction_mirror += 1.0;
+            }
         }
         // d(min(ρÂ, clip(ρ)Â))/dρ: Â on the unclipped branch (or a tie), 0 once clipped.
         let dmin_dratio = if un <= cl || (lo..=hi).contains(&ratio) {
@@ -158,7 +167,8 @@ pub fn ppo_loss(
     st.surrogate /= rows as f64;
     st.value /= rows as f64;
     st.kl /= kl_count.max(1) as f64;
-    st.clip_fraction /= rows as f64;
+    st.clip_fraction /= kl_count.max(1) as f64;
+    st.clip_fraction_mirror /= (rows - kl_count).max(1) as f64;
     st.imitation /= rows as f64;
     st.entropy = entropy as f64;
     st

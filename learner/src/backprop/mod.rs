@@ -14,7 +14,7 @@ mod loss;
 use candle_core::Result;
 use candle_nn::VarMap;
 use rayon::prelude::*;
-use vms_policy::fused::{Exec, Program};
+use vms_policy::fused::{Exec, Precision, Program};
 use vms_policy::ActorConfig;
 
 pub use loss::{LossConfig, LossStats};
@@ -116,13 +116,14 @@ impl BackpropUpdate {
         critic_dim: usize,
         critic_hidden: &[usize],
         action_dim: usize,
+        precision: Precision,
     ) -> BackpropUpdate {
-        let actor = Program::actor(actor_cfg, actor_dim, action_dim);
+        let actor = Program::actor(actor_cfg, actor_dim, action_dim).with_precision(precision);
         let log_std = actor.n_params - action_dim;
         let critic_dims = vms_policy::critic_dims(critic_dim, critic_hidden);
         BackpropUpdate {
             actor: Net::new(actor),
-            critic: Net::new(Program::mlp("critic", &critic_dims)),
+            critic: Net::new(Program::mlp("critic", &critic_dims).with_precision(precision)),
             log_std,
             action_dim,
             targets: loss::Targets::default(),
@@ -248,6 +249,13 @@ impl BackpropUpdate {
             critic_lr,
         );
         norm
+    }
+
+    /// Raises every log σ below `min_log_std` to it (the σ floor, `ppo.min_std`).
+    pub fn floor_log_std(&mut self, min_log_std: f32) {
+        for l in &mut self.actor.theta[self.log_std..] {
+            *l = l.max(min_log_std);
+        }
     }
 
     /// The gradients of the last `gradients` call, by parameter name.

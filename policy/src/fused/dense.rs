@@ -6,7 +6,8 @@
 use multiversion::multiversion;
 use rayon::prelude::*;
 
-use super::gemm::{matmul, View, ViewMut};
+use super::gemm::{product, View, ViewMut};
+use super::Precision;
 
 /// Rows per partial sum of the bias gradient.
 const BIAS_BLOCK_ROWS: usize = 64;
@@ -109,10 +110,11 @@ fn elu_grad(y: f32) -> f32 {
 
 impl Dense {
     /// y = ELU?(x Wᵀ + b) for `rows` rows: the product, then one pass for bias and activation.
-    pub fn forward(&self, theta: &[f32], bufs: &mut [Vec<f32>], rows: usize) {
+    pub fn forward(&self, p: Precision, theta: &[f32], bufs: &mut [Vec<f32>], rows: usize) {
         let o = self.output;
         let mut out = std::mem::take(&mut bufs[o.buf]);
-        matmul(
+        product(
+            p,
             ViewMut {
                 data: &mut out[o.col..],
                 rows,
@@ -160,6 +162,7 @@ impl Dense {
     /// and, unless the input is the network's input, dL/dx into `grads[input.buf]`.
     pub fn backward(
         &self,
+        p: Precision,
         theta: &[f32],
         dtheta: &mut [f32],
         bufs: &[Vec<f32>],
@@ -201,7 +204,8 @@ impl Dense {
             cols: fo,
             ld: o.ld,
         };
-        matmul(
+        product(
+            p,
             ViewMut {
                 data: &mut dtheta[self.w..self.w + fo * self.fan_in],
                 rows: fo,
@@ -216,7 +220,8 @@ impl Dense {
         );
         if i.buf != INPUT {
             let mut dx = std::mem::take(&mut grads[i.buf]);
-            matmul(
+            product(
+                p,
                 ViewMut {
                     data: &mut dx[i.col..],
                     rows,

@@ -31,7 +31,19 @@ impl FusedActor {
         actions: usize,
         vars: &VarMap,
     ) -> Result<FusedActor, PolicyError> {
-        let mu = FusedNet::new(Program::actor(cfg, inputs, actions), vars)?;
+        Self::new_in(cfg, inputs, actions, vars, super::Precision::Fp32)
+    }
+
+    /// [`FusedActor::new`] with μ's products in `precision`.
+    pub fn new_in(
+        cfg: &ActorConfig,
+        inputs: usize,
+        actions: usize,
+        vars: &VarMap,
+        precision: super::Precision,
+    ) -> Result<FusedActor, PolicyError> {
+        let prog = Program::actor(cfg, inputs, actions).with_precision(precision);
+        let mu = FusedNet::new(prog, vars)?;
         // `actor.log_std` is the last parameter of the actor's θ.
         let theta = mu.theta();
         let log_std: Vec<f32> = theta[theta.len() - actions..]

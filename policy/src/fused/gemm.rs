@@ -33,6 +33,18 @@ fn check(rows: usize, cols: usize, ld: usize, len: usize) {
     assert!(span(rows, cols, ld) <= len, "view out of bounds");
 }
 
+impl<'a> View<'a> {
+    /// A dense row-major (rows × cols) matrix: leading dimension = cols.
+    pub fn dense(data: &'a [f32], rows: usize, cols: usize) -> View<'a> {
+        View {
+            data,
+            rows,
+            cols,
+            ld: cols,
+        }
+    }
+}
+
 impl View<'_> {
     /// (rows, cols, row stride, column stride) of op(self).
     fn op(&self, transpose: bool) -> (usize, usize, isize, isize) {
@@ -110,6 +122,39 @@ unsafe impl Sync for Raw {}
 thread_local! {
     /// Partial products of the split-K path, reused between calls.
     static SCRATCH: std::cell::RefCell<Vec<f32>> = const { std::cell::RefCell::new(Vec::new()) };
+}
+
+/// Panics unless the three views fit their slices (the first check of every product).
+pub(super) fn check_views(dst: &ViewMut, a: &View, b: &View) {
+    check(a.rows, a.cols, a.ld, a.data.len());
+    check(b.rows, b.cols, b.ld, b.data.len());
+    check(dst.rows, dst.cols, dst.ld, dst.data.len());
+}
+
+/// Products with a side shorter than this stay f32 under bf16 precision: the bf16 kernel
+/// packs and converts whole operands and fills 12 × 32 tiles, which a narrow output (the
+/// critic's value, the 23 actions, the router's 4 logits) or a short inner dimension does not
+/// repay; the gemm crate handles those shapes well.
+pub const BF16_MIN_SIDE: usize = 64;
+
+/// dst = [dst +] op(a) · op(b) in `precision`: f32 on the gemm crate ([`matmul`]) or bf16
+/// operands with f32 accumulation (`super::bf16::matmul`, AVX-512 BF16 only) where every side
+/// of the product is at least [`BF16_MIN_SIDE`].
+pub fn product(
+    precision: super::Precision,
+    dst: ViewMut,
+    accumulate: bool,
+    a: View,
+    ta: bool,
+    b: View,
+    tb: bool,
+) {
+    let k = if ta { a.rows } else { a.cols };
+    let small = dst.rows.min(dst.cols).min(k) < BF16_MIN_SIDE;
+    match precision {
+        super::Precision::Bf16 if !small => super::bf16::matmul(dst, accumulate, a, ta, b, tb),
+        _ => matmul(dst, accumulate, a, ta, b, tb),
+    }
 }
 
 /// dst = [dst +] op(a) · op(b), where op(x) is x or xᵀ.
@@ -227,7 +272,7 @@ pub fn matmul(dst: ViewMut, accumulate: bool, a: View, ta: bool, b: View, tb: bo
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     fn naive(a: &[f32], m: usize, k: usize, b: &[f32], n: usize) -> Vec<f32> {
@@ -258,43 +303,37 @@ mod tests {
         }
     }
 
-    fn products_match(m: usize, k: usize, n: usize) {
+    /// For an (m × k) · (k × n) product of fixed operands A and B, calls `f(A, B, ta, tb, op_a,
+    /// op_b)` for each of the four transposes, op_a and op_b laid out so that op(op_a) = A and
+    /// op(op_b) = B.
+    pub(crate) fn each_transpose(
+        m: usize,
+        k: usize,
+        n: usize,
+        mut f: impl FnMut(&[f32], &[f32], bool, bool, View, View),
+    ) {
         let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
         let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
-        let want = naive(&a, m, k, &b, n);
         let at = transpose(&a, m, k);
         let bt = transpose(&b, k, n);
         for (ta, tb) in [(false, false), (true, false), (false, true), (true, true)] {
             let av = if ta {
-                View {
-                    data: &at,
-                    rows: k,
-                    cols: m,
-                    ld: m,
-                }
+                View::dense(&at, k, m)
             } else {
-                View {
-                    data: &a,
-                    rows: m,
-                    cols: k,
-                    ld: k,
-                }
+                View::dense(&a, m, k)
             };
             let bv = if tb {
-                View {
-                    data: &bt,
-                    rows: n,
-                    cols: k,
-                    ld: k,
-                }
+                View::dense(&bt, n, k)
             } else {
-                View {
-                    data: &b,
-                    rows: k,
-                    cols: n,
-                    ld: n,
-                }
+                View::dense(&b, k, n)
             };
+            f(&a, &b, ta, tb, av, bv);
+        }
+    }
+
+    fn products_match(m: usize, k: usize, n: usize) {
+        each_transpose(m, k, n, |a, b, ta, tb, av, bv| {
+            let want = naive(a, m, k, b, n);
             // Into the middle columns of a wider buffer, accumulating onto 1.0.
             let ld = n + 4;
             let mut c = vec![1.0f32; m * ld];
@@ -337,6 +376,6 @@ mod tests {
                 assert_eq!(c[i * ld], 1.0);
                 assert_eq!(c[i * ld + n + 3], 1.0);
             }
-        }
+        });
     }
 }

@@ -55,6 +55,8 @@ pub struct Program {
     /// The buffer holding the output (its rows are exactly the output width).
     pub output: usize,
     n_gs: usize,
+    /// The number format of the dense layers' products (f32 unless set).
+    pub precision: super::Precision,
 }
 
 /// Activations and their gradients for one minibatch.
@@ -154,11 +156,18 @@ impl Builder {
             stages: self.stages,
             output,
             n_gs,
+            precision: super::Precision::Fp32,
         }
     }
 }
 
 impl Program {
+    /// The same program with its dense products in `p`.
+    pub fn with_precision(mut self, p: super::Precision) -> Program {
+        self.precision = p;
+        self
+    }
+
     /// A plain MLP (the critic, the MLP actor): `{prefix}.{i}.*`, ELU between layers.
     pub fn mlp(prefix: &str, dims: &[usize]) -> Program {
         let mut b = Builder::new(dims[0]);
@@ -345,7 +354,7 @@ impl Program {
         let rows = ex.rows;
         for stage in &self.stages {
             match stage {
-                Stage::Dense(l) => l.forward(theta, &mut ex.bufs, rows),
+                Stage::Dense(l) => l.forward(self.precision, theta, &mut ex.bufs, rows),
                 Stage::GramSchmidt { u, v, m, d, state } => {
                     let mut out = std::mem::take(&mut ex.bufs[*v]);
                     gram_schmidt::forward(
@@ -370,7 +379,9 @@ impl Program {
         let rows = ex.rows;
         for stage in self.stages.iter().rev() {
             match stage {
-                Stage::Dense(l) => l.backward(theta, dtheta, &ex.bufs, &mut ex.grads, rows),
+                Stage::Dense(l) => {
+                    l.backward(self.precision, theta, dtheta, &ex.bufs, &mut ex.grads, rows)
+                }
                 Stage::GramSchmidt { u, v, m, d, state } => {
                     let mut g = std::mem::take(&mut ex.grads[*v]);
                     let mut du = std::mem::take(&mut ex.grads[u.buf]);

@@ -1,0 +1,48 @@
+use std::time::Instant;
+use vms_policy::fused::gemm::{matmul, View, ViewMut};
+fn main() {
+    let shapes = [
+        (4096usize, 800usize, 512usize, false, true),
+        (4096, 512, 256, false, true),
+        (512, 4096, 800, true, false),
+        (4096, 512, 800, false, false),
+    ];
+    for (m, k, n, ta, tb) in shapes {
+        let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();
+        let b: Vec<f32> = (0..k * n).map(|i| (i as f32 * 0.11).cos()).collect();
+        let av = if ta {
+            View::dense(&a, k, m)
+        } else {
+            View::dense(&a, m, k)
+        };
+        let bv = if tb {
+            View::dense(&b, n, k)
+        } else {
+            View::dense(&b, k, n)
+        };
+        let mut c = vec![0.0f32; m * n];
+        for (name, bf) in [("fp32", false), ("bf16", true)] {
+            let mut best = f64::MAX;
+            for _ in 0..5 {
+                let t = Instant::now();
+                let dst = ViewMut {
+                    data: &mut c,
+                    rows: m,
+                    cols: n,
+                    ld: n,
+                };
+                if bf {
+                    vms_policy::fused::bf16::matmul(dst, false, av, ta, bv, tb)
+                } else {
+                    matmul(dst, false, av, ta, bv, tb)
+                }
+                best = best.min(t.elapsed().as_secs_f64());
+            }
+            println!(
+                "{m}x{k}x{n} ta={ta} tb={tb} {name}: {:.2} ms, {:.0} GFLOP/s",
+                best * 1e3,
+                2.0 * (m * n * k) as f64 / best / 1e9
+            );
+        }
+    }
+}
