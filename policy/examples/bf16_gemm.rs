@@ -1,6 +1,16 @@
+//! The fused kernels' products in f32 (the gemm crate) and bf16 (`vms_policy::fused::bf16`) on
+//! the shapes of the paper-sized update, best of 5 each, GFLOP/s:
+//! `cargo run --release -p vms-policy --example bf16_gemm` (`RAYON_NUM_THREADS=1` for one thread).
+
 use std::time::Instant;
+
 use vms_policy::fused::gemm::{matmul, View, ViewMut};
+
 fn main() {
+    if !vms_policy::fused::bf16::available() {
+        println!("skipped: this CPU has no AVX-512 BF16 (avx512_bf16)");
+        return;
+    }
     let shapes = [
         (4096usize, 800usize, 512usize, false, true),
         (4096, 512, 256, false, true),
