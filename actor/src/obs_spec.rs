@@ -312,7 +312,10 @@ pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) ->
             "keybody": t.keybody.name(),
             "end_effector_height_dev": t.end_effector_height_dev,
             "keybody_dev": t.keybody_dev,
-            "end_effectors": ["left_hand", "right_hand", "left_ankle", "right_ankle"],
+            "end_effectors": vms_sim::env::end_effectors(robot)
+                .into_iter()
+                .map(|k| robot.keybodies[k].name.clone())
+                .collect::<Vec<_>>(),
             "rules": "after each control step, against reference frame t raised by Δz: |p_z − \
                       p_ref,z| > root_height_dev; |g_z − g_ref,z| > tilt_dev with g = Rᵀ (0, 0, 1); \
                       keybody = end_effector_height: any end effector's |z_e − z_e,ref| > \

@@ -48,6 +48,18 @@ pub fn layouts(config: &EnvConfig, robot: &Robot) -> ObsLayouts {
     })
 }
 
+/// The keybodies (indices into `Robot::keybodies`) of the end-effector-height termination: the
+/// hands and the ankles.
+pub fn end_effectors(robot: &Robot) -> Vec<usize> {
+    robot
+        .keybodies
+        .iter()
+        .enumerate()
+        .filter(|(_, k)| k.name.ends_with("hand") || k.name.ends_with("ankle"))
+        .map(|(i, _)| i)
+        .collect()
+}
+
 /// Everything random about one episode (for exact replay).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct EpisodeInfo {
@@ -242,13 +254,7 @@ impl TrackingEnv {
             assist_scale: 0.0,
             termination_slack: 0.0,
             reference_lift: 0.0,
-            end_effectors: robot
-                .keybodies
-                .iter()
-                .enumerate()
-                .filter(|(_, k)| k.name.ends_with("hand") || k.name.ends_with("ankle"))
-                .map(|(i, _)| i)
-                .collect(),
+            end_effectors: end_effectors(robot),
         };
         env.reset(seed);
         env
@@ -610,12 +616,14 @@ impl TrackingEnv {
         let widen = 1.0 + self.termination_slack;
         let s = &self.state;
         let up = |q: &UnitQuaternion<f64>| (q.inverse() * Vector3::z()).z;
-        let pairs = || s.keybody_pos.iter().zip(&r.keybody_pos);
         FallCauses {
             root_height: (s.root_pos.z - r.root_pos.z).abs() > widen * t.root_height_dev,
             tilt: (up(&s.root_rot) - up(&r.root_rot)).abs() > widen * t.tilt_dev,
             keybody: t.keybody == KeybodyTermination::World
-                && pairs().any(|(a, b)| (a - b).norm() > widen * t.keybody_dev),
+                && s.keybody_pos
+                    .iter()
+                    .zip(&r.keybody_pos)
+                    .any(|(a, b)| (a - b).norm() > widen * t.keybody_dev),
             end_effector: t.keybody == KeybodyTermination::EndEffectorHeight
                 && self.end_effectors.iter().any(|&k| {
                     (s.keybody_pos[k].z - r.keybody_pos[k].z).abs()
