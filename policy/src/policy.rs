@@ -158,11 +158,6 @@ impl Policy {
         self.weights_changed();
     }
 
-    /// The number format of acting's products.
-    pub fn precision(&self) -> crate::fused::Precision {
-        self.precision
-    }
-
     pub fn device(&self) -> &Device {
         &self.device
     }
