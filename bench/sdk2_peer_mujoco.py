@@ -144,7 +144,7 @@ def main():
     robot = s2s.Robot(args.urdf, dict(spec, action=act))
     ref = s2s.load_clip(args.motion, robot, spec)
     m, d = robot.m, mujoco.MjData(robot.m)
-    s2s.start(robot, spec, ref, d)
+    s2s.start(robot, ref, d)
     base = d.qpos[:7].copy()
     names = spec["joint_names"]
     SLOTS.extend(MOTOR_JOINTS.index(n) for n in names)

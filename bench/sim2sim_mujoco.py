@@ -19,6 +19,7 @@ without the 23 joints).
 """
 import argparse
 import collections
+import copy
 import json
 import os
 import sys
@@ -31,7 +32,7 @@ except ImportError as e:  # the caller decides whether that is a skip or a failu
     print(f"sim2sim_mujoco.py: {e} (pip install -r bench/sim2sim-requirements.txt)", file=sys.stderr)
     sys.exit(3)
 
-SPEC_VERSION = 1
+SPEC_VERSION = 2
 HERE = os.path.dirname(os.path.abspath(__file__))
 
 
@@ -151,6 +152,14 @@ class Reference:
             fail(f"clip {self.name}: expected T × 3 root_pos, T × 4 root_quat_xyzw and T × {len(robot.qadr)} q")
         if abs(clip.get("fps", fps) - fps) > 1e-9:
             fail(f"clip {self.name}: {clip.get('fps')} fps, the policy runs at {fps}")
+        # The spec's grounding: every frame's root lowered by the floor under it, f(t); the
+        # clip's floor series come with it (`vms motion inspect --json` writes them).
+        if "floor_z" not in clip or "flight" not in clip:
+            fail(f"clip {self.name}: no floor_z/flight series (write the clip with `vms motion inspect --json`)")
+        floor, self.flight = np.array(clip["floor_z"], dtype=float), np.array(clip["flight"], dtype=bool)
+        if floor.shape != (n,) or self.flight.shape != (n,) or not np.all(np.isfinite(floor)):
+            fail(f"clip {self.name}: floor_z and flight must hold one finite value per frame ({n})")
+        self.pos[:, 2] -= floor
         self.n = n
         dt = 1.0 / fps
         self.rot = np.array([quat_mat(x) for x in quat])
@@ -171,6 +180,14 @@ class Reference:
 
     def at(self, t):
         return min(t, self.n - 1)
+
+    def lifted(self, dz):
+        """This reference raised by dz (the spec's reference shift Δz)."""
+        r = copy.copy(self)
+        r.pos = self.pos + [0.0, 0.0, dz]
+        r.kb_pos = [p + [0.0, 0.0, dz] for p in self.kb_pos]
+        r.lowest = [z + dz for z in self.lowest]
+        return r
 
 
 def state_of(robot, d):
@@ -238,17 +255,19 @@ def observation(spec, steps, ref):
     return row
 
 
-def start(robot, spec, ref, d):
-    """The spec's start: the reference's frame 0 (pose, twist, joint velocities), moved
-    vertically onto the floor (or to its clearance)."""
+def start(robot, ref, d):
+    """The spec's start: the grounded reference's frame 0 (pose, twist, joint velocities),
+    moved vertically so that its lowest point is on the floor (a foot in stance) or at the
+    frame's height above it (flight). Returns the reference raised by the start's shift Δz."""
     robot.set_pose(d, ref.pos[0], ref.quat[0], ref.q[0])
-    above = ref.lowest[0] - min(ref.lowest)
-    clearance = above if np.isfinite(above) and above > spec["start"]["contact_z"] else 0.0
+    low = ref.lowest[0]
+    clearance = max(low, 0.0) if ref.flight[0] and np.isfinite(low) else 0.0
     d.qpos[2] += clearance - robot.lowest(d)
     d.qvel[:3] = ref.vel[0]
     d.qvel[3:6] = ref.rot[0].T @ ref.ang_vel[0]  # MuJoCo: the free joint's ω in the body frame
     d.qvel[robot.dadr] = ref.q_vel[0]
     mujoco.mj_kinematics(robot.m, d)
+    return ref.lifted(d.qpos[2] - ref.pos[0][2])
 
 
 def load_spec(path):
@@ -276,9 +295,13 @@ def load_clip(path, robot, spec):
 def rollout(robot, spec, sess, ref, trace_steps, max_steps):
     m, act, term = robot.m, spec["action"], spec["termination"]
     d = mujoco.MjData(m)
-    start(robot, spec, ref, d)
+    ref = start(robot, ref, d)
+    names = [k["name"] for k in spec["keybodies"]]
+    if any(e not in names for e in term.get("end_effectors", [])):
+        fail(f"termination.end_effectors {term.get('end_effectors')}: not all among the keybodies {names}")
+    ee = np.array([names.index(e) for e in term.get("end_effectors", [])], dtype=int)
     kp, kd = np.array(act["kp"]), np.array(act["kd"])
-    effort, scale = np.array(act["effort_limit"]), act["action_scale"]
+    effort, scale = np.array(act["effort_limit"]), np.array(act["action_scale"], dtype=float)
     default = np.array(act["default_pos"])
     hist = spec["history"]["steps"]
     steps = collections.deque([{"state": state_of(robot, d), "frame": 0, "last_action": np.zeros(len(kp))}],
@@ -323,7 +346,10 @@ def rollout(robot, spec, sess, ref, trace_steps, max_steps):
         causes = {
             "root_height": bool(abs(s["p"][2] - ref.pos[f][2]) > term["root_height_dev"]),
             "tilt": bool(abs(s["R"][2, 2] - ref.rot[f][2, 2]) > term["tilt_dev"]),
-            "keybody": bool(np.any(np.linalg.norm(s["kp"] - ref.kb_pos[f], axis=1) > term["keybody_dev"])),
+            "keybody": bool(term["keybody"] == "world" and np.any(
+                np.linalg.norm(s["kp"] - ref.kb_pos[f], axis=1) > term["keybody_dev"])),
+            "end_effector": bool(term["keybody"] == "end_effector_height" and np.any(
+                np.abs(s["kp"][ee, 2] - ref.kb_pos[f][ee, 2]) > term["end_effector_height_dev"])),
             "non_finite": bool(not np.all(np.isfinite(s["p"]))),
         }
         if any(causes.values()):
@@ -338,7 +364,7 @@ def metrics(rollouts):
     frames = sum(r["frames"] for r in rollouts)
     total = sum((r["sums"] for r in rollouts), np.zeros(4))
     mean = total / frames if frames else np.zeros(4)
-    term = {"failed": 0, "root_height": 0, "tilt": 0, "keybody": 0, "non_finite": 0}
+    term = {"failed": 0, "root_height": 0, "tilt": 0, "keybody": 0, "end_effector": 0, "non_finite": 0}
     for r in rollouts:
         if not r["success"]:
             term["failed"] += 1

@@ -127,7 +127,10 @@ fn inspect(file: PathBuf, options: ReadOptions, as_json: bool) -> anyhow::Result
             "lowest_z": m.track.lowest_z,
             "floor": floor,
         });
-        if let (Some(o), serde_json::Value::Object(series)) = (v.as_object_mut(), c.series_json()) {
+        // The clip's series and its floor's.
+        if let (Some(o), serde_json::Value::Object(series)) =
+            (v.as_object_mut(), vms_motion::ground::clip_json(c, robot))
+        {
             o.extend(series);
         }
         println!("{}", serde_json::to_string(&v)?);

@@ -126,6 +126,23 @@ pub fn python(given: Option<&str>) -> String {
         .unwrap_or_else(|| "python3".into())
 }
 
+/// The clip JSON of a reference for the MuJoCo script: the grounded clip's series
+/// (`MotionClip::series_json`) with its floor series as `vms motion inspect --json` writes them
+/// (`Floor::series_json`): `floor_z` 0 at every frame (the clip is grounded already) and
+/// `flight`, which frames are flight frames.
+fn clip_json(r: &Reference) -> Value {
+    let mut v = r.clip.series_json();
+    let n = r.clip.frames();
+    if let Some(o) = v.as_object_mut() {
+        o.insert("floor_z".into(), json!(vec![0.0; n]));
+        o.insert(
+            "flight".into(),
+            json!((0..n).map(|t| r.flight(t)).collect::<Vec<_>>()),
+        );
+    }
+    v
+}
+
 /// The comparison of `loaded` (reports name it `name`) on `refs` in both engines, the first
 /// `trace_steps` control steps' rows and actions compared.
 pub fn compare(
@@ -176,7 +193,7 @@ pub fn compare(
 
     // MuJoCo, from the export and the clips alone.
     let onnx = vms_actor::export::onnx(loaded, robot)?;
-    let series: Vec<Value> = refs.iter().map(|r| r.clip.series_json()).collect();
+    let series: Vec<Value> = refs.iter().map(clip_json).collect();
     let tmp = tempfile::tempdir().context("a temporary folder")?;
     let (mj, mj_trace) = mujoco(python, tmp.path(), &onnx, &series, trace_steps)?;
 

@@ -145,6 +145,31 @@ fn motion_inspect_json_contract() {
     );
     assert!(lowest(&g) > lowest(&v), "grounded: {}", lowest(&g));
     assert_eq!(floor(&g, "frame0_drop_m"), 0.0);
+    // The floor's per-frame series: f(t) of the clip as it came (the offset the grounding
+    // removes, up to its drift) and which frames are flight frames (those the report counts
+    // out of the stance fraction).
+    let f: Vec<f64> = v["floor_z"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|z| z.as_f64().unwrap())
+        .collect();
+    assert_eq!(f.len(), 253);
+    let drift = floor(&v, "drift_m");
+    assert!(
+        f.iter()
+            .all(|z| (z + floor(&v, "offset_m")).abs() <= drift + 1e-9),
+        "{:?}",
+        &f[..5]
+    );
+    let flight = v["flight"].as_array().unwrap();
+    assert_eq!(flight.len(), 253);
+    let in_flight = flight.iter().filter(|x| **x == true).count() as f64;
+    assert!(
+        (in_flight - (1.0 - floor(&v, "stance_fraction")) * 253.0).abs() < 1e-6,
+        "{in_flight} flight frames, {}",
+        v["floor"]
+    );
     let kinds: Vec<&str> = g["warnings"]
         .as_array()
         .unwrap()

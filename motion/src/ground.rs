@@ -30,3 +30,19 @@ pub fn ground(clip: &mut MotionClip, robot: &Robot) -> Option<Floor> {
     }
     Some(floor)
 }
+
+/// The clip JSON that `vms motion inspect --json` prints and the MuJoCo scripts read
+/// (`bench/sim2sim_mujoco.py`): the clip's series (`MotionClip::series_json`) with its floor's
+/// (`Floor::series_json`: `floor_z`, f(t), and `flight`; 0 and no flight where it has none).
+pub fn clip_json(clip: &MotionClip, robot: &Robot) -> serde_json::Value {
+    let n = clip.frames();
+    let floor = Floor::estimate(&MotionTrack::new(clip, robot), clip.fps).map_or_else(
+        || serde_json::json!({"floor_z": vec![0.0; n], "flight": vec![false; n]}),
+        |f| f.series_json(),
+    );
+    let mut v = clip.series_json();
+    if let (Some(o), serde_json::Value::Object(f)) = (v.as_object_mut(), floor) {
+        o.extend(f);
+    }
+    v
+}

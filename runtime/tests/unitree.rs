@@ -98,7 +98,11 @@ fn clip_json(dir: &Path) -> PathBuf {
     let spec = vms_motion::builtin::find("squat").unwrap();
     let clip = vms_motion::builtin::generate(spec, robot).unwrap();
     let json = dir.join("squat.json");
-    std::fs::write(&json, clip.series_json().to_string()).unwrap();
+    std::fs::write(
+        &json,
+        vms_motion::ground::clip_json(&clip, robot).to_string(),
+    )
+    .unwrap();
     json
 }
 
