@@ -13,7 +13,7 @@
 //! | `vms.encoder` | JSON, with a history encoder only: `history_offset`, `history_dim` (where its K·F history is in the input), `steps`, `features`, `latent`, `channels`, `kernel`, `stride` |
 //! | `vms.joint_names` | JSON list, the 23-DoF order of actions and joint observations |
 //! | `vms.default_pos` | JSON list [rad] (q* = default_pos + action_scale · a) |
-//! | `vms.action_scale` | number |
+//! | `vms.action_scale` | JSON list [rad], per joint (`env.action_scale`: the robot's one scale, or 0.25 · effort_limit / kp) |
 //! | `vms.action_mode` | `absolute` (q* = default_pos + action_scale · a) or `residual` (q* = q_ref(t + 1) + action_scale · a: the next reference frame's joints, which the runtime reads from the clip it tracks) |
 //! | `vms.kp`, `vms.kd` | JSON lists [N m/rad], [N m s/rad], the training gains |
 //! | `vms.effort_limit` | JSON list [N m] |
@@ -82,7 +82,7 @@ pub fn metadata(loaded: &LoadedPolicy, robot: &Robot) -> Vec<(String, String)> {
         ),
         (
             "vms.action_scale".into(),
-            robot.config.action_scale.to_string(),
+            s(serde_json::json!(act.action_scale.to_vec())),
         ),
         ("vms.action_mode".into(), cfg.env.action.name().into()),
         ("vms.kp".into(), s(serde_json::json!(act.kp.to_vec()))),

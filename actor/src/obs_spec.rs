@@ -23,12 +23,14 @@
 
 use serde_json::{json, Value};
 use vms_config::obs::{Layout, ROT6D};
-use vms_config::{ActionMode, EnvConfig, GainSet, ObservationKind};
+use vms_config::{ActionMode, EnvConfig, ObservationKind};
 use vms_robot::{JointKind, Robot, G1_DOF};
-use vms_sim::actuation::Gains;
 
-/// Version of the spec's format; a runtime refuses a version it does not know.
-pub const OBS_SPEC_VERSION: u32 = 1;
+/// Version of the spec's format; a runtime refuses a version it does not know. 2: the start
+/// grounds the clip by its floor (`start.contact_z` gone; the clip JSON carries `floor_z` and
+/// `flight`), the reference is raised by the start's shift Δz, and the keybody termination has
+/// modes (`termination.keybody`, `end_effectors`, `end_effector_height_dev`).
+pub const OBS_SPEC_VERSION: u32 = 2;
 
 /// The quantities a field can hold, each with its definition. R, p: the root (pelvis) rotation
 /// matrix and position in the world; v, ω: the world linear velocity of the root's origin and
@@ -37,7 +39,11 @@ pub const OBS_SPEC_VERSION: u32 = 1;
 pub const QUANTITIES: [(&str, &str); 13] = [
     ("joint_pos", "q_j: joint angle [rad]"),
     ("joint_vel", "q̇_j: joint velocity [rad/s]"),
-    ("root_lin_vel_local", "Rᵀ v [m/s]"),
+    (
+        "root_lin_vel_local",
+        "Rᵀ v [m/s], v the world velocity of the root link's origin (not its centre of mass; \
+         MuJoCo's free-joint qvel[0:3])",
+    ),
     (
         "root_ang_vel_local",
         "Rᵀ ω [rad/s] (MuJoCo's free-joint qvel[3:6])",
@@ -82,15 +88,15 @@ pub struct Actuation {
     pub effort: [f64; G1_DOF],
     /// Armature (reflected rotor inertia) [kg m²].
     pub armature: [f64; G1_DOF],
+    /// scale_j of q*_j = b_j + scale_j · a_j [rad] (`env.action_scale`).
+    pub action_scale: [f64; G1_DOF],
 }
 
 impl Actuation {
     pub fn of(env: &EnvConfig, robot: &Robot) -> Actuation {
-        let gains = match env.gains {
-            GainSet::Robot => Gains::from_robot(robot),
-            GainSet::Stand => vms_sim::stand_gains(robot),
-        };
+        let gains = vms_sim::gains_of(env.gains, robot);
         Actuation {
+            action_scale: vms_sim::actuation::action_scale(env.action_scale, robot, &gains),
             kp: gains.kp,
             kd: gains.kd,
             effort: std::array::from_fn(|j| robot.model.dof_joint(j).limit.effort),
@@ -182,6 +188,48 @@ fn keybodies(robot: &Robot) -> Vec<Value> {
         .collect()
 }
 
+/// The physics a policy was trained in, as a second simulator must rebuild it: the contact
+/// model, the solver, joint damping and friction (none), the limits.
+fn physics(env: &EnvConfig) -> Value {
+    use vms_sim::articulated as art;
+    let contact = match env.engine {
+        vms_config::Engine::Articulated => format!(
+            "rigid, inelastic contacts of the robot's collision primitives (the URDF's spheres, \
+             capsules, boxes, cylinders) with the ground plane z = 0 only (no self-collision): \
+             closed-form points against the plane, kept within {} m above it (speculative); \
+             Coulomb friction in a circular cone |λ_t| ≤ μ λ_n with μ = friction, on both \
+             tangents of every point; impulses at the physics step, solved with the joint \
+             limits by projected Gauss–Seidel (at most pgs_sweeps sweeps, stop at {} N s); \
+             penetration beyond {} m removed at {} of it per step (Baumgarte)",
+            art::CONTACT_MARGIN,
+            art::IMPULSE_TOLERANCE,
+            art::PENETRATION_SLOP,
+            art::BAUMGARTE
+        ),
+        vms_config::Engine::Rapier => "rapier3d's multibody with its contact solver \
+            (solver_iterations per step): the robot's collision primitives against a ground \
+            plane only (no self-collision), friction μ on both, restitution 0"
+            .to_string(),
+    };
+    json!({
+        "engine": env.engine.to_string(),
+        "dt": vms_sim::PHYSICS_DT,
+        "gravity": [0.0, 0.0, -9.81],
+        "contact": contact,
+        "friction": vms_sim::WorldConfig::default().friction,
+        "friction_note": "μ at nominal physics (evaluation); training draws it per episode where \
+                          randomization is on",
+        "restitution": vms_sim::WorldConfig::default().restitution,
+        "pgs_sweeps": env.pgs_sweeps,
+        "solver_iterations": env.solver_iterations,
+        "joint_damping": 0.0,
+        "joint_friction_loss": 0.0,
+        "joints": "no passive damping or friction loss: the PD law is the only joint torque; \
+                   the URDF position limits are unilateral constraints in the contact solve; \
+                   action.armature adds to each joint's diagonal inertia",
+    })
+}
+
 /// The spec of the input row of a policy that reads `observation`, trained with `env` on `robot`.
 pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) -> Value {
     let layouts = vms_config::g1_layouts(env);
@@ -240,6 +288,10 @@ pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) ->
         },
         "joint_names": robot.model.dof_names(),
         "keybodies": keybodies(robot),
+        "keybody_offsets": "offset_pos and offset_quat_xyzw are the link's pose in its body's \
+                            frame: p_link = p_body + R_body · offset_pos, R_link = R_body · \
+                            R(offset_quat_xyzw)",
+        "physics": physics(env),
         "reference": {
             "fps": vms_motion::POLICY_FPS,
             "source": "the clip's root position, root rotation and 23 joint angles per frame at \
@@ -265,12 +317,25 @@ pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) ->
             "order": "oldest first: t−K+1 … t; step t−s holds that step's state and the action \
                       that led to it",
             "at_start": "K copies of the start state's features (its last_action zeros)",
+            "step_fields": ["joint_pos", "joint_vel", "root_ang_vel_local", "root_rot_error6d",
+                            "last_action"],
+            "steps_layout": "step t−s (s = K−1 … 0) is the `history` fields whose time is −s, \
+                             step_fields in that order, at offset block + (K−1−s) · features; \
+                             its root_rot_error6d is against the reference frame of that step, \
+                             its last_action the action that led to it",
         },
         "action": {
             "mode": env.action.name(),
-            "target": format!("q*_j = b_j + action_scale · a_j with b = {base}"),
+            "target": format!("q*_j = b_j + action_scale_j · a_j with b = {base}"),
             "base": base,
-            "action_scale": robot.config.action_scale,
+            "action_scale": act.action_scale.to_vec(),
+            "action_scale_rule": match env.action_scale {
+                vms_config::ActionScale::Robot => "the robot's one scale for every joint".to_string(),
+                vms_config::ActionScale::Effort => format!(
+                    "{} · effort_limit_j / kp_j",
+                    vms_sim::actuation::EFFORT_ACTION_FRACTION
+                ),
+            },
             "default_pos": robot.default_pose().to_vec(),
             "hold": format!(
                 "q* is held for the {} physics steps of a control step",
@@ -302,6 +367,9 @@ pub fn obs_spec(env: &EnvConfig, observation: ObservationKind, robot: &Robot) ->
             "stance_min_s": vms_motion::floor::STANCE_MIN_S,
             "drift_window_s": vms_motion::floor::DRIFT_WINDOW_S,
             "drift_smooth_s": vms_motion::floor::DRIFT_SMOOTH_S,
+            "joint_clamp": "the start's joint angles (the frame's, plus the RSI noise in \
+                            training; none in evaluation) are clamped to the URDF joint limits; \
+                            joint velocities are the reference's, unclamped",
             "reference_shift": "Δz = the start root's height − the grounded reference frame's: the \
                                 reference the episode is compared with (Δp, rewards, terminations, \
                                 metrics) is raised by Δz for the whole episode",

@@ -244,3 +244,75 @@ fn the_spec_carries_each_keybody_from_its_body_to_its_link() {
     // The head and hand frames are fixed links on the torso and the (locked-wrist) arms.
     assert!(moved >= 3, "{moved} keybodies sit on another body");
 }
+
+/// What a second simulator must not guess is in the spec and says what this engine does: the
+/// contact model and its constants, no joint damping or friction loss, the nominal friction,
+/// the solver effort of the config; and the history's `steps_layout` is where the fields are.
+#[test]
+fn the_spec_states_the_physics_and_the_history_layout() {
+    let robot = Robot::g1();
+    let mut cfg = TrainConfig::preset("smoke").unwrap().env;
+    cfg.history = 4;
+    cfg.pgs_sweeps = 13;
+    let spec = obs_spec(&cfg, ObservationKind::Student, robot);
+    let p = &spec["physics"];
+    assert_eq!(p["engine"], "articulated");
+    assert_eq!(p["pgs_sweeps"], 13);
+    assert_eq!(p["friction"], 1.0);
+    assert_eq!(p["restitution"], 0.0);
+    assert_eq!(p["joint_damping"], 0.0);
+    assert_eq!(p["joint_friction_loss"], 0.0);
+    assert_eq!(p["dt"], vms_sim::PHYSICS_DT);
+    let contact = p["contact"].as_str().unwrap();
+    assert!(contact.contains("no self-collision"), "{contact}");
+    assert!(
+        contact.contains(&vms_sim::articulated::CONTACT_MARGIN.to_string()),
+        "{contact}"
+    );
+    cfg.engine = vms_config::Engine::Rapier;
+    let rapier = obs_spec(&cfg, ObservationKind::Student, robot);
+    assert_eq!(rapier["physics"]["engine"], "rapier");
+    assert!(spec["start"]["joint_clamp"].as_str().is_some());
+    assert!(spec["keybody_offsets"].as_str().unwrap().contains("R_body"));
+
+    // Step t−s of the history: its fields in step_fields order, at block + (K−1−s)·features.
+    let h = &spec["history"];
+    let (k, features) = (
+        h["steps"].as_i64().unwrap(),
+        h["features"].as_i64().unwrap(),
+    );
+    let block = spec["blocks"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|b| b["name"] == "history")
+        .unwrap()["offset"]
+        .as_i64()
+        .unwrap();
+    let order: Vec<&str> = h["step_fields"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|f| f.as_str().unwrap())
+        .collect();
+    for s in 0..k {
+        let fields: Vec<&Value> = spec["fields"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .filter(|f| f["block"] == "history" && f["time"] == -s)
+            .collect();
+        let names: Vec<&str> = fields
+            .iter()
+            .map(|f| f["quantity"].as_str().unwrap())
+            .collect();
+        assert_eq!(names, order, "step t-{s}");
+        assert_eq!(
+            fields[0]["offset"].as_i64().unwrap(),
+            block + (k - 1 - s) * features,
+            "step t-{s}"
+        );
+        let width: i64 = fields.iter().map(|f| f["dim"].as_i64().unwrap()).sum();
+        assert_eq!(width, features, "step t-{s}");
+    }
+}

@@ -271,6 +271,28 @@ pub enum GainSet {
     Stand,
 }
 
+/// The scale of the action per joint in q*_j = b_j + scale_j · a_j.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum ActionScale {
+    /// The robot config's one scale for every joint (0.25 rad; PBHC, the paper).
+    #[default]
+    Robot,
+    /// 0.25 · τmax_j / kp_j per joint (BeyondMimic's and mjlab's G1): a unit action asks for a
+    /// quarter of the joint's effort limit from the PD law, so that weak, stiff joints (wrists,
+    /// ankles) move less and strong, soft ones more than under one scale.
+    Effort,
+}
+
+impl ActionScale {
+    pub fn name(self) -> &'static str {
+        match self {
+            ActionScale::Robot => "robot",
+            ActionScale::Effort => "effort",
+        }
+    }
+}
+
 /// What the policy's action a means: the joint targets are q* = b + scale · a with the base b of
 /// this mode (δ: the episode's randomized default-position offset).
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
@@ -319,6 +341,8 @@ pub struct EnvConfig {
     pub sampling: MotionSampling,
     /// The action's base (`absolute`, the default, or `residual`).
     pub action: ActionMode,
+    /// The action's scale per joint (`robot`, the default: one scale; `effort`: 0.25 τmax/kp).
+    pub action_scale: ActionScale,
     /// The assistive root wrench's spring–damper (used only while the learner's assist scale
     /// is above 0: `runner.assist`).
     pub assist: crate::AssistGains,
@@ -381,6 +405,7 @@ impl Default for EnvConfig {
             pgs_sweeps: 20,
             gains: GainSet::Robot,
             action: ActionMode::Absolute,
+            action_scale: ActionScale::Robot,
             assist: crate::AssistGains::default(),
             sampling: MotionSampling::default(),
         }

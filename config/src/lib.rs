@@ -29,8 +29,8 @@ pub use assist::{AssistCurriculum, AssistGains};
 pub use distill::{BetaSchedule, DistillConfig, DistillJob};
 pub use encoder::EncoderConfig;
 pub use env::{
-    ActionMode, Engine, EnvConfig, GainSet, KeybodyTermination, MotionSampling, Randomization,
-    RewardConfig, RsiNoise, Termination, TrackingMode,
+    ActionMode, ActionScale, Engine, EnvConfig, GainSet, KeybodyTermination, MotionSampling,
+    Randomization, RewardConfig, RsiNoise, Termination, TrackingMode,
 };
 pub use error::ConfigError;
 pub use obs::{LayoutParams, ObsLayouts};

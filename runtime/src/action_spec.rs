@@ -9,7 +9,7 @@ use vms_robot::G1_DOF;
 use crate::error::RuntimeError;
 
 /// The version of the spec this runtime follows.
-pub const SPEC_VERSION: u64 = 1;
+pub const SPEC_VERSION: u64 = 2;
 
 /// The base b of the targets q* = b + scale · a.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -27,7 +27,8 @@ pub struct ActionSpec {
     /// Input width of the policy.
     pub dim: usize,
     pub base: ActionBase,
-    pub action_scale: f64,
+    /// scale_j of q*_j = b_j + scale_j · a_j, per joint.
+    pub action_scale: [f64; G1_DOF],
     pub default_pos: [f64; G1_DOF],
     pub kp: [f64; G1_DOF],
     pub kd: [f64; G1_DOF],
@@ -98,7 +99,7 @@ impl ActionSpec {
             observation,
             dim,
             base,
-            action_scale: number(spec, "action_scale")?,
+            action_scale: joints(spec, "action_scale")?,
             default_pos: joints(spec, "default_pos")?,
             kp: joints(spec, "kp")?,
             kd: joints(spec, "kd")?,

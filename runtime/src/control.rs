@@ -447,8 +447,8 @@ impl Controller {
                         self.reference.clip.q[(self.frame + 1).min(frames - 1)]
                     }
                 };
-                let scale = self.spec.action_scale;
-                let target = std::array::from_fn(|i| base[i] + scale * a[i] as f64);
+                let scale = &self.spec.action_scale;
+                let target = std::array::from_fn(|i| base[i] + scale[i] * a[i] as f64);
                 self.last_action = std::array::from_fn(|i| a[i] as f64);
                 let tick = Tick {
                     phase: Phase::Track,

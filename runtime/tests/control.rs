@@ -368,7 +368,10 @@ fn a_spec_it_cannot_follow_is_refused_naming_the_field() {
             .to_string();
         assert!(e.contains(what), "{e}");
     };
-    refuse(&|s| s["version"] = 2.into(), "version");
+    refuse(
+        &|s| s["version"] = (vms_runtime::action_spec::SPEC_VERSION + 1).into(),
+        "version",
+    );
     refuse(
         &|s| s["action"]["kp"] = serde_json::json!([1.0, 2.0]),
         "action.kp",

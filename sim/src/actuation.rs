@@ -1,9 +1,24 @@
 //! Explicit PD actuation: τ = clip(s · (kp (q* − q) − kd q̇), ±τ_max), applied at every physics
-//! step, with q* = q_default + scale · a held over the policy step. The motor strength s scales
+//! step, with q* = b + scale · a held over the policy step (scale per joint: [`action_scale`]). The motor strength s scales
 //! the PD torque before the effort clamp (Table III): a stronger motor saturates earlier, never
 //! beyond its effort limit.
 
+use vms_config::ActionScale;
 use vms_robot::{Robot, G1_DOF};
+
+/// The fraction of a joint's effort limit a unit action asks for under `ActionScale::Effort`.
+pub const EFFORT_ACTION_FRACTION: f64 = 0.25;
+
+/// scale_j of the joint targets q*_j = b_j + scale_j · a_j [rad per unit action]: the robot's one
+/// scale, or 0.25 · τmax_j / kp_j with the gains that actuate the joint.
+pub fn action_scale(mode: ActionScale, robot: &Robot, gains: &Gains) -> [f64; G1_DOF] {
+    match mode {
+        ActionScale::Robot => [robot.config.action_scale; G1_DOF],
+        ActionScale::Effort => std::array::from_fn(|j| {
+            EFFORT_ACTION_FRACTION * robot.model.dof_joint(j).limit.effort / gains.kp[j]
+        }),
+    }
+}
 
 /// PD gains per joint.
 #[derive(Debug, Clone, Copy, PartialEq)]

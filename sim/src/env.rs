@@ -25,7 +25,7 @@ use serde::Serialize;
 use vms_config::ObservationKind;
 use vms_robot::{Robot, G1_DOF};
 
-use crate::actuation::{Gains, PdController};
+use crate::actuation::PdController;
 use crate::obs::{LayoutParams, ObsLayouts};
 use crate::obs_builder::{ObsBuilder, Writer};
 use crate::reward::{regularizers, tracking_terms, RegInputs, RewardTerms};
@@ -36,7 +36,8 @@ pub use crate::reference::Reference;
 
 pub use vms_config::eval::FallCauses;
 pub use vms_config::{
-    ActionMode, EnvConfig, GainSet, KeybodyTermination, Randomization, RsiNoise, Termination,
+    ActionMode, ActionScale, EnvConfig, GainSet, KeybodyTermination, Randomization, RsiNoise,
+    Termination,
 };
 
 /// The observation layouts of an env config for a robot.
@@ -191,6 +192,8 @@ pub struct TrackingEnv {
     /// Indices into the keybodies of the end effectors (hands, ankles) of the
     /// end-effector-height termination.
     end_effectors: Vec<usize>,
+    /// scale_j of q*_j = b_j + scale_j · a_j (`env.action_scale`).
+    action_scale: [f64; G1_DOF],
 }
 
 fn uniform(rng: &mut ChaCha8Rng, r: [f64; 2]) -> f64 {
@@ -219,10 +222,8 @@ impl TrackingEnv {
                 ..Default::default()
             },
         );
-        let gains = match config.gains {
-            GainSet::Robot => Gains::from_robot(robot),
-            GainSet::Stand => crate::hold::stand_gains(robot),
-        };
+        let gains = crate::hold::gains_of(config.gains, robot);
+        let action_scale = crate::actuation::action_scale(config.action_scale, robot, &gains);
         let pd = PdController::new(robot, gains);
         let state = refs[0].frame(0);
         let mut env = TrackingEnv {
@@ -255,6 +256,7 @@ impl TrackingEnv {
             termination_slack: 0.0,
             reference_lift: 0.0,
             end_effectors: end_effectors(robot),
+            action_scale,
         };
         env.reset(seed);
         env
@@ -445,14 +447,18 @@ impl TrackingEnv {
     }
 
     /// The action whose PD targets are the next reference frame's joint positions,
-    /// a = (q_ref(t + 1) − q_default − δ) / scale: PD tracking of the reference joints with no
+    /// a_j = (q_ref,j(t + 1) − q_default,j − δ_j) / scale_j: PD tracking of the reference joints with no
     /// feedback on the root or balance, the baseline a tracking policy has to improve on.
     /// With `action = "residual"` it is −δ / scale (zero without randomization).
     pub fn reference_action(&self) -> [f64; G1_DOF] {
         let q = self.next_reference_joints();
         let b = self.action_base();
-        let scale = self.robot.config.action_scale;
-        std::array::from_fn(|i| (q[i] - b[i]) / scale)
+        std::array::from_fn(|i| (q[i] - b[i]) / self.action_scale[i])
+    }
+
+    /// scale_j of the joint targets q*_j = b_j + scale_j · a_j (`env.action_scale`).
+    pub fn action_scale(&self) -> &[f64; G1_DOF] {
+        &self.action_scale
     }
 
     /// q_ref(t + 1): the joints of the next reference frame. Only the joints of the frame
@@ -511,9 +517,9 @@ impl TrackingEnv {
             self.episode.pushes.push((self.step_count, kick));
             self.next_push = self.push_delay();
         }
-        let scale = self.robot.config.action_scale;
         let base = self.action_base();
-        let target: [f64; G1_DOF] = std::array::from_fn(|i| base[i] + scale * action[i]);
+        let target: [f64; G1_DOF] =
+            std::array::from_fn(|i| base[i] + self.action_scale[i] * action[i]);
         let assist = (self.assist_scale > 0.0).then(|| self.assist_target());
         let t0 = std::time::Instant::now();
         for _ in 0..self.config.decimation {

@@ -1,6 +1,7 @@
 //! Holding the default pose with zero actions: the PD controller alone keeps (or fails to keep)
 //! the robot standing. The check of the world, the actuation and the contacts together.
 
+use vms_config::GainSet;
 use vms_robot::{Robot, G1_DOF};
 
 use crate::actuation::{Gains, PdController};
@@ -40,6 +41,14 @@ pub fn stand_gains(robot: &Robot) -> Gains {
         g.kd[i] = 5.0;
     }
     g
+}
+
+/// The gains of a config's gain set (`env.gains`).
+pub fn gains_of(set: GainSet, robot: &Robot) -> Gains {
+    match set {
+        GainSet::Robot => Gains::from_robot(robot),
+        GainSet::Stand => stand_gains(robot),
+    }
 }
 
 /// A robot spawned in its default pose with both soles on the ground, held at q* = q_default.

@@ -28,5 +28,5 @@ pub mod world_config;
 
 pub use actuation::{Gains, PdController};
 pub use error::SimError;
-pub use hold::{hold, stand_gains, HoldReport, HoldSim};
+pub use hold::{gains_of, hold, stand_gains, HoldReport, HoldSim};
 pub use world::{Engine, G1World, WorldConfig, PHYSICS_DT};

@@ -129,7 +129,7 @@ pub fn physics_sensitivity(
             .collect();
         let mut alive = vec![true; fields];
         for _ in 0..k {
-            let a = nominal_reference_action(&driver, robot.config.action_scale);
+            let a = nominal_reference_action(&driver);
             driver.step(&a);
             for (i, p) in envs.iter_mut().enumerate() {
                 if alive[i] {
@@ -206,12 +206,12 @@ pub struct PhysicsDataset {
 }
 
 /// The action that PD-tracks the next reference frame with the nominal default pose, whatever
-/// this episode's default-joint offset δ (the reference action is offset by −δ / scale, which
-/// would hand δ to the window's action features).
-fn nominal_reference_action(env: &TrackingEnv, scale: f64) -> [f64; G1_DOF] {
+/// this episode's default-joint offset δ (the reference action is offset by −δ_j / scale_j,
+/// which would hand δ to the window's action features).
+fn nominal_reference_action(env: &TrackingEnv) -> [f64; G1_DOF] {
     let a = env.reference_action();
-    let d = &env.episode.default_pos_offset;
-    std::array::from_fn(|i| a[i] + d[i] / scale)
+    let (d, scale) = (&env.episode.default_pos_offset, env.action_scale());
+    std::array::from_fn(|i| a[i] + d[i] / scale[i])
 }
 
 /// What [`physics_dataset`] rolls out.
@@ -262,14 +262,13 @@ pub fn physics_dataset(
     }
     let noise = Normal::new(0.0, action_noise).map_err(|_| bad_noise())?;
     let k = config.history.max(1);
-    let scale = robot.config.action_scale;
     let mut out = PhysicsDataset::default();
     let mut h = Vec::new();
     for e in 0..episodes as u64 {
         let mut env = TrackingEnv::new(robot, refs.clone(), config.clone(), e);
         let mut rng = ChaCha8Rng::seed_from_u64(e ^ 0x6e6f_6973_6500);
         for t in 1..=steps {
-            let mut a = nominal_reference_action(&env, scale);
+            let mut a = nominal_reference_action(&env);
             if action_noise > 0.0 {
                 for x in &mut a {
                     *x += noise.sample(&mut rng);

@@ -511,6 +511,56 @@ fn the_reference_action_targets_the_next_frames_joints() {
     }
 }
 
+/// `action_scale = "effort"`: scale_j = 0.25 · τmax_j / kp_j per joint (BeyondMimic), the
+/// reference action still targets the next frame's joints, and an action under it is the same
+/// target as the action rescaled joint by joint under the robot's one scale: the two envs step
+/// identically.
+#[test]
+fn the_effort_action_scale_is_a_quarter_of_each_joints_effort_over_its_stiffness() {
+    use vms_sim::env::ActionScale;
+    let robot = Robot::g1();
+    let r = reference("arm_wave");
+    let refs = Arc::new(vec![r.clone()]);
+    let effort_cfg = EnvConfig {
+        action_scale: ActionScale::Effort,
+        ..EnvConfig::default()
+    };
+    let mut e = TrackingEnv::new(robot, refs.clone(), effort_cfg, 3);
+    let mut u = TrackingEnv::new(robot, refs, EnvConfig::default(), 3);
+    let scale = *e.action_scale();
+    for (j, s) in scale.iter().enumerate() {
+        let want = 0.25 * robot.model.dof_joint(j).limit.effort / robot.config.joint[j].kp;
+        assert!((s - want).abs() < 1e-12, "joint {j}: {s} vs {want}");
+        assert_eq!(u.action_scale()[j], robot.config.action_scale);
+    }
+    assert!(
+        scale.iter().any(|s| (s - scale[0]).abs() > 0.01),
+        "not one scale: {scale:?}"
+    );
+    e.reset_at(3, 0, 10).unwrap();
+    u.reset_at(3, 0, 10).unwrap();
+    let (a, next, nominal) = (e.reference_action(), r.frame(11), robot.default_pose());
+    let delta = e.episode.default_pos_offset;
+    for j in 0..G1_DOF {
+        assert!(
+            (nominal[j] + delta[j] + scale[j] * a[j] - next.q[j]).abs() < 1e-9,
+            "joint {j}"
+        );
+    }
+    for k in 0..20 {
+        let a: [f64; G1_DOF] = std::array::from_fn(|j| 0.3 * ((j + k) as f64).sin());
+        let b: [f64; G1_DOF] = std::array::from_fn(|j| a[j] * scale[j] / robot.config.action_scale);
+        e.step(&a);
+        u.step(&b);
+        let (p, q) = (e.robot_state(), u.robot_state());
+        assert!((p.root_pos - q.root_pos).norm() < 1e-9, "step {k}");
+        assert!(
+            p.q.iter().zip(&q.q).all(|(x, y)| (x - y).abs() < 1e-9),
+            "step {k}"
+        );
+    }
+}
+
 /// Residual actions (`action = "residual"`): the base of the targets is the next reference
 /// frame's joints (plus δ), so that the reference action is −δ / scale, and a zero action
 /// drives the robot exactly as the PD baseline of absolute actions does, step for step, through

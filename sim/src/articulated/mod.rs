@@ -42,13 +42,13 @@ use pgs::Problem;
 use spatial::{Inertia, Spatial};
 
 /// Contact points up to this far above the ground enter the solver [m].
-const CONTACT_MARGIN: f64 = 0.01;
+pub const CONTACT_MARGIN: f64 = 0.01;
 /// Penetration left uncorrected [m].
-const PENETRATION_SLOP: f64 = 5e-4;
+pub const PENETRATION_SLOP: f64 = 5e-4;
 /// Fraction of the penetration (beyond the slop) removed per step (Baumgarte β).
-const BAUMGARTE: f64 = 0.2;
+pub const BAUMGARTE: f64 = 0.2;
 /// PGS stops when no impulse changes by more than this [N s].
-const IMPULSE_TOLERANCE: f64 = 1e-6;
+pub const IMPULSE_TOLERANCE: f64 = 1e-6;
 /// Most solves per step when joints cross their limits under the other impulses.
 const LIMIT_PASSES: usize = 3;
 /// Warm-start keys of limit rows start here (contact keys are collider · 8 + feature).
