@@ -100,6 +100,10 @@ pub struct Collector<E: Environment> {
     /// Whether chunks carry a_ref (`reference_actions`): only a job whose imitation term is on
     /// reads them.
     reference_actions: bool,
+    /// c_im of the update these chunks go into (the weights' `imitation_coef`; 1 until weights
+    /// say otherwise): a_ref is computed and sent only while it is above 0, not after the term
+    /// has been annealed to 0.
+    imitation_coef: f64,
     /// Where the time went (for `vms bench train`).
     pub times: CollectTimes,
     /// Env 0's steps since the last [`Collector::take_view`], where the live view is on.
@@ -182,6 +186,7 @@ impl<E: Environment> Collector<E> {
             rng: ChaCha8Rng::seed_from_u64(seed),
             tally: EpisodeTally::new(n),
             reference_actions: true,
+            imitation_coef: 1.0,
             times: CollectTimes::default(),
             view: None,
         }
@@ -192,6 +197,11 @@ impl<E: Environment> Collector<E> {
     pub fn with_reference_actions(mut self, on: bool) -> Collector<E> {
         self.reference_actions = on;
         self
+    }
+
+    /// Whether the next chunks carry a_ref: the job reads them and its imitation term is on.
+    pub fn sends_reference_actions(&self) -> bool {
+        self.reference_actions && self.imitation_coef > 0.0
     }
 
     /// Records env 0's steps for the live viewer (see [`Collector::take_view`]).
@@ -214,12 +224,14 @@ impl<E: Environment> Collector<E> {
         self.penalty_scale = w.penalty_scale;
         self.assist_scale = w.assist_scale;
         self.termination_slack = w.termination_slack;
+        self.imitation_coef = w.imitation_coef;
         Ok(())
     }
 
     /// Steps every env `steps` times with the current policy; returns the chunk.
     pub fn collect(&mut self, steps: usize) -> Result<TrajectoryChunk, ActorError> {
         let t_collect = Instant::now();
+        let with_reference = self.sends_reference_actions();
         let env = &mut self.env;
         let (n, ad, cd, a) = (
             env.num_envs(),
@@ -244,6 +256,11 @@ impl<E: Environment> Collector<E> {
             penalty_scale: self.penalty_scale,
             assist_scale: self.assist_scale,
             termination_slack: self.termination_slack,
+            imitation_coef: if with_reference {
+                self.imitation_coef
+            } else {
+                0.0
+            },
             ..TrajectoryChunk::default()
         };
         c.critic_obs.reserve(steps * n * cd);
@@ -286,7 +303,7 @@ impl<E: Environment> Collector<E> {
             let t_act = Instant::now();
             let s = self.policy.act(&actor_rows, n, &mut self.rng)?;
             self.times.inference_s += t_act.elapsed().as_secs_f64();
-            if self.reference_actions {
+            if with_reference {
                 c.reference_actions.extend(env.reference_actions());
             }
             let t_step = Instant::now();

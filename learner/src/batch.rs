@@ -81,8 +81,10 @@ impl Chunk for TrajectoryChunk {
             ("stds", c.stds.len(), s.action_dim),
             ("bootstrap_obs", c.bootstrap_obs.len(), n * s.critic_dim),
         ])?;
-        // Required when the job's imitation term reads them; otherwise ignored unless sent.
-        if s.reference_actions || !c.reference_actions.is_empty() {
+        // Required when the job's imitation term reads them and was on for the weights that
+        // acted the chunk (c_im > 0; none are sent once it has been annealed to 0); otherwise
+        // ignored unless sent.
+        if (s.reference_actions && c.imitation_coef > 0.0) || !c.reference_actions.is_empty() {
             lengths(&[(
                 "reference_actions",
                 c.reference_actions.len(),
@@ -157,7 +159,8 @@ pub struct ChunkSpec {
     pub steps: usize,
     /// The K-step histories every chunk carries (policies with a history encoder).
     pub history: Option<HistorySpec>,
-    /// Every chunk carries its steps' reference actions (the imitation term is on).
+    /// The job's imitation term reads reference actions (c_im > 0 at its start): every chunk
+    /// acted while the term is on (its `imitation_coef` > 0) carries them.
     pub reference_actions: bool,
 }
 

@@ -117,6 +117,7 @@ pub(crate) fn broadcast(
         penalty_scale: 1.0,
         assist_scale: 0.0,
         termination_slack: 0.0,
+        imitation_coef: 0.0,
         max_lag: at.max_lag,
         iteration: at.iteration as u64,
         last: at.last,
@@ -298,6 +299,20 @@ impl PpoStage {
             return Err(LearnerError::Batch("empty batch".into()));
         }
         let gamma = self.ppo.config.gamma;
+        // The imitation term of this iteration's update reads a_ref of every chunk (a chunk
+        // acted by an earlier version was acted under a c_im at least as large: it has them).
+        let imitation =
+            s.reference_actions && self.ppo.config.imitation_weight(self.iteration) > 0.0;
+        if imitation {
+            if let Some(c) = chunks.iter().find(|c| c.reference_actions.is_empty()) {
+                return Err(LearnerError::Batch(format!(
+                    "the chunk of unit {} carries no reference_actions while the imitation term \
+                     is on (iteration {})",
+                    c.head().unit,
+                    self.iteration
+                )));
+            }
+        }
         let policy = &self.ppo.policy;
         let mut st = RolloutStorage::new(t_len, n, input_dim, cd, a);
         let mut reward_sum = 0.0f64;
@@ -327,7 +342,7 @@ impl PpoStage {
                 st.actions
                     .extend_from_slice(&c.actions[r.start * a..r.end * a]);
                 st.means.extend_from_slice(&c.means[r.start * a..r.end * a]);
-                if s.reference_actions {
+                if imitation {
                     st.reference_actions
                         .extend_from_slice(&c.reference_actions[r.start * a..r.end * a]);
                 }
@@ -494,6 +509,7 @@ impl Stage for PpoStage {
         w.penalty_scale = self.penalty_scale;
         w.assist_scale = self.assist_scale;
         w.termination_slack = self.termination_slack;
+        w.imitation_coef = self.ppo.config.imitation_weight(self.iteration);
         Ok(w)
     }
 

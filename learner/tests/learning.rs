@@ -363,7 +363,14 @@ fn the_imitation_term_fits_the_mean_to_the_chunks_reference_actions() {
     };
     let mut env = Reach::new(16, 3);
     env.reference = true;
-    let mut learn = PpoStage::new(spec.clone(), actor, ppo, cfg, serde_json::Value::Null).unwrap();
+    let mut learn = PpoStage::new(
+        spec.clone(),
+        actor.clone(),
+        ppo,
+        cfg.clone(),
+        serde_json::Value::Null,
+    )
+    .unwrap();
     let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
     let mut collector = Collector::new(env, policy, ChunkSource::default(), 5);
     let mut batches = BatchAssembler::new(spec.clone(), 1, 0);
@@ -411,12 +418,41 @@ fn the_imitation_term_fits_the_mean_to_the_chunks_reference_actions() {
     let mut batches = BatchAssembler::new(
         ChunkSpec {
             reference_actions: false,
-            ..spec
+            ..spec.clone()
         },
         1,
         0,
     );
     batches.offer(chunk, learn.version()).unwrap();
+    // Annealed over 2 iterations: the weights carry c_im; while it is above 0 the chunks carry
+    // a_ref, after it none are computed or sent, and the job takes them.
+    let annealed = PpoConfig {
+        imitation_iterations: 2,
+        ..learn.ppo.config.clone()
+    };
+    let mut learn =
+        PpoStage::new(spec.clone(), actor, annealed, cfg, serde_json::Value::Null).unwrap();
+    let mut env = Reach::new(16, 8);
+    env.reference = true;
+    let policy = Policy::new(learn.ppo.policy.shape.clone(), candle_core::Device::Cpu).unwrap();
+    let mut collector = Collector::new(env, policy, ChunkSource::default(), 9);
+    let mut batches = BatchAssembler::new(spec.clone(), 1, 0);
+    let mut sent = Vec::new();
+    for _ in 0..4 {
+        let w = learn.weights("reach", 0, false).unwrap();
+        collector.apply_weights(&w).unwrap();
+        let chunk = collector.collect(16).unwrap();
+        sent.push((w.imitation_coef, chunk.reference_actions.len()));
+        batches.offer(chunk, learn.version()).unwrap();
+        let s = learn
+            .update(&batches.take(learn.version()).unwrap())
+            .unwrap();
+        assert_eq!(s.update.imitation_coef, w.imitation_coef);
+    }
+    assert_eq!(
+        sent,
+        vec![(5.0, 16 * 16 * 2), (2.5, 16 * 16 * 2), (0.0, 0), (0.0, 0)]
+    );
 }
 
 /// A checkpoint holds what an exact resume needs: a learner resumed from iteration 2 makes the
