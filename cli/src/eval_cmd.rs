@@ -149,7 +149,7 @@ pub fn run(a: EvalArgs) -> anyhow::Result<()> {
     let spec = a.drive.spec(a.rollouts, a.batch)?;
     let bar = rollout_bar(spec.refs.len() * a.rollouts, "rollouts", a.json);
     let clips: Vec<usize> = (0..spec.refs.len()).collect();
-    let (report, mut recordings) = spec.run(&clips, &mut |_, _, _, _| true, &mut |n| {
+    let (report, mut recordings) = spec.run(&clips, &mut |_, _, _, _, _| true, &mut |n| {
         bar.set_position(n as u64)
     })?;
     bar.finish_and_clear();

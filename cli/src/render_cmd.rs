@@ -125,7 +125,8 @@ pub fn run(a: RenderArgs) -> anyhow::Result<()> {
                         )
                     })?,
             };
-            spec.run(&[index], &mut |_, _, _, _| true, &mut |_| {})?.1
+            spec.run(&[index], &mut |_, _, _, _, _| true, &mut |_| {})?
+                .1
         }
     };
     let source = a

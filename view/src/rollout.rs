@@ -46,13 +46,14 @@ impl RolloutSpec {
     }
 
     /// Evaluates `clips` as `vms eval` does and records rollout 0 of each; `on_step(clip, i,
-    /// step, ended)` sees every recorded step as it is computed (a viewer streams it) and stops
+    /// step, ended, lift)` sees every recorded step as it is computed (a viewer streams it; `lift`
+    /// is the episode's reference shift Δz, which its ghost carries) and stops
     /// the run by returning false ([`vms_actor::ActorError::Interrupted`]); `progress` gets the
     /// rollouts done.
     pub fn run(
         &self,
         clips: &[usize],
-        on_step: &mut dyn FnMut(usize, usize, &RecordedStep, bool) -> bool,
+        on_step: &mut dyn FnMut(usize, usize, &RecordedStep, bool, f64) -> bool,
         progress: &mut dyn FnMut(usize),
     ) -> Result<(EvalReport, Vec<Recording>), ViewError> {
         let mut rec = self.recorder();
@@ -74,7 +75,7 @@ impl RolloutSpec {
                 if let Some(s) = rec.observe(&o) {
                     let i = counts[o.clip];
                     counts[o.clip] += 1;
-                    if !on_step(o.clip, i, &s, o.ended) {
+                    if !on_step(o.clip, i, &s, o.ended, o.env.reference_lift()) {
                         go.set(false);
                     }
                 }

@@ -285,13 +285,21 @@ async fn stream(State(app): State<Arc<App>>, Path(clip): Path<String>) -> Respon
                     unreachable!()
                 };
                 let r = &spec.refs[index];
-                let builder =
-                    FrameBuilder::new(app.robot, &ClipPoses::of(&r.clip), spec.opts.env.horizon);
+                // The ghost is the clip raised by the episode's reference shift, known from its
+                // first step on.
+                let mut builder = None;
                 let mut frames = Vec::new();
                 let mut open = true;
                 let result = spec.run(
                     &[index],
-                    &mut |_, i, step, ended| {
+                    &mut |_, i, step, ended, lift| {
+                        let builder = builder.get_or_insert_with(|| {
+                            FrameBuilder::new(
+                                app.robot,
+                                &ClipPoses::of(&r.clip).lifted(lift),
+                                spec.opts.env.horizon,
+                            )
+                        });
                         let f = builder.frame(i, step, None);
                         frames.push(f);
                         if !ended {

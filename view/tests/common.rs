@@ -35,7 +35,7 @@ pub fn spec(clips: &[&str], kind: DriverKind) -> RolloutSpec {
 pub fn record(spec: &RolloutSpec) -> Vec<Recording> {
     let clips: Vec<usize> = (0..spec.refs.len()).collect();
     let (_, mut recs) = spec
-        .run(&clips, &mut |_, _, _, _| true, &mut |_| {})
+        .run(&clips, &mut |_, _, _, _, _| true, &mut |_| {})
         .unwrap();
     recs.sort_by_key(|r| spec.refs.iter().position(|x| x.clip.name == r.meta.clip));
     recs

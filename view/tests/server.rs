@@ -134,8 +134,18 @@ fn the_server_gives_the_page_the_scene_and_every_frame_then_stops_leaving_nothin
 #[test]
 fn a_rollout_source_streams_the_rollout_as_it_runs_and_replays_it_after() {
     let rt = tokio::runtime::Runtime::new().unwrap();
-    let s = spec(&["walk_forward"], DriverKind::PdBaseline);
-    let expected = record(&spec(&["walk_forward"], DriverKind::PdBaseline)).remove(0);
+    // The clip 10 cm above its floor: the start is placed on the ground, and the reference the
+    // episode is compared with (and its ghost) comes down with it.
+    let floating = || {
+        let mut s = spec(&["walk_forward"], DriverKind::PdBaseline);
+        let mut r = s.refs[0].clone();
+        vms_motion::ground::shift_root_height(&mut r.clip, 0.1);
+        r.track = vms_motion::MotionTrack::new(&r.clip, s.robot);
+        s.refs = std::sync::Arc::new(vec![r]);
+        s
+    };
+    let s = floating();
+    let expected = record(&floating()).remove(0);
     let (viewer, stop) = start(&rt, Source::Rollout(Box::new(s)));
     let (_, clips) = get(viewer.addr, "/api/clips");
     assert!(clips.contains("\"rollout\""), "{clips}");
@@ -146,6 +156,16 @@ fn a_rollout_source_streams_the_rollout_as_it_runs_and_replays_it_after() {
     // The errors streamed are those `vms eval` scores for the same rollout.
     for (f, s) in first.iter().zip(&expected.steps) {
         assert!((f["errors"][0].as_f64().unwrap() - s.errors[0] as f64).abs() < 1e-3);
+    }
+    // The ghost is the clip raised by the episode's reference shift, as the recording has it.
+    for f in &first {
+        let t = f["ref_frame"].as_u64().unwrap() as usize;
+        let z = f["ghost"][0][2].as_f64().unwrap();
+        let want = expected.clip.root_pos[t][2] as f64;
+        assert!(
+            (z - want).abs() < 1e-6,
+            "frame {t}: ghost at {z}, recorded {want}"
+        );
     }
     let again = frames(&get(viewer.addr, "/api/stream/0").1);
     assert_eq!(again, first);
