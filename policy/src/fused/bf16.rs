@@ -6,12 +6,21 @@
 //! f32.
 //!
 //! Layout: C (m × n) = [C +] op(A) (m × k) · op(B) (k × n). The inner dimension is cut into
-//! blocks of [`KC`]; each block of op(B) is packed once into panels of [`NR`] = 32 columns, each
-//! holding for every pair of inner indices (2p, 2p + 1) the 32 columns' two bf16 values side by
-//! side (the pair `vdpbf16ps` multiplies per f32 lane); op(A) is packed per block of [`MC`] rows
-//! into panels of [`MR`] rows holding, per inner pair, each row's two values. The micro-kernel
-//! keeps an MR × 32 tile of C in 24 zmm registers and, per inner pair, loads two B vectors and
-//! broadcasts each row's pair: 24 `vdpbf16ps` per 2 loads and 12 broadcasts.
+//! blocks of [`KC`]; `vdpbf16ps` multiplies per f32 lane a pair of inner indices (2p, 2p + 1),
+//! so both operands are packed as u32 words holding such a pair's two bf16 values. The
+//! micro-kernel keeps an MR × 32 tile of C in 24 zmm registers and, per inner pair, loads two B
+//! vectors of 16 words and broadcasts each of the MR rows' words: 24 `vdpbf16ps` per 2 loads and
+//! 12 broadcasts. Each operand is packed in the order its stored layout gives cheaply, and the
+//! kernel reads the words through strides (a pair (row r, inner pair kk) of A at
+//! `a[r · a_rs + kk · a_ks]`, B's 32 columns of pair kk at `b[kk · b_ks]`):
+//! - A row-major (the forward products and dx = δW: A is the activations or δ, the big
+//!   operand): each row converted in place of itself (`vcvtne2ps2bf16`, one store per 32
+//!   values), no transpose;
+//! - A transposed (dW = δᵀx: the inner index runs along δ's rows): two stored rows interleaved
+//!   into one row of pairs, all the block's rows side by side;
+//! - B row-major (dW's x, the big operand there): likewise two rows interleaved, kept whole;
+//! - B transposed (Wᵀ of the forward product, a small weight matrix): panels of [`NR`] columns,
+//!   each column's pairs converted and scattered into its panel.
 
 #[cfg(target_arch = "x86_64")]
 use std::arch::x86_64::*;
@@ -93,14 +102,11 @@ fn op<'a>(v: &View<'a>, transpose: bool) -> (usize, usize, Strided<'a>) {
     }
 }
 
-/// Packs rows `r0..r0 + rows` and inner indices `p0..p1` of A into MR-row panels:
-/// word `(s · kp + kk) · MR + r` = (bf16(A[r0 + s·MR + r][p0 + 2kk]), bf16(…[p0 + 2kk + 1])),
-/// zero outside.
-/// A row-major A (the forward products and dx = δW) is converted row by row with
-/// `vcvtne2ps2bf16` into `row32`, then its u32 pairs are transposed into the panels; a
-/// transposed one (dW = δᵀx) has its inner index along rows: two rows at a time are
-/// interleaved ([`interleave_pairs`]) and copied MR at a time.
-#[allow(clippy::too_many_arguments)]
+/// Packs rows `r0..r0 + rows` and inner indices `p0..p1` of A (rows padded with zeros to a
+/// multiple of MR); returns the strides (a_rs, a_ks) of its words. A row-major A becomes its
+/// rows of pairs, word `i · kp + kk` = (bf16(A[r0 + i][p0 + 2kk]), bf16(…[p0 + 2kk + 1])); a
+/// transposed one (dW = δᵀx) has its inner index along the stored rows: word `kk · rows_pad + i`
+/// interleaves two stored rows.
 fn pack_a(
     a: Strided,
     m: usize,
@@ -109,40 +115,34 @@ fn pack_a(
     p0: usize,
     p1: usize,
     out: &mut Vec<u32>,
-    row32: &mut Vec<u32>,
-) {
+) -> (usize, usize) {
     let kp = (p1 - p0).div_ceil(2);
-    let panels = rows.div_ceil(MR);
-    out.clear();
-    out.resize(panels * kp * MR, 0);
+    let rows_pad = rows.div_ceil(MR) * MR;
     let valid = rows.min(m - r0);
+    // Every word of the valid rows is written below; only the padding must be zeroed.
+    out.resize(rows_pad * kp, 0);
     if a.cs == 1 {
-        row32.clear();
-        row32.resize(kp, 0);
         for i in 0..valid {
             let start = (r0 + i) * a.rs + p0;
-            convert_pairs(&a.data[start..start + (p1 - p0)], row32);
-            let (s, r) = (i / MR, i % MR);
-            let panel = &mut out[s * kp * MR..(s + 1) * kp * MR];
-            for (kk, &w) in row32.iter().enumerate() {
-                panel[kk * MR + r] = w;
-            }
+            convert_pairs(
+                &a.data[start..start + (p1 - p0)],
+                &mut out[i * kp..(i + 1) * kp],
+            );
         }
+        out[valid * kp..rows_pad * kp].fill(0);
+        (kp, 1)
     } else {
         // op(A) = δᵀ: the inner index runs along the stored rows (unit row stride of op(A)).
         debug_assert_eq!(a.rs, 1);
-        row32.clear();
-        row32.resize(valid, 0);
         for kk in 0..kp {
             let p = p0 + 2 * kk;
             let x = &a.data[p * a.cs + r0..p * a.cs + r0 + valid];
             let y = (p + 1 < p1).then(|| &a.data[(p + 1) * a.cs + r0..(p + 1) * a.cs + r0 + valid]);
-            interleave_pairs(x, y, row32);
-            for (s, chunk) in row32.chunks(MR).enumerate() {
-                let at = (s * kp + kk) * MR;
-                out[at..at + chunk.len()].copy_from_slice(chunk);
-            }
+            let row = &mut out[kk * rows_pad..(kk + 1) * rows_pad];
+            interleave_pairs(x, y, &mut row[..valid]);
+            row[valid..].fill(0);
         }
+        (1, rows_pad)
     }
 }
 
@@ -229,55 +229,80 @@ unsafe fn convert_pairs_avx512(x: &[f32], out: &mut [u32]) {
     }
 }
 
-/// Packs inner indices `p0..p1` and all n columns of B into NR-column panels:
-/// word `(q · kp + kk) · NR + c` = (bf16(B[p0 + 2kk][q·NR + c]), bf16(B[p0 + 2kk + 1][…])),
-/// zero outside.
-fn pack_b(b: Strided, n: usize, p0: usize, p1: usize, out: &mut Vec<u32>) {
+/// How a packed B is laid out: column panel q's words of inner pair kk at
+/// `q · panel + kk · ks` (32 of them, the panel's columns).
+#[derive(Clone, Copy)]
+struct BLayout {
+    panel: usize,
+    ks: usize,
+}
+
+/// Packs inner indices `p0..p1` and all n columns of B (columns padded with zeros to a multiple
+/// of NR). A row-major B interleaves two rows into one row of pairs, word `kk · n_pad + j` =
+/// (bf16(B[p0 + 2kk][j]), bf16(B[p0 + 2kk + 1][j])); a transposed one (op(B) = Wᵀ, its pairs
+/// side by side in the stored rows) goes into NR-column panels, word `(q · kp + kk) · NR + c`.
+fn pack_b(
+    b: Strided,
+    n: usize,
+    p0: usize,
+    p1: usize,
+    out: &mut Vec<u32>,
+    row: &mut Vec<u32>,
+) -> BLayout {
     let kp = (p1 - p0).div_ceil(2);
-    let panels = n.div_ceil(NR);
-    out.clear();
-    out.resize(panels * kp * NR, 0);
+    let n_pad = n.div_ceil(NR) * NR;
+    out.resize(kp * n_pad, 0);
     if b.cs == 1 {
-        // The inner pair lies in two consecutive rows: interleave them, 32 columns a panel.
-        let mut row = vec![0u32; n];
+        // The inner pair lies in two consecutive rows: interleave them, the row kept whole.
         for kk in 0..kp {
             let p = p0 + 2 * kk;
             let x = &b.data[p * b.rs..p * b.rs + n];
             let y = (p + 1 < p1).then(|| &b.data[(p + 1) * b.rs..(p + 1) * b.rs + n]);
-            interleave_pairs(x, y, &mut row);
-            for (q, chunk) in row.chunks(NR).enumerate() {
-                let at = (q * kp + kk) * NR;
-                out[at..at + chunk.len()].copy_from_slice(chunk);
-            }
+            let dst = &mut out[kk * n_pad..(kk + 1) * n_pad];
+            interleave_pairs(x, y, &mut dst[..n]);
+            dst[n..].fill(0);
+        }
+        BLayout {
+            panel: NR,
+            ks: n_pad,
         }
     } else {
         // The inner pair lies side by side in a row of the stored matrix (op(B) = Wᵀ).
-        let mut row = vec![0u32; kp];
-        for j in 0..n {
+        debug_assert_eq!(b.rs, 1);
+        row.resize(kp, 0);
+        for j in 0..n_pad {
             let (q, c) = (j / NR, j % NR);
-            let start = j * b.cs + p0 * b.rs;
-            debug_assert_eq!(b.rs, 1);
-            convert_pairs(&b.data[start..start + (p1 - p0)], &mut row);
+            if j < n {
+                let start = j * b.cs + p0 * b.rs;
+                convert_pairs(&b.data[start..start + (p1 - p0)], row);
+            } else {
+                row.fill(0);
+            }
             for (kk, &w) in row.iter().enumerate() {
                 out[(q * kp + kk) * NR + c] = w;
             }
         }
+        BLayout {
+            panel: kp * NR,
+            ks: NR,
+        }
     }
 }
 
-/// One MR × NR tile: C[0..mr][0..nr] (row stride `ldc`) = [C +] A_panel · B_panel over `kp`
-/// inner pairs.
+/// One MR × NR tile: C[0..mr][0..nr] (row stride `ldc`) = [C +] A · B over `kp` inner pairs,
+/// A's pair (r, kk) at `a[r · a_rs + kk · a_ks]`, B's 32 columns of pair kk at `b[kk · b_ks]`.
 ///
 /// # Safety
-/// The CPU must have AVX-512 F, BW and BF16; `a` must hold `kp · MR` and `b` `kp · NR` words;
-/// `c` must be valid for `mr` rows of `nr` values at stride `ldc`.
+/// The CPU must have AVX-512 F, BW and BF16; `a` must be readable at every (r < MR, kk < kp)
+/// and `b` for 32 words at every kk < kp; `c` must be valid for `mr` rows of `nr` values at
+/// stride `ldc`.
 #[cfg(target_arch = "x86_64")]
 #[target_feature(enable = "avx512f,avx512bw,avx512bf16")]
 #[allow(clippy::too_many_arguments)]
 unsafe fn tile(
     kp: usize,
-    a: *const u32,
-    b: *const u32,
+    (a, a_rs, a_ks): (*const u32, usize, usize),
+    (b, b_ks): (*const u32, usize),
     c: *mut f32,
     ldc: usize,
     mr: usize,
@@ -286,11 +311,12 @@ unsafe fn tile(
 ) {
     let mut acc = [[_mm512_setzero_ps(); 2]; MR];
     for kk in 0..kp {
-        let b0: __m512bh = std::mem::transmute(_mm512_loadu_si512(b.add(kk * NR).cast()));
-        let b1: __m512bh = std::mem::transmute(_mm512_loadu_si512(b.add(kk * NR + 16).cast()));
-        let ap = a.add(kk * MR);
+        let bp = b.add(kk * b_ks);
+        let b0: __m512bh = std::mem::transmute(_mm512_loadu_si512(bp.cast()));
+        let b1: __m512bh = std::mem::transmute(_mm512_loadu_si512(bp.add(16).cast()));
+        let ap = a.add(kk * a_ks);
         for (r, row) in acc.iter_mut().enumerate() {
-            let x: __m512bh = std::mem::transmute(_mm512_set1_epi32(*ap.add(r) as i32));
+            let x: __m512bh = std::mem::transmute(_mm512_set1_epi32(*ap.add(r * a_rs) as i32));
             row[0] = _mm512_dpbf16_ps(row[0], x, b0);
             row[1] = _mm512_dpbf16_ps(row[1], x, b1);
         }
@@ -321,8 +347,8 @@ unsafe fn tile(
 #[allow(clippy::too_many_arguments)]
 unsafe fn tile(
     _: usize,
-    _: *const u32,
-    _: *const u32,
+    _: (*const u32, usize, usize),
+    _: (*const u32, usize),
     _: *mut f32,
     _: usize,
     _: usize,
@@ -333,8 +359,10 @@ unsafe fn tile(
 }
 
 thread_local! {
-    /// Packed A blocks and one converted row, reused between calls.
-    static PACK_A: std::cell::RefCell<(Vec<u32>, Vec<u32>)> =
+    /// Each thread's packed A block, reused between calls.
+    static PACK_A: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
+    /// The calling thread's packed B block and one converted column, reused between calls.
+    static PACK_B: std::cell::RefCell<(Vec<u32>, Vec<u32>)> =
         const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
 }
 
@@ -377,34 +405,37 @@ pub fn matmul(dst: ViewMut, accumulate: bool, a: View, ta: bool, b: View, tb: bo
         return;
     }
     let out = Out(dst.data.as_mut_ptr());
-    let mut bpack = Vec::new();
     let blocks: Vec<usize> = (0..m.div_ceil(MC)).collect();
     let threads = rayon::current_num_threads();
+    // Taken out of the thread's slot for the call (a rayon wait below may run another product
+    // on this thread, which then packs into buffers of its own) and put back after.
+    let (mut bpack, mut column) = PACK_B.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
     for p0 in (0..k).step_by(KC) {
         let p1 = (p0 + KC).min(k);
         let kp = (p1 - p0).div_ceil(2);
-        pack_b(sb, n, p0, p1, &mut bpack);
+        let bl = pack_b(sb, n, p0, p1, &mut bpack, &mut column);
         let load_c = accumulate || p0 > 0;
         let bp = &bpack;
         let block = |blk: usize| {
             let r0 = blk * MC;
             let rows = MC.min(m - r0);
             PACK_A.with(|cell| {
-                let (apack, row32) = &mut *cell.borrow_mut();
-                pack_a(sa, m, r0, rows, p0, p1, apack, row32);
+                let apack = &mut *cell.borrow_mut();
+                let (a_rs, a_ks) = pack_a(sa, m, r0, rows, p0, p1, apack);
                 for q in 0..n.div_ceil(NR) {
                     let nr = NR.min(n - q * NR);
                     for s in 0..rows.div_ceil(MR) {
                         let mr = MR.min(rows - s * MR);
-                        // SAFETY: `available()` was checked; the packed panels hold kp·MR and
-                        // kp·NR words; rows r0 + s·MR … + mr and columns q·NR … + nr of C lie
-                        // inside `dst` (checked above), and each block's rows belong to one
-                        // thread.
+                        // SAFETY: `available()` was checked; the packed A holds the block's
+                        // rows padded to a multiple of MR at every inner pair, the packed B
+                        // every column panel at every inner pair (`pack_a`, `pack_b`); rows
+                        // r0 + s·MR … + mr and columns q·NR … + nr of C lie inside `dst`
+                        // (checked above), and each block's rows belong to one thread.
                         unsafe {
                             tile(
                                 kp,
-                                apack.as_ptr().add(s * kp * MR),
-                                bp.as_ptr().add(q * kp * NR),
+                                (apack.as_ptr().add(s * MR * a_rs), a_rs, a_ks),
+                                (bp.as_ptr().add(q * bl.panel), bl.ks),
                                 out.ptr().add((r0 + s * MR) * ldc + q * NR),
                                 ldc,
                                 mr,
@@ -422,6 +453,7 @@ pub fn matmul(dst: ViewMut, accumulate: bool, a: View, ta: bool, b: View, tb: bo
             blocks.iter().for_each(|&b| block(b));
         }
     }
+    PACK_B.with(|cell| *cell.borrow_mut() = (bpack, column));
 }
 
 #[cfg(test)]
