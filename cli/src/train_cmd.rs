@@ -152,9 +152,9 @@ pub fn run(args: TrainArgs) -> anyhow::Result<()> {
     pool(args.threads)?.install(|| -> anyhow::Result<()> {
         let mut learn = PpoStage::from_config(&cfg)?;
         tracing::info!(
-            "products in {} (ppo.precision = {:?}; {})",
+            "products in {} (ppo.precision = {}; {})",
             learn.ppo.precision.name(),
-            cfg.ppo.precision,
+            cfg.ppo.precision.name(),
             crate::cpu::cpu_summary()
         );
         if let Some(r) = &args.resume {

@@ -123,6 +123,17 @@ pub enum Precision {
     Auto,
 }
 
+impl Precision {
+    /// The name in a config (`fp32`, `bf16`, `auto`).
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::Fp32 => "fp32",
+            Precision::Bf16 => "bf16",
+            Precision::Auto => "auto",
+        }
+    }
+}
+
 impl std::str::FromStr for Precision {
     type Err = String;
     fn from_str(s: &str) -> std::result::Result<Self, String> {
@@ -152,6 +163,21 @@ impl std::str::FromStr for Backend {
             "fused" => Ok(Backend::Fused),
             "autodiff" => Ok(Backend::Autodiff),
             o => Err(format!("unknown PPO backend `{o}` (fused, autodiff)")),
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::Precision;
+
+    /// What `vms train` prints of `ppo.precision` is what a config says.
+    #[test]
+    fn precision_names_are_the_config_values() {
+        for p in [Precision::Fp32, Precision::Bf16, Precision::Auto] {
+            assert_eq!(p.name().parse::<Precision>(), Ok(p));
+            let toml = toml::to_string(&std::collections::BTreeMap::from([("p", p)])).unwrap();
+            assert_eq!(toml.trim(), format!("p = \"{}\"", p.name()));
         }
     }
 }
