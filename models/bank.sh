@@ -55,7 +55,7 @@ for ext in safetensors optim.safetensors json; do
   [ -f "$ckpt.$ext" ] && cp "$ckpt.$ext" "$M/model_$latest.$ext"
 done
 
-[ -f "$M/history.csv" ] || echo "continuation,date,commit,start_iteration,end_iteration,samples,wall_s,machine,success_rate,e_mpkpe_mm,e_mpjpe_rad,mean_frames,clip_frames" > "$M/history.csv"
+[ -f "$M/history.csv" ] || echo "continuation,date,commit,start_iteration,end_iteration,samples,wall_s,machine,success_rate,e_mpkpe_mm,e_mpjpe_rad,mean_frames,clip_frames,success_rate_strict" > "$M/history.csv"
 python3 - "$M/model_$latest.json" "$eval_dir/eval.json" "$k" "$start_iter" "$WALL" >> "$M/history.csv" <<'PY'
 import json, os, subprocess, sys, datetime
 meta = json.load(open(sys.argv[1]))
@@ -74,10 +74,11 @@ frames = ev["scored_frames"] / max(ev["rollouts"], 1)
 clip_frames = sum(c["frames"] for c in clips) / max(len(clips), 1)
 date = datetime.datetime.now(datetime.timezone.utc).strftime("%Y-%m-%d")
 print(f'{k},{date},{commit},{start},{meta["training_step"]},{samples},{wall},{machine},'
-      f'{ev["success_rate"]:.4f},{ev["e_mpkpe_mm"]:.1f},{ev["e_mpjpe_rad"]:.4f},{frames:.1f},{clip_frames:.1f}')
+      f'{ev["success_rate"]:.4f},{ev["e_mpkpe_mm"]:.1f},{ev["e_mpjpe_rad"]:.4f},{frames:.1f},{clip_frames:.1f},'
+      f'{ev.get("success_rate_strict", float("nan")):.4f}')
 PY
 tail -n 1 "$M/history.csv"
 # The campaign's curve: success, E_mpkpe and frames per rollout against cumulative samples.
-"$VMS" plot --csv "$M/history.csv" --x samples --columns success_rate,e_mpkpe_mm,mean_frames \
+"$VMS" plot --csv "$M/history.csv" --x samples --columns success_rate,success_rate_strict,e_mpkpe_mm,mean_frames \
   --out "$D/history.png" > /dev/null || echo "bank.sh: no history.png (see the error above)" >&2
 du -sh "$M"
