@@ -26,6 +26,11 @@ pub const ROOT_SPEED_SPIKE: f64 = 10.0;
 pub const GROUND_PENETRATION_TOL: f64 = -0.02;
 
 /// Checks a source clip and normalizes its quaternions in place.
+/// The source frame rates a clip may have [Hz]: from 1 Hz (slower is no motion capture) to
+/// 1,000 Hz (the fastest optical systems); outside it a hostile or broken fps would make the
+/// resampled clip enormous (fps → 0) or a single frame (fps → ∞).
+pub const SOURCE_FPS_RANGE: [f64; 2] = [1.0, 1000.0];
+
 pub fn check_source(path: &Path, m: &mut SourceMotion) -> Result<Vec<Warning>, MotionError> {
     let frames = m.frames();
     if frames < 2 {
@@ -35,11 +40,12 @@ pub fn check_source(path: &Path, m: &mut SourceMotion) -> Result<Vec<Warning>, M
             format!("a motion needs at least 2 frames, found {frames}"),
         ));
     }
-    if !(m.fps.is_finite() && m.fps > 0.0) {
+    let [lo, hi] = SOURCE_FPS_RANGE;
+    if !(m.fps.is_finite() && (lo..=hi).contains(&m.fps)) {
         return Err(MotionError::invalid(
             path,
             "fps",
-            format!("frame rate {} is not a positive number", m.fps),
+            format!("frame rate {} is outside {lo}–{hi} Hz", m.fps),
         ));
     }
     if m.root_quat_xyzw.len() != frames || m.joints.len() != frames * m.dof {

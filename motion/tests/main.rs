@@ -6,6 +6,7 @@ mod builtin;
 mod curate;
 mod dataset;
 mod floors;
+mod hostile;
 mod open;
 mod pickle_fixtures;
 mod readers;

@@ -16,8 +16,9 @@ use crate::error::{MotionError, Warning};
 pub struct ReadOptions {
     /// Quaternion order of CSV files (pickles and npz files have a fixed order).
     pub quat_order: QuatOrder,
-    /// After resampling, shift each clip's root height so that its lowest body point over all
-    /// frames touches the floor ([`crate::ground`]); off keeps the heights as the file has them.
+    /// After resampling, shift each clip's root height so that its stance soles rest on the
+    /// floor ([`crate::ground`], by the feet's stance level); off keeps the heights as the file
+    /// has them.
     pub ground: bool,
     /// On import into a dataset, keep a clip that nearly repeats one already there or imported
     /// with it ([`crate::similarity`]); off (the default) skips it and reports it.

@@ -533,7 +533,7 @@ impl<'a> Vm<'a> {
             return Err(self.malformed("ndarray dtype missing"));
         };
         let fortran = matches!(fortran, Value::Bool(true) | Value::Int(1));
-        let count: usize = shape.iter().product();
+        let count = element_count(&shape).map_err(|m| self.malformed(&m))?;
         let data = match raw {
             Value::Bytes(b) => decode(b, dtype, count).map_err(|m| self.malformed(&m))?,
             Value::Str(s) => decode(
@@ -549,7 +549,7 @@ impl<'a> Vm<'a> {
             return Err(self.malformed("ndarray data length does not match its shape"));
         }
         let data = if fortran {
-            fortran_to_c(&data, &shape)
+            fortran_to_c(&data, &shape).map_err(|m| self.malformed(&m))?
         } else {
             data
         };
@@ -582,13 +582,18 @@ impl<'a> Vm<'a> {
             let pad = self.u8()? as usize;
             self.take(pad)?;
         }
-        let count: usize = shape.iter().product();
+        let count = element_count(&shape).map_err(|m| self.malformed(&m))?;
         let itemsize = itemsize(&dtype)
             .ok_or_else(|| self.malformed(&format!("unsupported dtype {dtype}")))?;
-        let bytes = self.take(count * itemsize)?;
+        let size = count.checked_mul(itemsize).ok_or_else(|| {
+            self.malformed(&format!(
+                "array of {count} × {itemsize} bytes cannot be addressed"
+            ))
+        })?;
+        let bytes = self.take(size)?;
         let data = decode(bytes, &dtype, count).map_err(|m| self.malformed(&m))?;
         let data = if order_f {
-            fortran_to_c(&data, &shape)
+            fortran_to_c(&data, &shape).map_err(|m| self.malformed(&m))?
         } else {
             data
         };
@@ -634,7 +639,7 @@ fn reduce(callable: Value, args: Value) -> Result<Value, String> {
             // numpy.dtype('f4', False, True); the byte order arrives with BUILD, native (little) until then
             if let Value::Tuple(a) = &args {
                 if let Some(Value::Str(base)) = a.first() {
-                    let order = if base.len() > 1 && matches!(&base[..1], "<" | ">" | "|" | "=") {
+                    let order = if base.len() > 1 && base.starts_with(['<', '>', '|', '=']) {
                         ""
                     } else {
                         "<"
@@ -673,6 +678,15 @@ fn shape_of(v: &Value) -> Option<Vec<usize>> {
     }
 }
 
+/// The number of elements of an array of `shape`, or why it has none that can be stored (the
+/// product overflows: a hostile shape must not wrap to a small count).
+fn element_count(shape: &[usize]) -> Result<usize, String> {
+    shape
+        .iter()
+        .try_fold(1usize, |n, &d| n.checked_mul(d))
+        .ok_or_else(|| format!("array shape {shape:?} has more elements than can be addressed"))
+}
+
 fn itemsize(dtype: &str) -> Option<usize> {
     let code = dtype.trim_start_matches(['<', '>', '|', '=']);
     match code {
@@ -687,17 +701,19 @@ fn itemsize(dtype: &str) -> Option<usize> {
 /// Decodes `count` little/big-endian numbers of a numpy dtype into f64.
 fn decode(b: &[u8], dtype: &str, count: usize) -> Result<Vec<f64>, String> {
     let size = itemsize(dtype).ok_or_else(|| format!("unsupported dtype {dtype}"))?;
-    if b.len() < count * size {
+    let bytes = count
+        .checked_mul(size)
+        .ok_or_else(|| format!("array of {count} × {size} bytes cannot be addressed"))?;
+    if b.len() < bytes {
         return Err(format!(
-            "array data truncated: {} of {} bytes",
-            b.len(),
-            count * size
+            "array data truncated: {} of {bytes} bytes",
+            b.len()
         ));
     }
     let big = dtype.starts_with('>');
     let code = dtype.trim_start_matches(['<', '>', '|', '=']);
     let mut out = Vec::with_capacity(count);
-    for c in b[..count * size].chunks_exact(size) {
+    for c in b[..bytes].chunks_exact(size) {
         let mut a = [0u8; 8];
         a[..size].copy_from_slice(c);
         if big {
@@ -738,7 +754,15 @@ fn half_to_f64(h: u16) -> f64 {
     }
 }
 
-fn fortran_to_c(data: &[f64], shape: &[usize]) -> Vec<f64> {
+/// A Fortran-order array's values in C order; refuses data whose length is not the shape's
+/// element count (every index below then lies inside `out`).
+fn fortran_to_c(data: &[f64], shape: &[usize]) -> Result<Vec<f64>, String> {
+    if element_count(shape)? != data.len() {
+        return Err(format!(
+            "{} values for an array of shape {shape:?}",
+            data.len()
+        ));
+    }
     let n = data.len();
     let mut out = vec![0.0; n];
     let nd = shape.len();
@@ -756,5 +780,5 @@ fn fortran_to_c(data: &[f64], shape: &[usize]) -> Vec<f64> {
         }
         out[c] = *v;
     }
-    out
+    Ok(out)
 }
