@@ -161,3 +161,90 @@ fn frame_rates_outside_the_capture_range_are_refused() {
         check_source(path, &mut clip(fps)).unwrap_or_else(|e| panic!("{fps}: {e}"));
     }
 }
+
+/// An `.npz` of raw members (name, bytes), stored.
+fn npz(dir: &std::path::Path, members: &[(&str, Vec<u8>)]) -> std::path::PathBuf {
+    use std::io::Write;
+    let path = dir.join("hostile.npz");
+    let mut z = zip::ZipWriter::new(std::fs::File::create(&path).unwrap());
+    let opts =
+        zip::write::SimpleFileOptions::default().compression_method(zip::CompressionMethod::Stored);
+    for (name, bytes) in members {
+        z.start_file(format!("{name}.npy"), opts).unwrap();
+        z.write_all(bytes).unwrap();
+    }
+    z.finish().unwrap();
+    path
+}
+
+/// A version-1 `.npy` member with `header` (padded as numpy pads it) and `data`.
+fn npy(header: &str, data: &[u8]) -> Vec<u8> {
+    let mut h = header.as_bytes().to_vec();
+    while !(10 + h.len() + 1).is_multiple_of(64) {
+        h.push(b' ');
+    }
+    h.push(b'\n');
+    let mut v = b"\x93NUMPY\x01\x00".to_vec();
+    v.extend_from_slice(&(h.len() as u16).to_le_bytes());
+    v.extend(h);
+    v.extend_from_slice(data);
+    v
+}
+
+fn npz_error(path: &std::path::Path) -> String {
+    let e = vms_motion::readers::read_file(path, &vms_motion::ReadOptions::default())
+        .expect_err("refused")
+        .to_string();
+    assert!(e.contains("hostile.npz") && e.contains("field fps"), "{e}");
+    e
+}
+
+/// Cause 9: a v2 `.npy` header length of 0xffffffff allocated 4 GB before anything was
+/// checked; the length is bounded (numpy's 10,000 bytes) before the header is read.
+#[test]
+fn an_npy_header_longer_than_numpy_reads_is_refused_before_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let mut m = b"\x93NUMPY\x02\x00".to_vec();
+    m.extend_from_slice(&u32::MAX.to_le_bytes());
+    m.extend_from_slice(b"{'descr': '<f8', ");
+    let e = npz_error(&npz(dir.path(), &[("fps", m)]));
+    assert!(e.contains("npy header of 4294967295 bytes"), "{e}");
+}
+
+/// Cause 10: a 4 kB header of 20 nested `{` took more than 20 s of CPU to parse; nesting beyond
+/// a plain array's is refused before the parser sees it.
+#[test]
+fn a_deeply_nested_npy_header_is_refused_before_it_is_parsed() {
+    let dir = tempfile::tempdir().unwrap();
+    let header = format!("{}{}", "{".repeat(20), "}".repeat(20));
+    let t = std::time::Instant::now();
+    let e = npz_error(&npz(dir.path(), &[("fps", npy(&header, &[]))]));
+    assert!(e.contains("nested 20 deep"), "{e}");
+    assert!(t.elapsed().as_secs() < 5, "{:?}", t.elapsed());
+}
+
+/// Cause 8: a member whose header declares (20000000, 29) `<f8` (4.6 GB) with a few bytes
+/// behind it was inflated into that much memory; the declared size must fit in the member.
+#[test]
+fn an_npy_member_smaller_than_its_header_declares_is_refused() {
+    let dir = tempfile::tempdir().unwrap();
+    let header = "{'descr': '<f8', 'fortran_order': False, 'shape': (20000000, 29), }";
+    let e = npz_error(&npz(dir.path(), &[("fps", npy(header, &[0; 64]))]));
+    assert!(
+        e.contains("declares 4640000000 bytes") && e.contains("[20000000, 29]"),
+        "{e}"
+    );
+    // A well-formed member still reads: a 1-element fps with its joint arrays missing next.
+    let ok = npy(
+        "{'descr': '<f8', 'fortran_order': False, 'shape': (1,), }",
+        &30f64.to_le_bytes(),
+    );
+    let e = vms_motion::readers::read_file(&npz(dir.path(), &[("fps", ok)]), &Default::default())
+        .err()
+        .unwrap()
+        .to_string();
+    assert!(
+        e.contains("field joint_pos") && e.contains("missing"),
+        "{e}"
+    );
+}

@@ -4,7 +4,7 @@
 //! VMS from the resampled clip, so they are not read.
 
 use std::fs::File;
-use std::io::BufReader;
+use std::io::{BufReader, Cursor, Read};
 use std::path::Path;
 
 use npyz::NpyFile;
@@ -18,6 +18,72 @@ use crate::error::MotionError;
 /// and each member with `npyz`.
 type Archive = zip::ZipArchive<BufReader<File>>;
 
+/// The longest `.npy` header read [bytes] (numpy's own reader refuses longer ones by default):
+/// a hostile length (a v2 header of 0xffffffff bytes) is refused before anything is allocated.
+pub const MAX_NPY_HEADER: usize = 10_000;
+/// The deepest bracket nesting of a `.npy` header read (a plain array's header is a dict with a
+/// shape tuple: 2): deeper headers are refused before the header parser, whose time grows
+/// exponentially with the nesting, sees them.
+pub const MAX_NPY_HEADER_DEPTH: usize = 4;
+
+/// Reads and checks a member's `.npy` preamble and header (magic, version, header length and
+/// nesting within bounds) and returns a reader that yields the member from its first byte again.
+fn checked_npy<R: Read>(mut member: R) -> Result<impl Read, String> {
+    let mut head = vec![0u8; 8];
+    member
+        .read_exact(&mut head)
+        .map_err(|e| format!("not an .npy array: {e}"))?;
+    if &head[..6] != b"\x93NUMPY" {
+        return Err("not an .npy array (no \\x93NUMPY magic)".into());
+    }
+    let len = match head[6] {
+        1 => {
+            let mut b = [0u8; 2];
+            member
+                .read_exact(&mut b)
+                .map_err(|e| format!("npy header length: {e}"))?;
+            head.extend_from_slice(&b);
+            u16::from_le_bytes(b) as usize
+        }
+        2 | 3 => {
+            let mut b = [0u8; 4];
+            member
+                .read_exact(&mut b)
+                .map_err(|e| format!("npy header length: {e}"))?;
+            head.extend_from_slice(&b);
+            u32::from_le_bytes(b) as usize
+        }
+        v => return Err(format!("npy format version {v} unknown (1, 2 or 3)")),
+    };
+    if len > MAX_NPY_HEADER {
+        return Err(format!(
+            "npy header of {len} bytes (at most {MAX_NPY_HEADER} are read)"
+        ));
+    }
+    let at = head.len();
+    head.resize(at + len, 0);
+    member
+        .read_exact(&mut head[at..])
+        .map_err(|e| format!("npy header truncated: {e}"))?;
+    let (mut depth, mut deepest) = (0usize, 0usize);
+    for &c in &head[at..] {
+        match c {
+            b'{' | b'(' | b'[' => {
+                depth += 1;
+                deepest = deepest.max(depth);
+            }
+            b'}' | b')' | b']' => depth = depth.saturating_sub(1),
+            _ => {}
+        }
+    }
+    if deepest > MAX_NPY_HEADER_DEPTH {
+        return Err(format!(
+            "npy header nested {deepest} deep (at most {MAX_NPY_HEADER_DEPTH})"
+        ));
+    }
+    Ok(Cursor::new(head).chain(member))
+}
+
 fn read_array(
     path: &Path,
     npz: &mut Archive,
@@ -29,8 +95,30 @@ fn read_array(
         Err(zip::result::ZipError::FileNotFound) => return Err(bad("missing".into())),
         Err(e) => return Err(bad(e.to_string())),
     };
-    let file = NpyFile::new(member).map_err(|e| bad(e.to_string()))?;
-    let shape: Vec<usize> = file.shape().iter().map(|&d| d as usize).collect();
+    // What the archive says the member inflates to: the array's bytes must fit in it.
+    let member_bytes = member.size();
+    let file = NpyFile::new(checked_npy(member).map_err(bad)?).map_err(|e| bad(e.to_string()))?;
+    let shape: Vec<usize> = file
+        .shape()
+        .iter()
+        .map(|&d| usize::try_from(d).ok())
+        .collect::<Option<_>>()
+        .ok_or_else(|| bad(format!("shape {:?} cannot be addressed", file.shape())))?;
+    let item = file.dtype().num_bytes().unwrap_or(8) as u64;
+    let array_bytes = shape
+        .iter()
+        .try_fold(item, |n, &d| n.checked_mul(d as u64))
+        .ok_or_else(|| {
+            bad(format!(
+                "shape {shape:?} has more elements than can be addressed"
+            ))
+        })?;
+    if array_bytes > member_bytes {
+        return Err(bad(format!(
+            "its header declares {array_bytes} bytes of shape {shape:?}, the member holds \
+             {member_bytes}"
+        )));
+    }
     let dtype = file
         .dtype()
         .descr()
