@@ -90,40 +90,62 @@ pub fn from_clip(
     }
 }
 
-/// Expands files and directories (recursively, sorted) into motion files.
+/// Expands files and directories (recursively, sorted by name) into motion files. Directory
+/// symlinks are followed, but one that leads back into a directory being walked (a loop, such
+/// as `loop -> .`) is skipped with a warning, and a file reached a second time (through another
+/// link) is listed once: no walk hangs and nothing is imported twice.
 pub fn collect_inputs(paths: &[PathBuf]) -> Result<Vec<PathBuf>, MotionError> {
     let mut out = Vec::new();
+    let mut seen = std::collections::HashSet::new();
     for p in paths {
         let meta = std::fs::metadata(p).map_err(|source| MotionError::Io {
             path: p.clone(),
             source,
         })?;
-        if meta.is_dir() {
-            walk(p, &mut out)?;
-        } else {
+        if !meta.is_dir() {
             out.push(p.clone());
+            continue;
+        }
+        for entry in walkdir::WalkDir::new(p)
+            .follow_links(true)
+            .sort_by_file_name()
+        {
+            let e = match entry {
+                Ok(e) => e,
+                Err(err) => {
+                    let at = err.path().unwrap_or(p).to_path_buf();
+                    if let Some(ancestor) = err.loop_ancestor() {
+                        tracing::warn!(
+                            "{}: a symlink loop back to {} (skipped)",
+                            at.display(),
+                            ancestor.display()
+                        );
+                        continue;
+                    }
+                    if err.depth() == 0 {
+                        return Err(MotionError::Io {
+                            path: at,
+                            source: err
+                                .into_io_error()
+                                .unwrap_or_else(|| std::io::Error::other("unreadable")),
+                        });
+                    }
+                    tracing::warn!("{}: {err} (skipped)", at.display());
+                    continue;
+                }
+            };
+            if !e.file_type().is_file() || !crate::readers::is_motion_file(e.path()) {
+                continue;
+            }
+            let key = std::fs::canonicalize(e.path()).unwrap_or_else(|_| e.path().to_path_buf());
+            if seen.insert(key) {
+                out.push(e.into_path());
+            } else {
+                tracing::warn!("{}: the same file again (listed once)", e.path().display());
+            }
         }
     }
     Ok(out)
-}
-
-fn walk(dir: &Path, out: &mut Vec<PathBuf>) -> Result<(), MotionError> {
-    let mut entries: Vec<PathBuf> = std::fs::read_dir(dir)
-        .map_err(|source| MotionError::Io {
-            path: dir.to_path_buf(),
-            source,
-        })?
-        .filter_map(|e| e.ok().map(|e| e.path()))
-        .collect();
-    entries.sort();
-    for e in entries {
-        if e.is_dir() {
-            walk(&e, out)?;
-        } else if crate::readers::is_motion_file(&e) {
-            out.push(e);
-        }
-    }
-    Ok(())
 }
 
 /// Why an import wrote nothing.

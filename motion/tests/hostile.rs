@@ -248,3 +248,28 @@ fn an_npy_member_smaller_than_its_header_declares_is_refused() {
         "{e}"
     );
 }
+
+/// Cause 12: `loop -> .` beside one good file imported it with 40 duplicates, and two loops hung
+/// the walk; loops are skipped (and said so) and a file reached through a second link is listed
+/// once.
+#[test]
+fn symlink_loops_in_an_import_directory_are_skipped() {
+    let dir = tempfile::tempdir().unwrap();
+    let root = dir.path();
+    std::fs::write(root.join("good.csv"), "").unwrap();
+    std::fs::create_dir(root.join("sub")).unwrap();
+    std::fs::write(root.join("sub/inner.csv"), "").unwrap();
+    std::os::unix::fs::symlink(".", root.join("a")).unwrap();
+    std::os::unix::fs::symlink(".", root.join("b")).unwrap();
+    std::os::unix::fs::symlink("sub", root.join("alias")).unwrap();
+    std::os::unix::fs::symlink("..", root.join("sub/up")).unwrap();
+    let t = std::time::Instant::now();
+    let files = vms_motion::import::collect_inputs(&[root.to_path_buf()]).unwrap();
+    assert!(t.elapsed().as_secs() < 5, "{:?}", t.elapsed());
+    let names: Vec<String> = files
+        .iter()
+        .map(|p| p.strip_prefix(root).unwrap().display().to_string())
+        .collect();
+    // `alias/inner.csv` sorts before `sub/inner.csv`: the first way to a file lists it.
+    assert_eq!(names, vec!["alias/inner.csv", "good.csv"], "{names:?}");
+}
