@@ -273,3 +273,19 @@ fn symlink_loops_in_an_import_directory_are_skipped() {
     // `alias/inner.csv` sorts before `sub/inner.csv`: the first way to a file lists it.
     assert_eq!(names, vec!["alias/inner.csv", "good.csv"], "{names:?}");
 }
+
+/// Cause 11: a CSV without newlines (200 MB of `0,`) was buffered whole as one record (3.65 GB)
+/// before its column count was checked; a line longer than 64 KiB is refused as it is read.
+#[test]
+fn a_csv_line_longer_than_any_row_is_refused_while_it_is_read() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("flat.csv");
+    std::fs::write(&path, "0,".repeat(100_000)).unwrap();
+    let e = vms_motion::readers::read_file(&path, &vms_motion::ReadOptions::default())
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("flat.csv") && e.contains("longer than 65536 bytes"),
+        "{e}"
+    );
+}

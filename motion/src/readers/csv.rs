@@ -13,14 +13,48 @@ use crate::error::{MotionError, Warning, WarningKind};
 /// Frame rate of LAFAN-style CSV files, which carry none.
 pub const CSV_FPS: f64 = 30.0;
 
+/// The longest line read [bytes]: a 36-column row of numbers is under 1 kB, and a file without
+/// newlines must not be buffered whole as one record.
+pub const MAX_CSV_LINE: usize = 64 << 10;
+
+/// A reader that fails once a line grows past `limit` bytes.
+struct LineBound<R> {
+    inner: R,
+    limit: usize,
+    line: usize,
+}
+
+impl<R: std::io::Read> std::io::Read for LineBound<R> {
+    fn read(&mut self, buf: &mut [u8]) -> std::io::Result<usize> {
+        let n = self.inner.read(buf)?;
+        for &b in &buf[..n] {
+            self.line = if b == b'\n' { 0 } else { self.line + 1 };
+            if self.line > self.limit {
+                return Err(std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("a line longer than {} bytes (the limit)", self.limit),
+                ));
+            }
+        }
+        Ok(n)
+    }
+}
+
 pub fn read(path: &Path, order: QuatOrder) -> Result<(SourceMotion, Vec<Warning>), MotionError> {
+    let file = std::fs::File::open(path).map_err(|source| MotionError::Io {
+        path: path.to_path_buf(),
+        source,
+    })?;
     let mut rdr = ::csv::ReaderBuilder::new()
         .has_headers(false)
         .flexible(true)
         .trim(::csv::Trim::All)
         .comment(Some(b'#'))
-        .from_path(path)
-        .map_err(|e| io_or_invalid(path, e))?;
+        .from_reader(LineBound {
+            inner: std::io::BufReader::new(file),
+            limit: MAX_CSV_LINE,
+            line: 0,
+        });
     let mut columns = None;
     let mut root_pos = Vec::new();
     let mut quat = Vec::new();

@@ -74,20 +74,35 @@ pub fn read(path: &Path) -> Result<Vec<SourceMotion>, MotionError> {
     Ok(out)
 }
 
+/// The most bytes a compressed joblib file may inflate to (2 GiB): the inflation streams and
+/// stops there, so that a small file of zeros cannot take the machine's memory.
+pub const MAX_DECOMPRESSED_BYTES: u64 = 2 << 30;
+
+/// Inflates `r` into memory, refusing more than `limit` bytes.
+fn inflate_bounded(mut r: impl Read, limit: u64) -> Result<Vec<u8>, String> {
+    let mut out = Vec::new();
+    (&mut r)
+        .take(limit + 1)
+        .read_to_end(&mut out)
+        .map_err(|e| format!("corrupt compressed joblib file: {e}"))?;
+    if out.len() as u64 > limit {
+        return Err(format!(
+            "the compressed joblib file inflates to more than {limit} bytes (the limit)"
+        ));
+    }
+    Ok(out)
+}
+
 fn decompress(path: &Path, raw: Vec<u8>) -> Result<Vec<u8>, MotionError> {
-    let err = |e: std::io::Error| {
-        MotionError::invalid(path, "file", format!("corrupt compressed joblib file: {e}"))
-    };
+    let err = |m: String| MotionError::invalid(path, "file", m);
     match raw.as_slice() {
         [0x78, b, ..] if (0x78u16 * 256 + *b as u16).is_multiple_of(31) => {
-            let mut out = Vec::new();
-            flate2::read::ZlibDecoder::new(&raw[..]).read_to_end(&mut out).map_err(err)?;
-            Ok(out)
+            inflate_bounded(flate2::read::ZlibDecoder::new(&raw[..]), MAX_DECOMPRESSED_BYTES)
+                .map_err(err)
         }
         [0x1f, 0x8b, ..] => {
-            let mut out = Vec::new();
-            flate2::read::GzDecoder::new(&raw[..]).read_to_end(&mut out).map_err(err)?;
-            Ok(out)
+            inflate_bounded(flate2::read::GzDecoder::new(&raw[..]), MAX_DECOMPRESSED_BYTES)
+                .map_err(err)
         }
         [b'Z', b'F', ..] => Err(MotionError::invalid(path, "file", "legacy joblib (< 0.10) compressed format is not supported; re-save with a current joblib")),
         _ => Ok(raw),
@@ -257,4 +272,47 @@ fn source(
         contacts,
         locator,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use std::io::Write;
+
+    use super::inflate_bounded;
+
+    /// Cause 7 of issue 52: a 4.7 MB zlib file of 4.5 GB of zeros was inflated whole; the
+    /// inflation streams and stops at its limit (lowered here to 1 MiB) with an error naming it,
+    /// and a file within the limit inflates as before.
+    #[test]
+    fn inflation_stops_at_its_limit() {
+        let zeros = vec![0u8; 8 << 20];
+        for gzip in [false, true] {
+            let packed = if gzip {
+                let mut e = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::best());
+                e.write_all(&zeros).unwrap();
+                e.finish().unwrap()
+            } else {
+                let mut e =
+                    flate2::write::ZlibEncoder::new(Vec::new(), flate2::Compression::best());
+                e.write_all(&zeros).unwrap();
+                e.finish().unwrap()
+            };
+            assert!(packed.len() < 64 << 10, "{}", packed.len());
+            let limit = 1 << 20;
+            let e = if gzip {
+                inflate_bounded(flate2::read::GzDecoder::new(&packed[..]), limit)
+            } else {
+                inflate_bounded(flate2::read::ZlibDecoder::new(&packed[..]), limit)
+            }
+            .unwrap_err();
+            assert!(e.contains("more than 1048576 bytes"), "{e}");
+            let whole = if gzip {
+                inflate_bounded(flate2::read::GzDecoder::new(&packed[..]), 8 << 20)
+            } else {
+                inflate_bounded(flate2::read::ZlibDecoder::new(&packed[..]), 8 << 20)
+            }
+            .unwrap();
+            assert_eq!(whole.len(), 8 << 20);
+        }
+    }
 }
