@@ -36,25 +36,18 @@ fn checked_npy<R: Read>(mut member: R) -> Result<impl Read, String> {
     if &head[..6] != b"\x93NUMPY" {
         return Err("not an .npy array (no \\x93NUMPY magic)".into());
     }
-    let len = match head[6] {
-        1 => {
-            let mut b = [0u8; 2];
-            member
-                .read_exact(&mut b)
-                .map_err(|e| format!("npy header length: {e}"))?;
-            head.extend_from_slice(&b);
-            u16::from_le_bytes(b) as usize
-        }
-        2 | 3 => {
-            let mut b = [0u8; 4];
-            member
-                .read_exact(&mut b)
-                .map_err(|e| format!("npy header length: {e}"))?;
-            head.extend_from_slice(&b);
-            u32::from_le_bytes(b) as usize
-        }
+    // The header length: u16 in version 1, u32 in versions 2 and 3 (little-endian).
+    let width = match head[6] {
+        1 => 2,
+        2 | 3 => 4,
         v => return Err(format!("npy format version {v} unknown (1, 2 or 3)")),
     };
+    let mut b = [0u8; 4];
+    member
+        .read_exact(&mut b[..width])
+        .map_err(|e| format!("npy header length: {e}"))?;
+    head.extend_from_slice(&b[..width]);
+    let len = u32::from_le_bytes(b) as usize;
     if len > MAX_NPY_HEADER {
         return Err(format!(
             "npy header of {len} bytes (at most {MAX_NPY_HEADER} are read)"
