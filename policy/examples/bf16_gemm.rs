@@ -1,5 +1,5 @@
 //! The fused kernels' products in f32 (the gemm crate) and bf16 (`vms_policy::fused::bf16`) on
-//! the shapes of the paper-sized update, best of 5 each, GFLOP/s:
+//! the shapes of the paper-sized update and of `docs/real/targets.toml`'s, best of 5 each, GFLOP/s:
 //! `cargo run --release -p vms-policy --example bf16_gemm` (`RAYON_NUM_THREADS=1` for one thread).
 
 use std::time::Instant;
@@ -16,6 +16,13 @@ fn main() {
         (4096, 512, 256, false, true),
         (512, 4096, 800, true, false),
         (4096, 512, 800, false, false),
+        // docs/real/targets.toml's minibatch of 768 rows: the actor's first layers (4 experts
+        // and the router side by side) and the critic's, forward and dW = δᵀx.
+        (768, 800, 576, false, true),
+        (576, 768, 800, true, false),
+        (768, 848, 128, false, true),
+        (128, 768, 848, true, false),
+        (768, 128, 64, false, true),
     ];
     for (m, k, n, ta, tb) in shapes {
         let a: Vec<f32> = (0..m * k).map(|i| (i as f32 * 0.37).sin()).collect();

@@ -37,6 +37,8 @@ pub const NR: usize = 32;
 pub const KC: usize = 512;
 /// Rows of A per packed block (a multiple of MR).
 pub const MC: usize = 8 * MR;
+/// Packed words of B from which its packing is spread over the threads.
+const PARALLEL_PACK_WORDS: usize = 1 << 15;
 
 /// Whether this CPU runs the bf16 products (AVX-512 F, BW and BF16), detected at run time.
 pub fn available() -> bool {
@@ -237,41 +239,57 @@ struct BLayout {
     ks: usize,
 }
 
-/// Packs inner indices `p0..p1` and all n columns of B (columns padded with zeros to a multiple
-/// of NR). A row-major B interleaves two rows into one row of pairs, word `kk · n_pad + j` =
-/// (bf16(B[p0 + 2kk][j]), bf16(B[p0 + 2kk + 1][j])); a transposed one (op(B) = Wᵀ, its pairs
-/// side by side in the stored rows) goes into NR-column panels, word `(q · kp + kk) · NR + c`.
-fn pack_b(
-    b: Strided,
-    n: usize,
-    p0: usize,
-    p1: usize,
-    out: &mut Vec<u32>,
-    row: &mut Vec<u32>,
-) -> BLayout {
+/// Words of a packed B block of inner indices `p0..p1` (all n columns, padded to NR).
+fn packed_b_len(n: usize, p0: usize, p1: usize) -> usize {
+    (p1 - p0).div_ceil(2) * n.div_ceil(NR) * NR
+}
+
+/// How B's block of inner indices `p0..p1` is packed (see [`pack_b_unit`]) and the words of
+/// one unit of packing work (a row of pairs, or a column panel).
+fn b_layout(b: Strided, n: usize, p0: usize, p1: usize) -> (BLayout, usize) {
     let kp = (p1 - p0).div_ceil(2);
     let n_pad = n.div_ceil(NR) * NR;
-    out.resize(kp * n_pad, 0);
+    if b.cs == 1 {
+        (
+            BLayout {
+                panel: NR,
+                ks: n_pad,
+            },
+            n_pad,
+        )
+    } else {
+        (
+            BLayout {
+                panel: kp * NR,
+                ks: NR,
+            },
+            kp * NR,
+        )
+    }
+}
+
+/// Packs unit `u` of B's block of inner indices `p0..p1` into `out` (that unit's words; columns
+/// padded with zeros to a multiple of NR). A row-major B interleaves two rows into one row of
+/// pairs (unit u = inner pair kk = u, its word j = (bf16(B[p0 + 2kk][j]), bf16(B[p0 + 2kk +
+/// 1][j]))); a transposed one (op(B) = Wᵀ, its pairs side by side in the stored rows) goes into
+/// NR-column panels (unit u = panel q = u, word `kk · NR + c`). The units are independent, so
+/// that the threads pack them side by side.
+fn pack_b_unit(b: Strided, n: usize, p0: usize, p1: usize, u: usize, out: &mut [u32]) {
     if b.cs == 1 {
         // The inner pair lies in two consecutive rows: interleave them, the row kept whole.
-        for kk in 0..kp {
-            let p = p0 + 2 * kk;
-            let x = &b.data[p * b.rs..p * b.rs + n];
-            let y = (p + 1 < p1).then(|| &b.data[(p + 1) * b.rs..(p + 1) * b.rs + n]);
-            let dst = &mut out[kk * n_pad..(kk + 1) * n_pad];
-            interleave_pairs(x, y, &mut dst[..n]);
-            dst[n..].fill(0);
-        }
-        BLayout {
-            panel: NR,
-            ks: n_pad,
-        }
+        let p = p0 + 2 * u;
+        let x = &b.data[p * b.rs..p * b.rs + n];
+        let y = (p + 1 < p1).then(|| &b.data[(p + 1) * b.rs..(p + 1) * b.rs + n]);
+        interleave_pairs(x, y, &mut out[..n]);
+        out[n..].fill(0);
     } else {
         // The inner pair lies side by side in a row of the stored matrix (op(B) = Wᵀ).
         debug_assert_eq!(b.rs, 1);
-        row.resize(kp, 0);
-        for j in 0..n_pad {
-            let (q, c) = (j / NR, j % NR);
+        let kp = (p1 - p0).div_ceil(2);
+        let mut row = [0u32; KC / 2];
+        let row = &mut row[..kp];
+        for c in 0..NR {
+            let j = u * NR + c;
             if j < n {
                 let start = j * b.cs + p0 * b.rs;
                 convert_pairs(&b.data[start..start + (p1 - p0)], row);
@@ -279,12 +297,8 @@ fn pack_b(
                 row.fill(0);
             }
             for (kk, &w) in row.iter().enumerate() {
-                out[(q * kp + kk) * NR + c] = w;
+                out[kk * NR + c] = w;
             }
-        }
-        BLayout {
-            panel: kp * NR,
-            ks: NR,
         }
     }
 }
@@ -361,9 +375,8 @@ unsafe fn tile(
 thread_local! {
     /// Each thread's packed A block, reused between calls.
     static PACK_A: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
-    /// The calling thread's packed B block and one converted column, reused between calls.
-    static PACK_B: std::cell::RefCell<(Vec<u32>, Vec<u32>)> =
-        const { std::cell::RefCell::new((Vec::new(), Vec::new())) };
+    /// The calling thread's packed B (every inner block), reused between calls.
+    static PACK_B: std::cell::RefCell<Vec<u32>> = const { std::cell::RefCell::new(Vec::new()) };
 }
 
 /// Raw pointer to C that crosses into the worker threads (each writes disjoint rows).
@@ -405,22 +418,73 @@ pub fn matmul(dst: ViewMut, accumulate: bool, a: View, ta: bool, b: View, tb: bo
         return;
     }
     let out = Out(dst.data.as_mut_ptr());
-    let blocks: Vec<usize> = (0..m.div_ceil(MC)).collect();
     let threads = rayon::current_num_threads();
+    let parallel = threads > 1 && m * n * k >= 64 * 64 * 64;
+    // The inner blocks, and where each one's packed B starts.
+    let kblocks: Vec<(usize, usize, usize)> = {
+        let mut at = 0;
+        (0..k)
+            .step_by(KC)
+            .map(|p0| {
+                let p1 = (p0 + KC).min(k);
+                let here = at;
+                at += packed_b_len(n, p0, p1);
+                (p0, p1, here)
+            })
+            .collect()
+    };
     // Taken out of the thread's slot for the call (a rayon wait below may run another product
-    // on this thread, which then packs into buffers of its own) and put back after.
-    let (mut bpack, mut column) = PACK_B.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
-    for p0 in (0..k).step_by(KC) {
-        let p1 = (p0 + KC).min(k);
-        let kp = (p1 - p0).div_ceil(2);
-        let bl = pack_b(sb, n, p0, p1, &mut bpack, &mut column);
-        let load_c = accumulate || p0 > 0;
-        let bp = &bpack;
-        let block = |blk: usize| {
-            let r0 = blk * MC;
-            let rows = MC.min(m - r0);
-            PACK_A.with(|cell| {
-                let apack = &mut *cell.borrow_mut();
+    // on this thread, which then packs into a buffer of its own) and put back after.
+    let mut bpack = PACK_B.with(|cell| std::mem::take(&mut *cell.borrow_mut()));
+    let total: usize = kblocks
+        .iter()
+        .map(|&(p0, p1, _)| packed_b_len(n, p0, p1))
+        .sum();
+    bpack.resize(total, 0);
+    // All of B packed first, its units (rows of pairs or column panels) spread over the
+    // threads; then every row block runs all the inner blocks: one fork-join for the packing,
+    // one for the products.
+    {
+        let mut units: Vec<(usize, usize, usize, &mut [u32])> = Vec::new();
+        let mut rest = &mut bpack[..];
+        for &(p0, p1, _) in &kblocks {
+            let (this, r) = rest.split_at_mut(packed_b_len(n, p0, p1));
+            rest = r;
+            let (_, unit) = b_layout(sb, n, p0, p1);
+            for (u, words) in this.chunks_mut(unit).enumerate() {
+                units.push((p0, p1, u, words));
+            }
+        }
+        let pack = |(p0, p1, u, words): (usize, usize, usize, &mut [u32])| {
+            pack_b_unit(sb, n, p0, p1, u, words)
+        };
+        // A small B (a narrow layer's weights) packs faster than a fork-join takes.
+        if parallel && total >= PARALLEL_PACK_WORDS {
+            units.into_par_iter().for_each(pack);
+        } else {
+            units.into_iter().for_each(pack);
+        }
+    }
+    // Row blocks of at most MC rows, as many as a multiple of the threads where the rows allow
+    // it, so that every thread gets the same share (m = 128 in MC = 96 would split 96 / 32).
+    let strips = m.div_ceil(MR);
+    let mut nblocks = strips.div_ceil(MC / MR);
+    if parallel {
+        nblocks = nblocks.div_ceil(threads) * threads;
+        nblocks = nblocks.min(strips);
+    }
+    let block_rows = strips.div_ceil(nblocks) * MR;
+    let blocks: Vec<usize> = (0..m.div_ceil(block_rows)).collect();
+    let bp = &bpack;
+    let block = |blk: usize| {
+        let r0 = blk * block_rows;
+        let rows = block_rows.min(m - r0);
+        PACK_A.with(|cell| {
+            let apack = &mut *cell.borrow_mut();
+            for &(p0, p1, at) in &kblocks {
+                let kp = (p1 - p0).div_ceil(2);
+                let (bl, _) = b_layout(sb, n, p0, p1);
+                let load_c = accumulate || p0 > 0;
                 let (a_rs, a_ks) = pack_a(sa, m, r0, rows, p0, p1, apack);
                 for q in 0..n.div_ceil(NR) {
                     let nr = NR.min(n - q * NR);
@@ -428,14 +492,14 @@ pub fn matmul(dst: ViewMut, accumulate: bool, a: View, ta: bool, b: View, tb: bo
                         let mr = MR.min(rows - s * MR);
                         // SAFETY: `available()` was checked; the packed A holds the block's
                         // rows padded to a multiple of MR at every inner pair, the packed B
-                        // every column panel at every inner pair (`pack_a`, `pack_b`); rows
-                        // r0 + s·MR … + mr and columns q·NR … + nr of C lie inside `dst`
+                        // every column panel at every inner pair (`pack_a`, `pack_b_unit`);
+                        // rows r0 + s·MR … + mr and columns q·NR … + nr of C lie inside `dst`
                         // (checked above), and each block's rows belong to one thread.
                         unsafe {
                             tile(
                                 kp,
                                 (apack.as_ptr().add(s * MR * a_rs), a_rs, a_ks),
-                                (bp.as_ptr().add(q * bl.panel), bl.ks),
+                                (bp.as_ptr().add(at + q * bl.panel), bl.ks),
                                 out.ptr().add((r0 + s * MR) * ldc + q * NR),
                                 ldc,
                                 mr,
@@ -445,15 +509,15 @@ pub fn matmul(dst: ViewMut, accumulate: bool, a: View, ta: bool, b: View, tb: bo
                         }
                     }
                 }
-            })
-        };
-        if threads > 1 && blocks.len() > 1 && m * n * (p1 - p0) >= 64 * 64 * 64 {
-            blocks.par_iter().for_each(|&b| block(b));
-        } else {
-            blocks.iter().for_each(|&b| block(b));
-        }
+            }
+        })
+    };
+    if parallel && blocks.len() > 1 {
+        blocks.par_iter().for_each(|&b| block(b));
+    } else {
+        blocks.iter().for_each(|&b| block(b));
     }
-    PACK_B.with(|cell| *cell.borrow_mut() = (bpack, column));
+    PACK_B.with(|cell| *cell.borrow_mut() = bpack);
 }
 
 #[cfg(test)]
