@@ -373,6 +373,22 @@ fn bench_peak_measures_the_vector_unit_it_detects() {
     if lanes > 1 {
         assert!(ghz > 0.05 && ghz < 6.5, "{ghz} GHz: {v}");
     }
+    // The bf16 ceiling where the CPU has the instruction (32 multiply-adds per `vdpbf16ps`, at
+    // most two per cycle at that clock; 3 leaves room for a slowed f32 round), null where it
+    // has not.
+    let has_bf16 =
+        std::fs::read_to_string("/proc/cpuinfo").is_ok_and(|c| c.contains("avx512_bf16"));
+    match v["bf16_gflops_one_thread"].as_f64() {
+        Some(b) => {
+            assert!(has_bf16, "{v}");
+            assert!(b > 0.0 && b / 64.0 / ghz <= 3.0, "{b} GFLOP/s: {v}");
+            assert!(v["bf16_gflops_all_threads"].as_f64().unwrap() > 0.0);
+        }
+        None => {
+            assert!(v["bf16_gflops_one_thread"].is_null(), "{v}");
+            eprintln!("no avx512_bf16 on this CPU: the bf16 ceiling is null, as it should be");
+        }
+    }
     let o = vms(&["bench", "peak", "--threads", "0"]);
     assert!(!o.status.success());
     assert!(
