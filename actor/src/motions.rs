@@ -1,43 +1,22 @@
 //! Motion resolution: a job's `motions` entries (`builtin:NAME`, a dataset directory, or
 //! `artifact:NAME` fetched into a local directory beforehand) → reference clips for the envs.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
-use vms_config::MotionSource;
 use vms_robot::Robot;
 use vms_sim::env::Reference;
 
 use crate::error::ActorError;
 
-/// The references of `motions`; `artifact:NAME` entries are read from `artifact_dir(NAME)`.
+/// The references of `motions` ([`vms_sim::motions::references`]); `artifact:NAME` entries are
+/// read from `artifact_dir(NAME)`.
 pub fn references(
     motions: &[String],
     robot: &'static Robot,
     artifact_dir: &dyn Fn(&str) -> Option<PathBuf>,
 ) -> Result<Vec<Reference>, ActorError> {
-    let mut out = Vec::new();
-    for (i, m) in motions.iter().enumerate() {
-        match MotionSource::parse(m) {
-            MotionSource::Builtin(name) => {
-                let spec = vms_motion::builtin::find(&name)
-                    .map_err(|e| ActorError::Motion(format!("motions[{i}]: {e}")))?;
-                let clip = vms_motion::builtin::generate(spec, robot)
-                    .map_err(|e| ActorError::Motion(format!("motions[{i}] `{m}`: {e}")))?;
-                out.push(Reference::new(clip, robot));
-            }
-            MotionSource::Dataset(dir) => load_dataset(Path::new(&dir), i, robot, &mut out)?,
-            MotionSource::Artifact(name) => {
-                let dir = artifact_dir(&name).ok_or_else(|| {
-                    ActorError::Motion(format!("motions[{i}]: artifact `{name}` not available"))
-                })?;
-                load_dataset(&dir, i, robot, &mut out)?
-            }
-        }
-    }
-    if out.is_empty() {
-        return Err(ActorError::Motion("no reference motion given".into()));
-    }
-    Ok(out)
+    vms_sim::motions::references(motions, robot, artifact_dir)
+        .map_err(|e| ActorError::Motion(e.to_string()))
 }
 
 /// The references of several motion clusters, in order, and the cluster of each reference
@@ -76,21 +55,4 @@ pub fn fetched(datasets: &[(String, PathBuf)]) -> impl Fn(&str) -> Option<PathBu
             .find(|(n, _)| n == name)
             .map(|(_, d)| d.clone())
     }
-}
-
-fn load_dataset(
-    dir: &Path,
-    i: usize,
-    robot: &'static Robot,
-    out: &mut Vec<Reference>,
-) -> Result<(), ActorError> {
-    let ds = vms_motion::Dataset::open(dir)
-        .map_err(|e| ActorError::Motion(format!("motions[{i}] `{}`: {e}", dir.display())))?;
-    for e in &ds.manifest.clips {
-        let clip = ds
-            .load_clip(e)
-            .map_err(|e| ActorError::Motion(format!("motions[{i}] `{}`: {e}", dir.display())))?;
-        out.push(Reference::new(clip, robot));
-    }
-    Ok(())
 }

@@ -8,4 +8,7 @@ pub enum SimError {
     /// An analysis asked for with nothing to analyse (no clip, no step).
     #[error("invalid request: {0}")]
     Request(String),
+    /// A `motions` entry that resolves to no clip (unknown built-in, unreadable dataset).
+    #[error("{0}")]
+    Motion(String),
 }

@@ -14,6 +14,7 @@ pub mod bodies;
 pub mod env;
 pub mod error;
 pub mod hold;
+pub mod motions;
 pub mod obs;
 pub mod obs_builder;
 pub mod reference;

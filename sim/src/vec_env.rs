@@ -48,6 +48,11 @@ pub struct VecEnv {
     /// Adaptive episode starts (`[env.sampling] adaptive`); None: uniform.
     sampler: Option<MotionSampler>,
     names: Vec<String>,
+    /// Whether `step` keeps the critic observation of each finished env's last state
+    /// ([`VecEnv::final_obs`]) before it resets the env.
+    keep_final: bool,
+    /// Per env, that observation where its episode ended in the last step.
+    final_rows: Vec<Option<Vec<f32>>>,
 }
 
 impl VecEnv {
@@ -89,7 +94,22 @@ impl VecEnv {
             critic_rows,
             sampler,
             names: refs.iter().map(|r| r.clip.name.clone()).collect(),
+            keep_final: false,
+            final_rows: vec![None; n],
         }
+    }
+
+    /// Keep (or not) the critic observation of every finished env's last state before its
+    /// reset (gymnasium's `final_obs`; off by default, as training bootstraps time-outs from
+    /// V(s) of the step before, rsl_rl's rule).
+    pub fn set_keep_final_obs(&mut self, on: bool) {
+        self.keep_final = on;
+    }
+
+    /// Per env, the critic observation of the state its episode ended in during the last
+    /// `step` (None where it did not end, or where [`VecEnv::set_keep_final_obs`] is off).
+    pub fn final_obs(&self) -> &[Option<Vec<f32>>] {
+        &self.final_rows
     }
 
     /// Sets the penalty factor s of every env's reward (see `RewardConfig::penalty_scale`).
@@ -132,6 +152,7 @@ impl VecEnv {
         );
         let seed = self.seed;
         let adaptive = self.sampler.is_some();
+        let keep_final = self.keep_final;
         // (result, physics + reward time, observation time, (motion, frame) where it ended).
         type Stepped = (StepResult, Duration, Duration, Option<(usize, usize)>);
         let results: Vec<Stepped> = self
@@ -139,14 +160,21 @@ impl VecEnv {
             .par_iter_mut()
             .zip(self.episodes.par_iter_mut())
             .zip(self.critic_rows.par_iter_mut())
+            .zip(self.final_rows.par_iter_mut())
             .enumerate()
-            .map(|(i, ((env, ep), row))| {
+            .map(|(i, (((env, ep), row), last_row))| {
                 let t0 = Instant::now();
                 let a: [f64; G1_DOF] = std::array::from_fn(|j| actions[i * G1_DOF + j] as f64);
                 let r = env.step(&a);
                 let mut ended = None;
+                *last_row = None;
                 if r.terminated() || r.truncated {
                     ended = Some((env.episode.motion, env.frame()));
+                    if keep_final {
+                        let mut fin = Vec::new();
+                        env.critic_obs(&mut fin);
+                        *last_row = Some(fin);
+                    }
                     if !adaptive {
                         *ep += 1;
                         env.reset(episode_seed(seed, i, *ep));
