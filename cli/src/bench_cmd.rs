@@ -144,14 +144,7 @@ fn sim(b: &SimBench) -> anyhow::Result<()> {
             let mut obs_time = Duration::ZERO;
             let start = Instant::now();
             while b.more(start, steps) {
-                let actions: Vec<f32> = (0..envs * G1_DOF)
-                    .map(|_| {
-                        seed = seed
-                            .wrapping_mul(6364136223846793005)
-                            .wrapping_add(1442695040888963407);
-                        ((seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.2
-                    })
-                    .collect();
+                let actions = vms_sim::vec_env::benchmark_actions(&mut seed, envs * G1_DOF);
                 v.step(&actions);
                 let t = Instant::now();
                 let o = v.teacher_obs();

@@ -200,6 +200,13 @@ impl Env {
     fn dt(&self, py: Python<'_>) -> PyResult<f64> {
         self.with(py, |i| i.cfg.env.policy_dt())
     }
+    /// The layer widths of the config's actor as an MLP ([input, w, w/2, w/4, 23], w chosen so
+    /// that its parameter count matches the configured mixture's: `actor.kind = "mlp"`).
+    #[getter]
+    fn actor_mlp_dims(&self, py: Python<'_>) -> PyResult<Vec<usize>> {
+        let d = self.actor_dim;
+        self.with(py, |i| i.cfg.actor.mlp_dims(d, G1_DOF))
+    }
     /// The config as TOML (every default filled in).
     #[getter]
     fn config_toml(&self, py: Python<'_>) -> PyResult<String> {
@@ -370,6 +377,26 @@ impl Env {
             matrix(py, fin, k, self.critic_dim)?,
         ];
         pyo3::types::PyTuple::new(py, items)
+    }
+
+    /// Benchmark only (`bench/python_env_step.py`): `steps` steps driven from Rust with uniform
+    /// random actions in [-0.1, 0.1] (seeded by `seed`), each followed by the actor and critic
+    /// batches as `step` builds them, no Python in between; returns the seconds they took. The
+    /// same envs stepped this way and through `step` in alternating blocks give the Python
+    /// boundary's cost free of the machine's drift.
+    fn step_in_rust(&self, py: Python<'_>, steps: usize, seed: u64) -> PyResult<f64> {
+        let n = self.num_envs;
+        self.with(py, |inner| {
+            let Inner { env, pool, .. } = inner;
+            let mut s = seed;
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                let a = vms_sim::vec_env::benchmark_actions(&mut s, n * G1_DOF);
+                pool.install(|| env.step(&a));
+                std::hint::black_box((env.teacher_obs(), env.critic_obs()));
+            }
+            t0.elapsed().as_secs_f64()
+        })
     }
 
     /// Every env's reference action (the joint targets that replay the clip), N × 23: the

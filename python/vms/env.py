@@ -115,6 +115,12 @@ class TrackingEnv(VectorEnv):
         return self._env.config_toml
 
     @property
+    def actor_mlp_dims(self) -> list[int]:
+        """The layer widths of the config's actor as an MLP (``actor.kind = "mlp"``):
+        [actor_dim, w, w/2, w/4, 23], w matching the configured mixture's parameter count."""
+        return list(self._env.actor_mlp_dims)
+
+    @property
     def curricula(self) -> tuple[float, float, float]:
         """(penalty factor, assist scale, termination slack) now."""
         return self._env.curricula

@@ -26,6 +26,19 @@ pub fn episode_seed(seed: u64, env: usize, episode: u64) -> u64 {
     z ^ (z >> 31)
 }
 
+/// `n` actions uniform in [-0.1, 0.1] from a 64-bit LCG advanced in `seed`: the benchmarks'
+/// actions (`vms bench sim`, the Python binding's `step_in_rust`), the same stream in both.
+pub fn benchmark_actions(seed: &mut u64, n: usize) -> Vec<f32> {
+    (0..n)
+        .map(|_| {
+            *seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((*seed >> 40) as f32 / (1u64 << 24) as f32 - 0.5) * 0.2
+        })
+        .collect()
+}
+
 /// Time spent per phase of the last `step` [s], summed over envs.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct PhaseTimes {
