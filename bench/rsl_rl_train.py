@@ -29,6 +29,7 @@ def main() -> int:
     p.add_argument("--iterations", type=int, help="iterations instead of --samples")
     p.add_argument("--threads", type=int, default=1, help="env threads (and torch threads)")
     p.add_argument("--seed", type=int, help="seed (default: the config's runner.seed)")
+    p.add_argument("--resume", help="an OUT/model_N.pt of an earlier run: continue it (weights, Adam, normalizers, iteration, sample count), appending to OUT/metrics.csv")
     a = p.parse_args()
 
     import vms
@@ -53,7 +54,13 @@ def main() -> int:
     with open(os.path.join(a.out, "rsl_rl_cfg.json"), "w") as f:
         json.dump(cfg, f, indent=1, default=str)
     runner = OnPolicyRunner(venv, cfg, log_dir=None, device="cpu")
-    cb = VmsCallback(venv, os.path.join(a.out, "metrics.csv"))
+    done = {"samples": 0, "wall_s": 0.0}
+    if a.resume:
+        done.update(runner.load(a.resume) or {})
+        # The envs' episodes restart from the seed; the learner's state goes on.
+        if done["samples"]:
+            its = max(its - done["samples"] // per_it, 0) if not a.iterations else its
+    cb = VmsCallback(venv, os.path.join(a.out, "metrics.csv"), resume=done if a.resume else None)
     runner.iteration_callbacks.append(cb)
     t0 = time.time()
     try:
@@ -62,9 +69,10 @@ def main() -> int:
         print("stopped", file=sys.stderr)
     finally:
         cb.close()
-        runner.save(os.path.join(a.out, f"model_{runner.current_learning_iteration}.pt"))
+        it = runner.current_learning_iteration
+        runner.save(os.path.join(a.out, f"model_{it}.pt"), infos={"samples": cb.samples, "wall_s": cb.wall()})
     dt = time.time() - t0
-    print(f"{cb.samples} samples in {dt:.0f} s ({cb.samples / max(dt, 1e-9):.0f} samples/s); {a.out}/metrics.csv")
+    print(f"{cb.samples} samples ({cb.samples - done['samples']} in this run) in {dt:.0f} s ({(cb.samples - done['samples']) / max(dt, 1e-9):.0f} samples/s); {a.out}/metrics.csv")
     return 0
 
 

@@ -146,19 +146,23 @@ COLUMNS = [
 class VmsCallback:
     """After each rsl_rl update: the curricula advanced by the iteration's time-out fraction (as
     `vms train`'s learner), one row of `metrics.csv` in `vms train`'s columns (plus `samples`
-    and `wall_s`), and the training stopped at `max_samples`."""
+    and `wall_s`)."""
 
-    def __init__(self, venv: RslRlVecEnv, path: str, max_samples: int | None = None):
+    def __init__(self, venv: RslRlVecEnv, path: str, resume: dict | None = None):
+        """`resume`: the `samples` and `wall_s` of the run being continued (its checkpoint's
+        infos); the rows are then appended to `path`."""
         self.venv = venv
         self.env = venv.env
-        self.file = open(path, "w", newline="")
+        self.file = open(path, "a" if resume else "w", newline="")
         self.terms = [f"term_{n}" for n in self.env.term_names] + ["term_tracking_reward"]
         self.errors = [f"error_{n}" for n in self.env.error_names]
         self.writer = csv.writer(self.file)
-        self.writer.writerow(COLUMNS + self.terms + self.errors + ["samples", "wall_s"])
+        if not resume:
+            self.writer.writerow(COLUMNS + self.terms + self.errors + ["samples", "wall_s"])
         self.t0 = time.time()
         self.last = self.t0
-        self.samples = 0
+        self.samples = int(resume["samples"]) if resume else 0
+        self.wall0 = float(resume["wall_s"]) if resume else 0.0
         self.window: list[tuple[float, int, bool]] = []
 
     def __call__(self, runner, it: int, loss_dict: dict, stats_dict: dict) -> None:
@@ -202,8 +206,12 @@ class VmsCallback:
         }
         self.last = now
         vals = [row[c] for c in COLUMNS] + list(terms) + [math.nan] + list(errors)
-        self.writer.writerow(vals + [self.samples, now - self.t0])
+        self.writer.writerow(vals + [self.samples, self.wall()])
         self.file.flush()
+
+    def wall(self) -> float:
+        """Training seconds so far, over every continuation."""
+        return self.wall0 + time.time() - self.t0
 
     def close(self) -> None:
         self.file.close()
