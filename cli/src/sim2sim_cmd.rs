@@ -126,21 +126,14 @@ pub fn python(given: Option<&str>) -> String {
         .unwrap_or_else(|| "python3".into())
 }
 
-/// The clip JSON of a reference for the MuJoCo script: the grounded clip's series
-/// (`MotionClip::series_json`) with its floor series as `vms motion inspect --json` writes them
-/// (`Floor::series_json`): `floor_z` 0 at every frame (the clip is grounded already) and
-/// `flight`, which frames are flight frames.
+/// The clip JSON of a reference for the MuJoCo script: the grounded clip's series with its floor
+/// series as `vms motion inspect --json` writes them (`vms_motion::ground::clip_json_with_floor`):
+/// `floor_z` 0 at every frame (the clip is grounded already) and `flight`, which frames are
+/// flight frames.
 fn clip_json(r: &Reference) -> Value {
-    let mut v = r.clip.series_json();
     let n = r.clip.frames();
-    if let Some(o) = v.as_object_mut() {
-        o.insert("floor_z".into(), json!(vec![0.0; n]));
-        o.insert(
-            "flight".into(),
-            json!((0..n).map(|t| r.flight(t)).collect::<Vec<_>>()),
-        );
-    }
-    v
+    let flight: Vec<bool> = (0..n).map(|t| r.flight(t)).collect();
+    vms_motion::ground::clip_json_with_floor(&r.clip, &vec![0.0; n], &flight)
 }
 
 /// The comparison of `loaded` (reports name it `name`) on `refs` in both engines, the first

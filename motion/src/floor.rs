@@ -166,16 +166,6 @@ impl Floor {
         }
     }
 
-    /// The per-frame series of this floor as a clip JSON carries them (`vms motion inspect
-    /// --json`, the clips `bench/sim2sim_mujoco.py` reads): `floor_z`, f(t) [m], and `flight`,
-    /// whether no foot is in stance at frame t.
-    pub fn series_json(&self) -> serde_json::Value {
-        serde_json::json!({
-            "floor_z": self.per_frame,
-            "flight": (0..self.stance.len()).map(|t| self.flight(t)).collect::<Vec<_>>(),
-        })
-    }
-
     /// The figures of a clip with this floor and lowest points `lowest_z`.
     pub fn report(&self, lowest_z: &[f64]) -> FloorReport {
         let n = self.per_frame.len().min(lowest_z.len());

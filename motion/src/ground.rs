@@ -33,16 +33,30 @@ pub fn ground(clip: &mut MotionClip, robot: &Robot) -> Option<Floor> {
 
 /// The clip JSON that `vms motion inspect --json` prints and the MuJoCo scripts read
 /// (`bench/sim2sim_mujoco.py`): the clip's series (`MotionClip::series_json`) with its floor's
-/// (`Floor::series_json`: `floor_z`, f(t), and `flight`; 0 and no flight where it has none).
+/// (`floor_z`, f(t), and `flight`, from [`Floor::estimate`]; 0 and no flight where it has none).
 pub fn clip_json(clip: &MotionClip, robot: &Robot) -> serde_json::Value {
     let n = clip.frames();
-    let floor = Floor::estimate(&MotionTrack::new(clip, robot), clip.fps).map_or_else(
-        || serde_json::json!({"floor_z": vec![0.0; n], "flight": vec![false; n]}),
-        |f| f.series_json(),
-    );
+    match Floor::estimate(&MotionTrack::new(clip, robot), clip.fps) {
+        Some(f) => {
+            let flight: Vec<bool> = (0..f.stance.len()).map(|t| f.flight(t)).collect();
+            clip_json_with_floor(clip, &f.per_frame, &flight)
+        }
+        None => clip_json_with_floor(clip, &vec![0.0; n], &vec![false; n]),
+    }
+}
+
+/// A clip's series ([`MotionClip::series_json`]) with a given floor series beside them:
+/// `floor_z` = f(t) [m] and `flight` (no foot in stance at frame t). [`clip_json`] estimates
+/// them; `vms sim2sim` passes the grounded references' (f = 0, their own flight frames).
+pub fn clip_json_with_floor(
+    clip: &MotionClip,
+    floor_z: &[f64],
+    flight: &[bool],
+) -> serde_json::Value {
     let mut v = clip.series_json();
-    if let (Some(o), serde_json::Value::Object(f)) = (v.as_object_mut(), floor) {
-        o.extend(f);
+    if let Some(o) = v.as_object_mut() {
+        o.insert("floor_z".into(), serde_json::json!(floor_z));
+        o.insert("flight".into(), serde_json::json!(flight));
     }
     v
 }
