@@ -79,6 +79,26 @@ pub struct FallCauses {
 }
 
 impl FallCauses {
+    /// Names of [`FallCauses::flags`], in order.
+    pub const NAMES: [&'static str; 5] = [
+        "root_height",
+        "tilt",
+        "keybody",
+        "end_effector",
+        "non_finite",
+    ];
+
+    /// [root_height, tilt, keybody, end_effector, non_finite] in [`FallCauses::NAMES`] order.
+    pub fn flags(&self) -> [bool; 5] {
+        [
+            self.root_height,
+            self.tilt,
+            self.keybody,
+            self.end_effector,
+            self.non_finite,
+        ]
+    }
+
     /// Whether any threshold was exceeded (the episode terminates).
     pub fn any(&self) -> bool {
         self.root_height || self.tilt || self.keybody || self.end_effector || self.non_finite

@@ -20,20 +20,12 @@ use numpy::{
 use pyo3::exceptions::{PyOSError, PyRuntimeError, PyValueError};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use vms_config::eval::FallCauses;
 use vms_config::TrainConfig;
 use vms_robot::{Robot, G1_DOF};
 use vms_sim::env::{Reference, TrackingErrors};
 use vms_sim::reward::RewardTerms;
 use vms_sim::vec_env::VecEnv;
-
-/// Names of the termination causes, in the column order of `Env.step`'s causes.
-const CAUSES: [&str; 5] = [
-    "root_height",
-    "tilt",
-    "keybody",
-    "end_effector",
-    "non_finite",
-];
 
 /// The envs and what a reset needs to rebuild them.
 struct Inner {
@@ -251,7 +243,7 @@ impl Env {
     /// Names of the termination causes, the columns of `step`'s causes.
     #[getter]
     fn cause_names(&self) -> Vec<&'static str> {
-        CAUSES.to_vec()
+        FallCauses::NAMES.to_vec()
     }
     /// The clips the envs track, in order.
     #[getter]
@@ -329,20 +321,7 @@ impl Env {
                 .iter()
                 .flat_map(|r| r.errors.values().map(|v| v as f32))
                 .collect();
-            let causes: Vec<bool> = env
-                .last
-                .iter()
-                .flat_map(|r| {
-                    let f = r.fall;
-                    [
-                        f.root_height,
-                        f.tilt,
-                        f.keybody,
-                        f.end_effector,
-                        f.non_finite,
-                    ]
-                })
-                .collect();
+            let causes: Vec<bool> = env.last.iter().flat_map(|r| r.fall.flags()).collect();
             let (mut idx, mut fin) = (Vec::new(), Vec::new());
             for (i, row) in env.final_obs().iter().enumerate() {
                 if let Some(row) = row {
@@ -372,7 +351,7 @@ impl Env {
             trunc.into_pyarray(py).into_any(),
             matrix(py, terms, n, RewardTerms::NAMES.len())?,
             matrix(py, errors, n, TrackingErrors::NAMES.len())?,
-            matrix(py, causes, n, CAUSES.len())?,
+            matrix(py, causes, n, FallCauses::NAMES.len())?,
             idx.into_pyarray(py).into_any(),
             matrix(py, fin, k, self.critic_dim)?,
         ];
