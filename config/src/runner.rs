@@ -36,6 +36,18 @@ pub struct RunnerConfig {
     pub termination_curriculum: TerminationCurriculum,
 }
 
+impl RunnerConfig {
+    /// The three curricula where a run starts them: [penalty factor s, assist scale,
+    /// termination slack] (the learner's first policy version, the Python env's first episode).
+    pub fn initial_curricula(&self) -> [f64; 3] {
+        [
+            self.penalty_curriculum.initial,
+            self.assist.start(),
+            self.termination_curriculum.start(),
+        ]
+    }
+}
+
 /// The termination curriculum's rule (`[runner.termination_curriculum]`): the leniency s of the
 /// termination thresholds, which the env multiplies by 1 + s (s₀ = `initial` = 1 by default:
 /// twice as lenient at the start).

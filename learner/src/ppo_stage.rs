@@ -266,11 +266,12 @@ impl PpoStage {
             Some(c) => Some(EncoderTrainer::new(&ppo.policy, c, config.seed)?),
             None => None,
         };
+        let [penalty_scale, assist_scale, termination_slack] = config.initial_curricula();
         Ok(PpoStage {
             ppo,
-            penalty_scale: config.penalty_curriculum.initial,
-            assist_scale: config.assist.start(),
-            termination_slack: config.termination_curriculum.start(),
+            penalty_scale,
+            assist_scale,
+            termination_slack,
             config,
             actor_cfg,
             iteration: 0,

@@ -146,11 +146,7 @@ impl Env {
         let layouts = env.envs[0].layouts();
         let (actor_dim, critic_dim) = (layouts.teacher_dim(), layouts.critic_dim());
         // The curricula start where `vms train`'s learner starts them.
-        let curricula = [
-            cfg.runner.penalty_curriculum.initial,
-            cfg.runner.assist.start(),
-            cfg.runner.termination_curriculum.start(),
-        ];
+        let curricula = cfg.runner.initial_curricula();
         let mut inner = Inner {
             cfg,
             refs,
